@@ -1,0 +1,406 @@
+"""OpenSim's scalar functions of one variable, vectorized, with two derivatives.
+
+These drive CustomJoint transform axes, MovingPathPoint locations and
+CoordinateCouplerConstraints. Each reproduces the OpenSim class of the same name
+(``OpenSim/Common/<Name>.cpp``), including its extrapolation outside the knots.
+
+Every function object has ``value(x)``, ``d1(x)`` and ``d2(x)`` taking an array of any
+shape and returning an array of the same shape, and ``to_dict()`` / :func:`function_from_dict`
+for the model sidecar format.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+import xml.etree.ElementTree as ET
+
+import numpy as np
+
+from biomech.errors import ModelError
+
+#: Tolerance OpenSim's SimmSpline uses to decide that x sits on an end knot.
+_SIMM_ROUNDOFF = 1e-13
+_TINY = 1e-20
+
+
+class Function:
+    """Base: a scalar function of one variable, evaluated elementwise."""
+
+    kind = "Function"
+
+    def value(self, x):
+        raise NotImplementedError
+
+    def d1(self, x):
+        raise NotImplementedError
+
+    def d2(self, x):
+        raise NotImplementedError
+
+    @property
+    def is_constant(self) -> bool:
+        return False
+
+    @property
+    def is_identity(self) -> bool:
+        """True when f(x) = x exactly (a LinearFunction with slope 1 and intercept 0)."""
+        return False
+
+    def to_dict(self) -> dict:
+        raise NotImplementedError
+
+
+@dataclass(frozen=True)
+class Constant(Function):
+    c: float
+    kind = "Constant"
+
+    def value(self, x):
+        return np.full(np.shape(x), self.c, dtype=float)
+
+    def d1(self, x):
+        return np.zeros(np.shape(x))
+
+    def d2(self, x):
+        return np.zeros(np.shape(x))
+
+    @property
+    def is_constant(self) -> bool:
+        return True
+
+    def to_dict(self):
+        return {"type": "Constant", "value": self.c}
+
+
+@dataclass(frozen=True)
+class Linear(Function):
+    """OpenSim LinearFunction: f = slope * x + intercept."""
+
+    slope: float
+    intercept: float
+    kind = "LinearFunction"
+
+    def value(self, x):
+        return self.slope * np.asarray(x, dtype=float) + self.intercept
+
+    def d1(self, x):
+        return np.full(np.shape(x), self.slope, dtype=float)
+
+    def d2(self, x):
+        return np.zeros(np.shape(x))
+
+    @property
+    def is_identity(self) -> bool:
+        return self.slope == 1.0 and self.intercept == 0.0
+
+    def to_dict(self):
+        return {"type": "LinearFunction", "coefficients": [self.slope, self.intercept]}
+
+
+@dataclass(frozen=True)
+class Polynomial(Function):
+    """OpenSim PolynomialFunction: coefficients from the highest power down."""
+
+    coefficients: tuple
+    kind = "PolynomialFunction"
+
+    def value(self, x):
+        return np.polyval(np.asarray(self.coefficients), np.asarray(x, dtype=float))
+
+    def d1(self, x):
+        c = np.polyder(np.asarray(self.coefficients)) if len(self.coefficients) > 1 else np.zeros(1)
+        return np.polyval(c, np.asarray(x, dtype=float)) * np.ones(np.shape(x))
+
+    def d2(self, x):
+        c = np.asarray(self.coefficients)
+        c = np.polyder(c, 2) if len(c) > 2 else np.zeros(1)
+        return np.polyval(c, np.asarray(x, dtype=float)) * np.ones(np.shape(x))
+
+    def to_dict(self):
+        return {"type": "PolynomialFunction", "coefficients": list(self.coefficients)}
+
+
+class _PiecewiseCubic(Function):
+    """Cubic pieces y_k + dx (b_k + dx (c_k + dx d_k)) with linear extrapolation (slope b)."""
+
+    def _setup(self, x, y, b, c, d):
+        self.x, self.y, self.b, self.c, self.d = (np.asarray(a, dtype=float) for a in (x, y, b, c, d))
+
+    def _locate(self, xq):
+        xq = np.asarray(xq, dtype=float)
+        n = self.x.size
+        k = np.clip(np.searchsorted(self.x, xq, side="right") - 1, 0, max(n - 2, 0))
+        below = xq < self.x[0]
+        above = xq > self.x[-1]
+        at_end = np.abs(xq - self.x[-1]) <= _SIMM_ROUNDOFF
+        return xq, k, below, above, at_end
+
+    def value(self, xq):
+        xq, k, below, above, at_end = self._locate(xq)
+        dx = xq - self.x[k]
+        v = self.y[k] + dx * (self.b[k] + dx * (self.c[k] + dx * self.d[k]))
+        v = np.where(at_end, self.y[-1], v)
+        v = np.where(below, self.y[0] + (xq - self.x[0]) * self.b[0], v)
+        v = np.where(above, self.y[-1] + (xq - self.x[-1]) * self.b[-1], v)
+        return v
+
+    def d1(self, xq):
+        xq, k, below, above, at_end = self._locate(xq)
+        dx = xq - self.x[k]
+        v = self.b[k] + dx * (2.0 * self.c[k] + 3.0 * dx * self.d[k])
+        v = np.where(at_end, self.b[-1], v)
+        v = np.where(below, self.b[0], v)
+        v = np.where(above, self.b[-1], v)
+        return v
+
+    def d2(self, xq):
+        xq, k, below, above, at_end = self._locate(xq)
+        dx = xq - self.x[k]
+        v = 2.0 * self.c[k] + 6.0 * dx * self.d[k]
+        v = np.where(at_end, 2.0 * self.c[-1], v)
+        return np.where(below | above, 0.0, v)
+
+
+class SimmSpline(_PiecewiseCubic):
+    """OpenSim SimmSpline: Forsythe–Malcolm–Moler cubic with end third derivatives from
+    divided differences; linear extrapolation with the end slopes outside the knots."""
+
+    kind = "SimmSpline"
+
+    def __init__(self, x, y):
+        x = np.asarray(x, dtype=float)
+        y = np.asarray(y, dtype=float)
+        if x.ndim != 1 or x.shape != y.shape or x.size < 2:
+            raise ValueError("SimmSpline needs matching 1-D x and y with at least 2 points")
+        if np.any(np.diff(x) <= 0):
+            raise ValueError("SimmSpline x values must increase strictly")
+        self._setup(x, y, *_fmm_coefficients(x, y))
+
+    def to_dict(self):
+        return {"type": "SimmSpline", "x": self.x.tolist(), "y": self.y.tolist()}
+
+
+def _fmm_coefficients(x, y):
+    """Port of OpenSim SimmSpline::calcCoefficients (FMM end conditions)."""
+    n = x.size
+    b = np.zeros(n)
+    c = np.zeros(n)
+    d = np.zeros(n)
+    if n == 2:
+        t = max(_TINY, x[1] - x[0])
+        b[:] = (y[1] - y[0]) / t
+        return b, c, d
+    nm1, nm2 = n - 1, n - 2
+    d[0] = max(_TINY, x[1] - x[0])
+    c[1] = (y[1] - y[0]) / d[0]
+    for i in range(1, nm1):
+        d[i] = max(_TINY, x[i + 1] - x[i])
+        b[i] = 2.0 * (d[i - 1] + d[i])
+        c[i + 1] = (y[i + 1] - y[i]) / d[i]
+        c[i] = c[i + 1] - c[i]
+    b[0] = -d[0]
+    b[nm1] = -d[nm2]
+    c[0] = 0.0
+    c[nm1] = 0.0
+    if n > 3:
+        d31 = max(_TINY, x[3] - x[1])
+        d20 = max(_TINY, x[2] - x[0])
+        d1 = max(_TINY, x[nm1] - x[n - 3])
+        d2 = max(_TINY, x[nm2] - x[n - 4])
+        d30 = max(_TINY, x[3] - x[0])
+        d3 = max(_TINY, x[nm1] - x[n - 4])
+        c[0] = c[2] / d31 - c[1] / d20
+        c[nm1] = c[nm2] / d1 - c[n - 3] / d2
+        c[0] = c[0] * d[0] * d[0] / d30
+        c[nm1] = -c[nm1] * d[nm2] * d[nm2] / d3
+    for i in range(1, n):
+        t = d[i - 1] / b[i - 1]
+        b[i] -= t * d[i - 1]
+        c[i] -= t * c[i - 1]
+    c[nm1] /= b[nm1]
+    for j in range(nm1):
+        i = nm2 - j
+        c[i] = (c[i] - d[i] * c[i + 1]) / b[i]
+    b[nm1] = (y[nm1] - y[nm2]) / d[nm2] + d[nm2] * (c[nm2] + 2.0 * c[nm1])
+    for i in range(nm1):
+        b[i] = (y[i + 1] - y[i]) / d[i] - d[i] * (c[i + 1] + 2.0 * c[i])
+        d[i] = (c[i + 1] - c[i]) / d[i]
+        c[i] *= 3.0
+    c[nm1] *= 3.0
+    d[nm1] = d[nm2]
+    return b, c, d
+
+
+class NaturalCubicSpline(_PiecewiseCubic):
+    """OpenSim NaturalCubicSpline: interpolating cubic with zero end second derivatives,
+    linear extrapolation with the end slopes."""
+
+    kind = "NaturalCubicSpline"
+
+    def __init__(self, x, y):
+        from scipy.interpolate import CubicSpline
+
+        x = np.asarray(x, dtype=float)
+        y = np.asarray(y, dtype=float)
+        if x.size < 2:
+            raise ValueError("NaturalCubicSpline needs at least 2 points")
+        cs = CubicSpline(x, y, bc_type="natural")
+        co = cs.c  # (4, n-1): d, c, b, y
+        b = np.append(co[2], cs(x[-1], 1))
+        c = np.append(co[1], cs(x[-1], 2) / 2.0)
+        d = np.append(co[0], 0.0)
+        self._setup(x, y, b, c, d)
+
+    def to_dict(self):
+        return {"type": "NaturalCubicSpline", "x": self.x.tolist(), "y": self.y.tolist()}
+
+
+class PiecewiseLinear(Function):
+    """OpenSim PiecewiseLinearFunction: linear between knots, end-segment slopes outside."""
+
+    kind = "PiecewiseLinearFunction"
+
+    def __init__(self, x, y):
+        self.x = np.asarray(x, dtype=float)
+        self.y = np.asarray(y, dtype=float)
+        if self.x.size < 2:
+            raise ValueError("PiecewiseLinearFunction needs at least 2 points")
+        self.slopes = np.diff(self.y) / np.diff(self.x)
+
+    def _k(self, xq):
+        return np.clip(np.searchsorted(self.x, xq, side="right") - 1, 0, self.x.size - 2)
+
+    def value(self, xq):
+        xq = np.asarray(xq, dtype=float)
+        k = self._k(xq)
+        return self.y[k] + self.slopes[k] * (xq - self.x[k])
+
+    def d1(self, xq):
+        return self.slopes[self._k(np.asarray(xq, dtype=float))]
+
+    def d2(self, xq):
+        return np.zeros(np.shape(xq))
+
+    def to_dict(self):
+        return {"type": "PiecewiseLinearFunction", "x": self.x.tolist(), "y": self.y.tolist()}
+
+
+@dataclass(frozen=True)
+class Multiplier(Function):
+    """OpenSim MultiplierFunction: f = scale * g(x)."""
+
+    inner: Function
+    scale: float
+    kind = "MultiplierFunction"
+
+    def value(self, x):
+        return self.scale * self.inner.value(x)
+
+    def d1(self, x):
+        return self.scale * self.inner.d1(x)
+
+    def d2(self, x):
+        return self.scale * self.inner.d2(x)
+
+    @property
+    def is_constant(self) -> bool:
+        return self.inner.is_constant
+
+    @property
+    def is_identity(self) -> bool:
+        return self.scale == 1.0 and self.inner.is_identity
+
+    def to_dict(self):
+        return {"type": "MultiplierFunction", "scale": self.scale, "function": self.inner.to_dict()}
+
+
+def function_from_dict(d: dict) -> Function:
+    """Rebuild a function written by ``to_dict`` (the model sidecar format)."""
+    t = d["type"]
+    if t == "Constant":
+        return Constant(float(d["value"]))
+    if t == "LinearFunction":
+        return Linear(float(d["coefficients"][0]), float(d["coefficients"][1]))
+    if t == "PolynomialFunction":
+        return Polynomial(tuple(float(c) for c in d["coefficients"]))
+    if t == "SimmSpline":
+        return SimmSpline(d["x"], d["y"])
+    if t == "NaturalCubicSpline":
+        return NaturalCubicSpline(d["x"], d["y"])
+    if t == "PiecewiseLinearFunction":
+        return PiecewiseLinear(d["x"], d["y"])
+    if t == "MultiplierFunction":
+        return Multiplier(function_from_dict(d["function"]), float(d["scale"]))
+    raise ModelError(f"unknown function type {t!r} in model sidecar")
+
+
+_FUNCTION_TAGS = ("Constant", "LinearFunction", "PolynomialFunction", "SimmSpline",
+                  "NaturalCubicSpline", "PiecewiseLinearFunction", "MultiplierFunction",
+                  "GCVSpline", "PiecewiseConstantFunction", "StepFunction", "Sine",
+                  "LinearFunction", "FunctionBasedPath", "MultivariatePolynomialFunction")
+
+
+def _floats(text: str | None, where: str) -> np.ndarray:
+    try:
+        return np.array([float(t) for t in (text or "").split()])
+    except ValueError as exc:
+        raise ModelError(f"{where}: expected numbers, got {text!r}") from exc
+
+
+def find_function_element(parent: ET.Element, prop: str = "function") -> ET.Element | None:
+    """Return the function element stored under property ``prop`` of ``parent``.
+
+    OpenSim writes a function property either as ``<SimmSpline name="function">`` or as
+    ``<function><SimmSpline>...</SimmSpline></function>``; both forms are accepted.
+    """
+    for child in parent:
+        if child.get("name") == prop and child.tag in _FUNCTION_TAGS:
+            return child
+    wrapper = parent.find(prop)
+    if wrapper is not None:
+        for child in wrapper:
+            if child.tag in _FUNCTION_TAGS or child.tag[0].isupper():
+                return child
+    return None
+
+
+def parse_function(elem: ET.Element, where: str) -> Function:
+    """Build a :class:`Function` from an OpenSim function XML element.
+
+    ``where`` names the file and owner for error messages.
+    """
+    tag = elem.tag
+    label = f"{where}: {tag}"
+    try:
+        if tag == "Constant":
+            return Constant(float((elem.findtext("value") or "0").strip()))
+        if tag == "LinearFunction":
+            c = _floats(elem.findtext("coefficients"), label)
+            if c.size != 2:
+                raise ModelError(f"{label}: expected 2 coefficients (slope intercept), got {c.size}")
+            return Linear(float(c[0]), float(c[1]))
+        if tag == "PolynomialFunction":
+            c = _floats(elem.findtext("coefficients"), label)
+            if c.size == 0:
+                raise ModelError(f"{label}: no coefficients")
+            return Polynomial(tuple(float(v) for v in c))
+        if tag in ("SimmSpline", "NaturalCubicSpline", "PiecewiseLinearFunction"):
+            x = _floats(elem.findtext("x"), label)
+            y = _floats(elem.findtext("y"), label)
+            if x.size != y.size or x.size < 1:
+                raise ModelError(f"{label}: x has {x.size} values and y has {y.size}; expected equal, at least 1")
+            if x.size == 1:  # OpenSim pads a single point to a constant two-point spline
+                x, y = np.array([x[0], x[0] + 1.0]), np.array([y[0], y[0]])
+            cls = {"SimmSpline": SimmSpline, "NaturalCubicSpline": NaturalCubicSpline,
+                   "PiecewiseLinearFunction": PiecewiseLinear}[tag]
+            return cls(x, y)
+        if tag == "MultiplierFunction":
+            inner = find_function_element(elem, "function")
+            if inner is None:
+                raise ModelError(f"{label}: no inner function")
+            scale = float((elem.findtext("scale") or "1").strip())
+            return Multiplier(parse_function(inner, where), scale)
+    except ValueError as exc:
+        raise ModelError(f"{label}: {exc}") from exc
+    raise ModelError(f"{where}: function type {tag!r} is not supported "
+                     "(supported: Constant, LinearFunction, PolynomialFunction, SimmSpline, "
+                     "NaturalCubicSpline, PiecewiseLinearFunction, MultiplierFunction)")
