@@ -66,9 +66,8 @@ def build_model(spec: ModelSpec, muscles=None) -> Model:
             functions.append(a.function)
         place = P * _se3(j.X_C_M).inverse()
         body = bodies[j.child]
-        R, p = place.rotation, place.translation
-        inertia = pin.Inertia(float(body.mass), R @ body.com + p, R @ body.inertia @ R.T)
-        m.appendBodyToJoint(parent_jid, inertia, place)
+        # appendBodyToJoint expects the inertia in the body frame and places it itself
+        m.appendBodyToJoint(parent_jid, pin.Inertia(float(body.mass), body.com, body.inertia), place)
         body_frame[j.child] = m.addBodyFrame(j.child, parent_jid, place, parent_frame)
         body_joint[j.child] = parent_jid
         body_place[j.child] = place

@@ -1,0 +1,179 @@
+"""Inverse dynamics: generalized forces from motion and external loads.
+
+``tau = J^T rnea(phi(q), J v, J a + Jdot v, f_ext)`` through the coordinate map; gravity
+and the external loads act, muscles do not (OpenSim's ``forces_to_exclude = Muscles``).
+Residuals are the wrench the root joint (pelvis) has to supply: a consistent trial needs
+little of it.
+"""
+from __future__ import annotations
+
+import os
+import time as _time
+from dataclasses import dataclass, field
+
+import numpy as np
+import pinocchio as pin
+
+from biomech.errors import DataError
+from biomech.inverse.coordinates import CoordinateSeries, prepare_coordinates
+from biomech.model.loads import SampledLoad, external_forces, sample_external_loads
+
+#: Residual thresholds of Hicks, Uchida, Seth, Rajagopal & Delp (2015) "Is my model good
+#: enough?", J Biomech Eng 137:020905 (RRA guidance): peak residual force below 5% of the
+#: peak external force (here taken as body weight), peak residual moment below 1% of
+#: COM height times the peak external force.
+RESIDUAL_FORCE_LIMIT = 0.05
+RESIDUAL_MOMENT_LIMIT = 0.01
+
+
+def generalized_force_labels(model) -> list[str]:
+    """OpenSim's InverseDynamicsTool column names: ``<coord>_moment`` for rotational
+    coordinates, ``<coord>_force`` otherwise."""
+    return [f"{n}_moment" if m == "rotational" else f"{n}_force" for n, m in zip(model.coord_names, model.coord_motion)]
+
+
+@dataclass(frozen=True)
+class InverseDynamicsResult:
+    """Joint moments of a trial.
+
+    ``tau`` (n, nq): N m for rotational, N for translational coordinates, in the model's
+    coordinate order. ``residual_force`` (n, 3) N and ``residual_moment`` (n, 3) N m: the
+    root joint's wrench in ground axes about the root body's centre of mass.
+    """
+
+    time: np.ndarray
+    tau: np.ndarray
+    coord_names: tuple
+    labels: tuple
+    kinematics: CoordinateSeries
+    residual_force: np.ndarray
+    residual_moment: np.ndarray
+    root_body: str
+    body_weight: float
+    com_height: float
+    timings: dict = field(default_factory=dict)
+
+    def column(self, coord: str) -> np.ndarray:
+        try:
+            return self.tau[:, self.coord_names.index(coord)]
+        except ValueError:
+            raise DataError(f"no coordinate {coord!r} in this result (has: {', '.join(self.coord_names)})") from None
+
+    def residual_summary(self) -> dict:
+        """Peak and RMS residuals, as % of body weight (force) and of body weight times COM
+        height (moment), with the Hicks et al. 2015 limits."""
+        fmag = np.linalg.norm(self.residual_force, axis=1)
+        mmag = np.linalg.norm(self.residual_moment, axis=1)
+        bw, h = self.body_weight, self.com_height
+        peak_f = 100.0 * fmag.max() / bw
+        peak_m = 100.0 * mmag.max() / (bw * h)
+        return {"root_body": self.root_body,
+                "force_peak_N": float(fmag.max()), "force_rms_N": float(np.sqrt(np.mean(fmag ** 2))),
+                "force_peak_pct_bw": float(peak_f),
+                "moment_peak_Nm": float(mmag.max()), "moment_rms_Nm": float(np.sqrt(np.mean(mmag ** 2))),
+                "moment_peak_pct_bw_h": float(peak_m),
+                "force_ok": bool(peak_f <= 100 * RESIDUAL_FORCE_LIMIT),
+                "moment_ok": bool(peak_m <= 100 * RESIDUAL_MOMENT_LIMIT)}
+
+    def write(self, path) -> str:
+        """Write ``<path>`` as OpenSim's InverseDynamicsTool does (.sto, N m and N)."""
+        from biomech.io.storage import write_storage
+        write_storage(path, self.time, list(self.labels), self.tau, name="Inverse Dynamics", in_degrees=False)
+        return str(path)
+
+
+def _root_joint(model) -> tuple[int, int]:
+    """(first Pinocchio joint of the root body's chain, model body index of the root body)."""
+    pm = model.pin
+    for b, jid in enumerate(model.body_joint_ids):
+        if jid == 0:
+            continue
+        chain = [j for j in pm.supports[int(jid)] if j > 0]
+        if chain and pm.parents[chain[0]] == 0:
+            return chain[0], b
+    return 0, -1
+
+
+def inverse_dynamics(model, q, v, a, loads: list[SampledLoad] | None = None, data: pin.Data | None = None,
+                     with_residuals: bool = False):
+    """Generalized forces (n, nq) for q, v, a (n, nq) (or (nq,)); ``loads`` sampled at the
+    same frames. With ``with_residuals`` also returns the root wrench (force (n, 3) N,
+    moment (n, 3) N m about the root body's COM, ground axes) and the root body index."""
+    q = np.asarray(q, dtype=float)
+    single = q.ndim == 1
+    q, v, a = (np.asarray(x, dtype=float).reshape(-1, model.nq) for x in (q, v, a))
+    n = q.shape[0]
+    d = data if data is not None else model.data()
+    qp, vp, ap = model.cmap.states(q, v, a)
+    tau_pin = np.empty((n, model.cmap.npin))
+    root_j, root_b = _root_joint(model)
+    res_f = np.zeros((n, 3))
+    res_m = np.zeros((n, 3))
+    pm = model.pin
+    for k in range(n):
+        if loads:
+            pin.framesForwardKinematics(pm, d, qp[k])
+            fext = external_forces(model, d, loads, k)
+            tau_pin[k] = pin.rnea(pm, d, qp[k], vp[k], ap[k], fext)
+        else:
+            tau_pin[k] = pin.rnea(pm, d, qp[k], vp[k], ap[k])
+        if with_residuals and root_j > 0:
+            w = d.oMi[root_j].act(d.f[root_j])
+            pin.updateFramePlacements(pm, d)
+            Xr = d.oMf[int(model.body_frame_ids[root_b])]
+            c = Xr.act(model.spec.bodies[root_b].com)
+            res_f[k] = w.linear
+            res_m[k] = w.angular - np.cross(c, w.linear)
+    tau = model.cmap.tau_user(q, tau_pin)
+    if single:
+        tau = tau[0]
+    if with_residuals:
+        return tau, res_f, res_m, root_b
+    return tau
+
+
+def _read(path_or_obj, reader):
+    if isinstance(path_or_obj, (str, os.PathLike)):
+        return reader(path_or_obj)
+    return path_or_obj
+
+
+def run_inverse_dynamics(model, coordinates, external_loads=None, *, t0: float | None = None,
+                         t1: float | None = None, lowpass: float | None = None,
+                         differentiator: str = "quintic") -> InverseDynamicsResult:
+    """Inverse dynamics of a trial, as OpenSim's InverseDynamicsTool runs it.
+
+    ``coordinates``: a .mot/.sto path or a :class:`~biomech.io.storage.Table`;
+    ``external_loads``: an ExternalLoads .xml path or an
+    :class:`~biomech.io.external_loads.ExternalLoads`; ``lowpass`` in Hz.
+    """
+    from biomech.io.external_loads import read_external_loads
+    from biomech.io.storage import read_storage
+
+    tic = _time.perf_counter()
+    table = _read(coordinates, read_storage)
+    kin = prepare_coordinates(model, table, t0, t1, lowpass, differentiator)
+    loads = None
+    if external_loads is not None:
+        loads = sample_external_loads(model, _read(external_loads, read_external_loads), kin.time)
+    toc = _time.perf_counter()
+    tau, rf, rm, root_b = inverse_dynamics(model, kin.q, kin.v, kin.a, loads, with_residuals=True)
+    done = _time.perf_counter()
+    g = float(np.linalg.norm(model.gravity))
+    bw = model.total_mass * g
+    return InverseDynamicsResult(
+        time=kin.time, tau=np.atleast_2d(tau), coord_names=model.coord_names,
+        labels=tuple(generalized_force_labels(model)), kinematics=kin,
+        residual_force=rf, residual_moment=rm,
+        root_body=model.body_names[root_b] if root_b >= 0 else "",
+        body_weight=bw, com_height=_com_height(model, kin.q),
+        timings={"prepare_s": toc - tic, "solve_s": done - toc})
+
+
+def _com_height(model, q) -> float:
+    """Mean height of the whole-body centre of mass along -gravity over the frames (m)."""
+    d = model.data()
+    up = -model.gravity / np.linalg.norm(model.gravity)
+    qp = model.cmap.q_pin(q)
+    h = [float(up @ pin.centerOfMass(model.pin, d, qp[k])) for k in range(0, qp.shape[0], max(1, qp.shape[0] // 10))]
+    return float(np.mean(h)) if h else 1.0

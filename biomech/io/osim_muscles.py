@@ -1,0 +1,85 @@
+"""Muscles of an .osim file: each Muscle's GeometryPath (path points, wrap references)
+and its XML element for the property parser of :mod:`biomech.muscle.parameters`."""
+from __future__ import annotations
+
+import numpy as np
+
+from biomech.errors import ModelError
+from biomech.io.osim import OsimReader
+from biomech.model.functions import find_function_element, parse_function
+from biomech.path.points import MusclePathSpec, PathPointSpec, WrapRef
+
+#: Force classes that are muscles (have a GeometryPath and muscle properties).
+MUSCLE_CLASSES = ("Thelen2003Muscle", "Thelen2003Muscle_Deprecated", "Millard2012EquilibriumMuscle",
+                  "Millard2012AccelerationMuscle", "DeGrooteFregly2016Muscle", "Schutte1993Muscle_Deprecated",
+                  "Delp1990Muscle_Deprecated", "RigidTendonMuscle", "McKibbenActuator")
+
+
+def _is_muscle(elem) -> bool:
+    return elem.tag in MUSCLE_CLASSES or (elem.tag.endswith("Muscle") and elem.find("GeometryPath") is not None)
+
+
+def read_muscle_paths(reader: OsimReader, coord_names: set[str]) -> list[MusclePathSpec]:
+    """Every muscle of the model's ForceSet, in file order."""
+    out = []
+    for f in reader.model.findall("ForceSet/objects/*"):
+        if not _is_muscle(f):
+            continue
+        name = f.get("name", "")
+        who = f"{f.tag} {name!r}"
+        gp = f.find("GeometryPath")
+        if gp is None:
+            raise reader.err(f"{who}: no <GeometryPath> (function-based paths are not supported)")
+        owner = f"/forceset/{name}/{gp.get('name', 'geometrypath')}"
+        points = []
+        for p in gp.findall("PathPointSet/objects/*"):
+            points.append(_path_point(reader, p, owner, who, coord_names))
+        if len(points) < 2:
+            raise reader.err(f"{who}: its path has {len(points)} point(s); at least 2 are needed")
+        wraps = []
+        for w in gp.findall("PathWrapSet/objects/PathWrap"):
+            rng = (w.findtext("range") or "-1 -1").split()
+            wraps.append(WrapRef((w.findtext("wrap_object") or "").strip(),
+                                 (w.findtext("method") or "hybrid").strip(),
+                                 (int(float(rng[0])), int(float(rng[1])))))
+        out.append(MusclePathSpec(name, f.tag, tuple(points), tuple(wraps), f))
+    return out
+
+
+def _coord_ref(reader, ref: str | None, who: str, coord_names) -> str | None:
+    if ref is None or not ref.strip():
+        return None
+    name = ref.strip().rstrip("/").split("/")[-1]
+    if name not in coord_names:
+        raise reader.err(f"{who}: coordinate {ref.strip()!r} does not exist in the model")
+    return name
+
+
+def _path_point(reader: OsimReader, p, owner: str, who: str, coord_names) -> PathPointSpec:
+    pname = p.get("name", "")
+    pwho = f"{who}, {p.tag} {pname!r}"
+    if p.tag not in ("PathPoint", "ConditionalPathPoint", "MovingPathPoint"):
+        raise reader.err(f"{pwho}: path point type {p.tag} is not supported "
+                         "(supported: PathPoint, ConditionalPathPoint, MovingPathPoint)")
+    ref = p.findtext("socket_parent_frame") or p.findtext("body")
+    if not ref:
+        raise reader.err(f"{pwho}: missing <socket_parent_frame>")
+    try:
+        body, X = reader.resolve_frame(ref, owner, pwho)
+    except ModelError:
+        raise reader.err(f"{pwho}: its parent frame {ref.strip()!r} is not a body or frame of the model") from None
+    if p.tag == "MovingPathPoint":
+        fns, crds = [], []
+        for ax in "xyz":
+            fe = find_function_element(p, f"{ax}_location")
+            fns.append(parse_function(fe, f"{reader.fname}: {pwho}") if fe is not None else None)
+            crds.append(_coord_ref(reader, p.findtext(f"socket_{ax}_coordinate"), pwho, coord_names))
+        loc = reader._vec(p, "location", 3, default=(0, 0, 0), owner=pwho)
+        return PathPointSpec(pname, "moving", body, X, loc, functions=tuple(fns), coordinates=tuple(crds))
+    loc = reader._vec(p, "location", 3, owner=pwho)
+    if p.tag == "ConditionalPathPoint":
+        coord = _coord_ref(reader, p.findtext("socket_coordinate") or p.findtext("coordinate"), pwho, coord_names)
+        rng = reader._vec(p, "range", 2, default=(-np.inf, np.inf), owner=pwho)
+        return PathPointSpec(pname, "conditional", body, X, loc, coordinate=coord,
+                             range=(float(rng[0]), float(rng[1])))
+    return PathPointSpec(pname, "fixed", body, X, loc)

@@ -1,0 +1,60 @@
+"""``load_model``: the one front door to a model, from an .osim file (or, later, a converted folder)."""
+from __future__ import annotations
+
+import dataclasses
+import os
+import warnings
+from pathlib import Path
+
+from biomech.errors import ModelError
+from biomech.model.build import build_model
+from biomech.model.model import Model
+
+
+def load_model(path_or_name, *, muscles: bool = True) -> Model:
+    """Load a model.
+
+    Parameters
+    ----------
+    path_or_name : str or Path
+        An OpenSim 4.x ``.osim`` file.
+    muscles : bool
+        Import the muscles (paths and properties). False loads the skeleton only.
+    """
+    path = Path(path_or_name)
+    if path.suffix.lower() == ".osim":
+        return _load_osim(path, muscles)
+    if not path.exists():
+        raise ModelError(f"{path_or_name}: no such model file (expected an OpenSim .osim file)")
+    raise ModelError(f"{path}: unknown model format (expected an OpenSim .osim file)")
+
+
+def _load_osim(path: Path, with_muscles: bool) -> Model:
+    from biomech.io.osim import read_osim
+    from biomech.io.osim_muscles import read_muscle_paths
+
+    spec = read_osim(path)
+    model = build_model(spec)
+    if not with_muscles:
+        return model
+    reader = spec._reader
+    paths = read_muscle_paths(reader, set(model.coord_names))
+    if not paths:
+        return model
+    muscle_set = make_muscle_set(model, paths, source=os.path.basename(str(path)))
+    return dataclasses.replace(model, muscles=muscle_set)
+
+
+def make_muscle_set(model: Model, paths, source: str):
+    from biomech.path.geometry import CompiledPaths
+    from biomech.path.muscle_set import MuscleSet
+    from biomech.muscle.parameters import parse_muscle_properties
+
+    compiled = CompiledPaths(model, paths)
+    if compiled.has_wrapping:
+        warnings.warn(f"{source}: {len(compiled.has_wrapping)} muscle(s) route over wrap objects "
+                      f"({', '.join(compiled.has_wrapping[:5])}{', ...' if len(compiled.has_wrapping) > 5 else ''}); "
+                      "wrapping is not supported yet, so their paths are straight lines between path points",
+                      stacklevel=3)
+    params = parse_muscle_properties([p.element for p in paths], source)
+    return MuscleSet(tuple(p.name for p in paths), params, compiled, tuple(paths))
