@@ -94,17 +94,22 @@ def _root_joint(model) -> tuple[int, int]:
     return 0, -1
 
 
-def inverse_dynamics(model, q, v, a, loads: list[SampledLoad] | None = None, data: pin.Data | None = None,
-                     with_residuals: bool = False):
+def generalized_forces(model, q, v, a, loads: list[SampledLoad] | None = None, data: pin.Data | None = None,
+                       with_residuals: bool = False, simbody_compat: bool = False):
     """Generalized forces (n, nq) for q, v, a (n, nq) (or (nq,)); ``loads`` sampled at the
     same frames. With ``with_residuals`` also returns the root wrench (force (n, 3) N,
-    moment (n, 3) N m about the root body's COM, ground axes) and the root body index."""
+    moment (n, 3) N m about the root body's COM, ground axes) and the root body index.
+    ``simbody_compat`` reproduces Simbody's approximate velocity terms of CustomJoints whose
+    rotations share one coordinate (see :mod:`biomech.model.simbody_compat`)."""
     q = np.asarray(q, dtype=float)
     single = q.ndim == 1
     q, v, a = (np.asarray(x, dtype=float).reshape(-1, model.nq) for x in (q, v, a))
     n = q.shape[0]
     d = data if data is not None else model.data()
     qp, vp, ap = model.cmap.states(q, v, a)
+    if simbody_compat:
+        from biomech.model.simbody_compat import simbody_acceleration_correction
+        ap = ap + simbody_acceleration_correction(model, q, v)
     tau_pin = np.empty((n, model.cmap.npin))
     root_j, root_b = _root_joint(model)
     res_f = np.zeros((n, 3))
@@ -138,14 +143,16 @@ def _read(path_or_obj, reader):
     return path_or_obj
 
 
-def run_inverse_dynamics(model, coordinates, external_loads=None, *, t0: float | None = None,
+def inverse_dynamics(model, coordinates, external_loads=None, *, t0: float | None = None,
                          t1: float | None = None, lowpass: float | None = None,
-                         differentiator: str = "quintic") -> InverseDynamicsResult:
+                         differentiator: str = "quintic", simbody_compat: bool = False) -> InverseDynamicsResult:
     """Inverse dynamics of a trial, as OpenSim's InverseDynamicsTool runs it.
 
     ``coordinates``: a .mot/.sto path or a :class:`~biomech.io.storage.Table`;
     ``external_loads``: an ExternalLoads .xml path or an
-    :class:`~biomech.io.external_loads.ExternalLoads`; ``lowpass`` in Hz.
+    :class:`~biomech.io.external_loads.ExternalLoads`; ``lowpass`` in Hz. ``simbody_compat``
+    reproduces OpenSim's approximate velocity terms for coupled CustomJoints (the walker knee);
+    the default is the exact dynamics.
     """
     from biomech.io.external_loads import read_external_loads
     from biomech.io.storage import read_storage
@@ -157,7 +164,8 @@ def run_inverse_dynamics(model, coordinates, external_loads=None, *, t0: float |
     if external_loads is not None:
         loads = sample_external_loads(model, _read(external_loads, read_external_loads), kin.time)
     toc = _time.perf_counter()
-    tau, rf, rm, root_b = inverse_dynamics(model, kin.q, kin.v, kin.a, loads, with_residuals=True)
+    tau, rf, rm, root_b = generalized_forces(model, kin.q, kin.v, kin.a, loads, with_residuals=True,
+                                             simbody_compat=simbody_compat)
     done = _time.perf_counter()
     g = float(np.linalg.norm(model.gravity))
     bw = model.total_mass * g

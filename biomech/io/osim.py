@@ -265,16 +265,20 @@ class OsimReader:
         for b in self.body_elems:
             if b not in by_child:
                 raise self.err(f"Body {b!r} is not connected to the model by any joint")
-        ordered, placed = [], {GROUND}
-        remaining = list(joints)
-        while remaining:  # stable: keeps the file's order wherever it is already valid
-            nxt = next((j for j in remaining if j.parent in placed), None)
-            if nxt is None:
-                names = ", ".join(repr(j.name) for j in remaining)
-                raise self.err(f"joints {names} do not connect to ground (a loop or a missing parent body)")
-            ordered.append(nxt)
-            placed.add(nxt.child)
-            remaining.remove(nxt)
+        # Depth-first from ground, children in file order: Pinocchio's algorithms (crba, aba)
+        # need every subtree's joints to be contiguous.
+        children: dict[str, list[JointSpec]] = {}
+        for j in joints:
+            children.setdefault(j.parent, []).append(j)
+        ordered, stack = [], list(reversed(children.get(GROUND, [])))
+        while stack:
+            j = stack.pop()
+            ordered.append(j)
+            stack.extend(reversed(children.get(j.child, [])))
+        if len(ordered) != len(joints):
+            placed = {j.name for j in ordered}
+            names = ", ".join(repr(j.name) for j in joints if j.name not in placed)
+            raise self.err(f"joints {names} do not connect to ground (a loop or a missing parent body)")
         return ordered
 
     def _axes(self, joint, jtype, who, cnames) -> list[AxisSpec]:

@@ -44,14 +44,7 @@ def sample_external_loads(model, loads, times: np.ndarray) -> list[SampledLoad]:
     """Interpolate every ExternalForce of ``loads`` (an :class:`~biomech.io.external_loads.ExternalLoads`)
     at ``times`` (n,) s, checking that the bodies exist and the times are covered."""
     times = np.asarray(times, dtype=float)
-    t = np.asarray(loads.time, dtype=float)
-    # frames may sit a hair outside the data (OpenSim's resampling of the coordinates):
-    # allow one load sample of extrapolation, no more
-    tol = float(np.min(np.diff(t))) if t.size > 1 else 1e-6
-    if times.size and (times.min() < t[0] - tol or times.max() > t[-1] + tol):
-        raise DataError(f"{loads.path}: the load data cover [{t[0]}, {t[-1]}] s, but frames are requested "
-                        f"over [{times.min()}, {times.max()}] s")
-    out = []
+    out, checked = [], []
     for f in loads.forces:
         def body(name, role):
             try:
@@ -62,6 +55,11 @@ def sample_external_loads(model, loads, times: np.ndarray) -> list[SampledLoad]:
         b = body(f.applied_to_body, "applied_to_body")
         if b < 0:
             raise DataError(f"{loads.path}: ExternalForce {f.name!r} is applied to ground; it must act on a body")
+        frames = (body(f.force_expressed_in_body, "force_expressed_in_body"),
+                  body(f.point_expressed_in_body, "point_expressed_in_body"))
+        checked.append((f, b, frames))
+    _check_times(loads, times)
+    for f, b, frames in checked:
         sampled = []
         for arr, what in ((f.force, "force"), (f.point, "point"), (f.torque, "torque")):
             if arr is None:
@@ -69,10 +67,19 @@ def sample_external_loads(model, loads, times: np.ndarray) -> list[SampledLoad]:
                 continue
             if not np.all(np.isfinite(arr)):
                 raise DataError(f"{loads.path}: ExternalForce {f.name!r}: its {what} columns contain NaN")
-            sampled.append(_interpolate(t, np.asarray(arr, dtype=float), times))
-        out.append(SampledLoad(f.name, b, body(f.force_expressed_in_body, "force_expressed_in_body"),
-                               body(f.point_expressed_in_body, "point_expressed_in_body"), *sampled))
+            sampled.append(_interpolate(np.asarray(loads.time, dtype=float), np.asarray(arr, dtype=float), times))
+        out.append(SampledLoad(f.name, b, frames[0], frames[1], *sampled))
     return out
+
+
+def _check_times(loads, times):
+    t = np.asarray(loads.time, dtype=float)
+    # frames may sit a hair outside the data (OpenSim's resampling of the coordinates):
+    # allow one load sample of extrapolation, no more
+    tol = float(np.min(np.diff(t))) if t.size > 1 else 1e-6
+    if times.size and (times.min() < t[0] - tol or times.max() > t[-1] + tol):
+        raise DataError(f"{loads.path}: the load data cover [{t[0]}, {t[-1]}] s, but frames are requested "
+                        f"over [{times.min()}, {times.max()}] s")
 
 
 def frame_placement(model, data: pin.Data, body: int) -> pin.SE3:

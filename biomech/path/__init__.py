@@ -1,0 +1,1 @@
+"""Muscle geometry: path points, lengths, lengthening speeds, moment arms."""
