@@ -1,0 +1,109 @@
+"""``biomech`` command line: the OpenSim tools, faster. Each subcommand is a thin layer over
+a function of :mod:`biomech.pipeline.tools` (or the module named in its help)."""
+from __future__ import annotations
+
+import argparse
+import sys
+import warnings
+from pathlib import Path
+
+from biomech.errors import BiomechError
+
+
+def _kinematics(a):
+    from biomech.pipeline.tools import body_kinematics
+    p = body_kinematics(a.model, a.coordinates, a.out, point=a.point)
+    print(f"wrote {p}")
+
+
+def _inverse_dynamics(a):
+    from biomech.pipeline.tools import inverse_dynamics_tool
+    r = inverse_dynamics_tool(a.model, a.coordinates, a.external_loads, a.out, t0=a.t0, t1=a.t1,
+                              lowpass=a.lowpass, simbody_compat=a.opensim_compat)
+    s = r["summary"]
+    print(f"wrote {r['id']} and {r['residuals']}")
+    print(f"residual force peak {s['force_peak_N']:.1f} N ({s['force_peak_pct_bw']:.1f}% BW, "
+          f"{'ok' if s['force_ok'] else 'above'} the 5% guideline); residual moment peak "
+          f"{s['moment_peak_Nm']:.1f} N m ({s['moment_peak_pct_bw_h']:.2f}% BW x COM height, "
+          f"{'ok' if s['moment_ok'] else 'above'} the 1% guideline)")
+
+
+def _muscle_analysis(a):
+    from biomech.pipeline.tools import muscle_analysis
+    w = muscle_analysis(a.model, a.coordinates, a.out, speeds=a.speeds, t0=a.t0, t1=a.t1, lowpass=a.lowpass)
+    print(f"wrote {len(w)} files to {a.out}")
+
+
+def _check_paths(a):
+    from biomech.model.load import load_model
+    from biomech.path.continuity import check_paths, format_jumps
+    model = load_model(a.model)
+    jumps = check_paths(model, n_samples=a.samples, coordinates=a.coordinate or None)
+    print(format_jumps(jumps))
+    print(f"{len(jumps)} discontinuities in {model.nm} muscles")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="biomech", description="Muscle-driven movement analysis on OpenSim models.")
+    sub = p.add_subparsers(dest="command", required=True)
+
+    def window(sp):
+        sp.add_argument("--t0", type=float, default=None, help="start time, s")
+        sp.add_argument("--t1", type=float, default=None, help="end time, s")
+        sp.add_argument("--lowpass", type=float, default=None, help="low-pass cut-off for the coordinates, Hz")
+
+    k = sub.add_parser("kinematics", help="body positions and orientations in ground (OpenSim BodyKinematics)")
+    k.add_argument("--model", required=True)
+    k.add_argument("--coordinates", required=True)
+    k.add_argument("--out", required=True)
+    k.add_argument("--point", choices=["com", "origin"], default="com",
+                   help="report centres of mass (OpenSim's BodyKinematics) or body frame origins")
+    k.set_defaults(func=_kinematics)
+
+    i = sub.add_parser("inverse-dynamics", help="joint moments (OpenSim InverseDynamicsTool)")
+    i.add_argument("--model", required=True)
+    i.add_argument("--coordinates", required=True)
+    i.add_argument("--external-loads", default=None)
+    i.add_argument("--out", required=True)
+    i.add_argument("--opensim-compat", action="store_true",
+                   help="reproduce Simbody's approximate velocity terms of coupled CustomJoints")
+    window(i)
+    i.set_defaults(func=_inverse_dynamics)
+
+    m = sub.add_parser("muscle-analysis", help="MTU lengths, speeds and moment arms (OpenSim MuscleAnalysis)")
+    m.add_argument("--model", required=True)
+    m.add_argument("--coordinates", required=True)
+    m.add_argument("--speeds", default=None)
+    m.add_argument("--out", required=True)
+    window(m)
+    m.set_defaults(func=_muscle_analysis)
+
+    c = sub.add_parser("check-paths", help="find jumps of muscle lengths and moment arms over coordinate ranges")
+    c.add_argument("--model", required=True)
+    c.add_argument("--coordinate", action="append", help="only these coordinates (repeatable)")
+    c.add_argument("--samples", type=int, default=361)
+    c.set_defaults(func=_check_paths)
+
+    for register in _EXTRA_COMMANDS:
+        register(sub)
+    return p
+
+
+#: Subcommands contributed by other modules: callables taking the subparsers object.
+_EXTRA_COMMANDS: list = []
+
+
+def main(argv=None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("default")
+            args.func(args)
+    except BiomechError as exc:
+        print(f"biomech {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
