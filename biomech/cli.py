@@ -43,6 +43,18 @@ def _check_paths(a):
     print(f"{len(jumps)} discontinuities in {model.nm} muscles")
 
 
+def _static_optimization(a):
+    from biomech.pipeline.tools import static_optimization_tool
+    r = static_optimization_tool(a.model, a.coordinates, a.external_loads, a.out, actuators=a.actuators,
+                                 t0=a.t0, t1=a.t1, lowpass=a.lowpass, tendon=a.tendon, passive=a.passive,
+                                 solver=a.solver, reserves=a.reserves)
+    res = r["result"]
+    print(f"wrote {', '.join(str(p) for p in r['paths'].values())}")
+    print(f"{res.time.size} frames, {int(res.flagged.sum())} flagged, max equality violation "
+          f"{res.violation.max():.2e}, solve time {1e3 * res.solve_time.sum():.1f} ms ({res.solver})")
+    return 1 if res.flagged.any() and a.strict else 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="biomech", description="Muscle-driven movement analysis on OpenSim models.")
     sub = p.add_subparsers(dest="command", required=True)
@@ -78,6 +90,20 @@ def build_parser() -> argparse.ArgumentParser:
     window(m)
     m.set_defaults(func=_muscle_analysis)
 
+    so = sub.add_parser("static-optimization", help="muscle activations and forces, one QP per frame")
+    so.add_argument("--model", required=True)
+    so.add_argument("--coordinates", required=True)
+    so.add_argument("--external-loads", default=None)
+    so.add_argument("--actuators", default=None, help="OpenSim force-set XML of reserve/residual actuators")
+    so.add_argument("--reserves", type=float, default=None, help="add a reserve of this optimal force on every coordinate")
+    so.add_argument("--tendon", choices=["rigid", "fully-activated", "compliant"], default="rigid")
+    so.add_argument("--passive", choices=["exclude", "include"], default="exclude")
+    so.add_argument("--solver", default="daqp")
+    so.add_argument("--strict", action="store_true", help="exit 1 when any frame is flagged")
+    so.add_argument("--out", required=True)
+    window(so)
+    so.set_defaults(func=_static_optimization)
+
     c = sub.add_parser("check-paths", help="find jumps of muscle lengths and moment arms over coordinate ranges")
     c.add_argument("--model", required=True)
     c.add_argument("--coordinate", action="append", help="only these coordinates (repeatable)")
@@ -98,11 +124,11 @@ def main(argv=None) -> int:
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("default")
-            args.func(args)
+            rc = args.func(args)
     except BiomechError as exc:
         print(f"biomech {args.command}: error: {exc}", file=sys.stderr)
         return 2
-    return 0
+    return int(rc or 0)
 
 
 if __name__ == "__main__":

@@ -56,3 +56,15 @@ def test_bad_input_is_an_error_message_not_a_traceback(tmp_path):
                         str(bad), "--out", str(tmp_path)], capture_output=True, text=True)
     assert r.returncode == 2
     assert "broken.mot" in r.stderr and "Traceback" not in r.stderr
+
+
+def test_static_optimization_command(tmp_path, capsys):
+    rc = main(["static-optimization", "--model", MODEL, "--coordinates", WALK, "--external-loads", GRF,
+               "--actuators", str(DATA / "gait2392/gait2392_SO_Residual_Actuators.xml"),
+               "--t0", "0.5", "--t1", "1.0", "--lowpass", "6", "--out", str(tmp_path)])
+    assert rc == 0
+    act = read_storage(tmp_path / "subject01_walk1_StaticOptimization_activation.sto")
+    ref = read_storage(REF / "so_gait2392_walk_activation.sto")
+    n = act.time.size
+    assert np.sqrt(np.mean((act.column("soleus_r") - ref.column("soleus_r")[:n]) ** 2)) < 0.005
+    assert "0 flagged" in capsys.readouterr().out

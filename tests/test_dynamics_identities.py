@@ -67,5 +67,5 @@ def test_external_load_on_one_body_is_minus_J_transpose_f():
     fid = int(model.body_frame_ids[b])
     pin.computeJointJacobians(model.pin, d, qp)
     Jw = pin.getFrameJacobian(model.pin, d, fid, pin.LOCAL_WORLD_ALIGNED)
-    Jp = Jw[:3] - np.cross(p - X.translation, Jw[3:].T).T
+    Jp = Jw[:3] - pin.skew(p - X.translation) @ Jw[3:]
     np.testing.assert_allclose(with_load - without, -(Jp @ model.cmap.jacobian(q)).T @ f, atol=1e-9)

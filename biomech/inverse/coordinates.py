@@ -168,11 +168,13 @@ def coordinate_values(model, table, missing: str = "error") -> np.ndarray:
 
 def prepare_coordinates(model, table, t0: float | None = None, t1: float | None = None,
                         lowpass: float | None = None, differentiator: str = "quintic",
-                        missing: str = "error") -> CoordinateSeries:
+                        missing: str = "error", return_samples: bool = False):
     """q, v, a at the table's time stamps within [t0, t1], as OpenSim's tools compute them.
 
     ``lowpass`` is the cut-off in Hz (None or negative: no filtering). A dependent coordinate
     of a CoordinateCouplerConstraint that the file lacks is computed from its independent one.
+    Returns a :class:`CoordinateSeries`; with ``return_samples`` also the (padded, resampled,
+    filtered) samples ``(t, q)`` the splines were fitted to.
     """
     where = getattr(table, "path", None) or getattr(table, "name", "coordinates")
     t = np.asarray(table.time, dtype=float)
@@ -195,7 +197,8 @@ def prepare_coordinates(model, table, t0: float | None = None, t1: float | None 
     if at.size == 0:
         raise DataError(f"{where}: no sample lies in the time window [{lo}, {hi}] s")
     qv, vv, av = differentiate(ts, qs, at, differentiator)
-    return CoordinateSeries(at, qv, vv, av, model.coord_names, str(where))
+    series = CoordinateSeries(at, qv, vv, av, model.coord_names, str(where))
+    return (series, (ts, qs)) if return_samples else series
 
 
 

@@ -16,7 +16,7 @@ import pinocchio as pin
 
 from biomech.errors import DataError
 from biomech.inverse.coordinates import CoordinateSeries, prepare_coordinates
-from biomech.model.loads import SampledLoad, external_forces, sample_external_loads
+from biomech.model.loads import SampledLoad, cross3, external_forces, sample_external_loads
 
 #: Residual thresholds of Hicks, Uchida, Seth, Rajagopal & Delp (2015) "Is my model good
 #: enough?", J Biomech Eng 137:020905 (RRA guidance): peak residual force below 5% of the
@@ -128,7 +128,7 @@ def generalized_forces(model, q, v, a, loads: list[SampledLoad] | None = None, d
             Xr = d.oMf[int(model.body_frame_ids[root_b])]
             c = Xr.act(model.spec.bodies[root_b].com)
             res_f[k] = w.linear
-            res_m[k] = w.angular - np.cross(c, w.linear)
+            res_m[k] = w.angular - cross3(c, w.linear)
     tau = model.cmap.tau_user(q, tau_pin)
     if single:
         tau = tau[0]

@@ -193,6 +193,46 @@ def _numeric_rows(path: PathLike, rows: list[list[str]], linenos: list[int],
     raise DataError(f"{path}: data block could not be converted to numbers")  # pragma: no cover
 
 
+def _fast_block(data_lines: list[str], n_all: int) -> np.ndarray | None:
+    """The data block as floats in one call, when every row holds n_all whitespace-separated
+    numbers (the common case); None otherwise, so the careful parser can say what is wrong."""
+    rows = [ln for ln in data_lines if ln.strip()]
+    if not rows:
+        return None
+    try:
+        flat = np.array(" ".join(rows).split(), dtype=float)
+    except ValueError:
+        return None
+    if flat.size != len(rows) * n_all:
+        return None
+    out = flat.reshape(len(rows), n_all)
+    # the counts could balance between a short and a long row: check every row
+    if any(len(ln.split()) != n_all for ln in rows):
+        return None
+    return out
+
+
+def _careful_block(path_str: str, lines: list[str], label_at: int, all_labels: list[str]) -> np.ndarray:
+    rows: list[list[str]] = []
+    linenos: list[int] = []
+    n_all = len(all_labels)
+    path = path_str
+    for i in range(label_at + 1, len(lines)):
+        if not lines[i].strip():
+            continue
+        cells = _split_cells(lines[i])
+        if len(cells) != n_all:
+            raise DataError(
+                f"{path_str}, line {i + 1}: {len(cells)} values, expected {n_all} "
+                f"(one per column label on line {label_at + 1}); ragged or truncated row")
+        rows.append(cells)
+        linenos.append(i + 1)
+    if not rows:
+        raise DataError(f"{path_str}: no data rows after the column labels "
+                        f"(line {label_at + 1})")
+    return _numeric_rows(path_str, rows, linenos, all_labels)
+
+
 def read_storage(path: PathLike) -> Table:
     """Read an OpenSim .mot or .sto file.
 
@@ -278,23 +318,11 @@ def read_storage(path: PathLike) -> Table:
                         f"position {all_labels.index('') + 1}")
     time_col = lower_labels.index("time")
 
-    rows: list[list[str]] = []
-    linenos: list[int] = []
     n_all = len(all_labels)
-    for i in range(label_at + 1, len(lines)):
-        if not lines[i].strip():
-            continue
-        cells = _split_cells(lines[i])
-        if len(cells) != n_all:
-            raise DataError(
-                f"{path_str}, line {i + 1}: {len(cells)} values, expected {n_all} "
-                f"(one per column label on line {label_at + 1}); ragged or truncated row")
-        rows.append(cells)
-        linenos.append(i + 1)
-    if not rows:
-        raise DataError(f"{path_str}: no data rows after the column labels "
-                        f"(line {label_at + 1})")
-    values = _numeric_rows(path_str, rows, linenos, all_labels)
+    values = _fast_block(lines[label_at + 1:], n_all)
+    if values is None:  # irregular or bad block: the careful path reports where
+        values = _careful_block(path_str, lines, label_at, all_labels)
+    linenos = [i + 1 for i in range(label_at + 1, len(lines)) if lines[i].strip()]
 
     time = values[:, time_col].copy()
     if not np.all(np.isfinite(time)):
@@ -310,7 +338,7 @@ def read_storage(path: PathLike) -> Table:
     data = np.delete(values, time_col, axis=1)
 
     # Declared sizes: reported, not trusted.
-    for keys, actual, what in ((("nrows", "datarows"), len(rows), "rows"),
+    for keys, actual, what in ((("nrows", "datarows"), values.shape[0], "rows"),
                                (("ncolumns", "datacolumns"), n_all, "columns (with time)")):
         for key in keys:
             if key in lower:

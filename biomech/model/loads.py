@@ -82,6 +82,11 @@ def _check_times(loads, times):
                         f"over [{times.min()}, {times.max()}] s")
 
 
+def cross3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Cross product of two 3-vectors (np.cross costs ~20 us per call on small inputs)."""
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
+
+
 def frame_placement(model, data: pin.Data, body: int) -> pin.SE3:
     """Placement of a model body (index, -1 for ground) in ground after framesForwardKinematics."""
     if body < 0:
@@ -104,7 +109,7 @@ def external_forces(model, data: pin.Data, loads: list[SampledLoad], k: int) -> 
             Xp = frame_placement(model, data, L.point_frame)
             p = Xp.rotation @ L.point[k] + Xp.translation
         T = Xf.rotation @ L.torque[k] if L.torque is not None else np.zeros(3)
-        world = pin.Force(F, np.cross(p, F) + T)  # about the ground origin, in ground axes
+        world = pin.Force(F, cross3(p, F) + T)  # about the ground origin, in ground axes
         j = int(model.body_joint_ids[L.body])
         fext[j] += data.oMi[j].actInv(world)
     return fext

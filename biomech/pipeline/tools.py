@@ -119,3 +119,22 @@ def muscle_analysis(model, coordinates, out_dir, *, speeds=None, t0=None, t1=Non
         write_storage(p, kin.time, names, geo.moment_arms[:, :, c], name=f"MomentArm_{coord}")
         written[f"moment_arm_{coord}"] = p
     return written
+
+
+def static_optimization_tool(model, coordinates, external_loads, out_dir, *, actuators=None, t0=None, t1=None,
+                             lowpass=None, tendon="rigid", passive="exclude", solver="daqp", reserves=None,
+                             name: str | None = None) -> dict:
+    """Static optimization, written as OpenSim's ``<name>_StaticOptimization_activation.sto`` and
+    ``_force.sto`` plus ``_status.sto`` (per-frame status, violation, cost, solve time)."""
+    from biomech.inverse.static_optimization import static_optimization
+
+    model = _model(model)
+    if tendon == "rigid":
+        res = static_optimization(model, coordinates, external_loads, actuators=actuators, t0=t0, t1=t1,
+                                  lowpass=lowpass, passive=passive, solver=solver, reserves=reserves)
+    else:
+        from biomech.inverse.compliant_static_optimization import compliant_static_optimization
+        res = compliant_static_optimization(model, coordinates, external_loads, actuators=actuators, t0=t0, t1=t1,
+                                            lowpass=lowpass, tendon=tendon, solver=solver, reserves=reserves)
+    name = name or _name(coordinates if isinstance(coordinates, (str, Path)) else "trial")
+    return {"paths": res.write(out_dir, name), "result": res}

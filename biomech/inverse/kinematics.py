@@ -1,0 +1,621 @@
+"""Marker-based inverse kinematics: one weighted least-squares problem per frame.
+
+For each frame the coordinates q minimise OpenSim's InverseKinematicsSolver cost (Simbody's
+``Assembler`` with a ``Markers`` goal and one ``QValue`` goal per coordinate task)::
+
+    C(q) = 1/2 sum_i w_i |m_i(q) - o_i|^2 / sum_i w_i  +  1/2 sum_j w_j (q_j - t_j)^2
+
+over the markers i observed in the frame (o_i the measured positions, m_i the model's, in m;
+a marker missing in a frame (NaN) is skipped, and the normalising sum runs over the markers
+present, as Simbody does) and the coordinate tasks j (targets t_j in rad or m).
+
+Semantics of OpenSim 4.6 (``AssemblySolver::setupGoals``, ``InverseKinematicsTool::run``):
+
+- coordinate ranges are bounds only for coordinates the model marks ``clamped``
+  (``bounds="clamped"``, default; ``"all"`` bounds every coordinate by its range, ``"none"``
+  none);
+- locked coordinates are held at their default value and a coordinate task on one is dropped;
+- CoordinateCouplerConstraints are enforced exactly: the dependent coordinate follows
+  ``scale * f(independent)`` (OpenSim enforces them with ``constraint_weight``; with the
+  default, infinite, weight that is the same thing);
+- the frames solved are those nearest to t0 and t1 in the marker table; the first frame starts
+  from the model's default pose (or ``q0``), every other one from the previous solution.
+
+Solver: Levenberg–Marquardt on the free coordinates (unlocked, not dependent). Each
+iteration evaluates Pinocchio's forward kinematics and world-frame joint Jacobian
+(``pin.computeJointJacobians``) once; the Jacobian of every marker is the
+LOCAL_WORLD_ALIGNED frame Jacobian of a frame at the marker, built for all markers in one
+vectorised step from the joint columns (``v_k + w_k x p`` for the joints supporting the
+marker's body), and mapped to the user's coordinates through the coordinate map
+(``J_pin @ dq_pin/dq @ dq/dx``). The Gauss–Newton step solves the normal equations; when it
+would leave the box of bounds, the step is the box-constrained QP solved by ``qpsolvers``
+(``daqp`` by default). A frame has converged when the step is below ``tol`` in every free
+coordinate; the pose returned is the one the last Jacobian and errors were evaluated at.
+"""
+from __future__ import annotations
+
+import bisect
+import os
+import time as _time
+import warnings
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from biomech.errors import DataError, SolverError
+from biomech.model import functions as _fn
+
+__all__ = ["IKResult", "inverse_kinematics", "marker_jacobians"]
+
+BOUNDS = ("clamped", "all", "none")
+
+
+# ----------------------------------------------------------------------------- result
+
+
+@dataclass(frozen=True)
+class IKResult:
+    """Inverse-kinematics solution of a marker trial.
+
+    Attributes:
+        time: (n,) s, the marker table's time stamps of the frames solved.
+        q: (n, nq) coordinates, rad for rotations and m for translations, model order.
+        coord_names, coord_motion: the model's coordinate names and motion types.
+        marker_names: the markers in use (tracked and present in model and file), in file order.
+        marker_weights: (n_markers,) their weights.
+        marker_error: (n, n_markers) distance model-to-measured marker, m; NaN where a marker is
+            missing in a frame.
+        marker_error_rms: (n,) m, RMS of ``marker_error`` over the markers present
+            (OpenSim divides by all markers in use; the two agree when none is missing).
+        marker_error_max: (n,) m, the largest marker error.
+        worst_marker: (n,) names of the marker with the largest error.
+        total_squared_error: (n,) m^2, sum of squared marker errors (OpenSim's column).
+        markers_present: (n,) number of markers used in each frame.
+        cost: (n,) the minimised cost C(q) (see the module docstring).
+        iterations: (n,) Levenberg–Marquardt iterations (Jacobian evaluations) per frame.
+        converged: (n,) True where the step fell below ``tol``.
+        timings: wall times (s): ``setup``, ``solve`` (all frames), ``per_frame``.
+    """
+
+    time: np.ndarray
+    q: np.ndarray
+    coord_names: tuple
+    coord_motion: tuple
+    marker_names: tuple
+    marker_weights: np.ndarray
+    marker_error: np.ndarray
+    marker_error_rms: np.ndarray
+    marker_error_max: np.ndarray
+    worst_marker: np.ndarray
+    total_squared_error: np.ndarray
+    markers_present: np.ndarray
+    cost: np.ndarray
+    iterations: np.ndarray
+    converged: np.ndarray
+    timings: dict = field(default_factory=dict)
+
+    @property
+    def n_frames(self) -> int:
+        return int(self.time.shape[0])
+
+    def column(self, coord: str) -> np.ndarray:
+        """(n,) values of one coordinate, rad or m."""
+        try:
+            return self.q[:, self.coord_names.index(coord)]
+        except ValueError:
+            raise DataError(f"no coordinate {coord!r} in this result "
+                            f"(has: {', '.join(self.coord_names)})") from None
+
+    def q_opensim_units(self) -> np.ndarray:
+        """(n, nq) with rotational coordinates in degrees, the others unchanged (OpenSim's
+        rule for ``inDegrees=yes`` motion files)."""
+        rot = np.array([m == "rotational" for m in self.coord_motion], dtype=bool)
+        return np.where(rot, np.rad2deg(self.q), self.q)
+
+    def write(self, out_dir, name: str) -> tuple[Path, Path]:
+        """Write ``<out_dir>/<name>_ik.mot`` (coordinates; rotational ones in degrees,
+        ``inDegrees=yes``, as OpenSim's InverseKinematicsTool) and
+        ``<out_dir>/<name>_ik_marker_errors.sto`` (OpenSim's columns ``total_squared_error``
+        m^2, ``marker_error_RMS`` m, ``marker_error_max`` m, then ``<marker>_error`` m per
+        marker in use, NaN where the marker is missing). The folder is created if needed.
+
+        Returns:
+            The two paths written.
+        """
+        from biomech.io.storage import write_storage
+
+        out = Path(out_dir)
+        out.mkdir(parents=True, exist_ok=True)
+        mot = write_storage(out / f"{name}_ik.mot", self.time, list(self.coord_names),
+                            self.q_opensim_units(), name="Coordinates", in_degrees=True,
+                            header={"Units": "S.I. units (second, meters, Newtons, ...); "
+                                             "rotational coordinates in degrees"})
+        labels = (["total_squared_error", "marker_error_RMS", "marker_error_max"]
+                  + [f"{m}_error" for m in self.marker_names])
+        data = np.column_stack([self.total_squared_error, self.marker_error_rms,
+                                self.marker_error_max, self.marker_error])
+        with warnings.catch_warnings():
+            # NaN marks a marker missing in a frame; documented in the header line below.
+            warnings.filterwarnings("ignore", message=".*NaN.*")
+            err = write_storage(out / f"{name}_ik_marker_errors.sto", self.time, labels, data,
+                                name="Model Marker Errors from IK", in_degrees=False,
+                                header={"missing_markers": "NaN in <marker>_error columns"})
+        return mot, err
+
+
+# ----------------------------------------------------------------------------- fast scalar maps
+
+
+def _scalar_function(f):
+    """``g(x) -> (f(x), f'(x))`` for a Python float x. The coordinate map and the couplers
+    are evaluated once per iteration at single points, where numpy's per-call overhead
+    dominates; known OpenSim functions are evaluated in plain float arithmetic with the
+    same formulas (and the same extrapolation) as :mod:`biomech.model.functions`."""
+    if isinstance(f, _fn.Multiplier):
+        inner, s = _scalar_function(f.inner), float(f.scale)
+
+        def mult(x):
+            v, d = inner(x)
+            return s * v, s * d
+        return mult
+    if isinstance(f, _fn.Linear):
+        a, b = float(f.slope), float(f.intercept)
+        return lambda x: (a * x + b, a)
+    if isinstance(f, _fn.Constant):
+        c = float(f.c)
+        return lambda x: (c, 0.0)
+    if isinstance(f, _fn._PiecewiseCubic):
+        xs, ys, bs, cs, ds = (np.asarray(a, dtype=float).tolist() for a in (f.x, f.y, f.b, f.c, f.d))
+        n, x0, xn, kmax = len(xs), xs[0], xs[-1], max(len(xs) - 2, 0)
+        roundoff = _fn._SIMM_ROUNDOFF
+
+        def cubic(x):
+            if x < x0:
+                return ys[0] + (x - x0) * bs[0], bs[0]
+            if x > xn:
+                return ys[-1] + (x - xn) * bs[-1], bs[-1]
+            if abs(x - xn) <= roundoff:
+                return ys[-1], bs[-1]
+            k = min(max(bisect.bisect_right(xs, x) - 1, 0), kmax)
+            dx = x - xs[k]
+            return (ys[k] + dx * (bs[k] + dx * (cs[k] + dx * ds[k])),
+                    bs[k] + dx * (2.0 * cs[k] + 3.0 * dx * ds[k]))
+        return cubic
+    if isinstance(f, _fn.PiecewiseLinear):
+        xs, ys, sl = f.x.tolist(), f.y.tolist(), f.slopes.tolist()
+        kmax = len(xs) - 2
+
+        def linear(x):
+            k = min(max(bisect.bisect_right(xs, x) - 1, 0), kmax)
+            return ys[k] + sl[k] * (x - xs[k]), sl[k]
+        return linear
+    if isinstance(f, _fn.Polynomial):
+        c = [float(v) for v in f.coefficients]
+        dc = [v * (len(c) - 1 - i) for i, v in enumerate(c[:-1])]
+
+        def poly(x):
+            v = 0.0
+            for a in c:
+                v = v * x + a
+            d = 0.0
+            for a in dc:
+                d = d * x + a
+            return v, d
+        return poly
+    return lambda x: (float(f.value(x)), float(f.d1(x)))
+
+
+# ----------------------------------------------------------------------------- the problem
+
+
+class _Problem:
+    """Everything fixed over a trial, and the evaluation of residuals and Jacobians."""
+
+    def __init__(self, model, marker_idx, weights, task_coord, task_weight, bounds,
+                 constrained: bool = True):
+        self.model = model
+        self.pm = model.pin
+        self.data = model.data()
+        nq = model.nq
+        cmap = model.cmap
+        # --- free coordinates: not locked, not the dependent of a coupler
+        couplers = model.couplers if constrained else ()
+        dependent = {model.coord_index(c.dependent) for c in couplers}
+        locked = (np.asarray(model.coord_locked, dtype=bool) if constrained
+                  else np.zeros(nq, dtype=bool))
+        self.free = np.array([c for c in range(nq) if not locked[c] and c not in dependent], dtype=int)
+        nf = self.free.size
+        self.nf = nf
+        self.q_fixed = np.asarray(model.coord_default, dtype=float).copy()
+        self.E0 = np.zeros((nq, nf))
+        self.E0[self.free, np.arange(nf)] = 1.0
+        self.couplers = [(model.coord_index(c.dependent), model.coord_index(c.independent),
+                          _scalar_function(c.function), float(c.scale_factor))
+                         for c in couplers]
+        # --- coordinate map: pin dof k = f_k(q[pin_coord[k]])
+        self.pin_coord = cmap.pin_coord.copy()
+        self.nonident = [(int(k), int(cmap.pin_coord[k]), _scalar_function(cmap.functions[k]))
+                         for k in cmap._nonident]
+        self.npin = cmap.npin
+        # --- markers: location in the frame of the Pinocchio joint carrying the body
+        fids = [int(model.marker_frame_ids[i]) for i in marker_idx]
+        joints = [int(self.pm.frames[f].parentJoint) for f in fids]
+        local = np.empty((len(fids), 4))
+        for i, (f, mi) in enumerate(zip(fids, marker_idx)):
+            local[i, :3] = self.pm.frames[f].placement.act(np.asarray(model.marker_location[mi], dtype=float))
+        local[:, 3] = 1.0
+        self.local = local
+        self.joint_list = sorted(set(joints))
+        self.marker_joint = np.array([self.joint_list.index(j) for j in joints], dtype=int)
+        self.nm = len(fids)
+        mask = np.zeros((self.nm, self.npin))
+        for i, j in enumerate(joints):
+            for s in self.pm.supports[j]:
+                if s > 0:
+                    mask[i, self.pm.joints[s].idx_v] = 1.0
+        self.mask = mask
+        self.weights = np.asarray(weights, dtype=float)
+        # --- coordinate tasks
+        self.task_coord = np.asarray(task_coord, dtype=int)
+        self.task_sqrtw = np.sqrt(np.asarray(task_weight, dtype=float))
+        # --- bounds on the free coordinates
+        lo = np.full(nf, -np.inf)
+        hi = np.full(nf, np.inf)
+        if bounds != "none":
+            rng = np.asarray(model.coord_range, dtype=float)
+            use = (np.ones(nq, dtype=bool) if bounds == "all"
+                   else np.asarray(model.coord_clamped, dtype=bool))
+            sel = use[self.free]
+            lo[sel] = rng[self.free[sel], 0]
+            hi[sel] = rng[self.free[sel], 1]
+        self.lo, self.hi = lo, hi
+        self.bounded = bool(np.isfinite(lo).any() or np.isfinite(hi).any())
+        self.ones_pin = np.ones(self.npin)
+        self.nrows = 3 * self.nm + self.task_coord.size
+
+    # q, its Jacobian dq/dx, the Pinocchio configuration and d q_pin / d q (diagonal part)
+    def configuration(self, x):
+        q = self.q_fixed.copy()
+        q[self.free] = x
+        if self.couplers:
+            E = self.E0.copy()
+            for dep, ind, fun, scale in self.couplers:
+                v, d = fun(float(q[ind]))
+                q[dep] = scale * v
+                E[dep] = (scale * d) * E[ind]
+        else:
+            E = self.E0
+        qp = q[self.pin_coord]
+        d1 = self.ones_pin.copy()
+        for k, c, fun in self.nonident:
+            v, d = fun(float(q[c]))
+            qp[k] = v
+            d1[k] = d
+        return q, E, qp, d1
+
+    def positions(self, qp):
+        """Marker positions in ground (nm, 3) after forward kinematics at qp."""
+        pin.forwardKinematics(self.pm, self.data, qp)
+        return self._positions()
+
+    def _positions(self):
+        oMi = self.data.oMi
+        T = np.array([oMi[j].homogeneous[:3] for j in self.joint_list])
+        return np.einsum("mij,mj->mi", T[self.marker_joint], self.local)
+
+    def evaluate(self, x, obs, sw, target):
+        """Residual r (nrows,), Jacobian dr/dx (nrows, nf), q, marker positions p (nm, 3).
+
+        obs (nm, 3) measured positions (zeros where missing), sw (nm,) sqrt of normalised
+        weights (0 where missing), target (ntasks,) coordinate task targets."""
+        q, E, qp, d1 = self.configuration(x)
+        pin.computeJointJacobians(self.pm, self.data, qp)
+        p = self._positions()
+        J6 = self.data.J
+        v, w = J6[:3], J6[3:]
+        px, py, pz = p[:, 0:1], p[:, 1:2], p[:, 2:3]
+        Jm = np.empty((self.nm, 3, self.npin))
+        Jm[:, 0] = v[0] + w[1] * pz - w[2] * py
+        Jm[:, 1] = v[1] + w[2] * px - w[0] * pz
+        Jm[:, 2] = v[2] + w[0] * py - w[1] * px
+        Jm *= (self.mask * sw[:, None])[:, None, :]
+        G = d1[:, None] * E[self.pin_coord]  # d q_pin / d x, (npin, nf)
+        J = np.empty((self.nrows, self.nf))
+        r = np.empty(self.nrows)
+        nm3 = 3 * self.nm
+        J[:nm3] = Jm.reshape(nm3, self.npin) @ G
+        r[:nm3] = ((p - obs) * sw[:, None]).ravel()
+        if self.task_coord.size:
+            J[nm3:] = self.task_sqrtw[:, None] * E[self.task_coord]
+            r[nm3:] = self.task_sqrtw * (q[self.task_coord] - target)
+        return r, J, q, p
+
+
+def marker_jacobians(model, q, marker_names=None) -> np.ndarray:
+    """Jacobians of model marker positions in ground with respect to the coordinates, as the
+    solver builds them: (n_markers, 3, nq) in m/rad or m/m at one pose q (nq,). Every
+    coordinate is treated as independent (locks and couplers ignored); ``marker_names``
+    defaults to all the model's markers."""
+    names = list(model.marker_names) if marker_names is None else list(marker_names)
+    idx = [model.marker_names.index(n) for n in names]
+    prob = _Problem(model, idx, np.ones(len(idx)), [], [], "none", constrained=False)
+    _, J, _, _ = prob.evaluate(np.asarray(q, dtype=float), np.zeros((len(idx), 3)),
+                               np.ones(len(idx)), np.zeros(0))
+    return J.reshape(len(idx), 3, model.nq)
+
+
+# ----------------------------------------------------------------------------- setup
+
+
+def _task_lists(model, markers, tasks):
+    """(marker weights dict or {}, applied coordinate tasks, coordinate file, setup)."""
+    from biomech.io.ik_setup import IKSetup, IKTaskSet
+
+    if tasks is None:
+        return {}, (), None, None
+    if isinstance(tasks, IKSetup):
+        ts = tasks.tasks
+        return ts.marker_weights, ts.applied_coordinate_tasks, ts.coordinate_file, tasks
+    if isinstance(tasks, IKTaskSet):
+        return tasks.marker_weights, tasks.applied_coordinate_tasks, tasks.coordinate_file, None
+    if isinstance(tasks, dict):
+        return {str(k): float(v) for k, v in tasks.items()}, (), None, None
+    raise DataError(f"tasks must be an IKSetup, an IKTaskSet, a {{marker: weight}} dict or None, "
+                    f"got {type(tasks).__name__}")
+
+
+def _markers_in_use(model, markers, weights):
+    """Indices into the marker table and the model, and weights, of the markers tracked:
+    OpenSim's rule (file order; with a task set only markers that have an applied task)."""
+    in_model = {n: i for i, n in enumerate(model.marker_names)}
+    use_file, use_model, w = [], [], []
+    for k, name in enumerate(markers.marker_names):
+        if name not in in_model:
+            continue
+        if weights and name not in weights:
+            continue
+        wk = weights.get(name, 1.0) if weights else 1.0
+        if not (np.isfinite(wk) and wk >= 0):
+            raise DataError(f"marker task {name!r}: weight must be finite and >= 0, got {wk!r}")
+        use_file.append(k)
+        use_model.append(in_model[name])
+        w.append(wk)
+    if weights:
+        absent = [n for n in weights if n not in in_model or n not in markers.marker_names]
+        if absent:
+            where = markers.path or "the marker table"
+            warnings.warn(f"marker tasks without a marker in both model {model.name!r} and {where}, "
+                          f"ignored: {', '.join(absent)}", stacklevel=3)
+    if not use_file:
+        raise DataError(f"no marker of {markers.path or 'the marker table'} is both in model "
+                        f"{model.name!r} and tracked (file markers: {', '.join(markers.marker_names[:10])}"
+                        f"{' ...' if len(markers.marker_names) > 10 else ''})")
+    return np.array(use_file, dtype=int), np.array(use_model, dtype=int), np.array(w)
+
+
+def _coordinate_targets(model, ctasks, coordinate_file, coordinates, times):
+    """Task coordinate indices, weights and targets (n_frames, ntasks)."""
+    idx, wts, cols = [], [], []
+    table = None
+    for t in ctasks:
+        if t.name not in model.coord_names:
+            raise DataError(f"coordinate task {t.name!r}: model {model.name!r} has no such coordinate "
+                            f"(has: {', '.join(model.coord_names)})")
+        c = model.coord_index(t.name)
+        if model.coord_locked[c]:
+            continue  # OpenSim: a locked coordinate keeps its value; the task is dropped
+        if t.value_type == "default_value":
+            col = np.full(times.size, float(model.coord_default[c]))
+        elif t.value_type == "manual_value":
+            col = np.full(times.size, float(t.value))
+        elif t.value_type == "from_file":
+            if table is None:
+                table = _load_coordinates(model, coordinates if coordinates is not None else coordinate_file)
+            col = _interpolate_column(model, table, t.name, times)
+        else:
+            raise DataError(f"coordinate task {t.name!r}: unknown value_type {t.value_type!r}")
+        idx.append(c)
+        wts.append(float(t.weight))
+        cols.append(col)
+    targets = np.column_stack(cols) if cols else np.zeros((times.size, 0))
+    return np.array(idx, dtype=int), np.array(wts), targets
+
+
+def _load_coordinates(model, source):
+    from biomech.io.storage import Table, read_storage
+
+    if source is None:
+        raise DataError("coordinate tasks take their value from_file but no coordinate file is given")
+    table = source if isinstance(source, Table) else read_storage(source)
+    return table
+
+
+def _interpolate_column(model, table, name, times):
+    """Coordinate ``name`` of a motion table at ``times`` (rad or m): the natural quintic
+    spline through the samples (OpenSim's GCVSplineSet of degree 5, zero error variance)."""
+    from biomech.inverse.coordinates import coordinate_label, natural_quintic
+
+    labels = [coordinate_label(lab) for lab in table.labels]
+    if name not in labels:
+        raise DataError(f"{table.path or 'coordinate table'}: no column for coordinate task {name!r} "
+                        f"(has: {', '.join(table.labels)})")
+    y = np.asarray(table.data[:, labels.index(name)], dtype=float)
+    if table.in_degrees and model.coord_motion[model.coord_index(name)] == "rotational":
+        y = np.deg2rad(y)
+    t = np.asarray(table.time, dtype=float)
+    if not np.all(np.isfinite(y)):
+        raise DataError(f"{table.path or 'coordinate table'}: column {name!r} holds NaN or infinite values")
+    if t.size >= 6:
+        return natural_quintic(t, y)(times)
+    return np.interp(times, t, y)
+
+
+def _frame_window(time, t0, t1):
+    """First and last row (inclusive) nearest to t0 and t1, clipped to the table (OpenSim)."""
+    start = time[0] if t0 is None else max(float(t0), time[0])
+    final = time[-1] if t1 is None else min(float(t1), time[-1])
+    if final < start:
+        raise DataError(f"time window {t0}–{t1} s does not overlap the marker data "
+                        f"({time[0]:g}–{time[-1]:g} s)")
+    return int(np.argmin(np.abs(time - start))), int(np.argmin(np.abs(time - final)))
+
+
+# ----------------------------------------------------------------------------- the solver
+
+
+def inverse_kinematics(model, markers, tasks=None, t0: float | None = None, t1: float | None = None,
+                       *, q0: np.ndarray | None = None, bounds: str = "clamped",
+                       coordinates=None, tol: float = 1e-9, max_iterations: int = 100,
+                       qp_solver: str = "daqp") -> IKResult:
+    """Joint coordinates that best fit measured markers, frame by frame (OpenSim's IK).
+
+    Args:
+        model: a :class:`~biomech.model.model.Model` with markers.
+        markers: a :class:`~biomech.io.trc.MarkerTable` (positions in m, NaN where missing).
+        tasks: an :class:`~biomech.io.ik_setup.IKSetup` or ``IKTaskSet`` (marker weights and
+            coordinate tasks), a ``{marker: weight}`` dict, or None (every marker in both the
+            model and the file, weight 1, no coordinate tasks).
+        t0, t1: time window, s; the frames nearest to them are the first and last solved.
+            Default: the setup's ``time_range`` when ``tasks`` is an IKSetup, else the whole table.
+        q0: (nq,) initial pose of the first frame (rad, m); default the model's default pose.
+        bounds: "clamped" (OpenSim: ranges of clamped coordinates), "all" or "none".
+        coordinates: a motion file path or :class:`~biomech.io.storage.Table` for ``from_file``
+            coordinate tasks; default the task set's coordinate file.
+        tol: convergence threshold on the step of every free coordinate (rad or m).
+        max_iterations: per frame; a frame that does not converge is flagged in ``converged``
+            and reported by a warning.
+        qp_solver: qpsolvers backend for steps that meet a bound.
+
+    Returns:
+        :class:`IKResult`.
+
+    Raises:
+        DataError: no usable marker, a coordinate task on an unknown coordinate, a missing
+            coordinate file or column, a window outside the data, a bad ``bounds``.
+        SolverError: the bounded QP step failed.
+    """
+    tic = _time.perf_counter()
+    if bounds not in BOUNDS:
+        raise DataError(f"bounds must be one of {', '.join(BOUNDS)}, got {bounds!r}")
+    if len(model.marker_names) == 0:
+        raise DataError(f"model {model.name!r} has no markers")
+    weights, ctasks, cfile, setup = _task_lists(model, markers, tasks)
+    if setup is not None and setup.time_range is not None:
+        t0 = setup.time_range[0] if t0 is None else t0
+        t1 = setup.time_range[1] if t1 is None else t1
+    time = np.asarray(markers.time, dtype=float)
+    i0, i1 = _frame_window(time, t0, t1)
+    frames = np.arange(i0, i1 + 1)
+    times = time[frames]
+    file_idx, model_idx, w = _markers_in_use(model, markers, weights)
+    task_coord, task_weight, targets = _coordinate_targets(model, ctasks, cfile, coordinates, times)
+    prob = _Problem(model, model_idx, w, task_coord, task_weight, bounds)
+
+    obs_all = np.asarray(markers.xyz, dtype=float)[frames][:, file_idx, :]  # (n, nm, 3)
+    present = np.isfinite(obs_all).all(axis=2)
+    obs_all = np.where(present[..., None], obs_all, 0.0)
+    wp = np.where(present, w[None, :], 0.0)
+    wsum = wp.sum(axis=1)
+    sw_all = np.sqrt(np.divide(wp, wsum[:, None], out=np.zeros_like(wp), where=wsum[:, None] > 0))
+
+    if q0 is None:
+        x = prob.q_fixed[prob.free].copy()
+    else:
+        q0 = np.asarray(q0, dtype=float)
+        if q0.shape != (model.nq,) or not np.all(np.isfinite(q0)):
+            raise DataError(f"q0 must be {model.nq} finite coordinate values, got shape {q0.shape}")
+        x = q0[prob.free].copy()
+    x = np.clip(x, prob.lo, prob.hi)
+    setup_time = _time.perf_counter() - tic
+
+    n = frames.size
+    Q = np.empty((n, model.nq))
+    P = np.empty((n, prob.nm, 3))
+    cost = np.empty(n)
+    iters = np.zeros(n, dtype=int)
+    conv = np.zeros(n, dtype=bool)
+    tic = _time.perf_counter()
+    for k in range(n):
+        x, q, p, c, it, ok = _solve_frame(prob, x, obs_all[k], sw_all[k], targets[k], tol,
+                                          max_iterations, qp_solver, int(frames[k]), float(times[k]))
+        Q[k], P[k], cost[k], iters[k], conv[k] = q, p, c, it, ok
+    solve_time = _time.perf_counter() - tic
+
+    err = np.linalg.norm(P - np.where(present[..., None], obs_all, np.nan), axis=2)
+    err = np.where(present, err, np.nan)
+    npres = present.sum(axis=1)
+    sq = np.where(present, err, 0.0) ** 2
+    total = sq.sum(axis=1)
+    rms = np.divide(np.sqrt(total), np.sqrt(npres), out=np.full(n, np.nan), where=npres > 0)
+    worst = np.argmax(np.where(present, err, -np.inf), axis=1)
+    emax = np.where(npres > 0, err[np.arange(n), worst], np.nan)
+    names = tuple(model.marker_names[i] for i in model_idx)
+    worst_names = np.array([names[j] if npres[k] else "" for k, j in enumerate(worst)], dtype=object)
+    if (npres == 0).any():
+        warnings.warn(f"{int((npres == 0).sum())} frame(s) have none of the tracked markers; "
+                      f"their marker errors are NaN and their pose is the previous frame's "
+                      f"(first at t = {times[npres == 0][0]:g} s)", stacklevel=2)
+    if not conv.all():
+        bad = np.flatnonzero(~conv)
+        warnings.warn(f"inverse kinematics did not converge to tol={tol:g} within {max_iterations} "
+                      f"iterations in {bad.size} frame(s) (first at t = {times[bad[0]]:g} s)", stacklevel=2)
+    return IKResult(time=times, q=Q, coord_names=tuple(model.coord_names),
+                    coord_motion=tuple(model.coord_motion), marker_names=names,
+                    marker_weights=w, marker_error=err, marker_error_rms=rms, marker_error_max=emax,
+                    worst_marker=worst_names, total_squared_error=total, markers_present=npres,
+                    cost=cost, iterations=iters, converged=conv,
+                    timings={"setup": setup_time, "solve": solve_time,
+                             "per_frame": solve_time / max(n, 1)})
+
+
+def _solve_frame(prob, x, obs, sw, target, tol, max_iterations, qp_solver, frame, t):
+    """Levenberg–Marquardt from x for one frame. Returns x, q, marker positions, cost,
+    iterations, converged."""
+    r, J, q, p = prob.evaluate(x, obs, sw, target)
+    f = 0.5 * (r @ r)
+    lam = 0.0
+    nf = prob.nf
+    eye = np.eye(nf)
+    it = 0
+    while it < max_iterations:
+        it += 1
+        H = J.T @ J
+        g = J.T @ r
+        dH = np.diag(H)
+        mu = 1e-12 * (1.0 + dH.max(initial=0.0))
+        A = H + (lam * np.diag(dH) + mu * eye)
+        try:
+            step = np.linalg.solve(A, -g)
+        except np.linalg.LinAlgError:
+            step = np.linalg.lstsq(A, -g, rcond=None)[0]
+        if prob.bounded:
+            xs = x + step
+            if (xs < prob.lo).any() or (xs > prob.hi).any():
+                step = _box_step(A, g, prob.lo - x, prob.hi - x, qp_solver, frame, t)
+        if np.max(np.abs(step), initial=0.0) < tol:
+            return x, q, p, f, it, True
+        xn = x + step
+        rn, Jn, qn, pn = prob.evaluate(xn, obs, sw, target)
+        fn = 0.5 * (rn @ rn)
+        if fn <= f:
+            x, r, J, q, p, f = xn, rn, Jn, qn, pn, fn
+            lam = 0.0 if lam < 1e-9 else 0.1 * lam
+        else:
+            lam = 1e-4 if lam == 0.0 else 10.0 * lam
+            if lam > 1e12:
+                break
+    return x, q, p, f, it, False
+
+
+def _box_step(A, g, lb, ub, solver, frame, t):
+    """min 1/2 s'As + g's subject to lb <= s <= ub, by qpsolvers."""
+    import qpsolvers
+
+    lb = np.minimum(lb, 0.0)  # the current point is feasible (clipped); keep s = 0 feasible
+    ub = np.maximum(ub, 0.0)
+    s = qpsolvers.solve_qp(0.5 * (A + A.T), g, lb=lb, ub=ub, solver=solver)
+    if s is None or not np.all(np.isfinite(s)):
+        raise SolverError(f"bounded inverse-kinematics step failed ({solver})", frame=frame, time=t)
+    return np.clip(s, lb, ub)
