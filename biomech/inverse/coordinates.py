@@ -72,16 +72,25 @@ def lowpass_iir(y: np.ndarray, dt: float, cutoff: float) -> np.ndarray:
         out[:3] = x[:3]
         if x.shape[0] <= 3:
             return out
-        # initial state from the three copied samples: y[0..2] as past outputs, x[0..2] as past inputs
+        # initial filter state from the three copied samples (past outputs and inputs), per column
         flat_x = x.reshape(x.shape[0], -1)
         flat_o = out.reshape(x.shape[0], -1)
-        for c in range(flat_x.shape[1]):
-            zi = signal.lfiltic(b, a, y=flat_o[2::-1, c], x=flat_x[2::-1, c])
-            flat_o[3:, c], _ = signal.lfilter(b, a, flat_x[3:, c], zi=zi)
+        zi = _initial_state(b, a, flat_x[2::-1], flat_o[2::-1])
+        flat_o[3:], _ = signal.lfilter(b, a, flat_x[3:], axis=0, zi=zi)
         return out
 
     f = one_pass(y)
     return one_pass(f[::-1].copy())[::-1].copy()
+
+
+def _initial_state(b: np.ndarray, a: np.ndarray, x_past: np.ndarray, y_past: np.ndarray) -> np.ndarray:
+    """scipy.signal.lfiltic for many columns at once: the direct-form-II-transposed state from
+    past inputs and outputs (most recent first), arrays (order, ncols) -> (order, ncols)."""
+    n = a.size - 1
+    zi = np.zeros((n, x_past.shape[1]))
+    for m in range(n):
+        zi[m] = b[m + 1:] @ x_past[: n - m] - a[m + 1:] @ y_past[: n - m]
+    return zi
 
 
 def natural_quintic(t: np.ndarray, y: np.ndarray):

@@ -16,7 +16,7 @@ import pinocchio as pin
 
 from biomech.errors import DataError
 from biomech.inverse.coordinates import CoordinateSeries, prepare_coordinates
-from biomech.model.loads import SampledLoad, cross3, external_forces, sample_external_loads
+from biomech.model.loads import SampledLoad, body_support, sample_external_loads, world_wrench
 
 #: Residual thresholds of Hicks, Uchida, Seth, Rajagopal & Delp (2015) "Is my model good
 #: enough?", J Biomech Eng 137:020905 (RRA guidance): peak residual force below 5% of the
@@ -112,23 +112,40 @@ def generalized_forces(model, q, v, a, loads: list[SampledLoad] | None = None, d
         ap = ap + simbody_acceleration_correction(model, q, v)
     tau_pin = np.empty((n, model.cmap.npin))
     root_j, root_b = _root_joint(model)
-    res_f = np.zeros((n, 3))
-    res_m = np.zeros((n, 3))
     pm = model.pin
+    need_frames = bool(loads) and any(L.force_frame >= 0 or L.point_frame >= 0 or L.point is None for L in loads)
+    J = np.empty((n, 6, model.cmap.npin)) if loads else None
+    root_w = np.zeros((n, 6))  # root joint wrench without the loads: world axes, about the origin
+    root_c = np.zeros((n, 3))  # root body COM in ground
+    X = {}  # body -> (n, 4, 4) placements, only for loads given in body frames
+    com_root = model.spec.bodies[root_b].com if root_b >= 0 else None
     for k in range(n):
         if loads:
-            pin.framesForwardKinematics(pm, d, qp[k])
-            fext = external_forces(model, d, loads, k)
-            tau_pin[k] = pin.rnea(pm, d, qp[k], vp[k], ap[k], fext)
-        else:
-            tau_pin[k] = pin.rnea(pm, d, qp[k], vp[k], ap[k])
+            pin.computeJointJacobians(pm, d, qp[k])
+            J[k] = d.J
+            if need_frames or with_residuals:
+                pin.updateFramePlacements(pm, d)
+            if need_frames:
+                for L in loads:
+                    for b in (L.body, L.force_frame, L.point_frame):
+                        if b >= 0:
+                            X.setdefault(b, np.empty((n, 4, 4)))[k] = d.oMf[int(model.body_frame_ids[b])].homogeneous
+        tau_pin[k] = pin.rnea(pm, d, qp[k], vp[k], ap[k])
         if with_residuals and root_j > 0:
             w = d.oMi[root_j].act(d.f[root_j])
-            pin.updateFramePlacements(pm, d)
-            Xr = d.oMf[int(model.body_frame_ids[root_b])]
-            c = Xr.act(model.spec.bodies[root_b].com)
-            res_f[k] = w.linear
-            res_m[k] = w.angular - cross3(c, w.linear)
+            root_w[k, :3], root_w[k, 3:] = w.linear, w.angular
+            if not loads:
+                pin.updateFramePlacements(pm, d)
+            root_c[k] = d.oMf[int(model.body_frame_ids[root_b])].act(com_root)
+    if loads:
+        # rnea(f_ext) = rnea - sum_l J_l^T w_l, with w_l the load's wrench about the ground origin
+        support = body_support(model)
+        for L in loads:
+            W = world_wrench(L, X)
+            tau_pin -= np.einsum("nc,ncj->nj", W, J) * support[L.body]
+            root_w -= W
+    res_f = root_w[:, :3]
+    res_m = root_w[:, 3:] - np.cross(root_c, res_f)
     tau = model.cmap.tau_user(q, tau_pin)
     if single:
         tau = tau[0]

@@ -43,6 +43,7 @@ from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
+from scipy.linalg import lapack as _lapack
 
 from biomech.errors import DataError, SolverError
 from biomech.model import functions as _fn
@@ -149,39 +150,40 @@ class IKResult:
 
 
 def _scalar_function(f):
-    """``g(x) -> (f(x), f'(x))`` for a Python float x. The coordinate map and the couplers
-    are evaluated once per iteration at single points, where numpy's per-call overhead
-    dominates; known OpenSim functions are evaluated in plain float arithmetic with the
-    same formulas (and the same extrapolation) as :mod:`biomech.model.functions`."""
+    """``g(x) -> (f(x), f'(x), f''(x))`` for a Python float x. The coordinate map and the
+    couplers are evaluated once per iteration at single points, where numpy's per-call
+    overhead dominates; known OpenSim functions are evaluated in plain float arithmetic with
+    the same formulas (and the same extrapolation) as :mod:`biomech.model.functions`."""
     if isinstance(f, _fn.Multiplier):
         inner, s = _scalar_function(f.inner), float(f.scale)
 
         def mult(x):
-            v, d = inner(x)
-            return s * v, s * d
+            v, d, dd = inner(x)
+            return s * v, s * d, s * dd
         return mult
     if isinstance(f, _fn.Linear):
         a, b = float(f.slope), float(f.intercept)
-        return lambda x: (a * x + b, a)
+        return lambda x: (a * x + b, a, 0.0)
     if isinstance(f, _fn.Constant):
         c = float(f.c)
-        return lambda x: (c, 0.0)
+        return lambda x: (c, 0.0, 0.0)
     if isinstance(f, _fn._PiecewiseCubic):
         xs, ys, bs, cs, ds = (np.asarray(a, dtype=float).tolist() for a in (f.x, f.y, f.b, f.c, f.d))
-        n, x0, xn, kmax = len(xs), xs[0], xs[-1], max(len(xs) - 2, 0)
+        x0, xn, kmax = xs[0], xs[-1], max(len(xs) - 2, 0)
         roundoff = _fn._SIMM_ROUNDOFF
 
         def cubic(x):
             if x < x0:
-                return ys[0] + (x - x0) * bs[0], bs[0]
+                return ys[0] + (x - x0) * bs[0], bs[0], 0.0
             if x > xn:
-                return ys[-1] + (x - xn) * bs[-1], bs[-1]
-            if abs(x - xn) <= roundoff:
-                return ys[-1], bs[-1]
+                return ys[-1] + (x - xn) * bs[-1], bs[-1], 0.0
             k = min(max(bisect.bisect_right(xs, x) - 1, 0), kmax)
+            if abs(x - xn) <= roundoff:
+                return ys[-1], bs[-1], 2.0 * cs[-1]
             dx = x - xs[k]
             return (ys[k] + dx * (bs[k] + dx * (cs[k] + dx * ds[k])),
-                    bs[k] + dx * (2.0 * cs[k] + 3.0 * dx * ds[k]))
+                    bs[k] + dx * (2.0 * cs[k] + 3.0 * dx * ds[k]),
+                    2.0 * cs[k] + 6.0 * dx * ds[k])
         return cubic
     if isinstance(f, _fn.PiecewiseLinear):
         xs, ys, sl = f.x.tolist(), f.y.tolist(), f.slopes.tolist()
@@ -189,33 +191,44 @@ def _scalar_function(f):
 
         def linear(x):
             k = min(max(bisect.bisect_right(xs, x) - 1, 0), kmax)
-            return ys[k] + sl[k] * (x - xs[k]), sl[k]
+            return ys[k] + sl[k] * (x - xs[k]), sl[k], 0.0
         return linear
     if isinstance(f, _fn.Polynomial):
         c = [float(v) for v in f.coefficients]
         dc = [v * (len(c) - 1 - i) for i, v in enumerate(c[:-1])]
+        ddc = [v * (len(dc) - 1 - i) for i, v in enumerate(dc[:-1])]
 
-        def poly(x):
+        def horner(coef, x):
             v = 0.0
-            for a in c:
+            for a in coef:
                 v = v * x + a
-            d = 0.0
-            for a in dc:
-                d = d * x + a
-            return v, d
-        return poly
-    return lambda x: (float(f.value(x)), float(f.d1(x)))
+            return v
+
+        return lambda x: (horner(c, x), horner(dc, x), horner(ddc, x))
+    return lambda x: (float(f.value(x)), float(f.d1(x)), float(f.d2(x)))
 
 
 # ----------------------------------------------------------------------------- the problem
 
 
+# -[p]x as a (3, 3) matrix, flattened row-major: entries (row, col) = sign * p[component]
+_SKEW_POS = np.array([1, 2, 3, 5, 6, 7])            # (0,1) (0,2) (1,0) (1,2) (2,0) (2,1)
+_SKEW_COMP = np.array([2, 1, 2, 0, 1, 0])
+_SKEW_SIGN = np.array([1.0, -1.0, -1.0, 1.0, 1.0, -1.0])
+_RSKEW_COMP = _SKEW_COMP                              # +[r]x has the opposite signs
+_RSKEW_SIGN = -_SKEW_SIGN
+
+
 class _Problem:
-    """Everything fixed over a trial, and the evaluation of residuals and Jacobians."""
+    """Everything fixed over a trial, and the evaluation of residuals, Jacobians and the
+    Newton Hessian at a point x of the free coordinates.
+
+    Residuals: ``r = [sqrt(w_i / W) (m_i(q) - o_i) for markers; sqrt(w_j) (q_j - t_j) for
+    tasks]`` so that the cost is ``r.r / 2``.
+    """
 
     def __init__(self, model, marker_idx, weights, task_coord, task_weight, bounds,
                  constrained: bool = True):
-        self.model = model
         self.pm = model.pin
         self.data = model.data()
         nq = model.nq
@@ -228,6 +241,7 @@ class _Problem:
         self.free = np.array([c for c in range(nq) if not locked[c] and c not in dependent], dtype=int)
         nf = self.free.size
         self.nf = nf
+        self.nq = nq
         self.q_fixed = np.asarray(model.coord_default, dtype=float).copy()
         self.E0 = np.zeros((nq, nf))
         self.E0[self.free, np.arange(nf)] = 1.0
@@ -239,23 +253,32 @@ class _Problem:
         self.nonident = [(int(k), int(cmap.pin_coord[k]), _scalar_function(cmap.functions[k]))
                          for k in cmap._nonident]
         self.npin = cmap.npin
+        self.EP0 = self.E0[self.pin_coord]
         # --- markers: location in the frame of the Pinocchio joint carrying the body
         fids = [int(model.marker_frame_ids[i]) for i in marker_idx]
         joints = [int(self.pm.frames[f].parentJoint) for f in fids]
-        local = np.empty((len(fids), 4))
+        self.nm = nm = len(fids)
+        local = np.empty((4, nm))
         for i, (f, mi) in enumerate(zip(fids, marker_idx)):
-            local[i, :3] = self.pm.frames[f].placement.act(np.asarray(model.marker_location[mi], dtype=float))
-        local[:, 3] = 1.0
+            local[:3, i] = self.pm.frames[f].placement.act(np.asarray(model.marker_location[mi], dtype=float))
+        local[3] = 1.0
         self.local = local
         self.joint_list = sorted(set(joints))
-        self.marker_joint = np.array([self.joint_list.index(j) for j in joints], dtype=int)
-        self.nm = len(fids)
-        mask = np.zeros((self.nm, self.npin))
+        mj = np.array([self.joint_list.index(j) for j in joints], dtype=int)
+        # p[i, a] = (T_flat @ local)[3 mj[i] + a, i] with T_flat (3 nb, 4)
+        self.pos_index = ((3 * mj[:, None] + np.arange(3)[None, :]) * nm
+                          + np.arange(nm)[:, None]).ravel()
+        mask = np.zeros((nm, self.npin))
         for i, j in enumerate(joints):
             for s in self.pm.supports[j]:
                 if s > 0:
                     mask[i, self.pm.joints[s].idx_v] = 1.0
         self.mask = mask
+        self.maskT = mask.T.copy()
+        self.A = np.zeros((nm, 3, 6))  # [I, -[p]x] per marker: point Jacobian = A @ J6
+        self.A[:, [0, 1, 2], [0, 1, 2]] = 1.0
+        self.skew_index = (np.arange(nm)[:, None] * 18 + 3 + (_SKEW_POS // 3) * 6
+                           + (_SKEW_POS % 3)).ravel()
         self.weights = np.asarray(weights, dtype=float)
         # --- coordinate tasks
         self.task_coord = np.asarray(task_coord, dtype=int)
@@ -273,64 +296,130 @@ class _Problem:
         self.lo, self.hi = lo, hi
         self.bounded = bool(np.isfinite(lo).any() or np.isfinite(hi).any())
         self.ones_pin = np.ones(self.npin)
-        self.nrows = 3 * self.nm + self.task_coord.size
+        self.nrows = 3 * nm + self.task_coord.size
+        self.diag = np.arange(nf) * (nf + 1)
+        self.diag_pin = np.arange(self.npin) * (self.npin + 1)
+        # ancestor[j, k] = 1 when Pinocchio dof j supports dof k (or j == k)
+        anc = np.zeros((self.npin, self.npin))
+        for jid in range(1, self.pm.njoints):
+            k = self.pm.joints[jid].idx_v
+            for s in self.pm.supports[jid]:
+                if s > 0:
+                    anc[self.pm.joints[s].idx_v, k] = 1.0
+        self.ancestor = anc
+        self.R = np.zeros((3, nm, 3))  # [r_i]x side by side
+        self.rskew_index = (np.arange(nm)[:, None] * 3 + (_SKEW_POS // 3) * (3 * nm)
+                            + (_SKEW_POS % 3)).ravel()
 
-    # q, its Jacobian dq/dx, the Pinocchio configuration and d q_pin / d q (diagonal part)
+    def frame_weights(self, sw):
+        """(3 nm, npin) factor of the marker Jacobian rows for one frame's weights sw (nm,)."""
+        return np.repeat(self.mask * sw[:, None], 3, axis=0)
+
     def configuration(self, x):
+        """q (nq,), dq/dx E (nq, nf), q_pin (npin,), and f_k', f_k'' of the map (npin,)."""
         q = self.q_fixed.copy()
         q[self.free] = x
         if self.couplers:
             E = self.E0.copy()
             for dep, ind, fun, scale in self.couplers:
-                v, d = fun(float(q[ind]))
+                v, d, _ = fun(float(q[ind]))
                 q[dep] = scale * v
                 E[dep] = (scale * d) * E[ind]
+            EP = E[self.pin_coord]
         else:
-            E = self.E0
+            E, EP = self.E0, self.EP0
         qp = q[self.pin_coord]
         d1 = self.ones_pin.copy()
-        for k, c, fun in self.nonident:
-            v, d = fun(float(q[c]))
-            qp[k] = v
-            d1[k] = d
-        return q, E, qp, d1
-
-    def positions(self, qp):
-        """Marker positions in ground (nm, 3) after forward kinematics at qp."""
-        pin.forwardKinematics(self.pm, self.data, qp)
-        return self._positions()
+        d2 = None
+        if self.nonident:
+            d2 = np.zeros(self.npin)
+            for k, c, fun in self.nonident:
+                qp[k], d1[k], d2[k] = fun(float(q[c]))
+        return q, E, EP, qp, d1, d2
 
     def _positions(self):
-        oMi = self.data.oMi
-        T = np.array([oMi[j].homogeneous[:3] for j in self.joint_list])
-        return np.einsum("mij,mj->mi", T[self.marker_joint], self.local)
+        L = self.data.oMi.tolist()
+        T = np.array([L[j].homogeneous for j in self.joint_list])[:, :3].reshape(-1, 4)
+        return (T @ self.local).ravel()[self.pos_index].reshape(self.nm, 3)
 
-    def evaluate(self, x, obs, sw, target):
-        """Residual r (nrows,), Jacobian dr/dx (nrows, nf), q, marker positions p (nm, 3).
+    def pose(self, x):
+        """q (nq,) and marker positions in ground (nm, 3) m at x (forward kinematics only)."""
+        q, _, _, qp, _, _ = self.configuration(x)
+        pin.forwardKinematics(self.pm, self.data, qp)
+        return q, self._positions()
+
+    def cost(self, q, p, obs, sw, target):
+        rm = (p - obs) * sw[:, None]
+        c = rm.ravel() @ rm.ravel()
+        if self.task_coord.size:
+            rt = self.task_sqrtw * (q[self.task_coord] - target)
+            c += rt @ rt
+        return 0.5 * c
+
+    def evaluate(self, x, obs, sw, fw, target):
+        """Residuals and first-order terms at x.
 
         obs (nm, 3) measured positions (zeros where missing), sw (nm,) sqrt of normalised
-        weights (0 where missing), target (ntasks,) coordinate task targets."""
-        q, E, qp, d1 = self.configuration(x)
+        weights (0 where missing), fw = frame_weights(sw), target (ntasks,) task targets.
+        Returns a dict: r (nrows,), J (nrows, nf), q, p (nm, 3) and the pieces the Newton
+        Hessian needs."""
+        q, E, EP, qp, d1, d2 = self.configuration(x)
         pin.computeJointJacobians(self.pm, self.data, qp)
         p = self._positions()
         J6 = self.data.J
-        v, w = J6[:3], J6[3:]
-        px, py, pz = p[:, 0:1], p[:, 1:2], p[:, 2:3]
-        Jm = np.empty((self.nm, 3, self.npin))
-        Jm[:, 0] = v[0] + w[1] * pz - w[2] * py
-        Jm[:, 1] = v[1] + w[2] * px - w[0] * pz
-        Jm[:, 2] = v[2] + w[0] * py - w[1] * px
-        Jm *= (self.mask * sw[:, None])[:, None, :]
-        G = d1[:, None] * E[self.pin_coord]  # d q_pin / d x, (npin, nf)
+        A = self.A
+        A.reshape(-1)[self.skew_index] = (p[:, _SKEW_COMP] * _SKEW_SIGN).ravel()
+        Jm = A.reshape(3 * self.nm, 6) @ J6  # d m_i / d q_pin, (3 nm, npin)
+        Jm *= fw
+        G = d1[:, None] * EP  # d q_pin / d x, (npin, nf)
+        nm3 = 3 * self.nm
         J = np.empty((self.nrows, self.nf))
         r = np.empty(self.nrows)
-        nm3 = 3 * self.nm
-        J[:nm3] = Jm.reshape(nm3, self.npin) @ G
-        r[:nm3] = ((p - obs) * sw[:, None]).ravel()
+        J[:nm3] = Jm @ G
+        rm = (p - obs) * sw[:, None]
+        r[:nm3] = rm.ravel()
         if self.task_coord.size:
             J[nm3:] = self.task_sqrtw[:, None] * E[self.task_coord]
             r[nm3:] = self.task_sqrtw * (q[self.task_coord] - target)
-        return r, J, q, p
+        return {"r": r, "J": J, "q": q, "p": p, "Jm": Jm, "rm": rm, "w": J6[3:].copy(), "G": G,
+                "E": E, "d1": d1, "d2": d2}
+
+    def second_order(self, ev):
+        """sum_i r_i . d2 r_i / dx2 (nf, nf): the part of the exact Hessian that Gauss–Newton
+        drops. Marker terms: for joints j, k supporting marker i with j an ancestor of (or
+        equal to) k, d2 m_i / dq_j dq_k = w_j x (d m_i / dq_k) (w_j the joint's world
+        axis, zero for a prismatic joint); plus the curvature of the coordinate map
+        (f_k'' of CustomJoint splines) and of the couplers (their f'')."""
+        Jm, rm, w = ev["Jm"], ev["rm"], ev["w"]
+        nm = self.nm
+        # C[:, k] = sum_i (d m_i / dq_k) x r_i = -sum_i [r_i]x (d m_i / dq_k)
+        R = self.R
+        R.ravel()[self.rskew_index] = (rm[:, _RSKEW_COMP] * _RSKEW_SIGN).ravel()
+        C = R.reshape(3, 3 * nm) @ Jm
+        # T[j, k] = w_j . C[:, k] for j an ancestor of (or equal to) k; symmetric Hessian
+        T = (w.T @ C) * self.ancestor
+        T *= -1.0
+        S = T + T.T
+        S.ravel()[self.diag_pin] -= T.ravel()[self.diag_pin]
+        G = ev["G"]
+        H2 = G.T @ (S @ G)
+        d2 = ev["d2"]
+        if d2 is not None or self.couplers:
+            g_pin = Jm.T @ ev["r"][:3 * nm]  # d cost / d q_pin
+            hq = np.zeros(self.nq)
+            for k, c, _ in self.nonident:
+                hq[c] += g_pin[k] * d2[k]
+            if self.couplers:
+                q, r, d1 = ev["q"], ev["r"], ev["d1"]
+                gq = np.zeros(self.nq)  # d cost / d q, every coordinate taken as independent
+                np.add.at(gq, self.pin_coord, g_pin * d1)
+                if self.task_coord.size:
+                    np.add.at(gq, self.task_coord, self.task_sqrtw * r[3 * nm:])
+                for dep, ind, fun, scale in self.couplers:
+                    hq[ind] += gq[dep] * scale * fun(float(q[ind]))[2]
+            E = ev["E"]
+            H2 = H2 + (E.T * hq) @ E
+        return H2
 
 
 def marker_jacobians(model, q, marker_names=None) -> np.ndarray:
@@ -341,9 +430,10 @@ def marker_jacobians(model, q, marker_names=None) -> np.ndarray:
     names = list(model.marker_names) if marker_names is None else list(marker_names)
     idx = [model.marker_names.index(n) for n in names]
     prob = _Problem(model, idx, np.ones(len(idx)), [], [], "none", constrained=False)
-    _, J, _, _ = prob.evaluate(np.asarray(q, dtype=float), np.zeros((len(idx), 3)),
-                               np.ones(len(idx)), np.zeros(0))
-    return J.reshape(len(idx), 3, model.nq)
+    sw = np.ones(len(idx))
+    ev = prob.evaluate(np.asarray(q, dtype=float), np.zeros((len(idx), 3)), sw,
+                       prob.frame_weights(sw), np.zeros(0))
+    return ev["J"].reshape(len(idx), 3, model.nq)
 
 
 # ----------------------------------------------------------------------------- setup
@@ -467,7 +557,8 @@ def _frame_window(time, t0, t1):
 
 def inverse_kinematics(model, markers, tasks=None, t0: float | None = None, t1: float | None = None,
                        *, q0: np.ndarray | None = None, bounds: str = "clamped",
-                       coordinates=None, tol: float = 1e-9, max_iterations: int = 100,
+                       coordinates=None, tol: float = 1e-8, max_iterations: int = 100,
+                       warm_start: str = "extrapolate", newton: bool = True,
                        qp_solver: str = "daqp") -> IKResult:
     """Joint coordinates that best fit measured markers, frame by frame (OpenSim's IK).
 
@@ -483,9 +574,15 @@ def inverse_kinematics(model, markers, tasks=None, t0: float | None = None, t1: 
         bounds: "clamped" (OpenSim: ranges of clamped coordinates), "all" or "none".
         coordinates: a motion file path or :class:`~biomech.io.storage.Table` for ``from_file``
             coordinate tasks; default the task set's coordinate file.
-        tol: convergence threshold on the step of every free coordinate (rad or m).
+        tol: convergence threshold (rad or m) on the error left in every free coordinate after
+            the last step, which is taken: the step itself, or its estimate from the observed
+            convergence rate (quadratic for Newton, linear for Gauss–Newton steps).
         max_iterations: per frame; a frame that does not converge is flagged in ``converged``
             and reported by a warning.
+        warm_start: initial guess of each frame after the first: "previous" (the previous
+            frame's solution, as OpenSim) or "extrapolate" (linear extrapolation of the two
+            previous solutions, clipped to the bounds; default: fewer iterations, same optimum).
+        newton: use the exact Hessian (quadratic convergence); False for Gauss–Newton.
         qp_solver: qpsolvers backend for steps that meet a bound.
 
     Returns:
@@ -499,6 +596,8 @@ def inverse_kinematics(model, markers, tasks=None, t0: float | None = None, t1: 
     tic = _time.perf_counter()
     if bounds not in BOUNDS:
         raise DataError(f"bounds must be one of {', '.join(BOUNDS)}, got {bounds!r}")
+    if warm_start not in ("previous", "extrapolate"):
+        raise DataError(f"warm_start must be 'previous' or 'extrapolate', got {warm_start!r}")
     if len(model.marker_names) == 0:
         raise DataError(f"model {model.name!r} has no markers")
     weights, ctasks, cfile, setup = _task_lists(model, markers, tasks)
@@ -531,6 +630,7 @@ def inverse_kinematics(model, markers, tasks=None, t0: float | None = None, t1: 
     setup_time = _time.perf_counter() - tic
 
     n = frames.size
+    X = np.empty((n, prob.nf))
     Q = np.empty((n, model.nq))
     P = np.empty((n, prob.nm, 3))
     cost = np.empty(n)
@@ -538,9 +638,16 @@ def inverse_kinematics(model, markers, tasks=None, t0: float | None = None, t1: 
     conv = np.zeros(n, dtype=bool)
     tic = _time.perf_counter()
     for k in range(n):
-        x, q, p, c, it, ok = _solve_frame(prob, x, obs_all[k], sw_all[k], targets[k], tol,
-                                          max_iterations, qp_solver, int(frames[k]), float(times[k]))
-        Q[k], P[k], cost[k], iters[k], conv[k] = q, p, c, it, ok
+        if k >= 2 and warm_start == "extrapolate":
+            guess = np.clip(2.0 * X[k - 1] - X[k - 2], prob.lo, prob.hi)
+        elif k >= 1:
+            guess = X[k - 1]
+        else:
+            guess = x
+        x, q, p, c, it, ok = _solve_frame(prob, guess, obs_all[k], sw_all[k], targets[k], tol,
+                                          max_iterations, newton, qp_solver, int(frames[k]),
+                                          float(times[k]))
+        X[k], Q[k], P[k], cost[k], iters[k], conv[k] = x, q, p, c, it, ok
     solve_time = _time.perf_counter() - tic
 
     err = np.linalg.norm(P - np.where(present[..., None], obs_all, np.nan), axis=2)
@@ -570,43 +677,79 @@ def inverse_kinematics(model, markers, tasks=None, t0: float | None = None, t1: 
                              "per_frame": solve_time / max(n, 1)})
 
 
-def _solve_frame(prob, x, obs, sw, target, tol, max_iterations, qp_solver, frame, t):
-    """Levenberg–Marquardt from x for one frame. Returns x, q, marker positions, cost,
-    iterations, converged."""
-    r, J, q, p = prob.evaluate(x, obs, sw, target)
+def _solve_frame(prob, x, obs, sw, target, tol, max_iterations, newton, qp_solver, frame, t):
+    """Damped Newton (or Gauss–Newton) from x for one frame.
+
+    Each iteration solves ``(H + lam diag(H) + mu I) s = -g`` with H the exact Hessian
+    (``J'J`` plus the second-order terms; Gauss–Newton's ``J'J`` when that is not positive
+    definite or ``newton`` is False); a step that raises the cost is rejected and lam
+    raised (Levenberg–Marquardt). Converged when the error left after the step (estimated from
+    the convergence rate of the last two steps, or the step itself) is below tol in every
+    coordinate; that last step is taken. Returns x, q, marker positions, cost, iterations, converged."""
+    fw = prob.frame_weights(sw)
+    ev = prob.evaluate(x, obs, sw, fw, target)
+    r = ev["r"]
     f = 0.5 * (r @ r)
     lam = 0.0
-    nf = prob.nf
-    eye = np.eye(nf)
+    diag = prob.diag
     it = 0
+    H = g = prev = None
     while it < max_iterations:
         it += 1
-        H = J.T @ J
-        g = J.T @ r
-        dH = np.diag(H)
+        if H is None:
+            J = ev["J"]
+            Hgn = J.T @ J
+            g = J.T @ ev["r"]
+            H = Hgn + prob.second_order(ev) if newton else Hgn
+        dH = np.abs(H.ravel()[diag])
         mu = 1e-12 * (1.0 + dH.max(initial=0.0))
-        A = H + (lam * np.diag(dH) + mu * eye)
-        try:
-            step = np.linalg.solve(A, -g)
-        except np.linalg.LinAlgError:
-            step = np.linalg.lstsq(A, -g, rcond=None)[0]
+        A = H.copy()
+        A.ravel()[diag] += lam * dH + mu
+        _, step, info = _lapack.dposv(A, -g)
+        if info != 0:  # not positive definite: Gauss–Newton (positive semi-definite + mu)
+            H = Hgn
+            A = H.copy()
+            A.ravel()[diag] += lam * np.abs(H.ravel()[diag]) + mu
+            _, step, info = _lapack.dposv(A, -g)
+            if info != 0:
+                step = np.linalg.lstsq(A, -g, rcond=None)[0]
         if prob.bounded:
             xs = x + step
             if (xs < prob.lo).any() or (xs > prob.hi).any():
                 step = _box_step(A, g, prob.lo - x, prob.hi - x, qp_solver, frame, t)
-        if np.max(np.abs(step), initial=0.0) < tol:
-            return x, q, p, f, it, True
+        size = float(np.max(np.abs(step), initial=0.0))
+        # error left after taking this step: quadratic rate C |s|^2 for Newton steps, linear
+        # rate rho |s| / (1 - rho) for Gauss–Newton, rates estimated from the previous step
+        if prev is not None and prev > 0.0:
+            rho = size / prev
+            left = (rho / prev) * size * size if newton else size * rho / max(1.0 - rho, 1e-3)
+            if rho >= 0.5:
+                left = size
+        else:
+            left = size
+        if left < tol or size < tol:
+            # converged: take the last (small) step and evaluate the pose there
+            xn = x + step
+            qn, pn = prob.pose(xn)
+            fn = prob.cost(qn, pn, obs, sw, target)
+            if fn <= f:
+                return xn, qn, pn, fn, it, True
+            return x, ev["q"], ev["p"], f, it, True
         xn = x + step
-        rn, Jn, qn, pn = prob.evaluate(xn, obs, sw, target)
+        evn = prob.evaluate(xn, obs, sw, fw, target)
+        rn = evn["r"]
         fn = 0.5 * (rn @ rn)
         if fn <= f:
-            x, r, J, q, p, f = xn, rn, Jn, qn, pn, fn
+            x, ev, f = xn, evn, fn
+            H = None
+            prev = size
             lam = 0.0 if lam < 1e-9 else 0.1 * lam
         else:
             lam = 1e-4 if lam == 0.0 else 10.0 * lam
+            prev = None
             if lam > 1e12:
                 break
-    return x, q, p, f, it, False
+    return x, ev["q"], ev["p"], f, it, False
 
 
 def _box_step(A, g, lb, ub, solver, frame, t):

@@ -24,6 +24,8 @@ call :func:`coordinates_to_si` before handing coordinates to the engine.
 """
 from __future__ import annotations
 
+import io
+
 import math
 import os
 import warnings
@@ -194,20 +196,17 @@ def _numeric_rows(path: PathLike, rows: list[list[str]], linenos: list[int],
 
 
 def _fast_block(data_lines: list[str], n_all: int) -> np.ndarray | None:
-    """The data block as floats in one call, when every row holds n_all whitespace-separated
-    numbers (the common case); None otherwise, so the careful parser can say what is wrong."""
+    """The data block as floats in one C-level call (numpy's loadtxt, which rejects ragged
+    rows), when every row holds n_all whitespace-separated numbers; None otherwise, so the
+    careful parser can say what is wrong and where."""
     rows = [ln for ln in data_lines if ln.strip()]
     if not rows:
         return None
     try:
-        flat = np.array(" ".join(rows).split(), dtype=float)
+        out = np.loadtxt(io.StringIO("\n".join(rows)), dtype=float, ndmin=2, comments=None)
     except ValueError:
         return None
-    if flat.size != len(rows) * n_all:
-        return None
-    out = flat.reshape(len(rows), n_all)
-    # the counts could balance between a short and a long row: check every row
-    if any(len(ln.split()) != n_all for ln in rows):
+    if out.shape != (len(rows), n_all):
         return None
     return out
 

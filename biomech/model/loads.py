@@ -59,16 +59,20 @@ def sample_external_loads(model, loads, times: np.ndarray) -> list[SampledLoad]:
                   body(f.point_expressed_in_body, "point_expressed_in_body"))
         checked.append((f, b, frames))
     _check_times(loads, times)
+    # one spline through every column of every load (force, point, torque), then split
+    t = np.asarray(loads.time, dtype=float)
+    blocks, where = [], []
     for f, b, frames in checked:
-        sampled = []
         for arr, what in ((f.force, "force"), (f.point, "point"), (f.torque, "torque")):
             if arr is None:
-                sampled.append(None)
                 continue
             if not np.all(np.isfinite(arr)):
                 raise DataError(f"{loads.path}: ExternalForce {f.name!r}: its {what} columns contain NaN")
-            sampled.append(_interpolate(np.asarray(loads.time, dtype=float), np.asarray(arr, dtype=float), times))
-        out.append(SampledLoad(f.name, b, frames[0], frames[1], *sampled))
+            blocks.append(np.asarray(arr, dtype=float))
+    sampled = iter(np.split(_interpolate(t, np.hstack(blocks), times), len(blocks), axis=1)) if blocks else iter(())
+    for f, b, frames in checked:
+        parts = [None if arr is None else next(sampled) for arr in (f.force, f.point, f.torque)]
+        out.append(SampledLoad(f.name, b, frames[0], frames[1], *parts))
     return out
 
 
@@ -82,11 +86,6 @@ def _check_times(loads, times):
                         f"over [{times.min()}, {times.max()}] s")
 
 
-def cross3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Cross product of two 3-vectors (np.cross costs ~20 us per call on small inputs)."""
-    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
-
-
 def frame_placement(model, data: pin.Data, body: int) -> pin.SE3:
     """Placement of a model body (index, -1 for ground) in ground after framesForwardKinematics."""
     if body < 0:
@@ -94,22 +93,34 @@ def frame_placement(model, data: pin.Data, body: int) -> pin.SE3:
     return data.oMf[int(model.body_frame_ids[body])]
 
 
-def external_forces(model, data: pin.Data, loads: list[SampledLoad], k: int) -> list[pin.Force]:
-    """Pinocchio ``fext`` (one Force per joint, in the joint's local frame) for frame k.
+def world_wrench(load: SampledLoad, placements: dict | None = None) -> np.ndarray:
+    """(n, 6) wrench [force, moment about the ground origin] of one load in ground axes.
 
-    ``data`` must hold the frame placements of the current pose (framesForwardKinematics)."""
-    fext = [pin.Force.Zero() for _ in range(model.pin.njoints)]
-    for L in loads:
-        Xf = frame_placement(model, data, L.force_frame)
-        Xb = frame_placement(model, data, L.body)
-        F = Xf.rotation @ L.force[k]
-        if L.point is None:
-            p = Xb.translation
-        else:
-            Xp = frame_placement(model, data, L.point_frame)
-            p = Xp.rotation @ L.point[k] + Xp.translation
-        T = Xf.rotation @ L.torque[k] if L.torque is not None else np.zeros(3)
-        world = pin.Force(F, cross3(p, F) + T)  # about the ground origin, in ground axes
-        j = int(model.body_joint_ids[L.body])
-        fext[j] += data.oMi[j].actInv(world)
-    return fext
+    ``placements`` maps body index -> (n, 4, 4) body placements, needed only when the force,
+    torque or point is expressed in a body frame (lab data is in ground)."""
+    def R(b):
+        return placements[b][:, :3, :3]
+
+    F = load.force if load.force_frame < 0 else np.einsum("nij,nj->ni", R(load.force_frame), load.force)
+    if load.point is None:
+        p = placements[load.body][:, :3, 3]
+    elif load.point_frame < 0:
+        p = load.point
+    else:
+        Xp = placements[load.point_frame]
+        p = np.einsum("nij,nj->ni", Xp[:, :3, :3], load.point) + Xp[:, :3, 3]
+    M = np.cross(p, F)
+    if load.torque is not None:
+        M = M + (load.torque if load.force_frame < 0 else np.einsum("nij,nj->ni", R(load.force_frame), load.torque))
+    return np.concatenate([F, M], axis=1)
+
+
+def body_support(model) -> np.ndarray:
+    """(n_bodies, npin) 0/1: which Pinocchio dofs move each model body."""
+    pm = model.pin
+    out = np.zeros((len(model.body_names), pm.nv))
+    for b, jid in enumerate(model.body_joint_ids):
+        for s in pm.supports[int(jid)]:
+            if s > 0:
+                out[b, pm.joints[s].idx_v] = 1.0
+    return out

@@ -9,7 +9,8 @@
 """
 from biomech.muscle.activation import activation_derivative, excitation_from_activation
 from biomech.muscle.curves import CURVE_FAMILIES, CurveFamily, get_curves
-from biomech.muscle.parameters import MuscleParameters, default_parameters, parse_muscle_properties
+from biomech.muscle.parameters import (MuscleParameters, default_parameters, parse_muscle_properties,
+                                      with_curve_family)
 from biomech.muscle.rigid_tendon_forces import (rigid_tendon_active_force_at_full_activation,
                                                 rigid_tendon_passive_force)
 from biomech.muscle.tendon import (FullyActivatedResult, MuscleTendonResult, compliant_tendon,
@@ -17,7 +18,7 @@ from biomech.muscle.tendon import (FullyActivatedResult, MuscleTendonResult, com
                                    rigid_tendon, static_equilibrium_tendon_force)
 
 __all__ = [
-    "MuscleParameters", "parse_muscle_properties", "default_parameters",
+    "MuscleParameters", "parse_muscle_properties", "default_parameters", "with_curve_family",
     "CurveFamily", "get_curves", "CURVE_FAMILIES",
     "MuscleTendonResult", "FullyActivatedResult", "rigid_tendon", "compliant_tendon",
     "fully_activated_tendon", "damped_tendon", "linear_force_velocity_fit",

@@ -84,6 +84,8 @@ def by_family(p, x_arrays: tuple, call: Callable, n_out: int = 2):
     nm = len(fam)
     shape = np.broadcast_shapes(*(np.shape(x) for x in x_arrays), (nm,))
     xs = [np.broadcast_to(np.asarray(x, dtype=float), shape) for x in x_arrays]
+    if nm and np.all(fam == fam[0]):  # one family: no split needed
+        return tuple(call(get_curves(str(fam[0])), p, *xs))
     out = [np.full(shape, np.nan) for _ in range(n_out)]
     for name in np.unique(fam):
         mask = fam == name

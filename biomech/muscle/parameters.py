@@ -15,7 +15,7 @@ from __future__ import annotations
 import math
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field, fields
-from typing import Iterable, Mapping, Sequence
+from typing import Iterable, Sequence
 
 import numpy as np
 
@@ -25,6 +25,7 @@ __all__ = [
     "MuscleParameters",
     "parse_muscle_properties",
     "default_parameters",
+    "with_curve_family",
     "FAMILY_OF_CLASS",
     "CLASS_DEFAULTS",
 ]
@@ -337,7 +338,13 @@ class MuscleParameters:
         which = np.asarray(which)
         if which.dtype.kind in "US":
             which = np.array([self.index(n) for n in which], dtype=int)
-        return MuscleParameters(**{f.name: getattr(self, f.name)[which] for f in fields(self)})
+        # the arrays are already validated: skip __post_init__ (select runs in hot loops)
+        sub = object.__new__(MuscleParameters)
+        for f in fields(self):
+            arr = getattr(self, f.name)[which]
+            arr.setflags(write=False)
+            object.__setattr__(sub, f.name, arr)
+        return sub
 
     def replace(self, **changes) -> "MuscleParameters":
         """A copy with some arrays replaced (scalars are broadcast to ``(nm,)``)."""
@@ -679,3 +686,58 @@ def default_parameters(osim_class: str, names: Sequence[str] | int = 1,
         _check(rec, "<default_parameters>", nm)
         records.append(rec)
     return _records_to_parameters(records)
+
+
+_CURVE_FIELDS = {
+    "thelen2003": ("FmaxTendonStrain", "FmaxMuscleStrain", "KshapeActive", "KshapePassive", "Af",
+                   "Flen", "fv_linear_extrap_threshold"),
+    "degroote2016": ("active_force_width_scale", "passive_fiber_strain_at_one_norm_force",
+                     "tendon_strain_at_one_norm_force"),
+    "millard2012": tuple(fld for props in _MILLARD_CURVES.values() for _, fld, _ in props),
+}
+_CLASS_OF_FAMILY = {"degroote2016": "DeGrooteFregly2016Muscle", "thelen2003": "Thelen2003Muscle",
+                    "millard2012": "Millard2012EquilibriumMuscle"}
+
+
+def with_curve_family(p: MuscleParameters, family: str) -> MuscleParameters:
+    """Fill the curve properties a family needs where a muscle lacks them (NaN), so that any
+    muscle can be evaluated with any curve family (the curve family is a free choice).
+
+    Only curve properties are filled (geometry, activation and damping are left alone).
+    Mappings follow OpenSim's ``DeGrooteFregly2016Muscle::replaceMuscles`` where it has one:
+    passive fiber strain at one normalized force <- Thelen FmaxMuscleStrain or Millard
+    FiberForceLengthCurve strain_at_one_norm_force; tendon strain at one normalized force <-
+    Thelen FmaxTendonStrain or Millard TendonForceLengthCurve strain_at_one_norm_force. The
+    same correspondences are used for the Thelen and Millard targets. Every other missing curve
+    property takes the target class's default (Millard: with OpenSim's adjustments for the
+    muscle's damping and tendon compliance). Existing values are kept. zajac1989 and 'native'
+    need nothing.
+    """
+    if family in ("zajac1989", "native"):
+        return p
+    cls = _CLASS_OF_FAMILY.get(family)
+    if cls is None:
+        raise ModelError(f"with_curve_family: unknown curve family {family!r}")
+    passive = np.where(np.isfinite(p.FmaxMuscleStrain), p.FmaxMuscleStrain,
+                       np.where(np.isfinite(p.fpe_strain_at_one_norm_force),
+                                p.fpe_strain_at_one_norm_force,
+                                p.passive_fiber_strain_at_one_norm_force))
+    tendon = np.where(np.isfinite(p.FmaxTendonStrain), p.FmaxTendonStrain,
+                      np.where(np.isfinite(p.fse_strain_at_one_norm_force),
+                               p.fse_strain_at_one_norm_force, p.tendon_strain_at_one_norm_force))
+    mapped = {"degroote2016": {"passive_fiber_strain_at_one_norm_force": passive,
+                               "tendon_strain_at_one_norm_force": tendon},
+              "thelen2003": {"FmaxMuscleStrain": passive, "FmaxTendonStrain": tendon},
+              "millard2012": {"fpe_strain_at_one_norm_force": passive,
+                              "fse_strain_at_one_norm_force": tendon}}[family]
+    records = []
+    for i in range(p.n_muscles):
+        over = {k: float(v[i]) for k, v in mapped.items() if np.isfinite(v[i])}
+        if family == "millard2012":
+            over["fiber_damping"] = float(np.nan_to_num(p.fiber_damping[i]))
+            over["ignore_tendon_compliance"] = bool(p.ignore_tendon_compliance[i])
+        records.append(default_parameters(cls, [str(p.names[i])], **over))
+    target = MuscleParameters.concatenate(records)
+    changes = {f: np.where(np.isfinite(getattr(p, f)), getattr(p, f), getattr(target, f))
+               for f in _CURVE_FIELDS[family]}
+    return p.replace(**changes)

@@ -30,7 +30,10 @@ Formulations
     family's curve at a = 1) plus a parallel damper beta, so the fiber velocity solves a
     linear equation, v~ = (F~/cos alpha - f_PE - a f_L c0)/(a f_L c1 + beta), finite at a = 0.
 
-Common details: activation is clamped to [minimum_activation, 1] as OpenSim's
+Common details: a curve family other than 'native' needs that family's curve properties for
+every muscle (see :func:`~biomech.muscle.parameters.with_curve_family`). The formulation applies
+to every muscle passed, whatever its file's ``ignore_tendon_compliance``. Activation is clamped
+to [minimum_activation, 1] as OpenSim's
 clampActivation does; a fiber at its minimum length that would shorten is held (v_M = 0,
 f_V = 1), as OpenSim's isFiberStateClamped; the tendon stiffness at F~ below
 ``STIFFNESS_FLOOR_FORCE`` is taken at that force, so that a slack tendon whose curve leaves
@@ -45,7 +48,7 @@ import numpy as np
 
 from biomech.errors import SolverError
 from biomech.muscle.curves import get_curves
-from biomech.muscle.geometry import fiber_length_from_along_tendon, minimum_fiber_length, pennation_angle
+from biomech.muscle.geometry import fiber_length_from_along_tendon, pennation_angle
 
 __all__ = [
     "MuscleTendonResult", "FullyActivatedResult", "rigid_tendon", "compliant_tendon",
@@ -210,8 +213,8 @@ def _damped_velocity(c, p, a, fl, fpe, target, beta, fv_guess_inv):
     def err(v):
         fv, dfv = c.force_velocity(v, p, a)
         return a * fl * fv + fpe + beta * v - target, a * fl * dfv + beta, fv
-    lo = np.full(np.shape(target), -50.0)
-    hi = np.full(np.shape(target), 50.0)
+    lo = np.full(np.shape(target), -np.inf)
+    hi = np.full(np.shape(target), np.inf)
     v = np.clip(fv_guess_inv, -1.0, 1.0)
     tol = 1e-13 * np.maximum(1.0, np.abs(target))
     for _ in range(100):
@@ -224,7 +227,11 @@ def _damped_velocity(c, p, a, fl, fpe, target, beta, fv_guess_inv):
         with np.errstate(divide="ignore", invalid="ignore"):
             vn = v - r / dr
         bad = ~np.isfinite(vn) | (vn <= lo) | (vn >= hi)
-        vn = np.where(bad, 0.5 * (lo + hi), vn)
+        bracketed = np.isfinite(lo) & np.isfinite(hi)
+        with np.errstate(invalid="ignore"):
+            fallback = np.where(bracketed, 0.5 * (lo + hi),
+                                v - np.sign(r) * np.maximum(1.0, 2.0 * np.abs(v)))
+        vn = np.where(bad, fallback, vn)
         v = np.where(done, v, vn)
         if np.all(done | (hi - lo <= 1e-15 * np.maximum(1.0, np.abs(v)))):
             break
@@ -298,12 +305,14 @@ def compliant_tendon(p, l_mt, v_mt, activation, normalized_tendon_force, curves=
 # =========================================================================================
 # fully activated (thesis)
 # =========================================================================================
-def fully_activated_tendon(p, l_mt, v_mt, max_normalized_tendon_force, activation=None,
+def fully_activated_tendon(p, l_mt, v_mt, activation, max_normalized_tendon_force,
                            curves="native"):
     """The thesis' fully-activated tendon-force state.
 
-    Returns ``(dFmax/dt, FullyActivatedResult)``. The state derivative is the compliant one at
-    a = 1 (0 for muscles with l_s/l_opt <= 1, which are rigid and ignore the state).
+    ``activation`` only scales the reported tendon force (a A + P); pass None to get A and P
+    alone. Returns ``(dFmax/dt, FullyActivatedResult)``. The state derivative is the compliant
+    one at a = 1 without damping (0 for muscles with l_s/l_opt <= 1, which are rigid and ignore
+    the state).
     """
     c = get_curves(curves)
     if activation is None:

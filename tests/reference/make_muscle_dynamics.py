@@ -134,9 +134,14 @@ def states_degroote(model, state, coord, mus, rng):
                             "norm_tendon_force_derivative", "fiber_length", "fiber_velocity",
                             "tendon_velocity", "fv", "active_fiber_force", "passive_fiber_force")}
     for _ in range(N_STATES):
+        # physically meaningful states: the tendon force that a force-velocity multiplier in
+        # [0.05, 1.75] would give (DeGroote's f_V range is [0, 1.79])
         a = rng.uniform(0.05, 1.0)
-        ft = rng.uniform(0.02, 1.5)
         lm = rng.uniform(0.5, 1.5) * lopt
+        fv = rng.uniform(0.05, 1.75)
+        lmn = lm / lopt
+        ft = (a * mus.calcActiveForceLengthMultiplier(lmn) * fv
+              + mus.calcPassiveForceMultiplier(lmn)) * math.sqrt(lm * lm - w * w) / lm
         lmt = lts * mus.calcTendonForceLengthInverseCurve(ft) + math.sqrt(lm * lm - w * w)
         vmt = rng.uniform(-0.5, 0.5) * vmax
         coord.setValue(state, lmt, False)
@@ -237,7 +242,7 @@ custom curves, whose minimum_value and concentric slope at vmax OpenSim raises);
 - `rigid_force_<k>`: `calcInextensibleTendonActiveFiberForce(state, 1.0)` on path length
   l_s + l_opt x linspace(-0.2, 1.9, 43) by speed v_max l_opt x linspace(-1.2, 1.2, 25).
 - `state_*_<k>`: {N_STATES} random states per set (activation, fiber length [Thelen, Millard] or normalized
-  tendon force [DeGroote], path length and speed) and OpenSim's tendon force, fiber and tendon velocity,
+  tendon force [DeGroote, set from a force-velocity multiplier ~ U[0.05, 1.75]], path length and speed) and OpenSim's tendon force, fiber and tendon velocity,
   fiber length, force-velocity multiplier, active and passive fiber force (after `realizeDynamics`;
   DeGroote: `realizeAcceleration` and the explicit `normalized_tendon_force` derivative).
 - `equil_*_<k>`: {N_EQUIL} random (activation, path length) at zero speed after `Model.equilibrateMuscles`
