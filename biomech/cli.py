@@ -55,6 +55,20 @@ def _static_optimization(a):
     return 1 if res.flagged.any() and a.strict else 0
 
 
+def _c3d_convert(a):
+    from biomech.io.c3d_convert import convert_c3d
+    mapping = None
+    if a.plate:
+        mapping = {}
+        for item in a.plate:
+            plate, _, body = item.partition("=")
+            mapping[plate] = body or None
+    written = convert_c3d(a.c3d, a.out, rotation=a.rotation, mapping=mapping,
+                          foot_markers=None, grf_rate=a.grf_rate)
+    for what, path in written.items():
+        print(f"wrote {what}: {path}")
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="biomech", description="Muscle-driven movement analysis on OpenSim models.")
     sub = p.add_subparsers(dest="command", required=True)
@@ -110,13 +124,31 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--samples", type=int, default=361)
     c.set_defaults(func=_check_paths)
 
-    for register in _EXTRA_COMMANDS:
+    cc = sub.add_parser("c3d-convert", help="C3D markers and force plates to .trc, GRF .mot and ExternalLoads .xml")
+    cc.add_argument("c3d")
+    cc.add_argument("--out", required=True)
+    cc.add_argument("--rotation", default="z-up-to-y-up",
+                    help="lab-to-OpenSim axes: identity, z-up-to-y-up, y-forward-z-up, -x-forward-z-up, -y-forward-z-up")
+    cc.add_argument("--plate", action="append", metavar="N=BODY",
+                    help="assign plate N to BODY (or N=none to leave it out); default: by centre of pressure")
+    cc.add_argument("--grf-rate", choices=["analog", "marker"], default="analog")
+    cc.set_defaults(func=_c3d_convert)
+
+    for register in _extra_commands():
         register(sub)
     return p
 
 
-#: Subcommands contributed by other modules: callables taking the subparsers object.
-_EXTRA_COMMANDS: list = []
+def _extra_commands() -> list:
+    """Subcommands contributed by other modules (each a ``register(subparsers)``)."""
+    import importlib
+    import importlib.util
+
+    out = []
+    for module in ("biomech.cli_convert", "biomech.muscle.cli_mtu", "biomech.forward.cli", "biomech.inverse.cli_ik"):
+        if importlib.util.find_spec(module) is not None:
+            out.append(importlib.import_module(module).register)
+    return out
 
 
 def main(argv=None) -> int:

@@ -68,3 +68,14 @@ def test_static_optimization_command(tmp_path, capsys):
     n = act.time.size
     assert np.sqrt(np.mean((act.column("soleus_r") - ref.column("soleus_r")[:n]) ** 2)) < 0.005
     assert "0 flagged" in capsys.readouterr().out
+
+
+def test_c3d_convert_command(tmp_path):
+    import pytest
+    pytest.importorskip("ezc3d")
+    rc = main(["c3d-convert", str(DATA / "c3d-sprinter/JA1Gait35.c3d"), "--out", str(tmp_path),
+               "--rotation", "y-forward-z-up", "--grf-rate", "marker"])
+    assert rc == 0
+    from biomech.io.external_loads import read_external_loads
+    loads = read_external_loads(tmp_path / "JA1Gait35_external_loads.xml")
+    assert {f.applied_to_body for f in loads.forces} == {"calcn_r", "calcn_l"}

@@ -68,10 +68,10 @@ def grf(tmp_path):
 
 def test_every_external_loads_xml_in_data_is_referenced(opensim_reads):
     assert {str(p.relative_to(REPO)) for p in XML_IN_DATA} <= set(opensim_reads["loads_files"].tolist())
-    assert len(XML_IN_DATA) == 4
+    assert len(XML_IN_DATA) == 6
 
 
-@pytest.mark.parametrize("k", range(5))
+@pytest.mark.parametrize("k", range(7))
 def test_matches_opensim_external_forces(k, opensim_reads):
     rel = str(opensim_reads["loads_files"][k])
     with warnings.catch_warnings():

@@ -19,23 +19,29 @@ Semantics of OpenSim 4.6 (``AssemblySolver::setupGoals``, ``InverseKinematicsToo
   ``scale * f(independent)`` (OpenSim enforces them with ``constraint_weight``; with the
   default, infinite, weight that is the same thing);
 - the frames solved are those nearest to t0 and t1 in the marker table; the first frame starts
-  from the model's default pose (or ``q0``), every other one from the previous solution.
+  from the model's default pose (or ``q0``), every other one from the previous solutions
+  (OpenSim: from the previous solution; see ``warm_start``).
 
-Solver: Levenberg–Marquardt on the free coordinates (unlocked, not dependent). Each
-iteration evaluates Pinocchio's forward kinematics and world-frame joint Jacobian
-(``pin.computeJointJacobians``) once; the Jacobian of every marker is the
-LOCAL_WORLD_ALIGNED frame Jacobian of a frame at the marker, built for all markers in one
-vectorised step from the joint columns (``v_k + w_k x p`` for the joints supporting the
-marker's body), and mapped to the user's coordinates through the coordinate map
-(``J_pin @ dq_pin/dq @ dq/dx``). The Gauss–Newton step solves the normal equations; when it
-would leave the box of bounds, the step is the box-constrained QP solved by ``qpsolvers``
-(``daqp`` by default). A frame has converged when the step is below ``tol`` in every free
-coordinate; the pose returned is the one the last Jacobian and errors were evaluated at.
+Solver: Gauss–Newton, then Newton near the solution, safeguarded by Levenberg–Marquardt
+damping, on the free coordinates (unlocked, not dependent). Each iteration evaluates
+Pinocchio's forward kinematics and world-frame joint Jacobian (``pin.computeJointJacobians``)
+once. The Jacobian of every marker is the LOCAL_WORLD_ALIGNED Jacobian of a frame at the
+marker (``v_k + w_k x p`` from the columns of the joints supporting the marker's body),
+built for all markers in one vectorised step and mapped to the user's coordinates through
+the coordinate map (``J_pin @ dq_pin/dq @ dq/dx``). The Newton Hessian is exact:
+Gauss–Newton's ``J'J`` plus the second-order marker terms (``d2 m / dq_j dq_k = w_j x
+dm/dq_k`` for j an ancestor of k) and the curvature of the coordinate map, so the final
+convergence is quadratic; far from a minimum (long Gauss–Newton steps) or where that
+Hessian is not positive definite, Gauss–Newton steps are taken. Bounds: variables on a
+bound whose gradient points outwards are held, the others take the box-constrained step (a
+small QP by ``qpsolvers``/daqp when the free step leaves the box). Frames are warm-started
+from the previous solutions (linear extrapolation by default); with bounds, the first frame
+is also solved without them and then with them from that solution projected into the box,
+and the better of the two kept (from a far start the box can stop the descent on a face).
 """
 from __future__ import annotations
 
 import bisect
-import os
 import time as _time
 import warnings
 from dataclasses import dataclass, field
@@ -45,7 +51,7 @@ import numpy as np
 import pinocchio as pin
 from scipy.linalg import lapack as _lapack
 
-from biomech.errors import DataError, SolverError
+from biomech.errors import DataError
 from biomech.model import functions as _fn
 
 __all__ = ["IKResult", "inverse_kinematics", "marker_jacobians"]
@@ -76,7 +82,7 @@ class IKResult:
         markers_present: (n,) number of markers used in each frame.
         cost: (n,) the minimised cost C(q) (see the module docstring).
         iterations: (n,) Levenberg–Marquardt iterations (Jacobian evaluations) per frame.
-        converged: (n,) True where the step fell below ``tol``.
+        converged: (n,) True where the estimated error left fell below ``tol``.
         timings: wall times (s): ``setup``, ``solve`` (all frames), ``per_frame``.
     """
 
@@ -120,7 +126,8 @@ class IKResult:
         ``inDegrees=yes``, as OpenSim's InverseKinematicsTool) and
         ``<out_dir>/<name>_ik_marker_errors.sto`` (OpenSim's columns ``total_squared_error``
         m^2, ``marker_error_RMS`` m, ``marker_error_max`` m, then ``<marker>_error`` m per
-        marker in use, NaN where the marker is missing). The folder is created if needed.
+        marker in use, NaN where the marker is missing, with write_storage's warning). The
+        folder is created if needed.
 
         Returns:
             The two paths written.
@@ -137,12 +144,11 @@ class IKResult:
                   + [f"{m}_error" for m in self.marker_names])
         data = np.column_stack([self.total_squared_error, self.marker_error_rms,
                                 self.marker_error_max, self.marker_error])
-        with warnings.catch_warnings():
-            # NaN marks a marker missing in a frame; documented in the header line below.
-            warnings.filterwarnings("ignore", message=".*NaN.*")
-            err = write_storage(out / f"{name}_ik_marker_errors.sto", self.time, labels, data,
-                                name="Model Marker Errors from IK", in_degrees=False,
-                                header={"missing_markers": "NaN in <marker>_error columns"})
+        # NaN marks a marker missing in a frame (write_storage warns that OpenSim's legacy
+        # Storage reader stops at NaN; TimeSeriesTable reads it)
+        err = write_storage(out / f"{name}_ik_marker_errors.sto", self.time, labels, data,
+                            name="Model Marker Errors from IK", in_degrees=False,
+                            header={"missing_markers": "NaN in <marker>_error columns"})
         return mot, err
 
 
@@ -227,8 +233,7 @@ class _Problem:
     tasks]`` so that the cost is ``r.r / 2``.
     """
 
-    def __init__(self, model, marker_idx, weights, task_coord, task_weight, bounds,
-                 constrained: bool = True):
+    def __init__(self, model, marker_idx, task_coord, task_weight, bounds, constrained: bool = True):
         self.pm = model.pin
         self.data = model.data()
         nq = model.nq
@@ -250,8 +255,8 @@ class _Problem:
                          for c in couplers]
         # --- coordinate map: pin dof k = f_k(q[pin_coord[k]])
         self.pin_coord = cmap.pin_coord.copy()
-        self.nonident = [(int(k), int(cmap.pin_coord[k]), _scalar_function(cmap.functions[k]))
-                         for k in cmap._nonident]
+        self.nonident = [(k, int(cmap.pin_coord[k]), _scalar_function(f))
+                         for k, f in enumerate(cmap.functions) if not f.is_identity]
         self.npin = cmap.npin
         self.EP0 = self.E0[self.pin_coord]
         # --- markers: location in the frame of the Pinocchio joint carrying the body
@@ -279,7 +284,6 @@ class _Problem:
         self.A[:, [0, 1, 2], [0, 1, 2]] = 1.0
         self.skew_index = (np.arange(nm)[:, None] * 18 + 3 + (_SKEW_POS // 3) * 6
                            + (_SKEW_POS % 3)).ravel()
-        self.weights = np.asarray(weights, dtype=float)
         # --- coordinate tasks
         self.task_coord = np.asarray(task_coord, dtype=int)
         self.task_sqrtw = np.sqrt(np.asarray(task_weight, dtype=float))
@@ -307,6 +311,10 @@ class _Problem:
                 if s > 0:
                     anc[self.pm.joints[s].idx_v, k] = 1.0
         self.ancestor = anc
+        # free coordinates driving a dof that supports every marker (the root joint's)
+        common = mask.all(axis=0) if nm else np.zeros(self.npin, dtype=bool)
+        root_coords = set(self.pin_coord[common].tolist())
+        self.root = np.array([c in root_coords for c in self.free], dtype=bool)
         self.R = np.zeros((3, nm, 3))  # [r_i]x side by side
         self.rskew_index = (np.arange(nm)[:, None] * 3 + (_SKEW_POS // 3) * (3 * nm)
                             + (_SKEW_POS % 3)).ravel()
@@ -418,7 +426,10 @@ class _Problem:
                 for dep, ind, fun, scale in self.couplers:
                     hq[ind] += gq[dep] * scale * fun(float(q[ind]))[2]
             E = ev["E"]
-            H2 = H2 + (E.T * hq) @ E
+            if E is self.E0:  # no couplers: E selects the free coordinates
+                H2.ravel()[self.diag] += hq[self.free]
+            else:
+                H2 = H2 + (E.T * hq) @ E
         return H2
 
 
@@ -429,7 +440,7 @@ def marker_jacobians(model, q, marker_names=None) -> np.ndarray:
     defaults to all the model's markers."""
     names = list(model.marker_names) if marker_names is None else list(marker_names)
     idx = [model.marker_names.index(n) for n in names]
-    prob = _Problem(model, idx, np.ones(len(idx)), [], [], "none", constrained=False)
+    prob = _Problem(model, idx, [], [], "none", constrained=False)
     sw = np.ones(len(idx))
     ev = prob.evaluate(np.asarray(q, dtype=float), np.zeros((len(idx), 3)), sw,
                        prob.frame_weights(sw), np.zeros(0))
@@ -558,8 +569,7 @@ def _frame_window(time, t0, t1):
 def inverse_kinematics(model, markers, tasks=None, t0: float | None = None, t1: float | None = None,
                        *, q0: np.ndarray | None = None, bounds: str = "clamped",
                        coordinates=None, tol: float = 1e-8, max_iterations: int = 100,
-                       warm_start: str = "extrapolate", newton: bool = True,
-                       qp_solver: str = "daqp") -> IKResult:
+                       warm_start: str = "extrapolate", newton: bool = True) -> IKResult:
     """Joint coordinates that best fit measured markers, frame by frame (OpenSim's IK).
 
     Args:
@@ -582,8 +592,8 @@ def inverse_kinematics(model, markers, tasks=None, t0: float | None = None, t1: 
         warm_start: initial guess of each frame after the first: "previous" (the previous
             frame's solution, as OpenSim) or "extrapolate" (linear extrapolation of the two
             previous solutions, clipped to the bounds; default: fewer iterations, same optimum).
-        newton: use the exact Hessian (quadratic convergence); False for Gauss–Newton.
-        qp_solver: qpsolvers backend for steps that meet a bound.
+        newton: use the exact Hessian near the solution (quadratic convergence); False for
+            Gauss–Newton throughout.
 
     Returns:
         :class:`IKResult`.
@@ -591,7 +601,6 @@ def inverse_kinematics(model, markers, tasks=None, t0: float | None = None, t1: 
     Raises:
         DataError: no usable marker, a coordinate task on an unknown coordinate, a missing
             coordinate file or column, a window outside the data, a bad ``bounds``.
-        SolverError: the bounded QP step failed.
     """
     tic = _time.perf_counter()
     if bounds not in BOUNDS:
@@ -610,7 +619,7 @@ def inverse_kinematics(model, markers, tasks=None, t0: float | None = None, t1: 
     times = time[frames]
     file_idx, model_idx, w = _markers_in_use(model, markers, weights)
     task_coord, task_weight, targets = _coordinate_targets(model, ctasks, cfile, coordinates, times)
-    prob = _Problem(model, model_idx, w, task_coord, task_weight, bounds)
+    prob = _Problem(model, model_idx, task_coord, task_weight, bounds)
 
     obs_all = np.asarray(markers.xyz, dtype=float)[frames][:, file_idx, :]  # (n, nm, 3)
     present = np.isfinite(obs_all).all(axis=2)
@@ -637,22 +646,32 @@ def inverse_kinematics(model, markers, tasks=None, t0: float | None = None, t1: 
     iters = np.zeros(n, dtype=int)
     conv = np.zeros(n, dtype=bool)
     tic = _time.perf_counter()
+    npres = present.sum(axis=1)
     for k in range(n):
-        if k >= 2 and warm_start == "extrapolate":
+        if k >= 1 and npres[k] == 0:
+            guess = X[k - 1]  # nothing observed: keep the previous pose
+        elif k >= 2 and warm_start == "extrapolate":
             guess = np.clip(2.0 * X[k - 1] - X[k - 2], prob.lo, prob.hi)
         elif k >= 1:
             guess = X[k - 1]
         else:
             guess = x
-        x, q, p, c, it, ok = _solve_frame(prob, guess, obs_all[k], sw_all[k], targets[k], tol,
-                                          max_iterations, newton, qp_solver, int(frames[k]),
-                                          float(times[k]))
+        args = (obs_all[k], sw_all[k], targets[k], tol, max_iterations, newton, int(frames[k]),
+                float(times[k]))
+        x, q, p, c, it, ok = _solve_frame(prob, guess, *args)
+        if k == 0 and prob.bounded:
+            # From a far start the box can stop the descent on a face: also solve without
+            # bounds, then with them from that solution projected into the box; keep the better.
+            free = _solve_frame(prob, guess, *args, use_bounds=False)
+            other = _solve_frame(prob, np.clip(free[0], prob.lo, prob.hi), *args)
+            if other[3] < c:
+                x, q, p, c, ok = other[0], other[1], other[2], other[3], other[5]
+            it += free[4] + other[4]
         X[k], Q[k], P[k], cost[k], iters[k], conv[k] = x, q, p, c, it, ok
     solve_time = _time.perf_counter() - tic
 
     err = np.linalg.norm(P - np.where(present[..., None], obs_all, np.nan), axis=2)
     err = np.where(present, err, np.nan)
-    npres = present.sum(axis=1)
     sq = np.where(present, err, 0.0) ** 2
     total = sq.sum(axis=1)
     rms = np.divide(np.sqrt(total), np.sqrt(npres), out=np.full(n, np.nan), where=npres > 0)
@@ -663,6 +682,7 @@ def inverse_kinematics(model, markers, tasks=None, t0: float | None = None, t1: 
     if (npres == 0).any():
         warnings.warn(f"{int((npres == 0).sum())} frame(s) have none of the tracked markers; "
                       f"their marker errors are NaN and their pose is the previous frame's "
+                      f"(coordinate tasks applied) "
                       f"(first at t = {times[npres == 0][0]:g} s)", stacklevel=2)
     if not conv.all():
         bad = np.flatnonzero(~conv)
@@ -677,88 +697,137 @@ def inverse_kinematics(model, markers, tasks=None, t0: float | None = None, t1: 
                              "per_frame": solve_time / max(n, 1)})
 
 
-def _solve_frame(prob, x, obs, sw, target, tol, max_iterations, newton, qp_solver, frame, t):
-    """Damped Newton (or Gauss–Newton) from x for one frame.
+#: Newton steps are tried once the Gauss–Newton step is shorter than this (rad or m): far
+#: from a minimum, with large residuals, the exact Hessian is often indefinite and
+#: Gauss–Newton is the better model.
+NEWTON_RADIUS = 0.05
+LAM0 = 1.0
 
-    Each iteration solves ``(H + lam diag(H) + mu I) s = -g`` with H the exact Hessian
-    (``J'J`` plus the second-order terms; Gauss–Newton's ``J'J`` when that is not positive
-    definite or ``newton`` is False); a step that raises the cost is rejected and lam
-    raised (Levenberg–Marquardt). Converged when the error left after the step (estimated from
-    the convergence rate of the last two steps, or the step itself) is below tol in every
-    coordinate; that last step is taken. Returns x, q, marker positions, cost, iterations, converged."""
+
+def _damped_solve(H, g, lam, mu, free, lb=None, ub=None):
+    """The step s minimising 1/2 s'(H + lam diag|H| + mu I)s + g's over the free variables (a
+    boolean mask, or None for all; the others keep s = 0), within lb <= s <= ub when given
+    (a box QP, solved by qpsolvers/daqp when the unconstrained minimiser leaves the box).
+    Returns None when the matrix is not positive definite on the free variables."""
+    if free is not None:
+        idx = np.flatnonzero(free)
+        Hf, gf = H[np.ix_(idx, idx)], g[idx]
+    else:
+        idx = None
+        Hf, gf = H, g
+    n = gf.size
+    if n == 0:
+        return np.zeros_like(g)
+    A = Hf.copy()
+    d = A.ravel()[:: n + 1]
+    A.ravel()[:: n + 1] = d + lam * np.abs(d) + mu
+    _, sf, info = _lapack.dposv(A, -gf)
+    if info != 0:
+        return None
+    if lb is not None:
+        lf, uf = (lb, ub) if idx is None else (lb[idx], ub[idx])
+        if (sf < lf).any() or (sf > uf).any():
+            sf = _box_qp(A, gf, lf, uf)
+    if idx is None:
+        return sf
+    s = np.zeros_like(g)
+    s[idx] = sf
+    return s
+
+
+def _box_qp(A, g, lb, ub):
+    """min 1/2 s'As + g's subject to lb <= s <= ub (A positive definite), by qpsolvers/daqp."""
+    import qpsolvers
+
+    lb = np.minimum(lb, 0.0)  # the current point is feasible: keep s = 0 feasible
+    ub = np.maximum(ub, 0.0)
+    s = qpsolvers.solve_qp(0.5 * (A + A.T), g, lb=lb, ub=ub, solver="daqp")
+    if s is None or not np.all(np.isfinite(s)):  # fall back to a projected diagonal step
+        s = -g / np.maximum(np.diag(A), 1e-300)
+    return np.clip(s, lb, ub)
+
+
+def _solve_frame(prob, x, obs, sw, target, tol, max_iterations, newton, frame, t,
+                 use_bounds=True):
+    """Levenberg–Marquardt-safeguarded (projected) Gauss–Newton / Newton from x for one frame.
+
+    Each iteration minimises ``1/2 s'(H + lam diag|H| + mu I)s + g's`` over the free
+    variables, with H Gauss–Newton's ``J'J``, or the exact Hessian once the Gauss–Newton step
+    is shorter than NEWTON_RADIUS (when that is positive definite on the free variables).
+    With bounds (``use_bounds``): variables on a bound whose gradient pushes outwards are held
+    (as in projected Newton, Bertsekas 1982), the others take the box-constrained minimiser.
+    A step that raises the cost is rejected and lam raised. Converged when the error left
+    after the step (estimated from the convergence rate of the last two steps, or the step
+    itself) is below tol in every coordinate; that last step is taken. Returns x, q, marker
+    positions, cost, iterations, converged."""
+    if prob.nf == 0:  # every coordinate locked or dependent: nothing to solve
+        q, p = prob.pose(x)
+        return x, q, p, prob.cost(q, p, obs, sw, target), 0, True
     fw = prob.frame_weights(sw)
     ev = prob.evaluate(x, obs, sw, fw, target)
     r = ev["r"]
     f = 0.5 * (r @ r)
     lam = 0.0
-    diag = prob.diag
+    lo, hi, bounded = prob.lo, prob.hi, prob.bounded and use_bounds
     it = 0
-    H = g = prev = None
+    Hgn = Hn = g = prev = None
+    prev_newton = False
     while it < max_iterations:
         it += 1
-        if H is None:
-            J = ev["J"]
-            Hgn = J.T @ J
-            g = J.T @ ev["r"]
-            H = Hgn + prob.second_order(ev) if newton else Hgn
-        dH = np.abs(H.ravel()[diag])
-        mu = 1e-12 * (1.0 + dH.max(initial=0.0))
-        A = H.copy()
-        A.ravel()[diag] += lam * dH + mu
-        _, step, info = _lapack.dposv(A, -g)
-        if info != 0:  # not positive definite: Gauss–Newton (positive semi-definite + mu)
-            H = Hgn
-            A = H.copy()
-            A.ravel()[diag] += lam * np.abs(H.ravel()[diag]) + mu
-            _, step, info = _lapack.dposv(A, -g)
-            if info != 0:
-                step = np.linalg.lstsq(A, -g, rcond=None)[0]
-        if prob.bounded:
-            xs = x + step
-            if (xs < prob.lo).any() or (xs > prob.hi).any():
-                step = _box_step(A, g, prob.lo - x, prob.hi - x, qp_solver, frame, t)
-        size = float(np.max(np.abs(step), initial=0.0))
-        # error left after taking this step: quadratic rate C |s|^2 for Newton steps, linear
-        # rate rho |s| / (1 - rho) for Gauss–Newton, rates estimated from the previous step
+        if Hgn is None:
+            Jt = ev["J"].T.copy()  # contiguous: the products below are several times faster
+            Hgn = Jt @ ev["J"]
+            g = Jt @ ev["r"]
+            Hn = None
+            free = None
+            if bounded:
+                held = ((x <= lo) & (g > 0.0)) | ((x >= hi) & (g < 0.0))
+                free = ~held if held.any() else None
+            mu = 1e-12 * (1.0 + np.abs(Hgn.ravel()[prob.diag]).max())
+        lb, ub = (lo - x, hi - x) if bounded else (None, None)
+        step = _damped_solve(Hgn, g, lam, mu, free, lb, ub)
+        if step is None:  # only with mu at rounding level: fall back to a least-squares step
+            step = -np.linalg.lstsq(Hgn + mu * np.eye(prob.nf), g, rcond=None)[0]
+        is_newton = False
+        if newton and np.abs(step).max() < NEWTON_RADIUS:
+            if Hn is None:
+                Hn = Hgn + prob.second_order(ev)
+            sn = _damped_solve(Hn, g, lam, mu, free, lb, ub)
+            if sn is not None:
+                step, is_newton = sn, True
+        if bounded:
+            step = np.clip(x + step, lo, hi) - x
+        size = float(np.abs(step).max())
+        # error left after taking this step: C |s|^2 after Newton steps, rho |s| / (1 - rho)
+        # otherwise, with the rates estimated from the previous step; for Newton C is taken
+        # as at least 100 (and 10 times its estimate): the observed constants of these
+        # problems range over 0.5-80 and the estimate from one pair of steps is rough
+        left = size
         if prev is not None and prev > 0.0:
             rho = size / prev
-            left = (rho / prev) * size * size if newton else size * rho / max(1.0 - rho, 1e-3)
-            if rho >= 0.5:
-                left = size
-        else:
-            left = size
+            if rho < 0.5:
+                left = (max(100.0, 10.0 * rho / prev) * size * size if is_newton and prev_newton
+                        else size * rho / (1.0 - rho))
         if left < tol or size < tol:
             # converged: take the last (small) step and evaluate the pose there
             xn = x + step
             qn, pn = prob.pose(xn)
             fn = prob.cost(qn, pn, obs, sw, target)
-            if fn <= f:
+            if fn <= f * (1.0 + 1e-14):
                 return xn, qn, pn, fn, it, True
             return x, ev["q"], ev["p"], f, it, True
         xn = x + step
         evn = prob.evaluate(xn, obs, sw, fw, target)
         rn = evn["r"]
         fn = 0.5 * (rn @ rn)
-        if fn <= f:
+        if fn <= f * (1.0 + 1e-14):  # (a rise at rounding level is no rise)
             x, ev, f = xn, evn, fn
-            H = None
-            prev = size
-            lam = 0.0 if lam < 1e-9 else 0.1 * lam
+            Hgn = None
+            prev, prev_newton = size, is_newton
+            lam = 0.0 if lam < 1e-6 else 0.1 * lam
         else:
             lam = 1e-4 if lam == 0.0 else 10.0 * lam
             prev = None
             if lam > 1e12:
                 break
     return x, ev["q"], ev["p"], f, it, False
-
-
-def _box_step(A, g, lb, ub, solver, frame, t):
-    """min 1/2 s'As + g's subject to lb <= s <= ub, by qpsolvers."""
-    import qpsolvers
-
-    lb = np.minimum(lb, 0.0)  # the current point is feasible (clipped); keep s = 0 feasible
-    ub = np.maximum(ub, 0.0)
-    s = qpsolvers.solve_qp(0.5 * (A + A.T), g, lb=lb, ub=ub, solver=solver)
-    if s is None or not np.all(np.isfinite(s)):
-        raise SolverError(f"bounded inverse-kinematics step failed ({solver})", frame=frame, time=t)
-    return np.clip(s, lb, ub)

@@ -42,7 +42,7 @@ import numpy as np
 from biomech.errors import DataError
 from biomech.io.storage import PathLike, Table, read_storage
 
-__all__ = ["ExternalForce", "ExternalLoads", "read_external_loads"]
+__all__ = ["ExternalForce", "ExternalLoads", "read_external_loads", "write_external_loads"]
 
 # Properties of old OpenSim versions that this reader does not apply.
 _IGNORED_PROPERTIES = ("external_loads_model_kinematics_file",
@@ -290,3 +290,67 @@ def read_external_loads(xml_path: PathLike, datafile: PathLike | None = None) ->
                       UserWarning, stacklevel=2)
     return ExternalLoads(path=str(xml_path), time=table.time.copy(), forces=forces,
                          name=loads.get("name") or "", datafile=str(data_path))
+
+
+# --------------------------------------------------------------------------- writing
+
+_FORCE_KEYS_REQUIRED = ("name", "applied_to_body")
+_FORCE_KEYS_OPTIONAL = ("force_expressed_in_body", "point_expressed_in_body",
+                        "force_identifier", "point_identifier", "torque_identifier")
+
+
+def write_external_loads(path: PathLike, forces: list[dict], datafile: PathLike, *,
+                         name: str | None = None) -> Path:
+    """Write an OpenSim ExternalLoads .xml (OpenSim 4 document, see the module docstring).
+
+    Args:
+        path: destination .xml.
+        forces: one dict per ExternalForce with keys ``name``, ``applied_to_body`` and
+            any of ``force_identifier``, ``point_identifier``, ``torque_identifier``
+            (at least one of force/torque), ``force_expressed_in_body`` and
+            ``point_expressed_in_body`` (both default to "ground").
+        datafile: the data file the identifiers refer to, written as given (a bare
+            file name is resolved by OpenSim relative to the .xml's folder).
+        name: the ExternalLoads name; defaults to the file's stem.
+
+    Returns:
+        The path written.
+
+    Raises:
+        DataError: a force without name or body, with neither force nor torque
+            identifier, with unknown keys, or two forces with the same name.
+    """
+    p = Path(path)
+    seen: set[str] = set()
+    root = ET.Element("OpenSimDocument", Version="40000")
+    loads = ET.SubElement(root, "ExternalLoads", name=p.stem if name is None else str(name))
+    objects = ET.SubElement(loads, "objects")
+    for index, spec in enumerate(forces):
+        unknown = set(spec) - set(_FORCE_KEYS_REQUIRED) - set(_FORCE_KEYS_OPTIONAL)
+        if unknown:
+            raise DataError(f"{p}: ExternalForce #{index + 1}: unknown keys {sorted(unknown)} "
+                            f"(expected {', '.join(_FORCE_KEYS_REQUIRED + _FORCE_KEYS_OPTIONAL)})")
+        for key in _FORCE_KEYS_REQUIRED:
+            if not str(spec.get(key) or "").strip():
+                raise DataError(f"{p}: ExternalForce #{index + 1}: no {key!r}")
+        if not spec.get("force_identifier") and not spec.get("torque_identifier"):
+            raise DataError(f"{p}: ExternalForce '{spec['name']}': needs a force_identifier "
+                            f"or a torque_identifier")
+        if spec["name"] in seen:
+            raise DataError(f"{p}: two ExternalForces called '{spec['name']}'")
+        seen.add(spec["name"])
+        element = ET.SubElement(objects, "ExternalForce", name=str(spec["name"]))
+        ET.SubElement(element, "applied_to_body").text = str(spec["applied_to_body"])
+        for key in ("force_expressed_in_body", "point_expressed_in_body"):
+            ET.SubElement(element, key).text = str(spec.get(key) or "ground")
+        for key in ("force_identifier", "point_identifier", "torque_identifier"):
+            if spec.get(key):
+                ET.SubElement(element, key).text = str(spec[key])
+    ET.SubElement(loads, "groups")
+    ET.SubElement(loads, "datafile").text = str(datafile)
+    ET.indent(root, space="    ")
+    try:
+        ET.ElementTree(root).write(p, encoding="UTF-8", xml_declaration=True)
+    except OSError as exc:
+        raise DataError(f"{p}: cannot be written ({exc.strerror or exc})") from None
+    return p

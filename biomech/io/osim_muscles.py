@@ -1,13 +1,16 @@
-"""Muscles of an .osim file: each Muscle's GeometryPath (path points, wrap references)
-and its XML element for the property parser of :mod:`biomech.muscle.parameters`."""
+"""Muscles of an .osim file: each Muscle's GeometryPath (path points, its PathWrapSet with
+the wrap objects resolved) and its XML element for the property parser of
+:mod:`biomech.muscle.parameters`."""
 from __future__ import annotations
 
 import numpy as np
 
 from biomech.errors import ModelError
 from biomech.io.osim import OsimReader
+from biomech.io.osim_wrap import read_wrap_objects
 from biomech.model.functions import find_function_element, parse_function
-from biomech.path.points import MusclePathSpec, PathPointSpec, WrapRef
+from biomech.path.points import MusclePathSpec, PathPointSpec
+from biomech.path.wrap_surfaces import SURFACE_KINDS, PathWrapSpec
 
 #: Force classes that are muscles (have a GeometryPath and muscle properties).
 MUSCLE_CLASSES = ("Thelen2003Muscle", "Thelen2003Muscle_Deprecated", "Millard2012EquilibriumMuscle",
@@ -22,6 +25,7 @@ def _is_muscle(elem) -> bool:
 def read_muscle_paths(reader: OsimReader, coord_names: set[str]) -> list[MusclePathSpec]:
     """Every muscle of the model's ForceSet, in file order."""
     out = []
+    surfaces = None  # read on first use
     for f in reader.model.findall("ForceSet/objects/*"):
         if not _is_muscle(f):
             continue
@@ -38,12 +42,37 @@ def read_muscle_paths(reader: OsimReader, coord_names: set[str]) -> list[MuscleP
             raise reader.err(f"{who}: its path has {len(points)} point(s); at least 2 are needed")
         wraps = []
         for w in gp.findall("PathWrapSet/objects/PathWrap"):
-            rng = (w.findtext("range") or "-1 -1").split()
-            wraps.append(WrapRef((w.findtext("wrap_object") or "").strip(),
-                                 (w.findtext("method") or "hybrid").strip(),
-                                 (int(float(rng[0])), int(float(rng[1])))))
+            if surfaces is None:
+                surfaces = read_wrap_objects(reader)
+            wraps.append(_path_wrap(reader, w, who, surfaces))
         out.append(MusclePathSpec(name, f.tag, tuple(points), tuple(wraps), f))
     return out
+
+
+_WRAP_METHODS = ("hybrid", "midpoint", "axial")
+
+
+def _path_wrap(reader: OsimReader, w, who: str, surfaces) -> PathWrapSpec:
+    wwho = f"{who}, PathWrap {w.get('name', '')!r}"
+    ref = (w.findtext("wrap_object") or "").strip()
+    if ref not in surfaces:
+        known = ", ".join(sorted(surfaces)) or "none"
+        raise reader.err(f"{wwho}: <wrap_object> {ref!r} is not a wrap object of the model (has: {known})")
+    surface = surfaces[ref]
+    if surface.kind not in SURFACE_KINDS:
+        raise reader.err(f"{wwho}: wraps over {surface.source.split(': ', 1)[-1]}, a {surface.kind}; "
+                         f"supported wrap objects: WrapCylinder, WrapSphere, WrapEllipsoid")
+    method = (w.findtext("method") or "hybrid").strip().lower()
+    if method not in _WRAP_METHODS:
+        raise reader.err(f"{wwho}: <method> {method!r} is not one of {', '.join(_WRAP_METHODS)}")
+    text = (w.findtext("range") or "-1 -1").split()
+    try:
+        rng = tuple(int(float(t)) for t in text)
+    except ValueError:
+        rng = ()
+    if len(rng) != 2:
+        raise reader.err(f"{wwho}: <range> must hold two point indices, got {' '.join(text)!r}")
+    return PathWrapSpec(ref, method, rng, surface)
 
 
 def _coord_ref(reader, ref: str | None, who: str, coord_names) -> str | None:

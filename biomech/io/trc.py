@@ -24,7 +24,7 @@ import numpy as np
 from biomech.errors import DataError
 from biomech.io.storage import PathLike, _read_lines
 
-__all__ = ["MarkerTable", "read_trc"]
+__all__ = ["MarkerTable", "read_trc", "write_trc"]
 
 # metres per file unit
 _UNIT_SCALE = {
@@ -238,3 +238,92 @@ def read_trc(path: PathLike) -> MarkerTable:
     return MarkerTable(path=path_str, time=time, frame=frame_f.astype(np.int64),
                        marker_names=marker_names, xyz=xyz, rate=rate, units_in_file=units,
                        header=header)
+
+
+# --------------------------------------------------------------------------- writing
+
+_WRITE_UNITS = {"mm": 1e3, "cm": 1e2, "m": 1.0}
+
+
+def write_trc(path: PathLike, time: np.ndarray, marker_names: list[str], xyz_m: np.ndarray,
+              *, units: str = "mm", rate: float | None = None) -> "Path":
+    """Write a .trc marker file in the layout OpenSim reads (see the module docstring).
+
+    Args:
+        path: destination file (parent folder must exist).
+        time: (n,) time stamps in s, increasing.
+        marker_names: the n_markers names (unique, non-empty, no tabs or newlines).
+        xyz_m: (n, n_markers, 3) positions in m; NaN (any of X, Y, Z) writes the marker
+            as missing (empty cells) in that frame.
+        units: units of the file, "mm", "cm" or "m"; positions are converted from m.
+        rate: DataRate and CameraRate in Hz; by default 1 / the median time step.
+
+    Returns:
+        The path written. Frame numbers are 1..n; numbers are written as the shortest
+        decimal that reads back as the same float64 (after the unit conversion).
+
+    Raises:
+        DataError: shapes that disagree, no frames, bad names, unknown units, time that
+            is not finite or not increasing, or no rate for a single frame.
+    """
+    from pathlib import Path
+
+    from biomech.io.storage import _format_number
+
+    p = Path(path)
+    time = np.asarray(time, dtype=float)
+    xyz = np.asarray(xyz_m, dtype=float)
+    names = [str(n) for n in marker_names]
+    if units not in _WRITE_UNITS:
+        raise DataError(f"{p}: cannot write units {units!r}; expected one of mm, cm, m")
+    if time.ndim != 1 or xyz.ndim != 3 or xyz.shape != (time.shape[0], len(names), 3):
+        raise DataError(f"{p}: cannot write: time {time.shape}, xyz {xyz.shape} and "
+                        f"{len(names)} marker names do not fit (need (n,), (n, n_markers, 3))")
+    n = time.shape[0]
+    if n == 0 or not names:
+        raise DataError(f"{p}: cannot write a TRC without frames or markers "
+                        f"({n} frames, {len(names)} markers)")
+    for name in names:
+        if not name or name != name.strip() or any(ch in name for ch in "\t\n\r"):
+            raise DataError(f"{p}: cannot write marker name {name!r}: names must be "
+                            f"non-empty, without tabs, newlines or surrounding spaces")
+    if len(set(names)) != len(names):
+        dups = sorted({m for m in names if names.count(m) > 1})
+        raise DataError(f"{p}: cannot write duplicate marker names {dups}")
+    if not np.all(np.isfinite(time)):
+        raise DataError(f"{p}: cannot write non-finite time values")
+    if np.any(np.diff(time) <= 0):
+        raise DataError(f"{p}: cannot write time values that do not increase")
+    if rate is None:
+        if n < 2:
+            raise DataError(f"{p}: one frame: pass rate= (Hz), it cannot be inferred")
+        rate = 1.0 / float(np.median(np.diff(time)))
+    if not np.isfinite(rate) or rate <= 0:
+        raise DataError(f"{p}: cannot write DataRate {rate!r}; expected a positive rate in Hz")
+
+    values = xyz * _WRITE_UNITS[units]
+    missing = np.isnan(values).any(axis=2)
+    m = len(names)
+    rate_text = _format_number(float(rate))
+    lines = [
+        f"PathFileType\t4\t(X/Y/Z)\t{p.name}",
+        "DataRate\tCameraRate\tNumFrames\tNumMarkers\tUnits\tOrigDataRate\t"
+        "OrigDataStartFrame\tOrigNumFrames",
+        f"{rate_text}\t{rate_text}\t{n}\t{m}\t{units}\t{rate_text}\t1\t{n}",
+        "Frame#\tTime\t" + "\t".join(f"{name}\t\t" for name in names).rstrip("\t"),
+        "\t\t" + "\t".join(f"X{k + 1}\tY{k + 1}\tZ{k + 1}" for k in range(m)),
+        "",
+    ]
+    for i in range(n):
+        cells = [str(i + 1), _format_number(float(time[i]))]
+        for k in range(m):
+            if missing[i, k]:
+                cells += ["", "", ""]
+            else:
+                cells += [_format_number(float(v)) for v in values[i, k]]
+        lines.append("\t".join(cells))
+    try:
+        p.write_text("\n".join(lines) + "\n", encoding="utf-8")
+    except OSError as exc:
+        raise DataError(f"{p}: cannot be written ({exc.strerror or exc})") from None
+    return p

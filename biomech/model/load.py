@@ -11,19 +11,29 @@ from biomech.model.build import build_model
 from biomech.model.model import Model
 
 
-def load_model(path_or_name, *, muscles: bool = True) -> Model:
+def load_model(path_or_name, *, muscles: bool = True, subject: str | None = None) -> Model:
     """Load a model.
 
     Parameters
     ----------
     path_or_name : str or Path
-        An OpenSim 4.x ``.osim`` file.
+        An OpenSim 4.x ``.osim`` file; a bundled model's name (``"lowerlimb43"``,
+        ``"lowerlimb43-2d"``, see :mod:`biomech.model.named_models`); or a folder written by
+        ``biomech convert`` (URDF + sidecar), or its ``.urdf`` or ``.sidecar.json``.
     muscles : bool
         Import the muscles (paths and properties). False loads the skeleton only.
+    subject : str, optional
+        A bundled model's variant, e.g. ``"subject01"`` (default: the generic model).
     """
     path = Path(path_or_name)
     if path.suffix.lower() == ".osim":
+        if subject is not None:
+            raise ModelError(f"{path}: subject={subject!r} only selects a variant of a bundled model")
         return _load_osim(path, muscles)
+    from biomech.model.named_models import resolve_model_folder
+    folder = resolve_model_folder(path_or_name, subject)
+    if folder is not None:
+        return _load_converted(folder, muscles)
     if not path.exists():
         raise ModelError(f"{path_or_name}: no such model file (expected an OpenSim .osim file)")
     raise ModelError(f"{path}: unknown model format (expected an OpenSim .osim file)")
@@ -43,6 +53,23 @@ def _load_osim(path: Path, with_muscles: bool) -> Model:
         return model
     muscle_set = make_muscle_set(model, paths, source=os.path.basename(str(path)))
     return dataclasses.replace(model, muscles=muscle_set)
+
+
+def _load_converted(path: Path, with_muscles: bool) -> Model:
+    """A folder written by ``biomech convert``: URDF skeleton + sidecar (biomech.io.sidecar)."""
+    from biomech.io.sidecar import read_converted_model
+    from biomech.path.geometry import CompiledPaths
+    from biomech.path.muscle_set import MuscleSet
+
+    spec, paths, params = read_converted_model(path, muscles=with_muscles)
+    model = build_model(spec)
+    if not paths:
+        return model
+    compiled = CompiledPaths(model, paths)
+    if compiled.has_wrapping:
+        warnings.warn(f"{spec.source}: {len(compiled.has_wrapping)} muscle(s) route over wrap objects; wrapping is "
+                      "not supported yet, so their paths are straight lines between path points", stacklevel=3)
+    return dataclasses.replace(model, muscles=MuscleSet(tuple(p.name for p in paths), params, compiled, tuple(paths)))
 
 
 def make_muscle_set(model: Model, paths, source: str):

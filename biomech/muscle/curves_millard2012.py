@@ -171,19 +171,61 @@ def tendon_force_length_curve(p) -> SegmentedQuinticBezier:
 
 
 # ------------------------------------------------------------------ the family interface
+#: Fields a Millard curve is built from (the cache key of :func:`_built`).
+_CURVE_FIELDS = (
+    "afl_min_norm_active_fiber_length", "afl_transition_norm_fiber_length",
+    "afl_max_norm_active_fiber_length", "afl_shallow_ascending_slope", "afl_minimum_value",
+    "fv_concentric_slope_at_vmax", "fv_concentric_slope_near_vmax", "fv_isometric_slope",
+    "fv_eccentric_slope_at_vmax", "fv_eccentric_slope_near_vmax",
+    "fv_max_eccentric_velocity_force_multiplier", "fv_concentric_curviness",
+    "fv_eccentric_curviness", "fpe_strain_at_zero_force", "fpe_strain_at_one_norm_force",
+    "fpe_stiffness_at_low_force", "fpe_stiffness_at_one_norm_force", "fpe_curviness",
+    "fse_strain_at_one_norm_force", "fse_stiffness_at_one_norm_force", "fse_norm_force_at_toe_end",
+    "fse_curviness")
+_CACHE_SIZE = 64
+_cache: dict = {}
+
+
+def _built(builder, p) -> SegmentedQuinticBezier:
+    """``builder(p)``, remembered for the last few distinct parameter sets.
+
+    Building a curve (control points of every corner) costs more than evaluating it, and the
+    dynamics evaluate the same curves thousands of times. The key is the builder and the
+    bytes of the curve properties, so a new MuscleParameters object with the same values
+    (``p.select(...)``) reuses the curve; a changed value builds a new one.
+    """
+    try:
+        key = (builder.__name__,) + tuple(np.ascontiguousarray(getattr(p, f), dtype=float).tobytes()
+                                          for f in _CURVE_FIELDS)
+    except (AttributeError, TypeError, ValueError):
+        return builder(p)
+    curve = _cache.get(key)
+    if curve is None:
+        curve = builder(p)
+        if len(_cache) >= _CACHE_SIZE:
+            _cache.pop(next(iter(_cache)))
+        _cache[key] = curve
+    return curve
+
+
+def _tendon_inverse_curve(p) -> SegmentedQuinticBezier:
+    curve = tendon_force_length_curve(p)
+    return curve.swapped(0.0 * curve.slope0, 1.0 / curve.slope1)
+
+
 def active_force_length(l, p):
     """ActiveForceLengthCurve value and derivative at normalized fiber length."""
-    return active_force_length_curve(p)(l)
+    return _built(active_force_length_curve, p)(l)
 
 
 def passive_force_length(l, p):
     """FiberForceLengthCurve value and derivative."""
-    return fiber_force_length_curve(p)(l)
+    return _built(fiber_force_length_curve, p)(l)
 
 
 def force_velocity(v, p, activation=1.0):
     """ForceVelocityCurve value and derivative (independent of activation)."""
-    return force_velocity_curve(p)(v)
+    return _built(force_velocity_curve, p)(v)
 
 
 def force_velocity_inverse(f, p, activation=1.0):
@@ -192,19 +234,18 @@ def force_velocity_inverse(f, p, activation=1.0):
     at vmax are half the near slopes, as OpenSim sets them for an undamped compliant muscle whose
     file leaves them at 0; otherwise (damped muscles, slope 0 at vmax) the concentric and
     eccentric shapes differ and OpenSim uses it only as the starting guess of the damped solve."""
-    return force_velocity_inverse_curve(p)(f)
+    return _built(force_velocity_inverse_curve, p)(f)
 
 
 def tendon_force_length(l, p):
     """TendonForceLengthCurve value and derivative (0 when slack)."""
-    return tendon_force_length_curve(p)(l)
+    return _built(tendon_force_length_curve, p)(l)
 
 
 def tendon_force_length_inverse(f, p):
     """Tendon length for a tendon force; slack length for f <= 0. The curve leaves the slack
     length with zero slope, so dl/df is infinite at f = 0."""
-    curve = tendon_force_length_curve(p)
-    inv = curve.swapped(0.0 * curve.slope0, 1.0 / curve.slope1)
+    inv = _built(_tendon_inverse_curve, p)
     f = np.asarray(f, dtype=float)
     l, dl = inv(np.maximum(f, 0.0))
     return l, np.where(f <= 0.0, np.inf, dl)

@@ -37,7 +37,10 @@ to [minimum_activation, 1] as OpenSim's
 clampActivation does; a fiber at its minimum length that would shorten is held (v_M = 0,
 f_V = 1), as OpenSim's isFiberStateClamped; the tendon stiffness at F~ below
 ``STIFFNESS_FLOOR_FORCE`` is taken at that force, so that a slack tendon whose curve leaves
-zero force with zero slope (Millard) can pick up force again. Non-finite results raise
+zero force with zero slope (Millard) can pick up force again; a negative state of a family
+whose tendon is force-free when slack (all but degroote2016) is a slack tendon shorter than
+l_s by l_s |F~|/k~T at that floor stiffness, carrying no force (as OpenSim's fiber-length-state
+muscles with a slack tendon). Non-finite results raise
 :class:`~biomech.errors.SolverError` naming the muscles.
 """
 from __future__ import annotations
@@ -238,13 +241,36 @@ def _damped_velocity(c, p, a, fl, fpe, target, beta, fv_guess_inv):
     return v
 
 
+def _slack_extension(c, p):
+    """Where the tendon-force state continues below zero as a slack tendon: every family but
+    degroote2016, whose tendon curve itself goes negative below the slack length."""
+    name = getattr(c, "name", "")
+    if name == "native":
+        return np.asarray(p.family) != "degroote2016"
+    return name != "degroote2016"
+
+
 def _fiber_state(c, p, l_mt, v_mt, a, ft_norm, velocity_law, fl_floor):
-    """Shared core of the tendon-force-state formulations."""
+    """Shared core of the tendon-force-state formulations.
+
+    A state F~ < 0 of a family whose tendon carries no force when slack stands for a slack
+    tendon of length l_s (1 + F~/k~0), k~0 the stiffness at ``STIFFNESS_FLOOR_FORCE`` (the one
+    dF~/dt uses): the tendon force is 0, the fiber balances 0 and takes up the slack, and
+    dF~/dt = k~0 v_T / l_s. That is what OpenSim's fiber-length-state muscles (Thelen,
+    Millard) do with a slack tendon, and the state stays one to one with the tendon length.
+    """
     f0 = np.asarray(p.max_isometric_force, float)
     lts = np.asarray(p.tendon_slack_length, float)
     lopt = np.asarray(p.optimal_fiber_length, float)
     vmax = np.asarray(p.max_contraction_velocity, float) * lopt
-    l_t, k_t = _tendon_from_state(c, p, ft_norm)
+    slack = (ft_norm < 0.0) & _slack_extension(c, p)
+    if np.any(slack):
+        state = ft_norm
+        ft_norm = np.where(slack, 0.0, ft_norm)
+        l_t, k_t = _tendon_from_state(c, p, ft_norm)
+        l_t = np.where(slack, l_t + lts * state / k_t, l_t)
+    else:
+        l_t, k_t = _tendon_from_state(c, p, ft_norm)
     l_m, clamped_len = fiber_length_from_along_tendon(p, l_mt - l_t)
     cos = np.cos(pennation_angle(p, l_m))
     l_mn = l_m / lopt

@@ -46,6 +46,10 @@ EXTERNAL_LOADS = {  # xml -> model providing the bodies the forces act on
     "data/c3d-sprinter/JA1Gait35_external_forces.xml": "data/gait2392/subject01_simbody.osim",
     "tests/reference/data/DJ1_external_loads.xml":
         "data/opencap-dropjump/LaiArnoldModified2017_poly_withArms_weldHand_scaled.osim",
+    "data/opencap-dropjump/DJ1_external_loads.xml":
+        "data/opencap-dropjump/LaiArnoldModified2017_poly_withArms_weldHand_scaled.osim",
+    "data/opencap-dropjump/DJ2_external_loads.xml":
+        "data/opencap-dropjump/LaiArnoldModified2017_poly_withArms_weldHand_scaled.osim",
 }
 
 

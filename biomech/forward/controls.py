@@ -1,0 +1,150 @@
+"""Controls of a forward simulation: muscle excitations and actuator controls over time.
+
+A controls file in OpenSim's ``<name>_controls.sto`` form (what CMC and the ForwardTool write:
+one column per actuator, named by the actuator, e.g. ``soleus_r`` or ``/forceset/soleus_r``) is
+read directly. Between samples the controls are linear in time and they are held at the first
+and last samples outside the file's span (OpenSim's ControlLinear, ``use_steps`` false). An
+actuator without a column gets control 0 (OpenSim's default control), with a warning naming
+the muscles and actuators left out; a column that is neither raises a DataError.
+
+Controls can also be given as constants (:meth:`Controls.constant`) or as any callable
+``u(t) -> (n,)`` (:meth:`Controls.from_function`).
+"""
+from __future__ import annotations
+
+import os
+import warnings
+from dataclasses import dataclass
+
+import numpy as np
+
+from biomech.errors import DataError
+
+
+def _actuator_of(label: str) -> str:
+    """``soleus_r`` from ``soleus_r``, ``/forceset/soleus_r`` or ``soleus_r.excitation``."""
+    lab = label.strip()
+    if lab.startswith("/"):
+        parts = [p for p in lab.split("/") if p]
+        return parts[1] if len(parts) >= 2 and parts[0] == "forceset" else parts[-1]
+    for suffix in (".excitation", ".control"):
+        if lab.endswith(suffix):
+            return lab[: -len(suffix)]
+    return lab
+
+
+@dataclass(frozen=True)
+class Controls:
+    """Controls named ``names`` (n,): linear between ``time`` (k,) samples of ``values``
+    (k, n), or a callable ``function(t) -> (n,)`` when given."""
+
+    names: tuple
+    time: np.ndarray | None = None
+    values: np.ndarray | None = None
+    function: object = None
+    source: str = ""
+
+    @classmethod
+    def constant(cls, names, values) -> "Controls":
+        values = np.broadcast_to(np.asarray(values, dtype=float), (len(names),))
+        return cls(tuple(names), np.zeros(1), values[None].copy(), source="constant")
+
+    @classmethod
+    def from_function(cls, names, function) -> "Controls":
+        return cls(tuple(names), function=function, source="function")
+
+    @classmethod
+    def from_table(cls, table) -> "Controls":
+        where = getattr(table, "path", None) or "controls table"
+        t = np.asarray(table.time, dtype=float)
+        if t.size == 0:
+            raise DataError(f"{where}: no rows")
+        if np.any(np.diff(t) < 0):
+            raise DataError(f"{where}: time must not decrease")
+        if not np.all(np.isfinite(table.data)):
+            bad = [table.labels[c] for c in np.flatnonzero(~np.isfinite(table.data).all(axis=0))]
+            raise DataError(f"{where}: column(s) {', '.join(bad[:8])} contain NaN or infinite values")
+        return cls(tuple(_actuator_of(lab) for lab in table.labels), t, np.asarray(table.data, dtype=float),
+                   source=str(where))
+
+    def __call__(self, t: float) -> np.ndarray:
+        """Controls (n,) at time t."""
+        if self.function is not None:
+            return np.asarray(self.function(t), dtype=float)
+        tt = self.time
+        if tt.size == 1 or t <= tt[0]:
+            return self.values[0].copy()
+        if t >= tt[-1]:
+            return self.values[-1].copy()
+        k = int(np.searchsorted(tt, t, side="right")) - 1
+        dt = tt[k + 1] - tt[k]
+        if dt <= 0:
+            return self.values[k + 1].copy()
+        f = (t - tt[k]) / dt
+        return self.values[k] + f * (self.values[k + 1] - self.values[k])
+
+    def breakpoints(self, t0: float, t1: float) -> np.ndarray:
+        """Sample times strictly inside (t0, t1), where the controls have kinks."""
+        if self.time is None:
+            return np.zeros(0)
+        return self.time[(self.time > t0) & (self.time < t1)]
+
+
+def read_controls(path) -> Controls:
+    """A controls .sto/.mot file (OpenSim ``_controls.sto``: one column per actuator)."""
+    from biomech.io.storage import read_storage
+
+    if not os.path.exists(str(path)):
+        raise DataError(f"{path}: file not found")
+    return Controls.from_table(read_storage(path))
+
+
+class ControlMap:
+    """Controls bound to a model: excitations (nm,) of the muscles and controls (na,) of the
+    non-muscle actuators (``actuator_names``), evaluated at a time."""
+
+    def __init__(self, controls: Controls | None, muscle_names, actuator_names, *, default: float = 0.0):
+        self.controls = controls
+        self.muscle_names = tuple(muscle_names)
+        self.actuator_names = tuple(actuator_names)
+        nm, na = len(self.muscle_names), len(self.actuator_names)
+        if controls is None:
+            self._m = np.full(nm, -1)
+            self._a = np.full(na, -1)
+        else:
+            col = {}
+            for i, n in enumerate(controls.names):
+                col.setdefault(n, i)
+            known = set(self.muscle_names) | set(self.actuator_names)
+            unknown = [n for n in controls.names if n not in known]
+            if unknown:
+                raise DataError(f"{controls.source}: control column(s) {', '.join(unknown[:10])} name no muscle or "
+                                f"actuator of the model (muscles: {', '.join(self.muscle_names[:6])}, ...; "
+                                f"actuators: {', '.join(self.actuator_names) or 'none'})")
+            self._m = np.array([col.get(n, -1) for n in self.muscle_names], dtype=int)
+            self._a = np.array([col.get(n, -1) for n in self.actuator_names], dtype=int)
+            left = [n for n, c in zip(self.muscle_names + self.actuator_names, np.concatenate([self._m, self._a]))
+                    if c < 0]
+            if left:
+                warnings.warn(f"{controls.source}: no controls for {len(left)} actuator(s) "
+                              f"({', '.join(left[:8])}{', ...' if len(left) > 8 else ''}); their control is "
+                              f"{default}", stacklevel=3)
+        self.default = float(default)
+        self._last_t = None
+        self._last = None
+
+    def __call__(self, t: float):
+        """(excitations (nm,), actuator controls (na,)) at time t."""
+        if self._last_t == t:
+            return self._last
+        if self.controls is None:
+            u = np.zeros(0)
+        else:
+            u = self.controls(t)
+        e = np.where(self._m >= 0, u[np.maximum(self._m, 0)] if u.size else 0.0, self.default)
+        c = np.where(self._a >= 0, u[np.maximum(self._a, 0)] if u.size else 0.0, self.default)
+        self._last_t, self._last = t, (e, c)
+        return e, c
+
+    def breakpoints(self, t0: float, t1: float) -> np.ndarray:
+        return np.zeros(0) if self.controls is None else self.controls.breakpoints(t0, t1)

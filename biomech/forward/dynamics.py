@@ -1,0 +1,444 @@
+"""The state-space model of a muscle-driven forward simulation: ``xdot = f(t, x)`` and its
+Jacobian.
+
+State layout: :mod:`biomech.forward.state` (``x = [z, w, s, a]``: free coordinates, their
+speeds, tendon-force states, activations). At each state:
+
+1. the coordinate map (:mod:`biomech.forward.coordinates`) gives q, v and Pinocchio's q_pin,
+   v_pin; one ``computeJointJacobians`` + ``updateFramePlacements`` serves every body force;
+2. muscle paths give MTU lengths l and moment arms R (nm, nz) in the free coordinates
+   (``v_mt = -R w``); the muscle layer gives tendon forces F_T and ds/dt
+   (:mod:`biomech.forward.muscles`); excitations u(t) give da/dt;
+3. generalized forces ``tau_z = R^T F_T + H^T tau_pin(loads, contact, springs, point/torque
+   actuators) + G^T tau_user(limit forces, coordinate springs, coordinate actuators)``;
+4. ``M_z wdot = tau_z - b_z`` with ``M_z = H^T M_pin H`` (crba) and
+   ``b_z = H^T rnea(q_pin, v_pin, h'' w^2)`` (gravity and velocity terms); where the map is the
+   identity Pinocchio's ``aba`` solves it directly.
+
+The Jacobian (:meth:`ForwardModel.jacobian`) uses the structure: given the kinematics each
+muscle's states depend only on themselves, so the muscle blocks ``d(ds/dt)/ds``, ``d(ds/dt)/da``,
+``d(da/dt)/da`` are diagonal (one batched, central-difference evaluation of all muscles);
+``d wdot/ds = M^-1 R^T diag(dF/ds)``; the muscles' dependence on z and w goes through l and
+v_mt (``dl/dz = dv_mt/dw = -R``; the change of R itself with z is left out); the skeleton's
+``d wdot/dz`` and ``d wdot/dw`` (gravity, velocity terms, contact, loads, limit forces) are
+central differences of the muscle-free part with the muscle generalized force held.
+"""
+from __future__ import annotations
+
+import os
+import time as _time
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+from scipy.linalg import cho_factor, cho_solve
+
+from biomech.errors import DataError, ModelError, SolverError
+from biomech.forward.bodies import BodyFrames
+from biomech.forward.contact import ContactModel
+from biomech.forward.controls import ControlMap, Controls, read_controls
+from biomech.forward.coordinates import FreeCoordinates
+from biomech.forward.forces import ActuatorForces, CoordinateForces, PointSprings
+from biomech.forward.loads import PrescribedLoads
+from biomech.forward.muscle_paths import PathEvaluator
+from biomech.forward.muscles import MuscleDynamics
+from biomech.forward.state import StateLayout
+
+
+@dataclass
+class Evaluation:
+    """Everything one right-hand side computed (kept for the Jacobian and for outputs)."""
+
+    t: float
+    x: np.ndarray
+    xdot: np.ndarray
+    cs: object
+    X: np.ndarray | None
+    J: np.ndarray | None
+    H: np.ndarray
+    G: np.ndarray
+    lengths: np.ndarray
+    v_mt: np.ndarray
+    R: np.ndarray  # (nm, nz)
+    tendon_force: np.ndarray
+    excitation: np.ndarray
+    controls: np.ndarray
+    tau_muscle: np.ndarray  # (nz,)
+    tau_other: np.ndarray  # (nz,) everything but muscles, gravity and velocity terms
+    bias: np.ndarray  # (nz,)
+    M: np.ndarray | None
+    contact_force: np.ndarray | None  # (n_pairs, 3) on the sphere bodies
+
+
+def _actuator_list(model, actuators):
+    """Model actuators (osim ForceSet) + an ActuatorSet / file, as inverse.actuators.Actuator."""
+    from biomech.inverse.actuators import ActuatorSet, read_actuators
+    if actuators is None:
+        return ()
+    if isinstance(actuators, (str, os.PathLike)):
+        actuators = read_actuators(actuators, model)
+    if isinstance(actuators, ActuatorSet):
+        return actuators.actuators
+    return tuple(actuators)
+
+
+def _model_actuators(model, specs):
+    from biomech.inverse.actuators import Actuator
+    out = []
+    for s in specs:
+        kw = dict(name=s.name, kind=s.kind, optimal_force=s.optimal_force, min_control=s.min_control,
+                  max_control=s.max_control)
+        if s.kind == "CoordinateActuator":
+            out.append(Actuator(coordinate=model.coord_index(s.coordinate), **kw))
+        else:
+            out.append(Actuator(body=model.body_index(s.body) if s.body else -1,
+                                body_b=model.body_index(s.body_b) if s.body_b else -1,
+                                point=s.point, point_is_global=s.point_is_global, direction=s.direction,
+                                direction_is_global=s.direction_is_global, **kw))
+    return tuple(out)
+
+
+class ForwardModel:
+    """The forward dynamics of ``model`` as an ODE.
+
+    Parameters
+    ----------
+    model : biomech Model
+    controls : Controls, path of a controls .sto, or None (all excitations and controls 0)
+    q_fixed : (nq,) values at which locked coordinates are held (default: model defaults)
+    locked : names of coordinates to hold fixed (default: the model's locked coordinates)
+    tendon : 'native' | 'compliant' | 'rigid' | 'fully-activated' (see :mod:`biomech.forward.muscles`)
+    external_loads : ExternalLoads .xml path or object (prescribed, e.g. measured GRFs)
+    actuators : an OpenSim force-set .xml of reserves/residuals, or an ActuatorSet (added to
+        the model's own actuators)
+    model_forces : include the .osim's non-muscle force elements (limit forces, springs,
+        contact, actuators); False gives a skeleton driven by muscles and loads only
+    muscles : include the muscles (False: a passive skeleton)
+    """
+
+    def __init__(self, model, controls=None, *, q_fixed=None, locked=None, tendon="native",
+                 activation_model: str = "native", external_loads=None, actuators=None,
+                 model_forces: bool = True, muscles: bool = True, gravity: bool = True):
+        from biomech.io.osim_forces import ForceSpecs, model_forces as read_model_forces
+
+        self.model = model
+        q_fixed = model.default_q() if q_fixed is None else model.apply_couplers(np.asarray(q_fixed, float))
+        self.coords = FreeCoordinates(model, q_fixed, locked)
+        self.nz = self.coords.nz
+        self.pm = model.pin
+        if not gravity:
+            self.pm = model.pin.copy()
+            self.pm.gravity = pin.Motion.Zero()
+        self.data = self.pm.createData()
+        self.frames = BodyFrames(model)
+        specs = read_model_forces(model) if model_forces else ForceSpecs()
+        self.force_specs = specs
+        self.coord_forces = CoordinateForces(model, specs.limit_forces, specs.springs)
+        self.point_springs = PointSprings(model, specs.point_springs)
+        self.contact = ContactModel(model, specs)
+        acts = _model_actuators(model, specs.actuators) + _actuator_list(model, actuators)
+        self.actuators = ActuatorForces(model, acts)
+        # muscles
+        self.has_muscles = bool(muscles and model.muscles is not None and model.nm > 0)
+        if self.has_muscles:
+            self.muscles = MuscleDynamics(model.muscles.params, tendon, activation_model)
+            self.paths = PathEvaluator(model)
+            muscle_names = model.muscles.names
+        else:
+            self.muscles = None
+            self.paths = None
+            muscle_names = ()
+        nm = len(muscle_names)
+        stateful = self.muscles.stateful if self.muscles is not None else np.zeros(0, dtype=int)
+        forms = tuple(self.muscles.formulation[stateful]) if self.muscles is not None else ()
+        self.layout = StateLayout(self.coords.names, tuple(muscle_names), stateful, forms)
+        # loads and controls
+        self.loads = None
+        if external_loads is not None:
+            from biomech.io.external_loads import read_external_loads
+            el = read_external_loads(external_loads) if isinstance(external_loads, (str, os.PathLike)) else external_loads
+            self.loads = PrescribedLoads(model, el)
+            self._load_slots = 1 + self.loads.body
+        if isinstance(controls, (str, os.PathLike)):
+            controls = read_controls(controls)
+        self.control_map = ControlMap(controls, muscle_names, self.actuators.names)
+        self.need_frames = bool(self.has_muscles or self.loads is not None or not self.contact.empty
+                                or not self.point_springs.empty or self.actuators.spatial)
+        self.use_aba = self.coords.is_identity
+        self.nm = nm
+        self.n_rhs = 0
+        self.n_jac = 0
+        self.rhs_time = 0.0
+        self.jac_time = 0.0
+        self._last = None
+
+    # ------------------------------------------------------------------ pieces
+    def _kinematics(self, z, w):
+        cs = self.coords.state(z, w)
+        X = J = None
+        if self.need_frames:
+            pin.computeJointJacobians(self.pm, self.data, cs.q_pin)
+            pin.updateFramePlacements(self.pm, self.data)
+            X = self.frames.placements(self.data)
+            J = self.data.J.copy()
+        return cs, X, J
+
+    def _other_forces(self, t, cs, X, J, H, G, controls):
+        """Generalized forces (nz,) of everything but muscles, gravity and velocity terms; and
+        the contact forces on the sphere bodies."""
+        tau_user = np.zeros(self.model.nq)
+        tau_pin = np.zeros(self.coords.npin)
+        contact_force = None
+        if not self.coord_forces.empty:
+            tau_user += self.coord_forces.evaluate(cs.q, cs.v)[0]
+        if not self.actuators.empty:
+            tu, (slots, W) = self.actuators.evaluate(controls, X)
+            tau_user += tu
+            if slots.size:
+                tau_pin += self.frames.generalized(slots, W, J)
+        if self.loads is not None:
+            tau_pin += self.frames.generalized(self._load_slots, self.loads.wrenches(t, X), J)
+        if not self.point_springs.empty:
+            slots, W = self.point_springs.wrenches(X)
+            tau_pin += self.frames.generalized(slots, W, J)
+        if not self.contact.empty:
+            slots, W, contact_force = self.contact.evaluate(X, self.frames.twists(J, cs.v_pin))
+            tau_pin += self.frames.generalized(slots, W, J)
+        return H.T @ tau_pin + G.T @ tau_user, contact_force
+
+    def _bias(self, cs, H):
+        b_pin = pin.rnea(self.pm, self.data, cs.q_pin, cs.v_pin, cs.a_bias_pin)
+        return H.T @ b_pin
+
+    def _mass(self, cs, H):
+        Mp = pin.crba(self.pm, self.data, cs.q_pin)
+        Mp = np.triu(Mp) + np.triu(Mp, 1).T
+        return H.T @ Mp @ H
+
+    # ------------------------------------------------------------------ the RHS
+    def evaluate(self, t: float, x: np.ndarray) -> Evaluation:
+        """One right-hand side with its intermediate quantities."""
+        last = self._last
+        if last is not None and last.t == t and np.array_equal(last.x, x):
+            return last
+        tic = _time.perf_counter()
+        L = self.layout
+        z, w, s, a = x[L.z], x[L.w], x[L.s], x[L.a]
+        cs, X, J = self._kinematics(z, w)
+        H = self.coords.H(cs)
+        G = self.coords.G(cs)
+        exc, ctrl = self.control_map(t)
+        if self.has_muscles:
+            if self.paths.supported:
+                lengths, R = self.paths.evaluate(cs.q, X, J, H, self.coords.user_free, cs.g1)
+            else:
+                geo = self.model.muscles.paths.evaluate(self.model, cs.q, None, self.data)
+                lengths, R = geo.lengths, geo.moment_arms @ G
+                pin.computeJointJacobians(self.pm, self.data, cs.q_pin)
+            v_mt = -(R @ w)
+            F, ds = self.muscles.evaluate(lengths, v_mt, a, s)
+            tau_m = R.T @ F
+            adot = self.muscles.activation_rate(a, exc)
+        else:
+            lengths = v_mt = F = np.zeros(0)
+            R = np.zeros((0, self.nz))
+            ds = adot = np.zeros(0)
+            tau_m = np.zeros(self.nz)
+        tau_o, contact_force = self._other_forces(t, cs, X, J, H, G, ctrl)
+        if self.use_aba:
+            wdot = pin.aba(self.pm, self.data, cs.q_pin, cs.v_pin, tau_m + tau_o)
+            bias = M = None
+        else:
+            bias = self._bias(cs, H)
+            M = self._mass(cs, H)
+            try:
+                wdot = cho_solve(cho_factor(M), tau_m + tau_o - bias)
+            except np.linalg.LinAlgError:
+                raise SolverError("forward dynamics: the mass matrix of the free coordinates is singular "
+                                  "(a coordinate that moves no mass?)", time=t) from None
+        xdot = np.concatenate([w, wdot, ds, adot])
+        if not np.all(np.isfinite(xdot)):
+            raise SolverError("forward dynamics: non-finite state derivative", time=t)
+        ev = Evaluation(t, x.copy(), xdot, cs, X, J, H, G, lengths, v_mt, R, F, exc, ctrl, tau_m, tau_o,
+                        bias, M, contact_force)
+        self._last = ev
+        self.n_rhs += 1
+        self.rhs_time += _time.perf_counter() - tic
+        return ev
+
+    def __call__(self, t: float, x: np.ndarray) -> np.ndarray:
+        """xdot (n,) at time t and state x (n,) (scipy's ``fun``)."""
+        return self.evaluate(t, x).xdot
+
+    # ------------------------------------------------------------------ Jacobian
+    def _body_tau(self, t, z, w, with_loads: bool):
+        """Generalized force (nz,) of the contact forces (and the external loads) at (z, w)."""
+        cs, X, J = self._kinematics(z, w)
+        tau = np.zeros(self.coords.npin)
+        if not self.contact.empty:
+            slots, W, _ = self.contact.evaluate(X, self.frames.twists(J, cs.v_pin))
+            tau += self.frames.generalized(slots, W, J)
+        if with_loads and self.loads is not None:
+            tau += self.frames.generalized(self._load_slots, self.loads.wrenches(t, X), J)
+        return self.coords.H(cs).T @ tau
+
+    def jacobian(self, t: float, x: np.ndarray) -> np.ndarray:
+        """d xdot / d x (n, n), dense (scipy's ``jac``); see the module docstring.
+
+        The skeleton block is ``M^-1 d(tau - M a - b)/d(z, w)`` at the current acceleration, from
+        Pinocchio's RNEA derivatives mapped through H (the curvature of the coordinate map is
+        left out), plus the limit forces (analytic), the contact forces (central differences)
+        and the muscles through l and v_mt; external loads, springs and point actuators, whose
+        dependence on the state is weak, are left out. scipy's implicit methods only need the
+        Jacobian for their Newton iterations, so these approximations cost iterations, not
+        accuracy."""
+        tic = _time.perf_counter()
+        ev = self.evaluate(t, x)
+        L = self.layout
+        nz, ns, nm = L.nz, L.ns, L.nm
+        n = L.n
+        Jx = np.zeros((n, n))
+        z, w, s, a = x[L.z], x[L.w], x[L.s], x[L.a]
+        Jx[L.z, L.w] = np.eye(nz)
+        cs, H, G = ev.cs, ev.H, ev.G
+        wdot = ev.xdot[L.w]
+        dtau_dq, dtau_dv, _ = pin.computeRNEADerivatives(self.pm, self.data, cs.q_pin, cs.v_pin,
+                                                         H @ wdot + cs.a_bias_pin)
+        Kz = -(H.T @ dtau_dq @ H)  # products: new arrays, the data buffers may be reused below
+        Cw = -(H.T @ dtau_dv @ H)
+        if not self.coord_forces.empty:
+            _, dq, dv = self.coord_forces.evaluate(cs.q, cs.v)
+            Kz += G.T @ (dq[:, None] * G)
+            Cw += G.T @ (dv[:, None] * G)
+        if not self.contact.empty or self.loads is not None:
+            hz = 1e-7 * np.maximum(1.0, np.abs(z))
+            hw = 1e-6 * np.maximum(1.0, np.abs(w))
+            for i in range(nz):
+                e = np.zeros(nz)
+                e[i] = hz[i]
+                Kz[:, i] += (self._body_tau(t, z + e, w, True) - self._body_tau(t, z - e, w, True)) / (2 * hz[i])
+                if not self.contact.empty:
+                    e[i] = hw[i]
+                    Cw[:, i] += (self._body_tau(t, z, w + e, False) - self._body_tau(t, z, w - e, False)) / (2 * hw[i])
+        Minv = self._minv(ev)
+        if self.has_muscles:
+            R = ev.R
+            l, v = ev.lengths, ev.v_mt
+            # one batched evaluation of all muscles: base, +-l, +-v, +-s, +-a
+            hl = 1e-7 * np.maximum(1e-2, np.abs(l))
+            hv = 1e-6 * np.maximum(1e-2, np.abs(v))
+            ha = np.full(nm, 1e-7)
+            hs = 1e-7 * np.maximum(1e-2, np.abs(s))
+            Lb = np.tile(l, (9, 1))
+            Vb = np.tile(v, (9, 1))
+            Ab = np.tile(a, (9, 1))
+            Sb = np.tile(s, (9, 1))
+            Lb[1] += hl
+            Lb[2] -= hl
+            Vb[3] += hv
+            Vb[4] -= hv
+            Sb[5] += hs
+            Sb[6] -= hs
+            Ab[7] += ha
+            Ab[8] -= ha
+            Fb, Db = self.muscles.evaluate(Lb, Vb, Ab, Sb)
+            dF_dl = (Fb[1] - Fb[2]) / (2 * hl)
+            dF_dv = (Fb[3] - Fb[4]) / (2 * hv)
+            dF_da = (Fb[7] - Fb[8]) / (2 * ha)
+            Kz -= R.T @ (dF_dl[:, None] * R)
+            Cw -= R.T @ (dF_dv[:, None] * R)
+            Jx[L.w, L.a] = Minv @ (R.T * dF_da)
+            if ns:
+                st = self.muscles.stateful
+                dF_ds = (Fb[5][st] - Fb[6][st]) / (2 * hs)
+                Jx[L.w, L.s] = Minv @ (R[st].T * dF_ds)
+                dD_dl = (Db[1] - Db[2]) / (2 * hl[st])
+                dD_dv = (Db[3] - Db[4]) / (2 * hv[st])
+                dD_ds = (Db[5] - Db[6]) / (2 * hs)
+                dD_da = (Db[7] - Db[8]) / (2 * ha[st])
+                Jx[L.s, L.z] = dD_dl[:, None] * -R[st]
+                Jx[L.s, L.w] = dD_dv[:, None] * -R[st]
+                rows = np.arange(L.s.start, L.s.stop)
+                Jx[rows, rows] = dD_ds
+                Jx[rows, L.a.start + st] = dD_da
+            ra = self.muscles.activation_rate(np.stack([a + ha, a - ha]), np.broadcast_to(ev.excitation, (2, nm)))
+            rows = np.arange(L.a.start, L.a.stop)
+            Jx[rows, rows] = (ra[0] - ra[1]) / (2 * ha)
+        Jx[L.w, L.z] = Minv @ Kz
+        Jx[L.w, L.w] = Minv @ Cw
+        self.n_jac += 1
+        self.jac_time += _time.perf_counter() - tic
+        return Jx
+
+    def _minv(self, ev):
+        if ev.M is not None:
+            return cho_solve(cho_factor(ev.M), np.eye(self.nz))
+        Mi = pin.computeMinverse(self.pm, self.data, ev.cs.q_pin)
+        return np.triu(Mi) + np.triu(Mi, 1).T
+
+    # ------------------------------------------------------------------ initial states
+    def initial_state(self, q=None, v=None, activation=None, tendon_state=None, fiber_length=None) -> np.ndarray:
+        """State x0 (n,) from user coordinates q and speeds v (nq,) (default: the model's
+        defaults and default speeds), activations (nm,) (default: each muscle's
+        ``default_activation``), and tendon states (ns,) or fiber lengths (nm,) [m]; muscles
+        without either (NaN entries) start at static equilibrium (zero fiber velocity) at
+        their initial activation, as OpenSim's ``equilibrateMuscles``."""
+        from biomech.muscle.curves import get_curves
+        from biomech.muscle.geometry import pennation_angle
+
+        model = self.model
+        q = model.default_q() if q is None else model.apply_couplers(np.asarray(q, dtype=float))
+        v = model.coord_default_speed.copy() if v is None else np.asarray(v, dtype=float)
+        locked = self.coords.user_free < 0
+        fixed = self.coords.q_fixed
+        moved = locked & ~np.isclose(q, fixed, atol=1e-12)
+        if np.any(moved):
+            import warnings
+            names = [model.coord_names[i] for i in np.flatnonzero(moved)]
+            warnings.warn(f"initial values of locked coordinate(s) {', '.join(names)} differ from the values the "
+                          "model holds them at; using the held values", stacklevel=2)
+        L = self.layout
+        x = np.zeros(L.n)
+        x[L.z] = self.coords.free_of(q)
+        x[L.w] = self.coords.free_of(v)
+        if not self.has_muscles:
+            return x
+        p = model.muscles.params
+        a = np.nan_to_num(np.asarray(p.default_activation, float), nan=0.05) if activation is None else \
+            np.asarray(activation, dtype=float).copy()
+        if a.shape != (L.nm,):
+            raise DataError(f"initial activations: expected {L.nm} values, got shape {a.shape}")
+        a = np.where(np.isfinite(a), a, np.nan_to_num(np.asarray(p.default_activation, float), nan=0.05))
+        x[L.a] = a
+        if L.ns == 0:
+            return x
+        cs = self.coords.state(x[L.z], np.zeros(self.nz))
+        pin.computeJointJacobians(self.pm, self.data, cs.q_pin)
+        pin.updateFramePlacements(self.pm, self.data)
+        X = self.frames.placements(self.data)
+        H = self.coords.H(cs)
+        if self.paths.supported:
+            l_mt, _ = self.paths.evaluate(cs.q, X, self.data.J, H, self.coords.user_free, cs.g1)
+        else:
+            l_mt = model.muscles.paths.evaluate(model, cs.q).lengths
+        st = self.muscles.stateful
+        s = np.full(L.ns, np.nan)
+        if tendon_state is not None:
+            s = np.asarray(tendon_state, dtype=float).copy()
+            if s.shape != (L.ns,):
+                raise DataError(f"initial tendon states: expected {L.ns} values, got shape {s.shape}")
+        if fiber_length is not None:
+            lm = np.asarray(fiber_length, dtype=float)[st]
+            use = ~np.isfinite(s) & np.isfinite(lm) & (self.muscles.formulation[st] == "compliant")
+            if np.any(use):
+                ps = p.select(st[use])
+                c = get_curves("native")
+                l_t = l_mt[st[use]] - lm[use] * np.cos(pennation_angle(ps, lm[use]))
+                ft, _ = c.tendon_force_length(l_t / np.asarray(ps.tendon_slack_length, float), ps)
+                s[use] = ft
+        missing = ~np.isfinite(s)
+        if np.any(missing):
+            eq = self.muscles.equilibrium_states(l_mt, a)
+            s[missing] = eq[missing]
+        x[L.s] = s
+        return x

@@ -1,0 +1,159 @@
+"""Force elements of the model other than muscles and contact: coordinate forces, springs and
+actuators, at one state.
+
+- ``CoordinateLimitForce`` (OpenSim ``CoordinateLimitForce.cpp``): with limits, stiffnesses
+  and damping converted to SI (OpenSim gives them per degree for rotational coordinates),
+  ``K_up = Step(0, K_upper; q_up, q_up + dq)``, ``K_lo = Step(K_lower, 0; q_lo - dq, q_lo)``,
+  ``tau = -K_up (q - q_up) + K_lo (q_lo - q) - damping (K_up/K_upper + K_lo/K_lower) qdot``, where
+  ``Step`` is Simbody's quintic smooth step ``10 t^3 - 15 t^4 + 6 t^5``.
+- ``SpringGeneralizedForce``: ``tau = -stiffness (q - rest_length) - viscosity qdot``.
+- ``PointToPointSpring``: a linear spring between two body points, force
+  ``stiffness (L - rest_length)`` along the line.
+- Actuators (``CoordinateActuator``, ``PointActuator``, ``TorqueActuator``, from the model or an
+  actuator file): force = control x optimal_force (:mod:`biomech.inverse.actuators` semantics).
+
+Coordinate forces act on user coordinates (``tau_user`` (nq,)); body forces return ``tau_pin``
+(npin,) through :class:`~biomech.forward.bodies.BodyFrames`.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from biomech.forward.bodies import cross
+
+
+def _step(x, x0, x1):
+    """Simbody Function::Step shape on [x0, x1]: 0 below, 1 above, and its derivative."""
+    t = np.clip((x - x0) / (x1 - x0), 0.0, 1.0)
+    f = t * t * t * (10.0 + t * (-15.0 + 6.0 * t))
+    df = np.where((t > 0) & (t < 1), 30.0 * t * t * (1.0 - t) ** 2 / (x1 - x0), 0.0)
+    return f, df
+
+
+class CoordinateForces:
+    """CoordinateLimitForces and SpringGeneralizedForces of a model (diagonal in the user
+    coordinates): :meth:`evaluate` returns tau (nq,) and its partial derivatives in q and qdot."""
+
+    def __init__(self, model, limit_specs=(), spring_specs=()):
+        self.nq = model.nq
+        self.names = tuple(s.name for s in limit_specs) + tuple(s.name for s in spring_specs)
+        c = np.array([model.coord_index(s.coordinate) for s in limit_specs], dtype=int)
+        rot = np.array([model.coord_motion[i] == "rotational" for i in c], dtype=bool)
+        w = np.where(rot, np.pi / 180.0, 1.0)
+        self.lim_coord = c
+        self.q_up = w * np.array([s.upper_limit for s in limit_specs], dtype=float)
+        self.q_lo = w * np.array([s.lower_limit for s in limit_specs], dtype=float)
+        self.k_up = np.array([s.upper_stiffness for s in limit_specs], dtype=float) / w
+        self.k_lo = np.array([s.lower_stiffness for s in limit_specs], dtype=float) / w
+        self.damp = np.array([s.damping for s in limit_specs], dtype=float) / w
+        self.trans = w * np.array([s.transition for s in limit_specs], dtype=float)
+        self.spr_coord = np.array([model.coord_index(s.coordinate) for s in spring_specs], dtype=int)
+        self.spr_k = np.array([s.stiffness for s in spring_specs], dtype=float)
+        self.spr_rest = np.array([s.rest_length for s in spring_specs], dtype=float)
+        self.spr_c = np.array([s.viscosity for s in spring_specs], dtype=float)
+        self.empty = not self.names
+
+    def evaluate(self, q: np.ndarray, v: np.ndarray):
+        """Generalized forces tau (nq,) and diagonals d tau/d q, d tau/d qdot (nq,)."""
+        tau = np.zeros(self.nq)
+        dq = np.zeros(self.nq)
+        dv = np.zeros(self.nq)
+        if self.lim_coord.size:
+            x, xd = q[self.lim_coord], v[self.lim_coord]
+            su, dsu = _step(x, self.q_up, self.q_up + self.trans)
+            sl, dsl = _step(x, self.q_lo - self.trans, self.q_lo)
+            sl, dsl = 1.0 - sl, -dsl
+            K_up, K_lo = self.k_up * su, self.k_lo * sl
+            with np.errstate(invalid="ignore", divide="ignore"):
+                ru = np.where(self.k_up != 0, su, 0.0)
+                rl = np.where(self.k_lo != 0, sl, 0.0)
+            f = -K_up * (x - self.q_up) + K_lo * (self.q_lo - x) - self.damp * (ru + rl) * xd
+            dfx = (-self.k_up * dsu * (x - self.q_up) - K_up + self.k_lo * dsl * (self.q_lo - x) - K_lo
+                   - self.damp * (np.where(self.k_up != 0, dsu, 0.0) + np.where(self.k_lo != 0, dsl, 0.0)) * xd)
+            np.add.at(tau, self.lim_coord, f)
+            np.add.at(dq, self.lim_coord, dfx)
+            np.add.at(dv, self.lim_coord, -self.damp * (ru + rl))
+        if self.spr_coord.size:
+            x, xd = q[self.spr_coord], v[self.spr_coord]
+            np.add.at(tau, self.spr_coord, -self.spr_k * (x - self.spr_rest) - self.spr_c * xd)
+            np.add.at(dq, self.spr_coord, -self.spr_k)
+            np.add.at(dv, self.spr_coord, -self.spr_c)
+        return tau, dq, dv
+
+
+class PointSprings:
+    """PointToPointSprings: body-point pairs with linear springs along their line."""
+
+    def __init__(self, model, specs=()):
+        self.names = tuple(s.name for s in specs)
+        self.slot1 = np.array([1 + model.body_index(s.body1) for s in specs], dtype=int)
+        self.slot2 = np.array([1 + model.body_index(s.body2) for s in specs], dtype=int)
+        self.p1 = np.array([s.point1 for s in specs], dtype=float).reshape(-1, 3)
+        self.p2 = np.array([s.point2 for s in specs], dtype=float).reshape(-1, 3)
+        self.k = np.array([s.stiffness for s in specs], dtype=float)
+        self.rest = np.array([s.rest_length for s in specs], dtype=float)
+        self.empty = not self.names
+
+    def wrenches(self, X: np.ndarray):
+        """(slots (2k,), wrenches (2k, 6)) of the springs at placements X."""
+        g1 = np.einsum("kij,kj->ki", X[self.slot1, :3, :3], self.p1) + X[self.slot1, :3, 3]
+        g2 = np.einsum("kij,kj->ki", X[self.slot2, :3, :3], self.p2) + X[self.slot2, :3, 3]
+        d = g2 - g1
+        L = np.linalg.norm(d, axis=1)
+        u = d / np.where(L > 0, L, 1.0)[:, None]
+        f = (self.k * (L - self.rest))[:, None] * u  # pulls point 1 toward point 2 when stretched
+        W = np.concatenate([np.concatenate([f, cross(g1, f)], axis=1), np.concatenate([-f, cross(g2, -f)], axis=1)])
+        return np.concatenate([self.slot1, self.slot2]), W
+
+
+class ActuatorForces:
+    """Non-muscle actuators: generalized forces per unit control.
+
+    ``actuators``: sequence of :class:`biomech.inverse.actuators.Actuator` (coordinate index,
+    body indices). :meth:`evaluate` gives tau_user (nq,) of the coordinate actuators and the
+    body wrenches of point and torque actuators for controls c (na,)."""
+
+    def __init__(self, model, actuators=()):
+        self.actuators = tuple(actuators)
+        self.names = tuple(a.name for a in self.actuators)
+        self.n = len(self.actuators)
+        self.nq = model.nq
+        self.optimal_force = np.array([a.optimal_force for a in self.actuators], dtype=float)
+        self.bounds = (np.array([a.min_control for a in self.actuators], dtype=float),
+                       np.array([a.max_control for a in self.actuators], dtype=float))
+        coord = [k for k, a in enumerate(self.actuators) if a.kind == "CoordinateActuator"]
+        self.coord_act = np.array(coord, dtype=int)
+        self.coord_of = np.array([self.actuators[k].coordinate for k in coord], dtype=int)
+        self.spatial = [k for k, a in enumerate(self.actuators) if a.kind != "CoordinateActuator"]
+        self.empty = self.n == 0
+
+    def coordinate_matrix(self) -> np.ndarray:
+        """(nq, na) generalized force of each coordinate actuator at unit control."""
+        B = np.zeros((self.nq, self.n))
+        B[self.coord_of, self.coord_act] = self.optimal_force[self.coord_act]
+        return B
+
+    def evaluate(self, c: np.ndarray, X: np.ndarray):
+        """tau_user (nq,), (slots (k,), wrenches (k, 6)) for controls c (na,)."""
+        tau = np.zeros(self.nq)
+        if self.coord_act.size:
+            np.add.at(tau, self.coord_of, c[self.coord_act] * self.optimal_force[self.coord_act])
+        slots, W = [], []
+        for k in self.spatial:
+            a = self.actuators[k]
+            mag = c[k] * a.optimal_force
+            Xb = X[1 + a.body]
+            if a.kind == "PointActuator":
+                p = a.point if a.point_is_global else Xb[:3, :3] @ a.point + Xb[:3, 3]
+                f = mag * (a.direction if a.direction_is_global else Xb[:3, :3] @ a.direction)
+                slots.append(1 + a.body)
+                W.append(np.concatenate([f, np.cross(p, f)]))
+            else:
+                axis = a.direction if a.direction_is_global else Xb[:3, :3] @ a.direction
+                for body, sign in ((a.body, 1.0), (a.body_b, -1.0)):
+                    if body >= 0:
+                        slots.append(1 + body)
+                        W.append(np.concatenate([np.zeros(3), sign * mag * axis]))
+        if not slots:
+            return tau, (np.zeros(0, dtype=int), np.zeros((0, 6)))
+        return tau, (np.array(slots, dtype=int), np.array(W))

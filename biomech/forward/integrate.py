@@ -1,0 +1,136 @@
+"""Integration of a :class:`~biomech.forward.dynamics.ForwardModel`.
+
+- :func:`integrate` with a scipy method (default ``'BDF'``; ``'Radau'`` and ``'LSODA'`` also use
+  the model's Jacobian; the explicit ``'RK45'``, ``'DOP853'`` suit passive skeletons only):
+  ``scipy.integrate.solve_ivp`` with the structured Jacobian of
+  :meth:`ForwardModel.jacobian`, output at requested times, stop events.
+- :func:`integrate` with ``method='semi-implicit'`` (linearly implicit Euler,
+  ``(I - h J) dx = h f(t, x)``, order 1) or ``'rosenbrock2'`` (Verwer's ROS2, order 2, two
+  right-hand sides per step, L-stable, order 2 with any Jacobian approximation): a fixed step
+  ``h`` whose cost per simulated second is known in advance, for real-time use. The Jacobian
+  and its LU factors are refreshed every ``jacobian_interval`` steps.
+
+Events are callables ``event(t, x) -> float`` with optional ``terminal`` and ``direction``
+attributes, as for solve_ivp; :mod:`biomech.forward.events` builds the common ones.
+"""
+from __future__ import annotations
+
+import time as _time
+
+import numpy as np
+from scipy.integrate import solve_ivp
+from scipy.linalg import lu_factor, lu_solve
+
+from biomech.errors import SolverError
+from biomech.forward.results import SimulationResult
+
+FIXED_STEP_METHODS = ("semi-implicit", "rosenbrock2")
+_ROS2_GAMMA = 1.0 + 1.0 / np.sqrt(2.0)
+
+
+def integrate(fm, x0, t0: float, t1: float, *, method: str = "BDF", rtol: float = 1e-5, atol=1e-6,
+              t_eval=None, events=(), max_step: float = np.inf, first_step=None, step: float = 1e-3,
+              jacobian_interval: int = 10) -> SimulationResult:
+    """Integrate ``fm`` from state ``x0`` (n,) over [t0, t1] s.
+
+    ``t_eval``: output times (default: every step for fixed-step methods, 100 Hz otherwise, plus
+    t1). ``rtol``/``atol``: solve_ivp tolerances (``atol`` a scalar or (n,)). ``step`` and
+    ``jacobian_interval``: the fixed-step methods' step [s] and Jacobian refresh period."""
+    x0 = np.asarray(x0, dtype=float)
+    if x0.shape != (fm.layout.n,):
+        raise SolverError(f"initial state has shape {x0.shape}, expected ({fm.layout.n},) (see biomech.forward.state)")
+    if not t1 > t0:
+        raise SolverError(f"the end time t1 = {t1} s must come after t0 = {t0} s")
+    if fm.loads is not None:
+        fm.loads.check_window(t0, t1)
+    fm.n_rhs = fm.n_jac = 0
+    fm.rhs_time = fm.jac_time = 0.0
+    tic = _time.perf_counter()
+    if method in FIXED_STEP_METHODS:
+        out = _fixed_step(fm, x0, t0, t1, step, method, jacobian_interval, t_eval, events)
+    else:
+        if t_eval is None:
+            t_eval = np.unique(np.append(np.arange(t0, t1, 0.01), t1))
+        t_eval = np.asarray(t_eval, dtype=float)
+        implicit = method in ("BDF", "Radau", "LSODA")
+        kw = dict(jac=fm.jacobian) if implicit else {}
+        if first_step is not None:
+            kw["first_step"] = first_step
+        try:
+            sol = solve_ivp(fm, (t0, t1), x0, method=method, t_eval=t_eval, rtol=rtol, atol=atol,
+                            events=list(events) or None, max_step=max_step, **kw)
+        except SolverError:
+            raise
+        except (ValueError, np.linalg.LinAlgError) as exc:
+            raise SolverError(f"forward integration ({method}) failed: {exc}") from None
+        t_events = [np.asarray(te) for te in sol.t_events] if sol.t_events is not None else []
+        y_events = [np.asarray(ye) for ye in sol.y_events] if sol.y_events is not None else []
+        out = dict(time=sol.t, x=sol.y.T, status=int(sol.status), message=str(sol.message),
+                   t_events=t_events, y_events=y_events, steps=None)
+    wall = _time.perf_counter() - tic
+    if out["status"] < 0:
+        raise SolverError(f"forward integration ({method}) failed: {out['message']}",
+                          time=float(out["time"][-1]) if len(out["time"]) else t0)
+    return SimulationResult.from_integration(fm, method=method, wall_time=wall, **out)
+
+
+def _fixed_step(fm, x0, t0, t1, h, scheme, jacobian_interval, t_eval, events):
+    n_steps = max(int(np.ceil((t1 - t0) / h - 1e-9)), 1)
+    times = t0 + h * np.arange(n_steps + 1)
+    times[-1] = t1
+    n = x0.size
+    I = np.eye(n)
+    xs = np.empty((n_steps + 1, n))
+    xs[0] = x0
+    x = x0.copy()
+    lu = None
+    ev_vals = [float(e(t0, x0)) for e in events]
+    t_events = [[] for _ in events]
+    y_events = [[] for _ in events]
+    status, message = 0, "reached the end time"
+    last = n_steps
+    for k in range(n_steps):
+        t, hk = times[k], times[k + 1] - times[k]
+        if lu is None or k % jacobian_interval == 0:
+            gamma = _ROS2_GAMMA if scheme == "rosenbrock2" else 1.0
+            lu = lu_factor(I - gamma * hk * fm.jacobian(t, x), check_finite=False)
+        f0 = fm(t, x)
+        k1 = lu_solve(lu, f0, check_finite=False)
+        if scheme == "rosenbrock2":
+            f1 = fm(t + hk, x + hk * k1)
+            k2 = lu_solve(lu, f1 - 2.0 * k1, check_finite=False)
+            x = x + hk * (1.5 * k1 + 0.5 * k2)
+        else:
+            x = x + hk * k1
+        if not np.all(np.isfinite(x)):
+            raise SolverError(f"fixed-step integration ({scheme}, h = {h} s) diverged; reduce the step",
+                              time=float(times[k + 1]))
+        xs[k + 1] = x
+        stop = False
+        for i, e in enumerate(events):
+            g = float(e(times[k + 1], x))
+            g0 = ev_vals[i]
+            direction = getattr(e, "direction", 0)
+            crossed = (g0 < 0 <= g or g0 > 0 >= g) and g != g0
+            if crossed and (direction == 0 or np.sign(g - g0) == np.sign(direction)):
+                frac = g0 / (g0 - g)
+                te = t + frac * hk
+                t_events[i].append(te)
+                y_events[i].append(xs[k] + frac * (x - xs[k]))
+                if getattr(e, "terminal", False):
+                    stop = True
+                    times[k + 1] = te
+                    xs[k + 1] = y_events[i][-1]
+            ev_vals[i] = g
+        if stop:
+            status, message, last = 1, "a termination event occurred", k + 1
+            break
+    times, xs = times[:last + 1], xs[:last + 1]
+    if t_eval is not None:
+        te = np.asarray(t_eval, dtype=float)
+        te = te[(te >= times[0] - 1e-12) & (te <= times[-1] + 1e-12)]
+        xs = np.column_stack([np.interp(te, times, xs[:, j]) for j in range(n)]) if te.size else xs[:0]
+        times = te
+    return dict(time=times, x=xs, status=status, message=message,
+                t_events=[np.array(v) for v in t_events],
+                y_events=[np.array(v).reshape(-1, n) for v in y_events], steps=n_steps)

@@ -1,0 +1,229 @@
+"""A straight path segment over a ``WrapCylinder``, with OpenSim's semantics, vectorized.
+
+Follows OpenSim 4.6 ``WrapCylinder::wrapLine`` (from SIMM): the cylinder's axis is the z
+axis of its frame, centred at the origin.
+
+- An end point inside the (infinite) cylinder: ``INSIDE`` (the segment stays straight).
+- No quadrant ("all"): the segment wraps only if it cuts the cylinder (its closest approach
+  to the axis lies between the end points, nearer than the radius): ``MANDATORY``.
+- A quadrant (e.g. "-y"): if an end point lies on the active side, the segment wraps when it
+  cuts the cylinder (``MANDATORY``) or when the end points lie on opposite sides and the
+  line's closest approach lies on the inactive side (``WRAPPED``, a candidate the path
+  compares with its other segments); if neither end point lies on the active side the path
+  is forced around the active side (``WRAPPED``).
+- Of the two tangent points from each end point, OpenSim picks a pair (the closest pair, or
+  by the quadrant's side), which fixes the direction of wrapping.
+- No wrap either if both tangent points lie beyond the cylinder's ends (``|z| > length/2``).
+
+Two ways to place the tangent points along the axis:
+
+- ``exact=False``: OpenSim's closed-form construction for a path with a single wrap object
+  (and no visualizer), which slides each tangent point along the axis to the plane through
+  the two end points and an "apex" on the cylinder, and wraps a helix between them. It is
+  not the shortest path (up to ~0.5 mm longer for muscles running along the cylinder).
+- ``exact=True``: the shortest path (a helix tangent to both straight parts; straight in
+  the cylinder's development). OpenSim iterates toward it, to within 0.1 degree of
+  tangency, when a path has several wrap objects.
+
+Inputs and outputs are :class:`~biomech.path.wrap_jet.Jet` values, so the tangent points and
+the arc length come with their derivatives with respect to the end points.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from biomech.path import wrap_jet as jt
+from biomech.path.wrap_jet import Jet
+
+NO_WRAP, INSIDE, WRAPPED, MANDATORY = 0, 1, 2, 3
+_TWO_PI = 2.0 * np.pi
+
+
+def dsign(x):
+    """OpenSim's DSIGN: +1 for x >= 0, else -1."""
+    return np.where(np.asarray(x) >= 0.0, 1, -1)
+
+
+def _wrap_pi(a):
+    """Angle into (-pi, pi]."""
+    return a - _TWO_PI * np.ceil((a - np.pi) / _TWO_PI)
+
+
+def wrap_cylinder(P1: Jet, P2: Jet, radius, half_length, quadrant_axis, quadrant_sign, exact: bool):
+    """Wrap the segments P1 -> P2 (N, 3), in the cylinder frame (m), over cylinders of
+    ``radius`` (N,) and half length ``half_length`` (N,), with quadrant axis (N,) int and sign
+    (N,) int (0 = all).
+
+    Returns ``code`` (N,) int (NO_WRAP, INSIDE, WRAPPED, MANDATORY) and Jets ``T1``, ``T2``
+    (N, 3) (tangent points, meaningful where code >= WRAPPED) and ``arc`` (N,) m.
+    """
+    r = np.asarray(radius, dtype=float)
+    h = np.asarray(half_length, dtype=float)
+    ax = np.asarray(quadrant_axis, dtype=int)
+    sg = np.asarray(quadrant_sign, dtype=int)
+    rows = np.arange(r.size)
+    x1, y1, z1 = P1[..., 0], P1[..., 1], P1[..., 2]
+    x2, y2, z2 = P2[..., 0], P2[..., 1], P2[..., 2]
+    p1v, p2v = jt.value(P1), jt.value(P2)
+    rho1, rho2 = jt.sqrt(x1 * x1 + y1 * y1), jt.sqrt(x2 * x2 + y2 * y2)
+    rho1v, rho2v = jt.value(rho1), jt.value(rho2)
+    inside = (rho1v * rho1v < r * r) | (rho2v * rho2v < r * r)
+
+    # closest approach of the (infinite) muscle line to the axis (WrapMath::IntersectLines)
+    dv = p2v - p1v
+    mag1 = np.linalg.norm(dv, axis=-1)
+    u = dv / np.where(mag1 > 0, mag1, 1.0)[:, None]
+    denom = u[:, 0] ** 2 + u[:, 1] ** 2
+    parallel = denom <= 2e-13
+    s = -(p1v[:, 0] * u[:, 0] + p1v[:, 1] * u[:, 1]) / np.where(parallel, 1.0, denom)
+    near12 = p1v + s[:, None] * u
+    t12 = s / np.where(mag1 > 0, mag1, 1.0)
+    cuts = ~parallel & (near12[:, 0] ** 2 + near12[:, 1] ** 2 < r * r) & (t12 > 0.0) & (t12 < 1.0)
+
+    constrained = sg != 0
+    d1, d2 = dsign(p1v[rows, ax]), dsign(p2v[rows, ax])
+    on_side = (d1 == sg) | (d2 == sg)
+    potential = (d1 != d2) & (dsign(near12[rows, ax]) != sg)
+    code = np.where(constrained,
+                    np.where(on_side, np.where(cuts, MANDATORY, np.where(potential, WRAPPED, NO_WRAP)), WRAPPED),
+                    np.where(cuts, MANDATORY, NO_WRAP))
+    code = np.where(inside, INSIDE, code)
+
+    # tangent point candidates at each end point's height: a = +angle, b = -angle
+    rr1 = jt.where(inside, 2.0 * r, rho1)  # keep arccos defined where unused
+    rr2 = jt.where(inside, 2.0 * r, rho2)
+    al1, al2 = jt.arctan2(y1, x1), jt.arctan2(y2, x2)
+    be1, be2 = jt.arccos(r / rr1), jt.arccos(r / rr2)
+    a1a, a1b = al1 + be1, al1 - be1
+    a2a, a2b = al2 + be2, al2 - be2
+    A1a, A1b, A2a, A2b = (jt.value(a) for a in (a1a, a1b, a2a, a2b))
+
+    # unconstrained: the pair of radial directions closest to each other
+    j1, j2, j3, j4 = np.cos(A2a - A1a), np.cos(A2b - A1a), np.cos(A2a - A1b), np.cos(A2b - A1b)
+    pair_u = np.where((j1 > j2) & (j1 > j3) & (j1 > j4), 0,
+                      np.where((j2 > j3) & (j2 > j4), 1, np.where(j3 > j4, 2, 3)))  # aa, ab, ba, bb
+    # constrained: by which candidates lie on the active side
+    def active(angle, z):
+        comp = np.where(ax == 0, r * np.cos(angle), np.where(ax == 1, r * np.sin(angle), z))
+        return dsign(comp) == sg
+    act1a, act1b = active(A1a, p1v[:, 2]), active(A1b, p1v[:, 2])
+    act2a, act2b = active(A2a, p2v[:, 2]), active(A2b, p2v[:, 2])
+    alpha = np.abs(_wrap_pi(A2b - A1a))
+    beta = np.abs(_wrap_pi(A2a - A1b))
+    ab_far = alpha > beta  # far_side_wrap when the pair is (a, b)
+    pair_c = np.where(act1a & act1b, np.where(act2a, 2, 1),
+                      np.where(act1a, 1, np.where(act1b, 2,
+                                                  np.where(act2a, 2, np.where(act2b, 1, np.where(ab_far, 1, 2))))))
+    far_c = np.where(pair_c == 1, ab_far, ~ab_far)
+    far_c = np.where(~act1a & ~act1b & ~act2a & ~act2b, True, far_c)
+    pair = np.where(constrained, pair_c, pair_u)
+    far_side = constrained & far_c
+
+    t1 = jt.where(pair <= 1, a1a, a1b)
+    t2 = jt.where((pair == 0) | (pair == 2), a2a, a2b)
+    T1v_ang, T2v_ang = jt.value(t1), jt.value(t2)
+    # OpenSim's long_wrap (constrained only): do the tangent directions point back?
+    r1v = np.stack([r * np.cos(T1v_ang), r * np.sin(T1v_ang), p1v[:, 2]], axis=-1)
+    r2v = np.stack([r * np.cos(T2v_ang), r * np.sin(T2v_ang), p2v[:, 2]], axis=-1)
+    sum_musc = (r1v - p1v) + (r2v - p2v)
+    sum_r = r1v + r2v
+    sum_r[:, 2] = 0.0
+    long_wrap = constrained & (np.einsum("ni,ni->n", sum_r, sum_musc) < 0.0)
+
+    if exact:
+        # the direction of wrapping follows the tangent point at P1: the +angle one turns the
+        # path about +z, whose consistent partner at P2 is the -angle one (OpenSim's pairs are
+        # always consistent where it wraps)
+        sense = np.where(pair <= 1, 1.0, -1.0)
+        t2 = jt.where(sense > 0, a2b, a2a)
+        T1, T2, arc = _geodesic(P1, P2, r, rho1, rho2, t1, t2, sense)
+    else:
+        T1, T2, arc = _opensim_tangents(P1, P2, r, rho1, rho2, t1, t2, far_side, long_wrap)
+    z1v, z2v = jt.value(T1)[:, 2], jt.value(T2)[:, 2]
+    beyond = ((z1v < -h) | (z1v > h)) & ((z2v < -h) | (z2v > h))
+    code = np.where((code >= WRAPPED) & beyond, NO_WRAP, code)
+    return code, T1, T2, arc
+
+
+def _opensim_tangents(P1, P2, r, rho1, rho2, t1, t2, far_side, long_wrap):
+    """OpenSim's single-wrap construction (WrapCylinder::wrapLine after the tangent choice,
+    then _make_spiral_path without tangency adjustment)."""
+    z1, z2 = P1[..., 2], P2[..., 2]
+    z1v, z2v = jt.value(z1), jt.value(z2)
+    zero = 0.0 * z1
+    c1, s1, c2, s2 = jt.cos(t1), jt.sin(t1), jt.cos(t2), jt.sin(t2)
+    # apex: on the cylinder, in the plane through the end points and the axis point level
+    # with the point that divides P1P2 in the ratio of the end points' axis distances
+    t = rho1 / (rho1 + rho2)
+    mpt = P1 + (P2 - P1) * t.expand()
+    axispt = jt.stack([zero, zero, mpt[..., 2]])
+    l1 = jt.normalize(P1 - axispt)
+    l2 = jt.normalize(P2 - axispt)
+    pn = jt.normalize(jt.cross(l1, l2))
+    vert1 = jt.normalize(jt.stack([-pn[..., 1], pn[..., 0], zero]))
+    apex1 = axispt + vert1 * r[:, None]
+    apex2 = axispt - vert1 * r[:, None]
+    mv = jt.value(mpt)
+    dist1 = np.sum((mv - jt.value(apex1)) ** 2, axis=-1)
+    dist2 = np.sum((mv - jt.value(apex2)) ** 2, axis=-1)
+    take1 = np.where(far_side, dist1 >= dist2, dist1 < dist2)
+    apex = jt.where(take1[:, None], apex1, apex2)
+    uu = jt.normalize(P1 - apex)
+    vv = jt.normalize(P2 - apex)
+    n = jt.normalize(jt.cross(uu, vv))
+    d = -jt.dot(P1, n)
+    nz = n[..., 2]
+    nzv = jt.value(nz)
+    ok = np.abs(20.0 * nzv) >= 1e-5  # WrapMath::IntersectLineSegPlane on r -/+ 10 along the axis
+
+    def slide(c, s, z_own_v):
+        zp = -(d + n[..., 0] * (r * c) + n[..., 1] * (r * s)) / jt.where(ok, nz, 1.0)
+        zpv = jt.value(zp)
+        tt = (zpv - (z_own_v - 10.0)) / 20.0
+        hit = ok & (tt >= -1e-5) & (tt <= 1.0 + 1e-5)
+        return hit, zp, zpv
+
+    hit1, zp1, zp1v = slide(c1, s1, z1v)
+    hit2, zp2, zp2v = slide(c2, s2, z2v)
+    # OpenSim keeps the slid point if it is nearer (axially) to the other end point's level;
+    # its test line is "p11 along p22" (p22 used as a direction): degenerate when z2 == 0
+    take_r1 = hit1 & (z2v != 0.0) & ((zp1v - z2v) ** 2 < (z1v - z2v) ** 2)
+    take_r2 = hit2 & (z2v != 0.0) & ((zp2v - z1v) ** 2 < (z2v - z1v) ** 2)
+    zt1 = jt.where(take_r1, zp1, z1)
+    zt2 = jt.where(take_r2, zp2, z2)
+    T1 = jt.stack([r * c1, r * s1, zt1])
+    T2 = jt.stack([r * c2, r * s2, zt2])
+    # helix between the tangent points: angle between their radial directions, the long way
+    # round for a long wrap
+    dth = t2 - t1
+    dthv = jt.value(dth)
+    wrapped = _wrap_pi(dthv)
+    theta = (dth + (wrapped - dthv)) * np.where(wrapped >= 0, 1.0, -1.0)  # |angle| in [0, pi]
+    theta = jt.where(long_wrap, _TWO_PI - theta, theta)
+    rt = theta * r
+    dz = zt2 - zt1
+    arc = jt.sqrt(rt * rt + dz * dz)
+    return T1, T2, arc
+
+
+def _geodesic(P1, P2, r, rho1, rho2, t1, t2, sense):
+    """The shortest path turning about ``sense`` * z from the tangent angle t1 to t2: in the
+    cylinder's development it is a straight line, so the axial positions of the tangent points
+    divide the end points' axial distance in proportion to the unrolled lengths."""
+    dth = (t2 - t1) * sense
+    dthv = jt.value(dth)
+    theta = dth + (np.mod(dthv, _TWO_PI) - dthv)
+    s1 = jt.sqrt(jt.where(jt.value(rho1) > r, rho1 * rho1 - r * r, 0.0))
+    s2 = jt.sqrt(jt.where(jt.value(rho2) > r, rho2 * rho2 - r * r, 0.0))
+    rt = theta * r
+    H = s1 + rt + s2
+    z1, z2 = P1[..., 2], P2[..., 2]
+    dz = z2 - z1
+    Hs = jt.where(jt.value(H) > 0, H, 1.0)
+    zt1 = z1 + dz * s1 / Hs
+    zt2 = z1 + dz * (s1 + rt) / Hs
+    T1 = jt.stack([jt.cos(t1) * r, jt.sin(t1) * r, zt1])
+    T2 = jt.stack([jt.cos(t2) * r, jt.sin(t2) * r, zt2])
+    slope = dz / Hs
+    arc = rt * jt.sqrt(1.0 + slope * slope)
+    return T1, T2, arc
