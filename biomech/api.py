@@ -4,7 +4,11 @@ from __future__ import annotations
 import numpy as np
 
 from biomech.errors import ModelError
+from biomech.inverse.compliant_static_optimization import compliant_static_optimization
 from biomech.inverse.dynamics import InverseDynamicsResult, generalized_forces, inverse_dynamics
+from biomech.inverse.kinematics import IKResult, inverse_kinematics
+from biomech.inverse.static_optimization import StaticOptimizationResult, static_optimization
+from biomech.io.ik_setup import IKTaskSet, read_ik_setup
 from biomech.model.kinematics import body_poses, marker_positions
 from biomech.model.load import load_model
 from biomech.path.geometry import MuscleGeometry
@@ -20,4 +24,6 @@ def muscle_geometry(model, q, v=None, data=None) -> MuscleGeometry:
 
 
 __all__ = ["load_model", "body_poses", "marker_positions", "muscle_geometry", "inverse_dynamics",
-           "generalized_forces", "InverseDynamicsResult", "MuscleGeometry"]
+           "generalized_forces", "InverseDynamicsResult", "MuscleGeometry", "static_optimization",
+           "compliant_static_optimization", "StaticOptimizationResult", "inverse_kinematics", "IKResult",
+           "read_ik_setup", "IKTaskSet"]

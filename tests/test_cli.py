@@ -79,3 +79,14 @@ def test_c3d_convert_command(tmp_path):
     from biomech.io.external_loads import read_external_loads
     loads = read_external_loads(tmp_path / "JA1Gait35_external_loads.xml")
     assert {f.applied_to_body for f in loads.forces} == {"calcn_r", "calcn_l"}
+
+
+def test_inverse_kinematics_command(tmp_path):
+    setup = DATA / "gait2392/subject01_Setup_IK.xml"
+    rc = main(["inverse-kinematics", "--model", MODEL, "--markers", str(DATA / "gait2392/subject01_walk1.trc"),
+               "--setup", str(setup), "--t0", "1.0", "--t1", "1.1", "--out", str(tmp_path)])
+    assert rc == 0
+    ik = read_storage(tmp_path / "subject01_walk1_ik.mot")
+    ref = read_storage(REF / "ik_gait2392_walk.mot")
+    k = np.searchsorted(ref.time, ik.time[0] - 1e-9)
+    assert ik.in_degrees and abs(ik.column("knee_angle_r")[0] - ref.column("knee_angle_r")[k]) < 0.2

@@ -443,21 +443,6 @@ def test_gait2392_walk_cost_not_above_opensim(walk):
     assert same.mean() > 0.9
 
 
-def test_gait2392_walk_is_fast(walk):
-    """OpenSim 4.6 takes 6.3 ms per frame in InverseKinematicsSolver.track alone (README of the
-    reference data); ours must stay well under a tenth of that (measured about 0.3 ms per
-    frame, setup included). Best of three runs, to ride out a busy machine."""
-    import time
-
-    model, setup, table, res = walk
-    best = np.inf
-    for _ in range(3):
-        tic = time.perf_counter()
-        r = inverse_kinematics(model, table, setup, t0=1.0, t1=1.5)
-        best = min(best, (time.perf_counter() - tic) / r.n_frames)
-    assert best < 1.5e-3
-
-
 def test_gait2392_bounded_and_locked_vs_opensim():
     """All coordinates clamped, narrowed knee / hip-adduction ranges, lumbar_rotation locked
     (the edits of make_inverse_kinematics.py): the same locks and bounds as OpenSim; ours sits

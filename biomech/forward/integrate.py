@@ -19,9 +19,9 @@ import time as _time
 
 import numpy as np
 from scipy.integrate import solve_ivp
-from scipy.linalg import lu_factor, lu_solve
 
 from biomech.errors import SolverError
+from biomech.forward.linear_solve import BlockLU, StructuredBDF
 from biomech.forward.results import SimulationResult
 
 FIXED_STEP_METHODS = ("semi-implicit", "rosenbrock2")
@@ -54,10 +54,14 @@ def integrate(fm, x0, t0: float, t1: float, *, method: str = "BDF", rtol: float 
         t_eval = np.asarray(t_eval, dtype=float)
         implicit = method in ("BDF", "Radau", "LSODA")
         kw = dict(jac=fm.jacobian) if implicit else {}
+        solver = method
+        if method == "BDF":  # the same method, its Newton systems solved through their block structure
+            solver = StructuredBDF
+            kw["layout"] = fm.layout
         if first_step is not None:
             kw["first_step"] = first_step
         try:
-            sol = solve_ivp(fm, (t0, t1), x0, method=method, t_eval=t_eval, rtol=rtol, atol=atol,
+            sol = solve_ivp(fm, (t0, t1), x0, method=solver, t_eval=t_eval, rtol=rtol, atol=atol,
                             events=list(events) or None, max_step=max_step, **kw)
         except SolverError:
             raise
@@ -93,12 +97,12 @@ def _fixed_step(fm, x0, t0, t1, h, scheme, jacobian_interval, t_eval, events):
         t, hk = times[k], times[k + 1] - times[k]
         if lu is None or k % jacobian_interval == 0:
             gamma = _ROS2_GAMMA if scheme == "rosenbrock2" else 1.0
-            lu = lu_factor(I - gamma * hk * fm.jacobian(t, x), check_finite=False)
+            lu = BlockLU(I - gamma * hk * fm.jacobian(t, x), fm.layout)
         f0 = fm(t, x)
-        k1 = lu_solve(lu, f0, check_finite=False)
+        k1 = lu.solve(f0)
         if scheme == "rosenbrock2":
             f1 = fm(t + hk, x + hk * k1)
-            k2 = lu_solve(lu, f1 - 2.0 * k1, check_finite=False)
+            k2 = lu.solve(f1 - 2.0 * k1)
             x = x + hk * (1.5 * k1 + 0.5 * k2)
         else:
             x = x + hk * k1

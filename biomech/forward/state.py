@@ -29,44 +29,19 @@ from biomech.errors import DataError
 
 @dataclass(frozen=True)
 class StateLayout:
-    """Sizes and slices of the state vector (see the module docstring)."""
+    """Sizes (``nz``, ``ns``, ``nm``, ``n``) and slices (``z``, ``w``, ``s``, ``a``) of the state
+    vector (see the module docstring)."""
 
     coord_names: tuple  # free coordinates
     muscle_names: tuple
     stateful: np.ndarray  # (ns,) muscle index of each tendon state
     tendon_formulation: tuple  # (ns,) 'compliant' | 'fully-activated'
 
-    @property
-    def nz(self) -> int:
-        return len(self.coord_names)
-
-    @property
-    def ns(self) -> int:
-        return int(self.stateful.size)
-
-    @property
-    def nm(self) -> int:
-        return len(self.muscle_names)
-
-    @property
-    def n(self) -> int:
-        return 2 * self.nz + self.ns + self.nm
-
-    @property
-    def z(self) -> slice:
-        return slice(0, self.nz)
-
-    @property
-    def w(self) -> slice:
-        return slice(self.nz, 2 * self.nz)
-
-    @property
-    def s(self) -> slice:
-        return slice(2 * self.nz, 2 * self.nz + self.ns)
-
-    @property
-    def a(self) -> slice:
-        return slice(2 * self.nz + self.ns, self.n)
+    def __post_init__(self):
+        nz, ns, nm = len(self.coord_names), int(np.asarray(self.stateful).size), len(self.muscle_names)
+        for key, value in dict(nz=nz, ns=ns, nm=nm, n=2 * nz + ns + nm, z=slice(0, nz), w=slice(nz, 2 * nz),
+                               s=slice(2 * nz, 2 * nz + ns), a=slice(2 * nz + ns, 2 * nz + ns + nm)).items():
+            object.__setattr__(self, key, value)
 
     def split(self, x: np.ndarray):
         """(z, w, s, a) views of x (..., n)."""

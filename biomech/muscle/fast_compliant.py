@@ -100,34 +100,29 @@ class CompliantDerivative:
         if family == "thelen2003":
             etoe, klin = th._tendon_constants(p)
             A = th.FTOE / (math.exp(th.KTOE) - 1.0)
-            # tendon length: toe lts + lts etoe/3 log1p(max(F,0)/A) + lts min(F,0)/k0; linear
-            # lts (1 + etoe) + lts (F - Ftoe)/klin; k0 the stiffness at the floor force
-            k0 = th.KTOE * (fs + A) / etoe
-            self._toe_c = lts * etoe / th.KTOE
-            self._inv_A = np.full(nm, 1.0 / A)
-            self._slack_c = lts / k0
-            self._lin_c = lts / klin
-            self._lin_off = lts * (1.0 + etoe) - lts * th.FTOE / klin
-            self._lts = lts
-            # stiffness / lts: toe 3 (max(F, fs) + A)/(etoe lts); linear klin / lts
-            self._k_toe = th.KTOE / (etoe * lts)
-            self._k_toe_off = self._k_toe * A
-            self._k_lin = klin / lts
-            self._ftoe = np.full(nm, th.FTOE)
-            self._fs = np.full(nm, fs)
-            # curves
-            self._neg_inv_ka = -1.0 / f("KshapeActive")
-            self._kpe_e0 = f("KshapePassive") / f("FmaxMuscleStrain")
-            self._inv_den_pe = 1.0 / np.expm1(f("KshapePassive"))
-            af, flen, c, f0, w0, s_ecc, s_con = th._fv_constants(p)
-            self._inv_af = 1.0 / af
-            self._flen_c = flen / c
-            self._inv_c = 1.0 / c
-            self._f0 = np.asarray(f0, float)
-            self._s_con = np.asarray(s_con, float)
-            self._s_ecc = np.asarray(s_ecc, float)
-            self._zero = np.zeros(nm)
-            self._one = np.ones(nm)
+            k0 = th.KTOE * (fs + A) / etoe          # stiffness at the floor force
+            one, zero = np.ones(nm), np.zeros(nm)
+            af, flen, c, f0, _, s_ecc, s_con = th._fv_constants(p)
+            # stacked rows: from F, [max(F, 0), max(F, fs), F] -> [1 + F/A, toe stiffness / l_s,
+            # linear tendon length]
+            t_lo = np.stack([zero, np.full(nm, fs), np.full(nm, -np.inf)])
+            t_mul = np.stack([np.full(nm, 1.0 / A), th.KTOE / (etoe * lts), lts / klin])
+            t_add = np.stack([one, th.KTOE * A / (etoe * lts), lts * (1.0 + etoe) - lts * th.FTOE / klin])
+            # curves: rows [l~M - 1, (l~M - 1)^2] times [kPE/e0, -1/KshapeActive], then exp
+            c_mul = np.stack([f("KshapePassive") / f("FmaxMuscleStrain"), -1.0 / f("KshapeActive")])
+            # force-velocity denominators [concentric, eccentric] = d_add + d_mul f
+            d_mul = np.stack([1.0 / af, -1.0 / c])
+            d_add = np.stack([one, flen / c])
+            cos_floor = np.where(self._straight, 1.0, self._cos_floor)
+            self._consts = (
+                t_lo, t_mul, t_add, lts * etoe / th.KTOE, lts, np.full(nm, th.FTOE), klin / lts,
+                lts / k0, zero, self._lmin_at, np.sqrt(self._w2), self._lmin_pen, cos_floor,
+                self._inv_lopt, one, c_mul, 1.0 / np.expm1(f("KshapePassive")), self._amin,
+                np.asarray(f0, float), d_mul, d_add, np.asarray(s_con, float),
+                np.asarray(s_ecc, float), 0.75 * self._vmax, 0.25 * self._vmax, self._lmin)
+            self._bufs = (np.empty((3, nm)), np.empty((2, nm)), np.empty((2, nm)), np.empty(nm),
+                          np.empty(nm), np.empty(nm), np.empty(nm), np.empty(nm), np.empty(nm),
+                          np.empty(nm, bool), np.empty(nm, bool))
             self._call = self._thelen
         else:
             kt = dg._kt(p)
@@ -200,66 +195,80 @@ class CompliantDerivative:
                 np.copyto(vn, 0.0, where=m)
 
     def _thelen(self, l_mt, v_mt, a, F):
-        lt, ks, lm, cos, t1, t2, fv, acl = self._b
-        m = self._mask
-        # tendon length (toe with slack extension, or linear) and stiffness / l_s
-        np.maximum(F, self._zero, out=t1)                   # tendon force carried (>= 0)
-        np.multiply(t1, self._inv_A, out=lt)
-        np.log1p(lt, out=lt)
-        np.multiply(lt, self._toe_c, out=lt)
-        np.minimum(F, self._zero, out=t2)
-        np.multiply(t2, self._slack_c, out=t2)
-        np.add(lt, t2, out=lt)
-        np.add(lt, self._lts, out=lt)
-        np.greater(F, self._ftoe, out=m)
-        np.multiply(F, self._lin_c, out=t2)
-        np.add(t2, self._lin_off, out=t2)
-        np.copyto(lt, t2, where=m)
-        np.maximum(F, self._fs, out=ks)
-        np.multiply(ks, self._k_toe, out=ks)
-        np.add(ks, self._k_toe_off, out=ks)
-        np.copyto(ks, self._k_lin, where=m)
-        # fiber geometry; t1 still holds max(F, 0)
-        self._geometry(l_mt, lt, lm, cos)
-        np.divide(t1, cos, out=fv)                          # fiber force / F0 along the fiber
-        # curves at the normalized fiber length
-        np.multiply(lm, self._inv_lopt, out=t1)
-        np.subtract(t1, 1.0, out=t1)                        # l~M - 1
-        np.multiply(t1, self._kpe_e0, out=t2)
-        np.expm1(t2, out=t2)
-        np.multiply(t2, self._inv_den_pe, out=t2)
-        np.maximum(t2, 0.0, out=t2)                         # f_PE
-        np.subtract(fv, t2, out=fv)
-        np.multiply(t1, t1, out=t1)
-        np.multiply(t1, self._neg_inv_ka, out=t1)
-        np.exp(t1, out=t1)                                  # f_L
-        np.maximum(a, self._amin, out=acl)
-        np.minimum(acl, self._one, out=acl)
-        np.multiply(t1, acl, out=t1)
-        np.divide(fv, t1, out=fv)                           # required f_V
-        # Thelen's calcdlceN, branch-free: the regular branch on f_V clipped to [0, f0],
-        # plus the linear extrapolation of what was clipped
-        np.maximum(fv, self._zero, out=t1)
-        np.minimum(t1, self._f0, out=t1)
-        np.less_equal(t1, 1.0, out=m)                       # concentric
-        np.subtract(fv, t1, out=fv)                         # extrapolated part
-        np.multiply(t1, self._inv_c, out=t2)
-        np.subtract(self._flen_c, t2, out=t2)               # eccentric denominator
-        np.multiply(t1, self._inv_af, out=lt)
-        np.add(lt, 1.0, out=lt)                             # concentric denominator
-        np.copyto(t2, lt, where=m)
-        np.subtract(t1, 1.0, out=t1)
-        np.divide(t1, t2, out=t1)
-        np.multiply(fv, np.where(m, self._s_con, self._s_ecc), out=fv)
-        np.add(t1, fv, out=t1)
-        np.multiply(acl, 0.75, out=acl)
-        np.add(acl, 0.25, out=acl)
-        np.multiply(t1, acl, out=t1)                        # v~M
-        self._held(lm, t1)
-        np.multiply(t1, self._vmax, out=t1)
-        np.divide(t1, cos, out=t1)
-        np.subtract(v_mt, t1, out=t1)                       # tendon velocity
-        return np.multiply(ks, t1)
+        (t_lo, t_mul, t_add, toe_c, lts, ftoe, k_lin, slack_c, zero, lmin_at, w, lmin_pen,
+         cos_floor, inv_lopt, one, c_mul, inv_den_pe, amin, f0, d_mul, d_add, s_con, s_ecc,
+         kv1, kv0, lmin) = self._consts
+        T, X, D, lat, lm, cos, fv, ac, fc, m, m2 = self._bufs
+        mul, add, sub, div, cpy = np.multiply, np.add, np.subtract, np.divide, np.copyto
+        # tendon length and stiffness / l_s (Thelen toe, linear above Ftoe, slack below 0)
+        np.maximum(F, t_lo, out=T)
+        mul(T, t_mul, out=T)
+        add(T, t_add, out=T)
+        lt, ks = T[0], T[1]
+        np.log(lt, out=lt)
+        mul(lt, toe_c, out=lt)
+        add(lt, lts, out=lt)
+        np.greater(F, ftoe, out=m)
+        cpy(lt, T[2], where=m)
+        cpy(ks, k_lin, where=m)
+        slack = np.minimum.reduce(F) < 0.0
+        if slack:
+            np.minimum(F, zero, out=fc)
+            mul(fc, slack_c, out=fc)
+            add(lt, fc, out=lt)
+        # fixed-width pennation: fiber length and cos(alpha)
+        sub(l_mt, lt, out=lat)
+        np.less(lat, lmin_at, out=m2)
+        np.maximum(lat, lmin_at, out=lat)
+        np.hypot(lat, w, out=lm)
+        cpy(lm, lmin_pen, where=m2)
+        div(lat, lm, out=cos)
+        np.fmax(cos, cos_floor, out=cos)
+        # f_PE and f_L
+        d = X[0]
+        mul(lm, inv_lopt, out=d)
+        sub(d, one, out=d)
+        mul(d, d, out=X[1])
+        mul(X, c_mul, out=X)
+        np.exp(X, out=X)
+        fpe, fl = X[0], X[1]
+        sub(fpe, one, out=fpe)
+        np.maximum(fpe, zero, out=fpe)
+        mul(fpe, inv_den_pe, out=fpe)
+        # required force-velocity multiplier (the tendon carries max(F, 0))
+        div(F, cos, out=fv)
+        if slack:
+            np.maximum(fv, zero, out=fv)
+        sub(fv, fpe, out=fv)
+        np.maximum(a, amin, out=ac)
+        np.minimum(ac, one, out=ac)
+        mul(fl, ac, out=fl)
+        div(fv, fl, out=fv)
+        # Thelen's calcdlceN, branch-free: the regular branch at f_V clipped to [0, f0] plus
+        # the linear extrapolation of the clipped part
+        np.maximum(fv, zero, out=fc)
+        np.minimum(fc, f0, out=fc)
+        np.less_equal(fc, one, out=m)
+        mul(fc, d_mul, out=D)
+        add(D, d_add, out=D)
+        cpy(D[1], D[0], where=m)
+        v = X[0]
+        sub(fc, one, out=v)
+        div(v, D[1], out=v)
+        sub(fv, fc, out=fv)
+        mul(fv, np.where(m, s_con, s_ecc), out=fv)
+        add(v, fv, out=v)
+        mul(ac, kv1, out=ac)
+        add(ac, kv0, out=ac)
+        mul(v, ac, out=v)                                   # fiber velocity [m/s]
+        np.less_equal(lm, lmin, out=m2)
+        if m2.any():                                        # held at the minimum length
+            np.less_equal(v, zero, out=m)
+            np.logical_and(m, m2, out=m)
+            cpy(v, zero, where=m)
+        div(v, cos, out=v)
+        sub(v_mt, v, out=v)
+        return mul(ks, v)
 
     def _degroote(self, l_mt, v_mt, a, F):
         lt, ks, lm, cos, t1, t2, fv, acl = self._b

@@ -4,7 +4,12 @@ A unit tension along a path pulls each of its points along the adjacent segments
 per (muscle, body) these pulls are wrenches, and mapping them through Pinocchio's world
 joint Jacobians gives the moment-arm rows ``r = -dl/dq`` (OpenSim's definition: a positive
 moment arm means tension increases the coordinate). Moving path points add
-``f . dp/dq`` on their own coordinates. Nothing is finite-differenced.
+``f . dp/dq`` on their own coordinates. Paths over wrap surfaces are handled by
+:mod:`biomech.path.wrapping`, which returns the forces on their path points and the wrenches
+on the wrap surfaces' bodies (tangent points and arcs included). Nothing is finite-differenced.
+
+Body poses and world Jacobians come from a vectorized forward kinematics over all frames
+(the Pinocchio models here are chains of one-dof revolute / prismatic joints).
 
 Shapes: ``q``, ``v`` are ``(nq,)`` or ``(n_frames, nq)``; results carry the same leading
 axis: lengths ``(…, nm)`` m, speeds ``(…, nm)`` m/s, moment arms ``(…, nm, nq)`` m (or m/m
@@ -20,6 +25,7 @@ from scipy import sparse
 
 from biomech.errors import ModelError
 from biomech.path.points import CONDITIONAL_TOLERANCE, MusclePathSpec
+from biomech.path.wrapping import WrapEngine
 
 
 @dataclass(frozen=True)
@@ -82,12 +88,23 @@ class CompiledPaths:
         self.cond_coord = np.array(cond_coord, dtype=int)
         self.cond_lo = np.array(cond_lo, dtype=float) - CONDITIONAL_TOLERANCE
         self.cond_hi = np.array(cond_hi, dtype=float) + CONDITIONAL_TOLERANCE
-        self.has_wrapping = tuple(p.name for p in paths if p.wraps)
+        # wraps the engine can use (a resolved surface); others are reported in has_wrapping
+        usable = [p if all(hasattr(w, "surface") for w in p.wraps) else _without_wraps(p) for p in paths]
+        self.has_wrapping = tuple(p.name for p, u in zip(paths, usable) if p.wraps and not u.wraps)
+        point_start = np.searchsorted(self.pt_muscle, np.arange(self.nm))
+        self.wraps = WrapEngine(usable, point_start, body_slot)
 
-        # (muscle, body) pairs for wrench sums, and which Pinocchio dofs move each body slot.
-        pairs = sorted(set(zip(self.pt_muscle.tolist(), self.pt_body.tolist())))
+        # (muscle, body) pairs for wrench sums (path points' bodies and wrap surfaces' bodies),
+        # and which Pinocchio dofs move each body slot.
+        pairs = set(zip(self.pt_muscle.tolist(), self.pt_body.tolist()))
+        if self.wraps.nw:
+            inst_pairs = list(zip(self.wraps.muscles[self.wraps.i_row].tolist(), self.wraps.i_body.tolist()))
+            pairs |= set(inst_pairs)
+        pairs = sorted(pairs)
         pair_of = {pq: i for i, pq in enumerate(pairs)}
         self.pt_pair = np.array([pair_of[(a, b)] for a, b in zip(self.pt_muscle, self.pt_body)], dtype=int)
+        self.inst_pair = (np.array([pair_of[pq] for pq in inst_pairs], dtype=int) if self.wraps.nw
+                          else np.zeros(0, dtype=int))
         self.pair_muscle = np.array([a for a, _ in pairs], dtype=int)
         self.pair_body = np.array([b for _, b in pairs], dtype=int)
         self.pair_incidence = sparse.csr_matrix(
@@ -109,27 +126,63 @@ class CompiledPaths:
         self.pair_support = support[self.pair_body]  # (npairs, npin)
         self._nq = nq
         self._npin = npin
+        self._compile_kinematics(pm)
 
     # ------------------------------------------------------------------ kinematics
-    def _body_kinematics(self, model, qp: np.ndarray, data: pin.Data):
+    def _compile_kinematics(self, pm):
+        """Joint chain of the Pinocchio model as arrays for :meth:`_body_kinematics`."""
+        joints = []
+        for j in range(1, pm.njoints):
+            jm = pm.joints[j]
+            sc = jm.shortname()
+            if jm.nq != 1 or jm.nv != 1 or sc not in ("JointModelRevoluteUnaligned", "JointModelPrismaticUnaligned",
+                                                       "JointModelRX", "JointModelRY", "JointModelRZ",
+                                                       "JointModelPX", "JointModelPY", "JointModelPZ"):
+                raise ModelError(f"muscle geometry: Pinocchio joint {pm.names[j]!r} is a {sc}; only one-dof "
+                                 "revolute and prismatic joints are supported")
+            if sc.endswith("Unaligned"):
+                axis = np.array(jm.extract().axis, dtype=float)
+            else:
+                axis = np.eye(3)["XYZ".index(sc[-1])]
+            revolute = "Revolute" in sc or sc[-2] == "R"
+            pl = pm.jointPlacements[j]
+            K = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
+            Rpl = np.array(pl.rotation)
+            joints.append((int(pm.parents[j]), revolute, Rpl, Rpl @ K, Rpl @ K @ K, np.array(pl.translation),
+                           Rpl @ axis, jm.idx_q, jm.idx_v, axis))
+        self._joints = joints
+        self._frame_joint = np.array([pm.frames[f].parentJoint for f in self.frame_ids], dtype=int)
+        self._frame_R = np.array([np.array(pm.frames[f].placement.rotation) for f in self.frame_ids])
+        self._frame_p = np.array([np.array(pm.frames[f].placement.translation) for f in self.frame_ids])
+
+    def _body_kinematics(self, model, qp: np.ndarray, data: pin.Data | None = None):
         """Per body slot and frame: rotations (nbs, n, 3, 3), origins (nbs, n, 3); and the
-        world joint Jacobians (n, 6, npin)."""
+        world joint Jacobians (n, 6, npin) (spatial velocity at the ground origin, as
+        Pinocchio's ``computeJointJacobians``)."""
         n = qp.shape[0]
-        nbs = len(self.frame_ids)
-        R = np.empty((nbs, n, 3, 3))
-        p = np.empty((nbs, n, 3))
-        J = np.empty((n, 6, self._npin))
-        pm = model.pin
-        fids = self.frame_ids
-        for k in range(n):
-            pin.computeJointJacobians(pm, data, qp[k])
-            pin.updateFramePlacements(pm, data)
-            oMf = data.oMf
-            for s, f in enumerate(fids):
-                M = oMf[f]
-                R[s, k] = M.rotation
-                p[s, k] = M.translation
-            J[k] = data.J
+        nj = len(self._joints) + 1
+        Rj = np.empty((nj, n, 3, 3))
+        pj = np.empty((nj, n, 3))
+        Rj[0] = np.eye(3)
+        pj[0] = 0.0
+        J = np.zeros((n, 6, self._npin))
+        for j, (parent, revolute, A0, A1, A2, t, a_par, iq, iv, axis) in enumerate(self._joints, start=1):
+            x = qp[:, iq]
+            Rp, pp = Rj[parent], pj[parent]
+            if revolute:
+                s, c = np.sin(x), np.cos(x)
+                Rj[j] = np.matmul(Rp, A0 + s[:, None, None] * A1 + (1.0 - c)[:, None, None] * A2)
+                pj[j] = pp + Rp @ t
+                w = Rp @ a_par
+                J[:, 3:, iv] = w
+                J[:, :3, iv] = np.cross(pj[j], w)
+            else:
+                Rj[j] = Rp @ A0
+                pj[j] = pp + np.einsum("nab,nb->na", Rp, t + x[:, None] * a_par[None, :])
+                J[:, :3, iv] = Rp @ a_par
+        fj = self._frame_joint
+        R = np.matmul(Rj[fj], self._frame_R[:, None])
+        p = np.einsum("snab,sb->sna", Rj[fj], self._frame_p) + pj[fj]
         return R, p, J
 
     def evaluate(self, model, q: np.ndarray, v: np.ndarray | None = None, data: pin.Data | None = None) -> MuscleGeometry:
@@ -140,8 +193,7 @@ class CompiledPaths:
         n = q.shape[0]
         if v is not None:
             v = np.asarray(v, dtype=float).reshape(n, self._nq)
-        data = data if data is not None else model.data()
-        R, p, J = self._body_kinematics(model, model.cmap.q_pin(q), data)
+        R, p, J = self._body_kinematics(model, model.cmap.q_pin(q))
 
         # point positions in ground, point-major (P, n, 3); moving points depend on q
         Rb = R[self.pt_body]  # (P, n, 3, 3)
@@ -190,9 +242,16 @@ class CompiledPaths:
                 fa[b] -= u
                 forces[:, rows] = fa
 
+        if self.wraps.nw:
+            wl, pf, wrench, _ = self.wraps.evaluate(R, p, pg, active)
+            lengths[self.wraps.muscles] = wl
+            forces[self.wraps.pt_global] = pf
+
         # wrench of each point about the ground origin, summed per (muscle, body) pair
         w = np.concatenate([forces, np.cross(pg, forces)], axis=-1)  # (P, n, 6)
         W = (self.pair_incidence @ w.reshape(self.n_points, n * 6)).reshape(-1, n, 6)  # (K, n, 6)
+        if self.wraps.nw:
+            np.add.at(W, self.inst_pair, wrench)
         rp = np.matmul(W.transpose(1, 0, 2), J)  # (n, K, npin)
         rp *= self.pair_support
         r_pin = (self.muscle_of_pair @ rp.transpose(1, 0, 2).reshape(rp.shape[1], -1)).reshape(self.nm, n, -1)
@@ -205,3 +264,8 @@ class CompiledPaths:
         if single:
             return MuscleGeometry(lengths[0], None if speeds is None else speeds[0], r[0])
         return MuscleGeometry(lengths, speeds, r)
+
+
+def _without_wraps(path: MusclePathSpec) -> MusclePathSpec:
+    import dataclasses
+    return dataclasses.replace(path, wraps=())
