@@ -184,12 +184,27 @@ def discretization(history, dt):
     return 1.5 / dt, (-4.0 * history[-1] + history[-2]) / (2.0 * dt)
 
 
-def tendon_force_for_activation(p, l_mt, v_mt, activation, c0, c1, guess, curves="native"):
+def rate_function(p, curves="native"):
+    """A callable ``(l_mt, v_mt, a, F) -> dF/dt`` for (nm,) arrays, built once: the fused
+    :class:`biomech.muscle.fast_compliant.CompliantDerivative` where it supports the muscle set
+    (equal to the muscle layer to 1e-12), else :func:`compliant_rate`."""
+    from biomech.muscle.fast_compliant import CompliantDerivative
+
+    if CompliantDerivative.supports(p, curves):
+        return CompliantDerivative(p, curves)
+    return lambda l_mt, v_mt, a, f: compliant_rate(p, l_mt, v_mt, a, f, curves)
+
+
+def tendon_force_for_activation(p, l_mt, v_mt, activation, c0, c1, guess, curves="native", rate=None):
     """The normalized tendon force F (nm,) that satisfies the discretized tendon dynamics
     ``c0 F + c1 = dF/dt(F, a)`` (see :func:`discretization`), per muscle by safeguarded Newton
-    on [0, 3]. Returns (F, dr/dF) with r the residual."""
+    on [0, 3]; ``rate`` is a :func:`rate_function` (built here if omitted). Returns (F, dr/dF)
+    with r the residual."""
+    rate = rate_function(p, curves) if rate is None else rate
+    activation = np.broadcast_to(np.asarray(activation, dtype=float), np.shape(guess))
+
     def resid(f):
-        return c0 * f + c1 - compliant_rate(p, l_mt, v_mt, activation, f, curves)
+        return c0 * f + c1 - rate(l_mt, v_mt, activation, f)
 
     # a tendon that cannot shed its force fast enough goes slack: F = 0 (no root above zero)
     slack = resid(np.zeros_like(guess)) >= 0
@@ -239,22 +254,29 @@ def activation_for_tendon_force(p, l_mt, v_mt, force, c0, c1, curves="native"):
     vn = cos * (v_mt - v_t) / vmax
     target = force / cos - fpe - beta * vn
     fl = np.maximum(fl, 1e-6)
-    a = np.ones_like(force)
-    iterations = 8 if np.any(np.asarray(p.family) == "thelen2003") else 1  # only Thelen's f_V depends on a
-    for _ in range(iterations):
-        fv, _ = c.force_velocity(vn, p, np.clip(a, 0.01, 1.0))
-        fv = np.maximum(fv, 1e-3)  # at the maximum shortening speed no activation suffices
-        a_new = target / (fl * fv)
-        converged = np.abs(a_new - a).max() < 1e-11
-        a = a_new
-        if converged:
-            break
+    fv, dfv = c.force_velocity(vn, p, np.ones_like(force))
+    fv = np.maximum(fv, 1e-3)  # at the maximum shortening speed no activation suffices
+    a = target / (fl * fv)
+    if np.any(np.asarray(p.family) == "thelen2003"):
+        # Thelen's f_V(v, a) = FV(v / (0.25 + 0.75 a)): Newton on a f_L f_V(v, a) = target
+        for _ in range(6):
+            ac = np.clip(a, 0.01, 1.0)
+            fv, dfv = c.force_velocity(vn, p, ac)
+            fv = np.maximum(fv, 1e-3)
+            k = 0.25 + 0.75 * ac
+            dfv_da = np.where((a > 0.01) & (a < 1.0), -0.75 * vn * dfv / k, 0.0)
+            g = a * fl * fv - target
+            dg = fl * (fv + a * dfv_da)
+            step = g / np.where(np.abs(dg) > 1e-12, dg, 1e-12)
+            a = a - step
+            if np.abs(step).max() < 1e-12:
+                break
     return a, {"fiber_length": l_m, "fiber_velocity": vn * vmax, "cos_pennation": cos, "fl": fl, "fpe": fpe,
                "fv": fv}
 
 
 def _compliant_frame(p, l_mt, v_mt, RF, T_free, tau_free, c0, c1, f_start, w_act, lb_a, ub_a,
-                     lb_u, ub_u, solver, curves, a_prev=None, w_rate=0.0):
+                     lb_u, ub_u, solver, curves, a_prev=None, w_rate=0.0, rate=None, box_guess=None):
     """One frame with the normalized tendon forces as unknowns (``per_frame_compliant_qp.md``).
 
     The joint equations are linear in F; the activation bounds become exact box bounds on F
@@ -264,8 +286,9 @@ def _compliant_frame(p, l_mt, v_mt, RF, T_free, tau_free, c0, c1, f_start, w_act
     from biomech.inverse.static_optimization import SLACK_WEIGHT
 
     nm, na, m = f_start.size, T_free.shape[1], RF.shape[0]
-    f_lo, _ = tendon_force_for_activation(p, l_mt, v_mt, lb_a, c0, c1, f_start, curves)
-    f_hi, _ = tendon_force_for_activation(p, l_mt, v_mt, ub_a, c0, c1, f_start, curves)
+    g_lo, g_hi = (f_start, f_start) if box_guess is None else box_guess
+    f_lo, _ = tendon_force_for_activation(p, l_mt, v_mt, lb_a, c0, c1, g_lo, curves, rate)
+    f_hi, _ = tendon_force_for_activation(p, l_mt, v_mt, ub_a, c0, c1, g_hi, curves, rate)
     f_hi = np.maximum(f_hi, f_lo)
 
     def act(f):
@@ -336,7 +359,7 @@ def _compliant_frame(p, l_mt, v_mt, RF, T_free, tau_free, c0, c1, f_start, w_act
         f, u, a, current = f_try, u_try, a_try, c_try
         if small:
             break
-    return a, f, u, feasible, it
+    return a, f, u, feasible, it, (f_lo, f_hi)
 
 
 def compliant_static_optimization(model, coordinates, external_loads=None, *, actuators=None, t0=None, t1=None,
@@ -423,14 +446,17 @@ def compliant_static_optimization(model, coordinates, external_loads=None, *, ac
         f_prev = static_equilibrium_tendon_force(p, geo.lengths[0], a_first, formulation="compliant", curves=curves)
         dt_frames = np.diff(kin.time, prepend=kin.time[0] - (kin.time[1] - kin.time[0]))
         history: list = []  # tendon states of the previous frames (the first frame is quasi-static)
+        rate = rate_function(p, curves)
+        box = None
         for k in range(n):
             tic = _time.perf_counter()
             R = geo.moment_arms[k][:, free]
             RF = R.T * f0[None, :]
             c0, c1 = discretization(history[-2:], dt_frames[k])
-            a, f, u, ok, it = _compliant_frame(p, geo.lengths[k], geo.speeds[k], RF, T[k][free], tau[k, free], c0, c1,
-                                               f_prev, w_act, lb_a, ub_a, lb_u, ub_u, solver, curves,
-                                               a_prev=act[k - 1] if k else None, w_rate=activation_rate_weight)
+            a, f, u, ok, it, box = _compliant_frame(p, geo.lengths[k], geo.speeds[k], RF, T[k][free], tau[k, free], c0,
+                                                    c1, f_prev, w_act, lb_a, ub_a, lb_u, ub_u, solver, curves,
+                                                    a_prev=act[k - 1] if k else None, w_rate=activation_rate_weight,
+                                                    rate=rate, box_guess=box)
             _, kinm = activation_for_tendon_force(p, geo.lengths[k], geo.speeds[k], f, c0, c1, curves)
             dts[k] = _time.perf_counter() - tic
             iters[k] = it
