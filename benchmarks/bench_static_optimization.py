@@ -38,38 +38,45 @@ def entries(quick: bool = False) -> list[Entry]:
     theirs = None
     osim = opensim()
     if osim is not None:
+        # the same tool setup as tests/reference/make_static_optimization.py, written once
+        tool = osim.AnalyzeTool()
+        tool.setName("bench")
+        tool.setModelFilename(str(GAIT2392))
+        tool.setReplaceForceSet(False)
+        files = osim.ArrayStr()
+        files.append(str(ACTUATORS))
+        tool.setForceSetFiles(files)
+        tool.setExternalLoadsFileName(str(WALK_GRF))
+        tool.setCoordinatesFileName(str(WALK_IK))
+        tool.setLowpassCutoffFrequency(LOWPASS_HZ)
+        tool.setInitialTime(T0)
+        tool.setFinalTime(T1)
+        tool.setSolveForEquilibrium(False)
+        tool.setResultsDir(str(out))
+        so = osim.StaticOptimization()
+        so.setName("StaticOptimization")
+        so.setStartTime(T0)
+        so.setEndTime(T1)
+        so.setStepInterval(1)
+        so.setUseModelForceSet(True)
+        so.setActivationExponent(2)
+        so.setUseMusclePhysiology(True)
+        so.setConvergenceCriterion(1e-4)
+        so.setMaxIterations(100)
+        tool.getAnalysisSet().cloneAndAppend(so)
+        setup = out / "setup_so.xml"
+        tool.printToXML(str(setup))
+
         def theirs():
-            model_o = osim.Model(str(GAIT2392))
-            force_set = osim.ForceSet(str(ACTUATORS))
-            for i in range(force_set.getSize()):
-                model_o.getForceSet().cloneAndAppend(force_set.get(i))
-            model_o.initSystem()
-            tool = osim.AnalyzeTool()
-            tool.setName("bench")
-            tool.setModel(model_o)
-            tool.setCoordinatesFileName(str(WALK_IK))
-            tool.setExternalLoadsFileName(str(WALK_GRF))
-            tool.setLowpassCutoffFrequency(LOWPASS_HZ)
-            tool.setInitialTime(T0)
-            tool.setFinalTime(T1)
-            tool.setResultsDir(str(out))
-            so = osim.StaticOptimization()
-            so.setStartTime(T0)
-            so.setEndTime(T1)
-            so.setUseModelForceSet(True)
-            so.setActivationExponent(2)
-            so.setUseMusclePhysiology(True)
-            so.setConvergenceCriterion(1e-4)
-            so.setMaxIterations(100)
-            tool.getAnalysisSet().cloneAndAppend(so)
-            if not tool.run():
+            t = osim.AnalyzeTool(str(setup))  # loads the model and force set, as a user's run does
+            if not t.run():
                 raise RuntimeError("AnalyzeTool.run() returned false")
 
     _KEEP_ALIVE.append(tmp)
     note = ("91 frames, walking trial 0.5-2.0 s, coordinates low-pass 6 Hz, `gait2392_SO_Residual_Actuators.xml`. "
             "Ours includes reading the files, filtering and splines, inverse dynamics, muscle geometry and one "
-            "QP per frame (daqp). OpenSim: AnalyzeTool with StaticOptimization (IPOPT, convergence 1e-4), model "
-            "already loaded. ")
+            "QP per frame (daqp), model in memory. OpenSim: `AnalyzeTool(setup)` + `run()` with StaticOptimization "
+            "(IPOPT, convergence 1e-4), loading its model and force set (about 0.05 s of its 7 s). ")
     return [
         Entry(name="static optimization: walking trial, rigid tendon (OpenSim parity)", unit="call", ours=ours,
               opensim=theirs, target_ratio=100.0, repeats=5, opensim_repeats=1,

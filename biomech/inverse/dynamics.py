@@ -181,7 +181,8 @@ def inverse_dynamics(model, coordinates, external_loads=None, *, t0: float | Non
     if external_loads is not None:
         loads = sample_external_loads(model, _read(external_loads, read_external_loads), kin.time)
     toc = _time.perf_counter()
-    tau, rf, rm, root_b = generalized_forces(model, kin.q, kin.v, kin.a, loads, with_residuals=True,
+    data = model.data()
+    tau, rf, rm, root_b = generalized_forces(model, kin.q, kin.v, kin.a, loads, data=data, with_residuals=True,
                                              simbody_compat=simbody_compat)
     done = _time.perf_counter()
     g = float(np.linalg.norm(model.gravity))
@@ -191,13 +192,13 @@ def inverse_dynamics(model, coordinates, external_loads=None, *, t0: float | Non
         labels=tuple(generalized_force_labels(model)), kinematics=kin,
         residual_force=rf, residual_moment=rm,
         root_body=model.body_names[root_b] if root_b >= 0 else "",
-        body_weight=bw, com_height=_com_height(model, kin.q),
+        body_weight=bw, com_height=_com_height(model, kin.q, data),
         timings={"prepare_s": toc - tic, "solve_s": done - toc})
 
 
-def _com_height(model, q) -> float:
+def _com_height(model, q, data=None) -> float:
     """Mean height of the whole-body centre of mass along -gravity over the frames (m)."""
-    d = model.data()
+    d = data if data is not None else model.data()
     up = -model.gravity / np.linalg.norm(model.gravity)
     qp = model.cmap.q_pin(q)
     h = [float(up @ pin.centerOfMass(model.pin, d, qp[k])) for k in range(0, qp.shape[0], max(1, qp.shape[0] // 10))]

@@ -321,17 +321,20 @@ def read_storage(path: PathLike) -> Table:
     values = _fast_block(lines[label_at + 1:], n_all)
     if values is None:  # irregular or bad block: the careful path reports where
         values = _careful_block(path_str, lines, label_at, all_labels)
-    linenos = [i + 1 for i in range(label_at + 1, len(lines)) if lines[i].strip()]
+
+    def lineno(row: int) -> int:
+        """File line (1-based) of data row ``row``; only needed for error messages."""
+        return [i + 1 for i in range(label_at + 1, len(lines)) if lines[i].strip()][row]
 
     time = values[:, time_col].copy()
     if not np.all(np.isfinite(time)):
         bad = int(np.flatnonzero(~np.isfinite(time))[0])
-        raise DataError(f"{path_str}, line {linenos[bad]}: time is {time[bad]}, "
+        raise DataError(f"{path_str}, line {lineno(bad)}: time is {time[bad]}, "
                         f"expected a finite number")
     back = np.flatnonzero(np.diff(time) < 0)
     if back.size:
         k = int(back[0]) + 1
-        raise DataError(f"{path_str}, line {linenos[k]}: time {time[k]:.10g} s comes after "
+        raise DataError(f"{path_str}, line {lineno(k)}: time {time[k]:.10g} s comes after "
                         f"{time[k - 1]:.10g} s; time must not decrease")
     labels = all_labels[:time_col] + all_labels[time_col + 1:]
     data = np.delete(values, time_col, axis=1)
