@@ -1,8 +1,6 @@
 """The public functions of biomech, re-exported by the package (``import biomech as bm``)."""
 from __future__ import annotations
 
-import numpy as np
-
 from biomech.errors import ModelError
 from biomech.inverse.compliant_static_optimization import compliant_static_optimization
 from biomech.inverse.dynamics import InverseDynamicsResult, generalized_forces, inverse_dynamics
@@ -12,6 +10,8 @@ from biomech.io.ik_setup import IKTaskSet, read_ik_setup
 from biomech.model.kinematics import body_poses, marker_positions
 from biomech.model.load import load_model
 from biomech.path.geometry import MuscleGeometry
+from biomech.pipeline.scale import scale_model
+from biomech.io.scale_setup import read_scale_setup
 
 
 def muscle_geometry(model, q, v=None, data=None) -> MuscleGeometry:
@@ -26,4 +26,4 @@ def muscle_geometry(model, q, v=None, data=None) -> MuscleGeometry:
 __all__ = ["load_model", "body_poses", "marker_positions", "muscle_geometry", "inverse_dynamics",
            "generalized_forces", "InverseDynamicsResult", "MuscleGeometry", "static_optimization",
            "compliant_static_optimization", "StaticOptimizationResult", "inverse_kinematics", "IKResult",
-           "read_ik_setup", "IKTaskSet"]
+           "read_ik_setup", "IKTaskSet", "scale_model", "read_scale_setup"]

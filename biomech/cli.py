@@ -5,7 +5,6 @@ from __future__ import annotations
 import argparse
 import sys
 import warnings
-from pathlib import Path
 
 from biomech.errors import BiomechError
 
@@ -145,7 +144,8 @@ def _extra_commands() -> list:
     import importlib.util
 
     out = []
-    for module in ("biomech.cli_convert", "biomech.muscle.cli_mtu", "biomech.forward.cli", "biomech.inverse.cli_ik"):
+    for module in ("biomech.cli_convert", "biomech.muscle.cli_mtu", "biomech.forward.cli", "biomech.inverse.cli_ik",
+                   "biomech.pipeline.cli", "biomech.pipeline.cli_scale"):
         if importlib.util.find_spec(module) is not None:
             out.append(importlib.import_module(module).register)
     return out

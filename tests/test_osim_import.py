@@ -23,11 +23,6 @@ def test_every_bundled_model_loads(path):
     assert np.all(np.isfinite(pos))
 
 
-def test_models_with_wrap_objects_warn_until_wrapping_is_supported():
-    with pytest.warns(UserWarning, match="wrap"):
-        bm.load_model(DATA / "arm26/arm26.osim")
-
-
 def _write(tmp_path, text, name="bad.osim"):
     p = tmp_path / name
     p.write_text(text)

@@ -2,8 +2,9 @@
 
 A controls file in OpenSim's ``<name>_controls.sto`` form (what CMC and the ForwardTool write:
 one column per actuator, named by the actuator, e.g. ``soleus_r`` or ``/forceset/soleus_r``) is
-read directly. Between samples the controls are linear in time and they are held at the first
-and last samples outside the file's span (OpenSim's ControlLinear, ``use_steps`` false). An
+read directly. The controls are linear in time between samples and extrapolated linearly with
+the first and last segments outside the file's span, as OpenSim's ControlLinear does
+(``use_steps`` false; checked against OpenSim 4.6 by tests/reference/make_forward.py). An
 actuator without a column gets control 0 (OpenSim's default control), with a warning naming
 the muscles and actuators left out; a column that is neither raises a DataError.
 
@@ -72,11 +73,9 @@ class Controls:
         if self.function is not None:
             return np.asarray(self.function(t), dtype=float)
         tt = self.time
-        if tt.size == 1 or t <= tt[0]:
+        if tt.size == 1:
             return self.values[0].copy()
-        if t >= tt[-1]:
-            return self.values[-1].copy()
-        k = int(np.searchsorted(tt, t, side="right")) - 1
+        k = min(max(int(np.searchsorted(tt, t, side="right")) - 1, 0), tt.size - 2)
         dt = tt[k + 1] - tt[k]
         if dt <= 0:
             return self.values[k + 1].copy()

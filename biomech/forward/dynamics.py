@@ -230,12 +230,17 @@ class ForwardModel:
         exc, ctrl = self.control_map(t)
         if self.has_muscles:
             if self.paths.supported:
-                lengths, R = self.paths.evaluate(cs.q, X, J, H, self.coords.user_free, cs.g1)
+                lengths, R, R_kin = self.paths.evaluate(cs.q, X, J, H, self.coords.user_free, cs.g1,
+                                                        with_kinematic=True)
             else:
                 geo = self.model.muscles.paths.evaluate(self.model, cs.q, None, self.data)
                 lengths, R = geo.lengths, geo.moment_arms @ G
+                R_kin = R
                 pin.computeJointJacobians(self.pm, self.data, cs.q_pin)
-            v_mt = -(R @ w)
+            # the tendon-force states follow the true rate of change of the MTU length (OpenSim's
+            # fiber-length states do: l_T = l_MT(q) - l_M cos(alpha)); the rigid tendons take
+            # OpenSim's lengthening speed, and the generalized force OpenSim's moment arms
+            v_mt = -(R_kin @ w) if R_kin is R else np.where(self.muscles.rigid_mask, -(R @ w), -(R_kin @ w))
             F, ds = self.muscles.evaluate(lengths, v_mt, a, s)
             tau_m = R.T @ F
             adot = self.muscles.activation_rate(a, exc)
@@ -428,17 +433,82 @@ class ForwardModel:
             if s.shape != (L.ns,):
                 raise DataError(f"initial tendon states: expected {L.ns} values, got shape {s.shape}")
         if fiber_length is not None:
-            lm = np.asarray(fiber_length, dtype=float)[st]
-            use = ~np.isfinite(s) & np.isfinite(lm) & (self.muscles.formulation[st] == "compliant")
-            if np.any(use):
-                ps = p.select(st[use])
-                c = get_curves("native")
-                l_t = l_mt[st[use]] - lm[use] * np.cos(pennation_angle(ps, lm[use]))
-                ft, _ = c.tendon_force_length(l_t / np.asarray(ps.tendon_slack_length, float), ps)
-                s[use] = ft
+            from_fiber = self.muscles.states_from_fiber_length(l_mt, np.asarray(fiber_length, dtype=float))
+            use = ~np.isfinite(s) & np.isfinite(from_fiber)
+            s[use] = from_fiber[use]
         missing = ~np.isfinite(s)
         if np.any(missing):
             eq = self.muscles.equilibrium_states(l_mt, a)
             s[missing] = eq[missing]
         x[L.s] = s
         return x
+
+    # ------------------------------------------------------------------ path switches
+    def path_switch_events(self):
+        """Event functions (t, x) -> q_c - value, one per value at which a conditional path
+        point enters or leaves a path (:meth:`PathEvaluator.switch_bounds`), restricted to
+        coordinates that move. There the MTU length jumps; OpenSim's fiber-length state is
+        continuous across the jump and the tendon force jumps with it, so the integrator stops
+        there and :meth:`remap_tendon_states` carries the fiber lengths across."""
+        if not self.has_muscles or not self.paths.supported or self.muscles.ns == 0:
+            return []
+        bounds = self.paths.switch_bounds()
+        moving = self.coords.user_free >= 0
+        bounds = bounds[moving[bounds[:, 0].astype(int)]] if bounds.size else bounds
+        cache = {"key": None, "q": None}
+        L = self.layout
+
+        def q_of(x):
+            key = x.tobytes()
+            if cache["key"] != key:
+                cache["key"], cache["q"] = key, self.coords.full_q(x[L.z])
+            return cache["q"]
+
+        events = []
+        for c, value in bounds:
+            c = int(c)
+
+            def event(t, x, c=c, value=value):
+                return q_of(x)[c] - value
+            event.terminal = True
+            event.direction = 0
+            event.path_switch = True
+            events.append(event)
+        return events
+
+    def remap_tendon_states(self, t: float, x: np.ndarray, step: float = 1e-6, before=None) -> np.ndarray:
+        """State after a conditional path point switched at (t, x): the compliant muscles whose
+        MTU length jumps keep their fiber lengths (OpenSim's states) and get the tendon states
+        that go with them at the new length. The two sides are evaluated ``step`` rad (or m)
+        before and after x along the coordinates' velocity, or ``before`` gives the pattern of
+        active path points (:meth:`PathEvaluator.active`) the state came from and x is after."""
+        L = self.layout
+        z, w = x[L.z], x[L.w]
+        if before is None:
+            speed = np.linalg.norm(w)
+            if speed == 0:
+                return x
+            dz = step * w / speed
+            qb, qa = self.coords.full_q(z - dz), self.coords.full_q(z + dz)
+            before, after = self.paths.active(qb), self.paths.active(qa)
+        else:
+            after = self.paths.active(self.coords.full_q(z))
+        if np.array_equal(before, after):
+            return x
+        cs = self.coords.state(z, w)
+        pin.computeJointJacobians(self.pm, self.data, cs.q_pin)
+        pin.updateFramePlacements(self.pm, self.data)
+        X = self.frames.placements(self.data)
+        H = self.coords.H(cs)
+        l_b = self.paths.evaluate(cs.q, X, self.data.J, H, active=before)[0]
+        l_a = self.paths.evaluate(cs.q, X, self.data.J, H, active=after)[0]
+        jumped = np.abs(l_a - l_b) > 1e-12
+        st = self.muscles.stateful
+        s = x[L.s].copy()
+        det = self.muscles.details(l_b[None], np.zeros((1, L.nm)), x[L.a][None], s[None])
+        new = self.muscles.states_from_fiber_length(l_a, det["fiber_length"][0])
+        take = jumped[st] & np.isfinite(new)
+        s[take] = new[take]
+        out = x.copy()
+        out[L.s] = s
+        return out

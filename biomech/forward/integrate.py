@@ -52,30 +52,80 @@ def integrate(fm, x0, t0: float, t1: float, *, method: str = "BDF", rtol: float 
         if t_eval is None:
             t_eval = np.unique(np.append(np.arange(t0, t1, 0.01), t1))
         t_eval = np.asarray(t_eval, dtype=float)
-        implicit = method in ("BDF", "Radau", "LSODA")
-        kw = dict(jac=fm.jacobian) if implicit else {}
-        solver = method
-        if method == "BDF":  # the same method, its Newton systems solved through their block structure
-            solver = StructuredBDF
-            kw["layout"] = fm.layout
-        if first_step is not None:
-            kw["first_step"] = first_step
-        try:
-            sol = solve_ivp(fm, (t0, t1), x0, method=solver, t_eval=t_eval, rtol=rtol, atol=atol,
-                            events=list(events) or None, max_step=max_step, **kw)
-        except SolverError:
-            raise
-        except (ValueError, np.linalg.LinAlgError) as exc:
-            raise SolverError(f"forward integration ({method}) failed: {exc}") from None
-        t_events = [np.asarray(te) for te in sol.t_events] if sol.t_events is not None else []
-        y_events = [np.asarray(ye) for ye in sol.y_events] if sol.y_events is not None else []
-        out = dict(time=sol.t, x=sol.y.T, status=int(sol.status), message=str(sol.message),
-                   t_events=t_events, y_events=y_events, steps=None)
+        out = _solve_ivp_with_switches(fm, x0, t0, t1, method, rtol, atol, t_eval, list(events), max_step,
+                                       first_step)
     wall = _time.perf_counter() - tic
     if out["status"] < 0:
         raise SolverError(f"forward integration ({method}) failed: {out['message']}",
                           time=float(out["time"][-1]) if len(out["time"]) else t0)
     return SimulationResult.from_integration(fm, method=method, wall_time=wall, **out)
+
+
+def _solve_ivp_with_switches(fm, x0, t0, t1, method, rtol, atol, t_eval, events, max_step, first_step):
+    """solve_ivp, stopped at every conditional-path-point switch to carry the tendon states
+    across the jump in MTU length (:meth:`ForwardModel.remap_tendon_states`), then resumed."""
+    implicit = method in ("BDF", "Radau", "LSODA")
+    kw = dict(jac=fm.jacobian) if implicit else {}
+    solver = method
+    if method == "BDF":  # the same method, its Newton systems solved through their block structure
+        solver = StructuredBDF
+        kw["layout"] = fm.layout
+    if first_step is not None:
+        kw["first_step"] = first_step
+    switches = fm.path_switch_events()
+    all_events = list(events) + switches
+    n_user = len(events)
+    times, states = [], []
+    t_events = [[] for _ in events]
+    y_events = [[] for _ in events]
+    t, x = t0, np.asarray(x0, dtype=float)
+    status, message = 0, "reached the end time"
+    n_switch = 0
+    while True:
+        seg_eval = t_eval[(t_eval >= t) & (t_eval <= t1)]
+        try:
+            sol = solve_ivp(fm, (t, t1), x, method=solver, t_eval=seg_eval, rtol=rtol, atol=atol,
+                            events=all_events or None, max_step=max_step, **kw)
+        except SolverError:
+            raise
+        except (ValueError, np.linalg.LinAlgError) as exc:
+            raise SolverError(f"forward integration ({method}) failed: {exc}", time=t) from None
+        if sol.t.size:
+            keep = sol.t > times[-1][-1] if times else np.ones(sol.t.size, dtype=bool)
+            times.append(sol.t[keep])
+            states.append(sol.y.T[keep])
+        if sol.status < 0:
+            return dict(time=np.concatenate(times) if times else np.zeros(0),
+                        x=np.concatenate(states) if states else np.zeros((0, x.size)),
+                        status=-1, message=str(sol.message), t_events=t_events, y_events=y_events, steps=None)
+        for i in range(n_user):
+            t_events[i] += list(sol.t_events[i])
+            y_events[i] += list(sol.y_events[i])
+        if sol.status == 0:
+            break
+        user_hit = [i for i in range(n_user) if len(sol.t_events[i]) and getattr(events[i], "terminal", False)]
+        hits = [(sol.t_events[n_user + j][-1], j) for j in range(len(switches)) if len(sol.t_events[n_user + j])]
+        if user_hit and (not hits or min(sol.t_events[i][-1] for i in user_hit) <= min(h for h, _ in hits)):
+            status, message = 1, "a termination event occurred"
+            break
+        t_sw = min(h for h, _ in hits)
+        j = min(hits)[1]
+        x = fm.remap_tendon_states(t_sw, sol.y_events[n_user + j][-1])
+        t = t_sw
+        n_switch += 1
+        if n_switch > 10000:
+            raise SolverError("forward integration: more than 10000 path switches; a coordinate is chattering "
+                              "across a conditional path point's range limit", time=t)
+        # leave the switching surface before the event functions are armed again
+        if t >= t1:
+            break
+        step = min(1e-9 * max(1.0, abs(t)), 0.5 * (t1 - t))
+        x = x + step * fm(t, x)
+        t = t + step
+    return dict(time=np.concatenate(times) if times else np.zeros(0),
+                x=np.concatenate(states) if states else np.zeros((0, x.size)), status=status, message=message,
+                t_events=[np.array(v) for v in t_events],
+                y_events=[np.array(v).reshape(-1, x.size) for v in y_events], steps=None)
 
 
 def _fixed_step(fm, x0, t0, t1, h, scheme, jacobian_interval, t_eval, events):
@@ -89,6 +139,8 @@ def _fixed_step(fm, x0, t0, t1, h, scheme, jacobian_interval, t_eval, events):
     x = x0.copy()
     lu = None
     ev_vals = [float(e(t0, x0)) for e in events]
+    track = bool(fm.path_switch_events())
+    pattern = fm.paths.active(fm.coords.full_q(x0[fm.layout.z])) if track else None
     t_events = [[] for _ in events]
     y_events = [[] for _ in events]
     status, message = 0, "reached the end time"
@@ -109,6 +161,11 @@ def _fixed_step(fm, x0, t0, t1, h, scheme, jacobian_interval, t_eval, events):
         if not np.all(np.isfinite(x)):
             raise SolverError(f"fixed-step integration ({scheme}, h = {h} s) diverged; reduce the step",
                               time=float(times[k + 1]))
+        if track:
+            new = fm.paths.active(fm.coords.full_q(x[fm.layout.z]))
+            if not np.array_equal(new, pattern):  # a conditional path point switched in this step
+                x = fm.remap_tendon_states(times[k + 1], x, before=pattern)
+                pattern = new
         xs[k + 1] = x
         stop = False
         for i, e in enumerate(events):

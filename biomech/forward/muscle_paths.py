@@ -139,6 +139,22 @@ class PathEvaluator:
         self._nk = np.arange(nk)
         self._topology = {}
 
+    def active(self, q: np.ndarray) -> np.ndarray:
+        """(n_points,) bool, path order: the points in the path at user coordinates q."""
+        active = np.ones(self.n_points, dtype=bool)
+        if self.cond_pt.size:
+            qc = np.where(self.cond_coord >= 0, q[np.maximum(self.cond_coord, 0)], np.nan)
+            active[self.cond_pt] = (qc >= self.cond_lo) & (qc <= self.cond_hi)
+        return active
+
+    def switch_bounds(self) -> np.ndarray:
+        """(k, 2) unique (user coordinate, value) at which some conditional point enters or
+        leaves its path (range limits widened by OpenSim's tolerance)."""
+        on = self.cond_coord >= 0
+        rows = np.concatenate([np.column_stack([self.cond_coord[on], self.cond_lo[on]]),
+                               np.column_stack([self.cond_coord[on], self.cond_hi[on]])])
+        return np.unique(rows, axis=0) if rows.size else np.zeros((0, 2))
+
     def _segments(self, active: np.ndarray):
         """Segment ends (storage positions) and each segment's muscle for a pattern of active
         points (path order)."""
@@ -160,7 +176,8 @@ class PathEvaluator:
         return topo
 
     def evaluate(self, q: np.ndarray, X: np.ndarray, J: np.ndarray, Hmap: np.ndarray,
-                 coord_col: np.ndarray | None = None, coord_gain: np.ndarray | None = None):
+                 coord_col: np.ndarray | None = None, coord_gain: np.ndarray | None = None,
+                 with_kinematic: bool = False, active: np.ndarray | None = None):
         """Lengths (nm,) m and moment arms (nm, ncols) at user coordinates ``q`` (nq,).
 
         ``X`` (1 + n_bodies, 4, 4): placements of ground and of every body frame; ``J`` (6,
@@ -168,7 +185,14 @@ class PathEvaluator:
         Pinocchio dofs to the output coordinates (the coordinate map's ``d q_pin / d q`` for user
         coordinates, or ``d q_pin / d z`` for free ones). A moving point's direct term on user
         coordinate c goes to column ``coord_col[c]`` (skipped if -1) times ``coord_gain[c]``;
-        by default the columns are the user coordinates."""
+        by default the columns are the user coordinates.
+
+        These moment arms are OpenSim's: a moving point contributes ``f . dp/dq`` with the
+        derivative at the *unclamped* coordinate (``MovingPathPoint::getdPointdQ``), also where the
+        coordinate is beyond its range and the point is held at the range limit. There the true
+        derivative of the length lacks that term; ``with_kinematic`` also returns those
+        moment arms, ``(lengths, r, r_kinematic)`` (the same array where no point is held).
+        ``active`` (n_points,) overrides which conditional points are in the path (default: from q)."""
         A = X[:, :3, :].reshape(-1, 4)  # every body transform, stacked: (3 n_slots, 4)
         pg = (A @ self.loc1).reshape(self.n_slots, 3, self.n_points)[self.body, :, self._cols]
         nf = self._nf.size
@@ -183,13 +207,7 @@ class PathEvaluator:
             pg[self.mv_pos] = (A @ inb1).reshape(self.n_slots, 3, -1)[self.mv_body, :, self._nk]
             rot = X[:, :3, :3].reshape(-1, 3) @ self.mv_dir  # (3 n_slots, nf)
             dpg = rot.reshape(self.n_slots, 3, nf)[self.mv_fbody, :, self._nf] * der[:, None]
-        if self.cond_pt.size:
-            active = np.ones(self.n_points, dtype=bool)
-            qc = np.where(self.cond_coord >= 0, q[np.maximum(self.cond_coord, 0)], np.nan)
-            active[self.cond_pt] = (qc >= self.cond_lo) & (qc <= self.cond_hi)
-        else:
-            active = np.ones(self.n_points, dtype=bool)
-        a, b, seg_muscle = self._segments(active)
+        a, b, seg_muscle = self._segments(self.active(q) if active is None else active)
         d = pg[b] - pg[a]
         seg_len = np.sqrt(np.einsum("sc,sc->s", d, d))
         u = d / np.where(seg_len > 0, seg_len, 1.0)[:, None]
@@ -217,4 +235,12 @@ class PathEvaluator:
                 on = on & (col >= 0)
             flat = self.mv_fmuscle * r.shape[1] + np.maximum(col, 0)
             r += np.bincount(flat[on], weights=(contrib * gain)[on], minlength=r.size).reshape(r.shape)
+            beyond = on & (xc != x)
+            if with_kinematic and np.any(beyond):
+                # the point is held at its coordinate's range limit: the true -dl/dq lacks its term
+                r_kin = r - np.bincount(flat[beyond], weights=(contrib * gain)[beyond],
+                                        minlength=r.size).reshape(r.shape)
+                return lengths, r, r_kin
+        if with_kinematic:
+            return lengths, r, r
         return lengths, r

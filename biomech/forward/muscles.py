@@ -31,6 +31,20 @@ from biomech.muscle.curves import get_curves
 from biomech.muscle.geometry import minimum_fiber_length, pennation_minimum_fiber_length
 
 FORMULATIONS = ("rigid", "compliant", "fully-activated")
+#: Width (in optimal fiber lengths) over which a compliant muscle's shortening velocity fades to 0
+#: as its fiber approaches the minimum length. OpenSim holds the fiber (v_M = 0) exactly at the
+#: minimum length; with the tendon force as state that hard switch lies across the state space,
+#: and a fiber pressed against its minimum chatters between the two sides (a sliding mode that
+#: stalls implicit integrators). The fade makes the right-hand side continuous; it changes the
+#: dynamics only within this band above the minimum length while the fiber shortens. 0 restores
+#: the hard switch of :func:`biomech.muscle.tendon.compliant_tendon`.
+MIN_LENGTH_TRANSITION = 1e-4
+#: Families whose tendon force is zero for a slack tendon. For these the compliant state is
+#: continued below zero: s < 0 means a slack tendon of strain s / k_T0 (k_T0 the normalized
+#: stiffness at STIFFNESS_FLOOR_FORCE), carrying zero force. OpenSim's fiber-length state keeps
+#: the slack the same way (the fiber must shorten to take it up before force builds); without the
+#: continuation a force state forgets it and the force would rebuild at once.
+SLACK_CONTINUATION = ("thelen2003", "millard2012")
 _EPS = float(np.finfo(float).eps)
 
 
@@ -54,8 +68,9 @@ class _Group:
     """Muscles of one (formulation, family) evaluated together; ``idx`` into the muscle axis,
     ``sidx`` into the tendon-state axis (or None)."""
 
-    def __init__(self, p, idx, formulation, lean, family, sidx):
+    def __init__(self, p, idx, formulation, lean, family, sidx, transition=0.0):
         self.idx = np.asarray(idx, dtype=int)
+        self.transition = float(transition)
         self.sidx = sidx
         self.formulation = formulation
         self.lean = lean
@@ -81,6 +96,8 @@ class _Group:
         self.pennated = np.asarray(q.pennation_at_optimal, float) > _EPS
         self.fl_floor = 0.1 if family == "zajac1989" else 0.0
         self.applies = np.asarray(q.applies_force, bool)
+        #: tendon curves that are zero for a slack tendon get the state's continuation below zero
+        self.slack_continuation = lean and formulation == "compliant" and family in SLACK_CONTINUATION
 
     # ---------------------------------------------------------------- fiber geometry
     def _fiber(self, lat):
@@ -95,24 +112,57 @@ class _Group:
         alpha = np.where(self.pennated, alpha, 0.0)
         return l, clamped, np.cos(alpha)
 
-    def compliant(self, l_mt, v_mt, a, ft):
-        """dF~/dt and F_T for the normalized tendon force ft (lean path; undamped)."""
+    def compliant(self, l_mt, v_mt, a, ft, details: bool = False):
+        """dF~/dt and F_T for the tendon state ft (lean path; undamped). With ``details`` also
+        a dict of fiber quantities (fiber_length, fiber_velocity, normalized_fiber_length,
+        pennation_angle, active/passive fiber force, tendon_force)."""
         c = self.curves
         a = np.clip(a, self.amin, 1.0)
         both, dboth = c.tendon_force_length_inverse(np.stack([ft, np.maximum(ft, mtu.STIFFNESS_FLOOR_FORCE)]), self.p)
-        l_t = self.lts * both[0]
         k_t = 1.0 / dboth[1]
+        l_tn = both[0]
+        if self.slack_continuation:
+            # below zero the state is the slack strain times the stiffness at the floor force
+            l_tn = np.where(ft < 0.0, 1.0 + ft * dboth[1], l_tn)
+            force_n = np.maximum(ft, 0.0)
+        else:
+            force_n = ft
+        l_t = self.lts * l_tn
         l_m, clamped, cos = self._fiber(l_mt - l_t)
         ln = l_m / self.lopt
         fl, _ = c.active_force_length(ln, self.p)
         fpe, _ = c.passive_force_length(ln, self.p)
         fl_v = np.maximum(fl, self.fl_floor)
         with np.errstate(divide="ignore", invalid="ignore"):
-            fv_req = (ft / cos - fpe) / (a * fl_v)
+            fv_req = (force_n / cos - fpe) / (a * fl_v)
         vn, _ = c.force_velocity_inverse(fv_req, self.p, a)
         vn = np.where(clamped & (vn <= 0.0), 0.0, vn)
+        if self.transition > 0:
+            # shortening fades out over the last `transition` l_opt above the minimum fiber length
+            # (see MIN_LENGTH_TRANSITION)
+            xi = np.clip((l_m - self.lmin) / (self.transition * self.lopt), 0.0, 1.0)
+            vn = np.where(vn < 0.0, vn * xi * xi * (3.0 - 2.0 * xi), vn)
         dft = k_t * (v_mt - vn * self.vmax / cos) / self.lts
-        return dft, self.f0 * ft * self.applies
+        force = self.f0 * force_n * self.applies
+        if not details:
+            return dft, force
+        fv = np.where(clamped & (vn == 0.0), 1.0, fv_req)
+        return dft, force, dict(fiber_length=l_m, fiber_velocity=vn * self.vmax, normalized_fiber_length=ln,
+                                pennation_angle=np.arccos(np.clip(cos, -1.0, 1.0)),
+                                active_fiber_force=self.f0 * a * fl * fv, passive_fiber_force=self.f0 * fpe,
+                                tendon_force=force)
+
+    def state_from_fiber_length(self, l_mt, l_m):
+        """Tendon state of a compliant muscle with fiber length l_m [m] at MTU length l_mt:
+        f_T(l_T / l_s) with l_T = l_mt - l_m cos(alpha); for a slack tendon (l_T < l_s, OpenSim's
+        fiber-length state carries that slack) the continuation below zero."""
+        from biomech.muscle.geometry import pennation_angle
+        l_t = l_mt - l_m * np.cos(pennation_angle(self.p, l_m))
+        ft, _ = self.curves.tendon_force_length(l_t / self.lts, self.p)
+        if self.slack_continuation:
+            _, d0 = self.curves.tendon_force_length_inverse(np.full(np.shape(ft), mtu.STIFFNESS_FLOOR_FORCE), self.p)
+            ft = np.where(l_t < self.lts, (l_t / self.lts - 1.0) / d0, ft)
+        return ft
 
     def rigid(self, l_mt, v_mt, a):
         """F_T of an inextensible tendon (lean path)."""
@@ -134,15 +184,18 @@ class MuscleDynamics:
     ``tendon``: 'native' (default; OpenSim's ``ignore_tendon_compliance`` decides rigid or
     compliant), 'compliant', 'rigid', 'fully-activated', or one name per muscle.
     ``activation_model``: as :func:`biomech.muscle.activation.activation_derivative`.
+    ``min_length_transition``: see :data:`MIN_LENGTH_TRANSITION` (lean compliant path).
     """
 
-    def __init__(self, params, tendon="native", activation_model: str = "native"):
+    def __init__(self, params, tendon="native", activation_model: str = "native",
+                 min_length_transition: float = MIN_LENGTH_TRANSITION):
         p = params
         self.p = p
         self.nm = p.n_muscles
         self.names = tuple(str(n) for n in p.names)
         self.formulation = _formulations(p, tendon)
         self.stateful = np.flatnonzero(self.formulation != "rigid")
+        self.rigid_mask = self.formulation == "rigid"
         self.ns = self.stateful.size
         slot = np.full(self.nm, -1, dtype=int)
         slot[self.stateful] = np.arange(self.ns)
@@ -164,7 +217,8 @@ class MuscleDynamics:
                 for lean, sub in parts:
                     idx = np.flatnonzero(sub)
                     if idx.size:
-                        self.groups.append(_Group(p, idx, form, lean, f, slot[idx] if form != "rigid" else None))
+                        self.groups.append(_Group(p, idx, form, lean, f, slot[idx] if form != "rigid" else None,
+                                                  min_length_transition))
         self._act = self._activation_kernel()
         g0 = self.groups[0] if len(self.groups) == 1 else None
         self._single = g0 if (g0 is not None and g0.lean and g0.idx.size == self.nm
@@ -252,32 +306,49 @@ class MuscleDynamics:
                     self.p.select(m), np.asarray(l_mt)[m], np.asarray(a)[m], formulation=form)
         return s
 
+    def states_from_fiber_length(self, l_mt, l_m) -> np.ndarray:
+        """Tendon states (ns,) of the compliant muscles from fiber lengths l_m (nm,) [m] at MTU
+        lengths l_mt (nm,) (OpenSim's fiber-length states; NaN where l_m is NaN or the muscle is
+        not compliant)."""
+        out = np.full(self.ns, np.nan)
+        l_mt, l_m = np.asarray(l_mt, float), np.asarray(l_m, float)
+        for g in self.groups:
+            if g.formulation != "compliant":
+                continue
+            if g.lean:
+                out[g.sidx] = g.state_from_fiber_length(l_mt[g.idx], l_m[g.idx])
+            else:
+                from biomech.muscle.geometry import pennation_angle
+                l_t = l_mt[g.idx] - l_m[g.idx] * np.cos(pennation_angle(g.p, l_m[g.idx]))
+                out[g.sidx] = get_curves("native").tendon_force_length(l_t / g.lts, g.p)[0]
+        return out
+
     def details(self, l_mt, v_mt, a, s):
-        """Fiber and tendon quantities of every muscle at (n, nm) inputs, through
-        :mod:`biomech.muscle.tendon` (for results, not for the right-hand side): a dict of
-        (n, nm) arrays ``tendon_force``, ``fiber_length``, ``fiber_velocity``,
-        ``normalized_fiber_length``, ``pennation_angle``, ``active_fiber_force``,
-        ``passive_fiber_force``."""
+        """Fiber and tendon quantities of every muscle at (n, nm) inputs (for results, not for
+        the right-hand side): a dict of (n, nm) arrays ``tendon_force``, ``fiber_length``,
+        ``fiber_velocity``, ``normalized_fiber_length``, ``pennation_angle``,
+        ``active_fiber_force``, ``passive_fiber_force``."""
         keys = ("tendon_force", "fiber_length", "fiber_velocity", "normalized_fiber_length", "pennation_angle",
                 "active_fiber_force", "passive_fiber_force")
         out = {k: np.full(np.shape(l_mt), np.nan) for k in keys}
-        for form in FORMULATIONS:
-            m = np.flatnonzero(self.formulation == form)
-            if not m.size:
-                continue
-            q = self.p.select(m)
+        for g in self.groups:
+            m = g.idx
             lm, vm, am = l_mt[..., m], v_mt[..., m], a[..., m]
-            if form == "rigid":
-                res = mtu.rigid_tendon(q, lm, vm, am)
+            if g.formulation == "compliant" and g.lean:
+                _, _, d = g.compliant(lm, vm, am, s[..., g.sidx], details=True)
+                for k in keys:
+                    out[k][..., m] = d[k]
+                continue
+            if g.formulation == "rigid":
+                res = mtu.rigid_tendon(g.p, lm, vm, am)
                 ft = res.tendon_force
-            elif form == "compliant":
-                _, res = mtu.compliant_tendon(q, lm, vm, am, s[..., self.state_slot[m]])
+            elif g.formulation == "compliant":
+                _, res = mtu.compliant_tendon(g.p, lm, vm, am, s[..., g.sidx])
                 ft = res.tendon_force
             else:
-                _, fa = mtu.fully_activated_tendon(q, lm, vm, am, s[..., self.state_slot[m]])
+                _, fa = mtu.fully_activated_tendon(g.p, lm, vm, am, s[..., g.sidx])
                 res, ft = fa.at_full_activation, fa.tendon_force
-            applies = np.asarray(q.applies_force, bool)
-            out["tendon_force"][..., m] = ft * applies
+            out["tendon_force"][..., m] = ft * g.applies
             for k in keys[1:]:
                 out[k][..., m] = getattr(res, k)
         return out

@@ -33,7 +33,7 @@ from scipy.interpolate import CubicHermiteSpline
 
 from biomech.errors import DataError, SolverError
 from biomech.inverse.static_optimization import (StaticOptimizationResult, _weights, build_frame_qp,
-                                                 free_coordinates, opensim_so_accelerations)
+                                                 free_coordinates, prepare_frames)
 from biomech.muscle.activation import excitation_from_activation
 from biomech.muscle.curves import get_curves
 from biomech.muscle.geometry import fiber_length_from_along_tendon, pennation_angle
@@ -49,35 +49,18 @@ MERIT_PENALTY = 1e3  # weight of the (relative) equality violation in the step a
 
 
 def _prepare(model, coordinates, external_loads, actuators, reserves, t0, t1, lowpass, simbody_compat, lead_in):
-    """Kinematics, inverse dynamics, geometry and actuator columns of the frames, with an
-    optional lead-in before t0 (returned frames include it; ``first`` is the index of t0)."""
-    from biomech.api import muscle_geometry
-    from biomech.inverse.actuators import ActuatorSet, actuator_generalized_forces, read_actuators, reserve_actuators
-    from biomech.inverse.coordinates import prepare_coordinates
-    from biomech.inverse.dynamics import generalized_forces
+    """The frames of the trial with an optional lead-in before t0 (the returned frames include
+    it; ``first`` is the index of the frame at or before t0)."""
     from biomech.io.storage import read_storage
-    from biomech.model.loads import sample_external_loads
 
     table = read_storage(coordinates) if not hasattr(coordinates, "labels") else coordinates
     start = table.time[0] if t0 is None else max(float(t0) - lead_in, float(table.time[0]))
-    kin, (ts, qs) = prepare_coordinates(model, table, start, t1, lowpass, return_samples=True)
+    frames = prepare_frames(model, table, external_loads, actuators, reserves, start, t1, lowpass,
+                            simbody_compat=simbody_compat)
+    kin = frames.kinematics
     # the reported frames start where OpenSim's would: the last sample at or before t0
     first = 0 if t0 is None else max(int(np.searchsorted(kin.time, float(t0) + 1e-9, side="right")) - 1, 0)
-    qdd = opensim_so_accelerations(ts, qs, kin.time)
-    loads = None
-    if external_loads is not None:
-        from biomech.io.external_loads import read_external_loads
-        el = read_external_loads(external_loads) if not hasattr(external_loads, "forces") else external_loads
-        loads = sample_external_loads(model, el, kin.time)
-    tau = np.atleast_2d(generalized_forces(model, kin.q, kin.v, qdd, loads, simbody_compat=simbody_compat))
-    acts = ActuatorSet(())
-    if actuators is not None:
-        acts = read_actuators(actuators, model) if not isinstance(actuators, ActuatorSet) else actuators
-    if reserves is not None:
-        acts = acts + reserve_actuators(model, reserves)
-    geo = muscle_geometry(model, kin.q, kin.v)
-    T = actuator_generalized_forces(model, acts, kin.q) if acts.n else np.zeros((kin.time.size, model.nq, 0))
-    return kin, tau, acts, geo, T, first
+    return kin, frames.tau, frames.actuators, frames.geometry, frames.actuator_columns, first
 
 
 def _solve(problem, solver):
@@ -98,6 +81,21 @@ def _curves(p, curves):
     return get_curves(curves)
 
 
+def _fiber_from_tendon_force(c, p, l_mt, force):
+    """Fiber state implied by a normalized tendon force: tendon compliance dl~T/dF (at the
+    stiffness floor below it), fiber length (m), whether it is clamped at its minimum, cos of
+    pennation, f_L and f_PE. Shared by every tendon-force-state right-hand side here."""
+    lts = np.asarray(p.tendon_slack_length, float)
+    lopt = np.asarray(p.optimal_fiber_length, float)
+    l_tn, _ = c.tendon_force_length_inverse(force, p)
+    _, dl_df = c.tendon_force_length_inverse(np.maximum(force, STIFFNESS_FLOOR_FORCE), p)
+    l_m, clamped = fiber_length_from_along_tendon(p, l_mt - lts * l_tn)
+    cos = np.cos(pennation_angle(p, l_m))
+    fl, _ = c.active_force_length(l_m / lopt, p)
+    fpe, _ = c.passive_force_length(l_m / lopt, p)
+    return dl_df, l_m, clamped, cos, fl, fpe
+
+
 def fully_activated_rate(p, l_mt, v_mt, fmax, curves="native"):
     """dFmax/dt (…, nm): the fully activated tendon-force derivative of
     :func:`biomech.muscle.tendon.fully_activated_tendon`, without building its result object
@@ -106,12 +104,7 @@ def fully_activated_rate(p, l_mt, v_mt, fmax, curves="native"):
     lts = np.asarray(p.tendon_slack_length, float)
     lopt = np.asarray(p.optimal_fiber_length, float)
     vmax = np.asarray(p.max_contraction_velocity, float) * lopt
-    l_tn, _ = c.tendon_force_length_inverse(fmax, p)
-    _, dl_df = c.tendon_force_length_inverse(np.maximum(fmax, STIFFNESS_FLOOR_FORCE), p)
-    l_m, clamped = fiber_length_from_along_tendon(p, l_mt - lts * l_tn)
-    cos = np.cos(pennation_angle(p, l_m))
-    fl, _ = c.active_force_length(l_m / lopt, p)
-    fpe, _ = c.passive_force_length(l_m / lopt, p)
+    dl_df, l_m, clamped, cos, fl, fpe = _fiber_from_tendon_force(c, p, l_mt, fmax)
     fl = np.maximum(fl, _fl_floor(c, p))
     with np.errstate(divide="ignore", invalid="ignore"):
         fv_req = (fmax / cos - fpe) / fl
@@ -159,12 +152,7 @@ def compliant_rate(p, l_mt, v_mt, activation, force, curves="native"):
     lopt = np.asarray(p.optimal_fiber_length, float)
     vmax = np.asarray(p.max_contraction_velocity, float) * lopt
     a = clamp_activation(p, activation)
-    l_tn, _ = c.tendon_force_length_inverse(force, p)
-    _, dl_df = c.tendon_force_length_inverse(np.maximum(force, STIFFNESS_FLOOR_FORCE), p)
-    l_m, clamped = fiber_length_from_along_tendon(p, l_mt - lts * l_tn)
-    cos = np.cos(pennation_angle(p, l_m))
-    fl, _ = c.active_force_length(l_m / lopt, p)
-    fpe, _ = c.passive_force_length(l_m / lopt, p)
+    dl_df, l_m, clamped, cos, fl, fpe = _fiber_from_tendon_force(c, p, l_mt, force)
     fl = np.maximum(fl, _fl_floor(c, p))
     with np.errstate(divide="ignore", invalid="ignore"):
         fv_req = (force / cos - fpe) / (a * fl)
@@ -244,12 +232,7 @@ def activation_for_tendon_force(p, l_mt, v_mt, force, c0, c1, curves="native"):
     # compliant_rate / the muscle layer
     beta = np.where(np.asarray(p.use_fiber_damping, dtype=bool),
                     np.nan_to_num(np.asarray(p.fiber_damping, float), nan=0.0), 0.0)
-    l_tn, _ = c.tendon_force_length_inverse(force, p)
-    _, dl_df = c.tendon_force_length_inverse(np.maximum(force, STIFFNESS_FLOOR_FORCE), p)
-    l_m, _ = fiber_length_from_along_tendon(p, l_mt - lts * l_tn)
-    cos = np.cos(pennation_angle(p, l_m))
-    fl, _ = c.active_force_length(l_m / lopt, p)
-    fpe, _ = c.passive_force_length(l_m / lopt, p)
+    dl_df, l_m, _, cos, fl, fpe = _fiber_from_tendon_force(c, p, l_mt, force)
     v_t = lts * dl_df * (c0 * force + c1)
     vn = cos * (v_mt - v_t) / vmax
     target = force / cos - fpe - beta * vn

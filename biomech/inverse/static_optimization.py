@@ -25,7 +25,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import qpsolvers
 
-from biomech.errors import DataError, SolverError
+from biomech.errors import DataError
 from biomech.inverse.actuators import ActuatorSet, actuator_generalized_forces, read_actuators, reserve_actuators
 from biomech.inverse.coordinates import natural_quintic
 
@@ -121,6 +121,52 @@ def opensim_so_accelerations(ts, qs, at):
     return natural_quintic(ts, u)(at, 1)
 
 
+@dataclass(frozen=True)
+class Frames:
+    """Everything a per-frame muscle-redundancy solve needs, for n frames: ``kinematics``
+    (CoordinateSeries), ``tau`` (n, nq) inverse-dynamics generalized forces, ``actuators``
+    (ActuatorSet), ``geometry`` (MuscleGeometry at the frames), ``actuator_columns`` (n, nq, na)
+    generalized force of each actuator at unit control."""
+
+    kinematics: object
+    tau: np.ndarray
+    actuators: ActuatorSet
+    geometry: object
+    actuator_columns: np.ndarray
+
+
+def prepare_frames(model, coordinates, external_loads, actuators, reserves, t0, t1, lowpass,
+                   accelerations: str = "opensim", simbody_compat: bool = False) -> Frames:
+    """Read and process a trial for static optimization: OpenSim's coordinate processing,
+    target accelerations (``'opensim'``: derivative of the speeds' spline; ``'spline'``: the
+    coordinates' second derivative), inverse dynamics with the external loads, actuators
+    (force-set file and/or ``reserves`` of that optimal force on every free coordinate), and
+    muscle geometry."""
+    from biomech.api import muscle_geometry
+    from biomech.inverse.coordinates import prepare_coordinates
+    from biomech.inverse.dynamics import generalized_forces
+    from biomech.io.storage import read_storage
+    from biomech.model.loads import sample_external_loads
+
+    table = read_storage(coordinates) if not hasattr(coordinates, "labels") else coordinates
+    kin, (ts, qs) = prepare_coordinates(model, table, t0, t1, lowpass, return_samples=True)
+    qdd = opensim_so_accelerations(ts, qs, kin.time) if accelerations == "opensim" else kin.a
+    loads = None
+    if external_loads is not None:
+        from biomech.io.external_loads import read_external_loads
+        el = read_external_loads(external_loads) if not hasattr(external_loads, "forces") else external_loads
+        loads = sample_external_loads(model, el, kin.time)
+    tau = np.atleast_2d(generalized_forces(model, kin.q, kin.v, qdd, loads, simbody_compat=simbody_compat))
+    acts = ActuatorSet(())
+    if actuators is not None:
+        acts = read_actuators(actuators, model) if not isinstance(actuators, ActuatorSet) else actuators
+    if reserves is not None:
+        acts = acts + reserve_actuators(model, reserves)
+    geo = muscle_geometry(model, kin.q, kin.v)
+    T = actuator_generalized_forces(model, acts, kin.q) if acts.n else np.zeros((kin.time.size, model.nq, 0))
+    return Frames(kin, tau, acts, geo, T)
+
+
 def static_optimization(model, coordinates, external_loads=None, *, actuators=None, t0=None, t1=None,
                         lowpass=None, tendon: str = "rigid", passive: str = "exclude", solver: str = "daqp",
                         weights=None, reserves: float | None = None, simbody_compat: bool = False,
@@ -136,11 +182,6 @@ def static_optimization(model, coordinates, external_loads=None, *, actuators=No
     ``accelerations``: 'opensim' (derivative of the speeds' spline, as StaticOptimization does)
     or 'spline' (second derivative of the coordinates' spline, as inverse dynamics does).
     """
-    from biomech.api import muscle_geometry
-    from biomech.inverse.coordinates import prepare_coordinates
-    from biomech.inverse.dynamics import generalized_forces
-    from biomech.io.storage import read_storage
-    from biomech.model.loads import sample_external_loads
     from biomech.muscle.rigid_tendon_forces import (rigid_tendon_active_force_at_full_activation,
                                                     rigid_tendon_passive_force)
 
@@ -152,26 +193,12 @@ def static_optimization(model, coordinates, external_loads=None, *, actuators=No
         raise DataError(f"passive must be 'exclude' or 'include', got {passive!r}")
     if solver not in qpsolvers.available_solvers:
         raise DataError(f"QP solver {solver!r} is not installed (available: {', '.join(qpsolvers.available_solvers)})")
-    table = read_storage(coordinates) if not hasattr(coordinates, "labels") else coordinates
-    kin, (ts, qs) = prepare_coordinates(model, table, t0, t1, lowpass, return_samples=True)
-    qdd = opensim_so_accelerations(ts, qs, kin.time) if accelerations == "opensim" else kin.a
-    loads = None
-    if external_loads is not None:
-        from biomech.io.external_loads import read_external_loads
-        el = read_external_loads(external_loads) if not hasattr(external_loads, "forces") else external_loads
-        loads = sample_external_loads(model, el, kin.time)
-    tau = np.atleast_2d(generalized_forces(model, kin.q, kin.v, qdd, loads, simbody_compat=simbody_compat))
-
-    acts = ActuatorSet(())
-    if actuators is not None:
-        acts = read_actuators(actuators, model) if not isinstance(actuators, ActuatorSet) else actuators
-    if reserves is not None:
-        acts = acts + reserve_actuators(model, reserves)
-    geo = muscle_geometry(model, kin.q, kin.v)
+    frames = prepare_frames(model, coordinates, external_loads, actuators, reserves, t0, t1, lowpass,
+                            accelerations=accelerations, simbody_compat=simbody_compat)
+    kin, tau, acts, geo, T = frames.kinematics, frames.tau, frames.actuators, frames.geometry, frames.actuator_columns
     p = model.muscles.params
     fmax = rigid_tendon_active_force_at_full_activation(p, geo.lengths, geo.speeds)
     fpass = rigid_tendon_passive_force(p, geo.lengths, geo.speeds) if passive == "include" else None
-    T = actuator_generalized_forces(model, acts, kin.q) if acts.n else np.zeros((kin.time.size, model.nq, 0))
     free = free_coordinates(model)
     nm, na = model.nm, acts.n
     w_act = _weights(model, weights)

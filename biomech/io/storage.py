@@ -215,7 +215,6 @@ def _careful_block(path_str: str, lines: list[str], label_at: int, all_labels: l
     rows: list[list[str]] = []
     linenos: list[int] = []
     n_all = len(all_labels)
-    path = path_str
     for i in range(label_at + 1, len(lines)):
         if not lines[i].strip():
             continue

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import warnings
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 
@@ -246,7 +247,7 @@ _WRITE_UNITS = {"mm": 1e3, "cm": 1e2, "m": 1.0}
 
 
 def write_trc(path: PathLike, time: np.ndarray, marker_names: list[str], xyz_m: np.ndarray,
-              *, units: str = "mm", rate: float | None = None) -> "Path":
+              *, units: str = "mm", rate: float | None = None) -> Path:
     """Write a .trc marker file in the layout OpenSim reads (see the module docstring).
 
     Args:

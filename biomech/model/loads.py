@@ -61,7 +61,7 @@ def sample_external_loads(model, loads, times: np.ndarray) -> list[SampledLoad]:
     _check_times(loads, times)
     # one spline through every column of every load (force, point, torque), then split
     t = np.asarray(loads.time, dtype=float)
-    blocks, where = [], []
+    blocks = []
     for f, b, frames in checked:
         for arr, what in ((f.force, "force"), (f.point, "point"), (f.torque, "torque")):
             if arr is None:

@@ -8,11 +8,11 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-import pinocchio as pin
+import pinocchio as pin  # noqa: F401  (annotations: the Model holds a pin.Model and makes pin.Data)
 
 from biomech.errors import DataError
 from biomech.model.coordinate_map import CoordinateMap
-from biomech.model.spec import CouplerSpec, ModelSpec
+from biomech.model.spec import ModelSpec
 
 
 @dataclass(frozen=True, eq=False)

@@ -51,17 +51,27 @@ def scale_curviness(curviness):
     return 0.1 + 0.8 * np.asarray(curviness, dtype=float)
 
 
-def _bernstein(u, P):
-    """Quintic Bezier value and d/du; u shape S, P shape S + (6,)."""
-    v = 1.0 - u
-    u2, v2 = u * u, v * v
-    u3, v3 = u2 * u, v2 * v
-    u4, v4 = u3 * u, v3 * v
-    b = (P[..., 0] * v4 * v + 5 * P[..., 1] * u * v4 + 10 * P[..., 2] * u2 * v3
-         + 10 * P[..., 3] * u3 * v2 + 5 * P[..., 4] * u4 * v + P[..., 5] * u4 * u)
-    db = 5 * ((P[..., 1] - P[..., 0]) * v4 + 4 * (P[..., 2] - P[..., 1]) * u * v3
-              + 6 * (P[..., 3] - P[..., 2]) * u2 * v2 + 4 * (P[..., 4] - P[..., 3]) * u3 * v
-              + (P[..., 5] - P[..., 4]) * u4)
+_K6 = np.arange(6.0)
+_BINOM5 = np.array([1.0, 5.0, 10.0, 10.0, 5.0, 1.0])
+_DBINOM4 = 5.0 * np.array([1.0, 4.0, 6.0, 4.0, 1.0])
+
+
+def _differences(P):
+    """5 C(4, k) (P_{k+1} - P_k): the control points of d/du, weighted by the binomials."""
+    return _DBINOM4 * (P[..., 1:] - P[..., :-1])
+
+
+def _bernstein(u, P, dP=None):
+    """Quintic Bezier value and d/du; u shape S, P shape S + (6,); ``dP`` from
+    :func:`_differences` (computed if omitted). The Bernstein basis is built on a trailing
+    axis of 6, so an evaluation is a dozen numpy calls whatever the shape."""
+    if dP is None:
+        dP = _differences(P)
+    uk = np.asarray(u, dtype=float)[..., None]
+    U = uk ** _K6                            # u^k
+    V = (1.0 - uk) ** (5.0 - _K6)            # (1 - u)^(5 - k)
+    b = np.einsum("...k,...k->...", U * V, _BINOM5 * P)
+    db = np.einsum("...k,...k->...", U[..., :5] * V[..., 1:], dP)
     return b, db
 
 
@@ -73,20 +83,21 @@ def _solve_u(a, A, max_iter: int = 60):
     with np.errstate(divide="ignore", invalid="ignore"):
         u = np.clip(np.where(span > 0, (a - A[..., 0]) / span, 0.5), 0.0, 1.0)
     tol = 4 * np.finfo(float).eps * np.maximum(np.abs(a), np.max(np.abs(A), axis=-1))
+    dA = _differences(A)
     for _ in range(max_iter):
-        val, dval = _bernstein(u, A)
+        val, dval = _bernstein(u, A, dA)
         r = val - a
         done = np.abs(r) <= tol
-        if np.all(done):
+        if done.all():
             break
         lo = np.where(r < 0, u, lo)
         hi = np.where(r > 0, u, hi)
         with np.errstate(divide="ignore", invalid="ignore"):
             un = u - r / dval
-        bad = ~np.isfinite(un) | (un <= lo) | (un >= hi)
+        bad = ~((un > lo) & (un < hi))           # also NaN
         un = np.where(bad, 0.5 * (lo + hi), un)
         u = np.where(done, u, un)
-        if np.all(done | (hi - lo <= 4 * np.finfo(float).eps)):
+        if (done | (hi - lo <= 4 * np.finfo(float).eps)).all():
             break
     return u
 

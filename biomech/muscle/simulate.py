@@ -23,6 +23,7 @@ Units: SI (m, m/s, N, s, rad). Arrays of per-muscle quantities are (nt, nm), tim
 """
 from __future__ import annotations
 
+import bisect
 from dataclasses import dataclass
 from typing import Callable
 
@@ -32,8 +33,9 @@ from scipy.interpolate import CubicSpline
 from scipy.sparse import bmat, diags
 
 from biomech.errors import DataError, SolverError
-from biomech.muscle.activation import activation_derivative
+from biomech.muscle import activation as _activation
 from biomech.muscle.curves import get_curves
+from biomech.muscle.fast_compliant import CompliantDerivative
 from biomech.muscle.parameters import MuscleParameters, with_curve_family
 from biomech.muscle.tendon import (clamp_activation, compliant_tendon, damped_tendon,
                                    fully_activated_tendon, linear_force_velocity_fit, rigid_tendon,
@@ -102,12 +104,17 @@ class PiecewiseLinear:
     def __init__(self, times, values):
         self.times = np.asarray(times, dtype=float)
         self.values = np.asarray(values, dtype=float)
+        if self.times.ndim != 1 or self.times.size < 2 or np.any(np.diff(self.times) <= 0):
+            raise DataError("PiecewiseLinear: times must be 1-D, strictly increasing, at least 2")
         self._slopes = np.diff(self.values, axis=0) / np.diff(self.times).reshape(
             (-1,) + (1,) * (self.values.ndim - 1))
+        self._t = self.times.tolist()
+        self._last = len(self._t) - 2
 
     def __call__(self, t):
-        k = int(np.clip(np.searchsorted(self.times, t, side="right") - 1, 0, len(self.times) - 2))
-        dt = min(max(t - self.times[k], 0.0), self.times[k + 1] - self.times[k])
+        t = float(t)
+        k = min(max(bisect.bisect_right(self._t, t) - 1, 0), self._last)
+        dt = min(max(t - self._t[k], 0.0), self._t[k + 1] - self._t[k])
         return self.values[k] + dt * self._slopes[k]
 
 
@@ -163,6 +170,26 @@ def _inputs(p, l_mt, v_mt, excitation, times):
     return length, speed, exc
 
 
+class _ActivationRate:
+    """da/dt of :func:`~biomech.muscle.activation.activation_derivative`, with the split of
+    the muscles by activation model done once."""
+
+    def __init__(self, p, model):
+        which = _activation._models(p, model)
+        self.nm = p.n_muscles
+        self.groups = [(which == name, p.select(which == name), _activation._RATE[str(name)])
+                       for name in np.unique(which)]
+
+    def __call__(self, a, u):
+        if len(self.groups) == 1:
+            _, q, rate = self.groups[0]
+            return rate(q, a, u)
+        out = np.empty(self.nm)
+        for mask, q, rate in self.groups:
+            out[mask] = rate(q, a[mask], u[mask])
+        return out
+
+
 def _pattern(n_act: int, n_ten: int, nm: int):
     """Sparsity of d(rates)/d(states): da/da diagonal; dF/da and dF/dF diagonal."""
     eye = diags(np.ones(nm))
@@ -175,7 +202,7 @@ def simulate_mtu(p: MuscleParameters, l_mt, excitation, times, *, v_mt=None,
                  tendon: str = "compliant", curves: str = "native",
                  activation_dynamics: bool = True, activation_model: str = "native",
                  initial_activation=None, initial_state=None, damping=None,
-                 method: str = "Radau", rtol: float = 1e-7, atol: float = 1e-9,
+                 method: str = "BDF", rtol: float = 1e-6, atol: float = 1e-8,
                  max_step: float = np.inf) -> MTUSimulation:
     """Integrate isolated MTUs under prescribed length and excitation.
 
@@ -211,9 +238,11 @@ def simulate_mtu(p: MuscleParameters, l_mt, excitation, times, *, v_mt=None,
     damping
         beta of the 'damped' formulation (default: the muscle's fiber damping, else 0.1).
     method, rtol, atol, max_step
-        Passed to :func:`scipy.integrate.solve_ivp` ('Radau' or 'BDF' get the Jacobian
-        sparsity; other methods are accepted as they are). ``max_step`` bounds the step, so
-        that features of u(t) shorter than a step are not stepped over.
+        Passed to :func:`scipy.integrate.solve_ivp` ('BDF' or 'Radau' get the Jacobian
+        sparsity; other methods are accepted as they are). BDF needs about half the
+        evaluations of Radau here. ``atol`` applies to activation and normalized tendon force.
+        ``max_step`` bounds the step, so that features of u(t) shorter than a step are not
+        stepped over.
 
     Returns
     -------
@@ -236,6 +265,9 @@ def simulate_mtu(p: MuscleParameters, l_mt, excitation, times, *, v_mt=None,
     nm = p.n_muscles
     length, speed, exc = _inputs(p, l_mt, v_mt, excitation, times)
     fit = linear_force_velocity_fit(p, c) if tendon == "damped" else None
+
+    fast = (CompliantDerivative(p, curves) if tendon == "compliant"
+            and CompliantDerivative.supports(p, curves) else None)
 
     def tendon_rate(l, v, a, f):
         if tendon == "compliant":
@@ -260,16 +292,22 @@ def simulate_mtu(p: MuscleParameters, l_mt, excitation, times, *, v_mt=None,
             f0 = np.broadcast_to(np.asarray(initial_state, dtype=float), (nm,))
         y0.append(np.asarray(f0, dtype=float))
 
+    activation_rate = _ActivationRate(p, activation_model) if n_act else None
+
     def rhs(t, y):
         u = exc(t)
         a = y[:nm] if n_act else u
         out = []
         if n_act:
-            out.append(activation_derivative(p, a, u, activation_model))
+            out.append(activation_rate(a, u))
         if n_ten:
             try:
                 with np.errstate(all="ignore"):
-                    dft, _ = tendon_rate(length(t), speed(t), a, y[n_act:])
+                    if fast is not None:
+                        dft = fast(np.asarray(length(t), float), np.asarray(speed(t), float),
+                                   a, y[n_act:])
+                    else:
+                        dft, _ = tendon_rate(length(t), speed(t), a, y[n_act:])
             except SolverError:
                 # a trial state the fiber cannot balance: NaN makes the solver shrink the step
                 dft = np.full(nm, np.nan)

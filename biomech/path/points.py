@@ -16,8 +16,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from biomech.model.functions import Function
-
 #: OpenSim ConditionalPathPoint::isActive tolerance (rad or m).
 CONDITIONAL_TOLERANCE = 1e-5
 

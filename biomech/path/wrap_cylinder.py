@@ -62,12 +62,8 @@ def wrap_cylinder(P1: Jet, P2: Jet, radius, half_length, quadrant_axis, quadrant
     ax = np.asarray(quadrant_axis, dtype=int)
     sg = np.asarray(quadrant_sign, dtype=int)
     rows = np.arange(r.size)
-    x1, y1, z1 = P1[..., 0], P1[..., 1], P1[..., 2]
-    x2, y2, z2 = P2[..., 0], P2[..., 1], P2[..., 2]
     p1v, p2v = jt.value(P1), jt.value(P2)
-    rho1, rho2 = jt.sqrt(x1 * x1 + y1 * y1), jt.sqrt(x2 * x2 + y2 * y2)
-    rho1v, rho2v = jt.value(rho1), jt.value(rho2)
-    inside = (rho1v * rho1v < r * r) | (rho2v * rho2v < r * r)
+    inside = (p1v[:, 0] ** 2 + p1v[:, 1] ** 2 < r * r) | (p2v[:, 0] ** 2 + p2v[:, 1] ** 2 < r * r)
 
     # closest approach of the (infinite) muscle line to the axis (WrapMath::IntersectLines)
     dv = p2v - p1v
@@ -88,15 +84,29 @@ def wrap_cylinder(P1: Jet, P2: Jet, radius, half_length, quadrant_axis, quadrant
                     np.where(on_side, np.where(cuts, MANDATORY, np.where(potential, WRAPPED, NO_WRAP)), WRAPPED),
                     np.where(cuts, MANDATORY, NO_WRAP))
     code = np.where(inside, INSIDE, code)
+    # tangent points only where the segment may wrap; elsewhere they are the end points
+    T1 = P1.copy() if isinstance(P1, Jet) else Jet(np.array(P1, dtype=float))
+    T2 = P2.copy() if isinstance(P2, Jet) else Jet(np.array(P2, dtype=float))
+    arc = jt.lift(np.zeros(r.size), P1)
+    k = np.flatnonzero(code >= WRAPPED)
+    if k.size:
+        t1, t2, a_, z_ok = _tangents(P1[k], P2[k], r[k], h[k], ax[k], sg[k], exact)
+        T1[k], T2[k], arc[k] = t1, t2, a_
+        code[k] = np.where(z_ok, code[k], NO_WRAP)
+    return code, T1, T2, arc
 
+
+def _tangents(P1, P2, r, h, ax, sg, exact):
+    """Tangent points and arc of segments that may wrap; ``z_ok`` False where both tangent
+    points lie beyond the cylinder's ends. The choices are made on values; derivatives are
+    carried (in scalar components, which is cheaper) only along the chosen branch."""
+    p1v, p2v = jt.value(P1), jt.value(P2)
+    constrained = sg != 0
     # tangent point candidates at each end point's height: a = +angle, b = -angle
-    rr1 = jt.where(inside, 2.0 * r, rho1)  # keep arccos defined where unused
-    rr2 = jt.where(inside, 2.0 * r, rho2)
-    al1, al2 = jt.arctan2(y1, x1), jt.arctan2(y2, x2)
-    be1, be2 = jt.arccos(r / rr1), jt.arccos(r / rr2)
-    a1a, a1b = al1 + be1, al1 - be1
-    a2a, a2b = al2 + be2, al2 - be2
-    A1a, A1b, A2a, A2b = (jt.value(a) for a in (a1a, a1b, a2a, a2b))
+    AL1, AL2 = np.arctan2(p1v[:, 1], p1v[:, 0]), np.arctan2(p2v[:, 1], p2v[:, 0])
+    BE1 = np.arccos(np.clip(r / np.hypot(p1v[:, 0], p1v[:, 1]), -1.0, 1.0))
+    BE2 = np.arccos(np.clip(r / np.hypot(p2v[:, 0], p2v[:, 1]), -1.0, 1.0))
+    A1a, A1b, A2a, A2b = AL1 + BE1, AL1 - BE1, AL2 + BE2, AL2 - BE2
 
     # unconstrained: the pair of radial directions closest to each other
     j1, j2, j3, j4 = np.cos(A2a - A1a), np.cos(A2b - A1a), np.cos(A2a - A1b), np.cos(A2b - A1b)
@@ -119,65 +129,74 @@ def wrap_cylinder(P1: Jet, P2: Jet, radius, half_length, quadrant_axis, quadrant
     pair = np.where(constrained, pair_c, pair_u)
     far_side = constrained & far_c
 
-    t1 = jt.where(pair <= 1, a1a, a1b)
-    t2 = jt.where((pair == 0) | (pair == 2), a2a, a2b)
-    T1v_ang, T2v_ang = jt.value(t1), jt.value(t2)
-    # OpenSim's long_wrap (constrained only): do the tangent directions point back?
-    r1v = np.stack([r * np.cos(T1v_ang), r * np.sin(T1v_ang), p1v[:, 2]], axis=-1)
-    r2v = np.stack([r * np.cos(T2v_ang), r * np.sin(T2v_ang), p2v[:, 2]], axis=-1)
-    sum_musc = (r1v - p1v) + (r2v - p2v)
-    sum_r = r1v + r2v
-    sum_r[:, 2] = 0.0
-    long_wrap = constrained & (np.einsum("ni,ni->n", sum_r, sum_musc) < 0.0)
-
+    sig1 = np.where(pair <= 1, 1.0, -1.0)  # +angle (a) or -angle (b) tangent at P1
     if exact:
         # the direction of wrapping follows the tangent point at P1: the +angle one turns the
         # path about +z, whose consistent partner at P2 is the -angle one (OpenSim's pairs are
         # always consistent where it wraps)
-        sense = np.where(pair <= 1, 1.0, -1.0)
-        t2 = jt.where(sense > 0, a2b, a2a)
-        T1, T2, arc = _geodesic(P1, P2, r, rho1, rho2, t1, t2, sense)
+        sig2 = -sig1
     else:
-        T1, T2, arc = _opensim_tangents(P1, P2, r, rho1, rho2, t1, t2, far_side, long_wrap)
+        sig2 = np.where((pair == 0) | (pair == 2), 1.0, -1.0)
+    x1, y1, z1 = P1[..., 0], P1[..., 1], P1[..., 2]
+    x2, y2, z2 = P2[..., 0], P2[..., 1], P2[..., 2]
+    rho1, rho2 = jt.sqrt(x1 * x1 + y1 * y1), jt.sqrt(x2 * x2 + y2 * y2)
+    t1 = jt.arctan2(y1, x1) + jt.arccos(r / rho1) * sig1
+    t2 = jt.arctan2(y2, x2) + jt.arccos(r / rho2) * sig2
+    if exact:
+        T1, T2, arc = _geodesic(z1, z2, r, rho1, rho2, t1, t2, sig1)
+    else:
+        T1v_ang, T2v_ang = jt.value(t1), jt.value(t2)
+        # OpenSim's long_wrap (constrained only): do the tangent directions point back?
+        r1v = np.stack([r * np.cos(T1v_ang), r * np.sin(T1v_ang), p1v[:, 2]], axis=-1)
+        r2v = np.stack([r * np.cos(T2v_ang), r * np.sin(T2v_ang), p2v[:, 2]], axis=-1)
+        sum_musc = (r1v - p1v) + (r2v - p2v)
+        sum_r = r1v + r2v
+        sum_r[:, 2] = 0.0
+        long_wrap = constrained & (np.einsum("ni,ni->n", sum_r, sum_musc) < 0.0)
+        T1, T2, arc = _opensim_tangents(x1, y1, z1, x2, y2, z2, r, rho1, rho2, t1, t2, far_side, long_wrap)
     z1v, z2v = jt.value(T1)[:, 2], jt.value(T2)[:, 2]
     beyond = ((z1v < -h) | (z1v > h)) & ((z2v < -h) | (z2v > h))
-    code = np.where((code >= WRAPPED) & beyond, NO_WRAP, code)
-    return code, T1, T2, arc
+    return T1, T2, arc, ~beyond
 
 
-def _opensim_tangents(P1, P2, r, rho1, rho2, t1, t2, far_side, long_wrap):
+def _opensim_tangents(x1, y1, z1, x2, y2, z2, r, rho1, rho2, t1, t2, far_side, long_wrap):
     """OpenSim's single-wrap construction (WrapCylinder::wrapLine after the tangent choice,
-    then _make_spiral_path without tangency adjustment)."""
-    z1, z2 = P1[..., 2], P2[..., 2]
+    then _make_spiral_path without tangency adjustment). Scale factors that do not change a
+    direction or a plane (OpenSim's intermediate normalizations) are left out."""
     z1v, z2v = jt.value(z1), jt.value(z2)
-    zero = 0.0 * z1
     c1, s1, c2, s2 = jt.cos(t1), jt.sin(t1), jt.cos(t2), jt.sin(t2)
     # apex: on the cylinder, in the plane through the end points and the axis point level
     # with the point that divides P1P2 in the ratio of the end points' axis distances
-    t = rho1 / (rho1 + rho2)
-    mpt = P1 + (P2 - P1) * t.expand()
-    axispt = jt.stack([zero, zero, mpt[..., 2]])
-    l1 = jt.normalize(P1 - axispt)
-    l2 = jt.normalize(P2 - axispt)
-    pn = jt.normalize(jt.cross(l1, l2))
-    vert1 = jt.normalize(jt.stack([-pn[..., 1], pn[..., 0], zero]))
-    apex1 = axispt + vert1 * r[:, None]
-    apex2 = axispt - vert1 * r[:, None]
-    mv = jt.value(mpt)
-    dist1 = np.sum((mv - jt.value(apex1)) ** 2, axis=-1)
-    dist2 = np.sum((mv - jt.value(apex2)) ** 2, axis=-1)
+    mz = z1 + (z2 - z1) * (rho1 / (rho1 + rho2))
+    a1, a2 = z1 - mz, z2 - mz
+    # normal of the plane through P1, P2 and the axis point; its horizontal perpendicular
+    pnx = y1 * a2 - a1 * y2
+    pny = a1 * x2 - x1 * a2
+    vn = jt.sqrt(pnx * pnx + pny * pny)
+    vx, vy = -pny / vn, pnx / vn
+    # the apex on the side of the muscle line's point mpt (or away from it, for a far-side wrap)
+    t = jt.value(rho1 / (rho1 + rho2))
+    mx, my = jt.value(x1) + t * (jt.value(x2) - jt.value(x1)), jt.value(y1) + t * (jt.value(y2) - jt.value(y1))
+    vxv, vyv = jt.value(vx), jt.value(vy)
+    dist1 = (mx - r * vxv) ** 2 + (my - r * vyv) ** 2
+    dist2 = (mx + r * vxv) ** 2 + (my + r * vyv) ** 2
     take1 = np.where(far_side, dist1 >= dist2, dist1 < dist2)
-    apex = jt.where(take1[:, None], apex1, apex2)
-    uu = jt.normalize(P1 - apex)
-    vv = jt.normalize(P2 - apex)
-    n = jt.normalize(jt.cross(uu, vv))
-    d = -jt.dot(P1, n)
-    nz = n[..., 2]
+    sgn = np.where(take1, 1.0, -1.0) * r
+    apx, apy = vx * sgn, vy * sgn
+    # plane through P1, P2 and the apex: n = (P1 - apex) x (P2 - apex), n . x + d = 0
+    ux, uy = x1 - apx, y1 - apy
+    wx, wy = x2 - apx, y2 - apy
+    nx = uy * a2 - a1 * wy
+    ny = a1 * wx - ux * a2
+    nz = ux * wy - uy * wx
+    d = -(x1 * nx + y1 * ny + z1 * nz)
     nzv = jt.value(nz)
-    ok = np.abs(20.0 * nzv) >= 1e-5  # WrapMath::IntersectLineSegPlane on r -/+ 10 along the axis
+    nnorm = np.sqrt(jt.value(nx) ** 2 + jt.value(ny) ** 2 + nzv ** 2)
+    ok = np.abs(20.0 * nzv) >= 1e-5 * nnorm  # WrapMath::IntersectLineSegPlane on r -/+ 10 along the axis
+    nzs = jt.where(ok, nz, 1.0)
 
     def slide(c, s, z_own_v):
-        zp = -(d + n[..., 0] * (r * c) + n[..., 1] * (r * s)) / jt.where(ok, nz, 1.0)
+        zp = -(d + nx * (r * c) + ny * (r * s)) / nzs
         zpv = jt.value(zp)
         tt = (zpv - (z_own_v - 10.0)) / 20.0
         hit = ok & (tt >= -1e-5) & (tt <= 1.0 + 1e-5)
@@ -191,8 +210,8 @@ def _opensim_tangents(P1, P2, r, rho1, rho2, t1, t2, far_side, long_wrap):
     take_r2 = hit2 & (z2v != 0.0) & ((zp2v - z1v) ** 2 < (z2v - z1v) ** 2)
     zt1 = jt.where(take_r1, zp1, z1)
     zt2 = jt.where(take_r2, zp2, z2)
-    T1 = jt.stack([r * c1, r * s1, zt1])
-    T2 = jt.stack([r * c2, r * s2, zt2])
+    T1 = jt.stack([c1 * r, s1 * r, zt1])
+    T2 = jt.stack([c2 * r, s2 * r, zt2])
     # helix between the tangent points: angle between their radial directions, the long way
     # round for a long wrap
     dth = t2 - t1
@@ -206,7 +225,7 @@ def _opensim_tangents(P1, P2, r, rho1, rho2, t1, t2, far_side, long_wrap):
     return T1, T2, arc
 
 
-def _geodesic(P1, P2, r, rho1, rho2, t1, t2, sense):
+def _geodesic(z1, z2, r, rho1, rho2, t1, t2, sense):
     """The shortest path turning about ``sense`` * z from the tangent angle t1 to t2: in the
     cylinder's development it is a straight line, so the axial positions of the tangent points
     divide the end points' axial distance in proportion to the unrolled lengths."""
@@ -217,7 +236,6 @@ def _geodesic(P1, P2, r, rho1, rho2, t1, t2, sense):
     s2 = jt.sqrt(jt.where(jt.value(rho2) > r, rho2 * rho2 - r * r, 0.0))
     rt = theta * r
     H = s1 + rt + s2
-    z1, z2 = P1[..., 2], P2[..., 2]
     dz = z2 - z1
     Hs = jt.where(jt.value(H) > 0, H, 1.0)
     zt1 = z1 + dz * s1 / Hs

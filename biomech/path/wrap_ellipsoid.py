@@ -50,7 +50,8 @@ def closest_point(a: np.ndarray, y, exclude=None):
     ``a`` broadcasts against y. ``exclude`` (..., 3) bool: coordinates held at y_i (OpenSim's
     reduction to the elliptical cross-section for points on a coordinate plane).
 
-    x_i = a_i^2 y_i / (t + a_i^2) with t the largest root of sum (a_i y_i / (t + a_i^2))^2 = 1,
+    x_i = a_i^2 y_i / (t + a_i^2) with t the largest root of sum (a_i y_i / (t + a_i^2))^2 = 1
+    (OpenSim solves the same equation in polynomial form, after Eberly, Graphics Gems IV),
     found by safeguarded Newton; derivatives by implicit differentiation at the root.
     """
     yv = jt.value(y)
@@ -62,18 +63,23 @@ def closest_point(a: np.ndarray, y, exclude=None):
     lo = -np.min(big, axis=-1)  # t must stay above -min a_i^2 over the axes that count
     lo = np.where(np.isfinite(lo), lo, -np.min(a2, axis=-1))
     t = np.zeros(yv.shape[:-1])
-    for _ in range(60):
-        den = t[..., None] + a2
-        g = ay2 / (den * den)
-        F = g.sum(-1) - 1.0
+    todo = np.ones(t.shape, dtype=bool)
+    for _ in range(100):
+        tt, a2t, ay2t, lot = t[todo], a2[todo], ay2[todo], lo[todo]
+        den = tt[..., None] + a2t
+        g = ay2t / (den * den)
+        Sg = g.sum(-1)
         Fp = -2.0 * (g / den).sum(-1)
-        step = F / np.where(Fp < 0, Fp, -1.0)
-        tn = t - step
-        tn = np.where(tn <= lo, 0.5 * (lo + t), tn)
-        done = np.abs(tn - t) <= 1e-15 * (1.0 + np.abs(t))
-        t = tn
-        if np.all(done):
+        # Newton on H(t) = (sum g)^(-1/2) - 1, nearly linear in t both near the pole and far out
+        H = 1.0 / np.sqrt(Sg) - 1.0
+        Hp = -0.5 * Fp / (Sg * np.sqrt(Sg))
+        tn = tt - H / np.where(Hp > 0, Hp, 1.0)
+        tn = np.where(tn <= lot, 0.5 * (lot + tt), tn)
+        t[todo] = tn
+        still = np.abs(tn - tt) > 1e-14 * (1.0 + np.abs(tn))
+        if not np.any(still):
             break
+        todo[todo] = still
     den = t[..., None] + a2
     x = np.where(exclude, yv, a2 * yv / den)
     if not isinstance(y, Jet) or y.d is None:
@@ -140,6 +146,23 @@ def wrap_ellipsoid(P1: Jet, P2: Jet, radii, quadrant_axis, quadrant_sign, method
     l1v, l2v = jt.value(l1), jt.value(l2)
     cuts = (discv >= 0) & (l1v > 0) & (l1v < 1) & (l2v > 0) & (l2v < 1)
     code = np.where(inside, INSIDE, np.where(collinear | ~cuts, NO_WRAP, MANDATORY))
+    # the rest only where the segment wraps; elsewhere the tangent points are the end points
+    T1 = P1.copy() if isinstance(P1, Jet) else jt.Jet(np.array(P1, dtype=float))
+    T2 = P2.copy() if isinstance(P2, Jet) else jt.Jet(np.array(P2, dtype=float))
+    arc = jt.lift(np.zeros(N), P1)
+    k = np.flatnonzero(code == MANDATORY)
+    if k.size:
+        t1, t2, a_ = _wrap_cutting(p1[k], p2[k], p1p2[k], l1[k], l2[k], a[k], radii[k], ax[k], sg[k], method[k],
+                                   factor[k])
+        T1[k], T2[k], arc[k] = t1, t2, a_
+    return code, T1, T2, arc
+
+
+def _wrap_cutting(p1, p2, p1p2, l1, l2, a, radii, ax, sg, method, factor):
+    """The wrap of segments that cut the ellipsoid (normalized units in, metres out)."""
+    N = a.shape[0]
+    rows = np.arange(N)
+    p1v, p2v = jt.value(p1), jt.value(p2)
     r1 = p2 + p1p2 * l1.expand()
     r2 = p2 + p1p2 * l2.expand()
     r1r2 = r2 - r1
@@ -221,7 +244,7 @@ def wrap_ellipsoid(P1: Jet, P2: Jet, radii, quadrant_axis, quadrant_sign, method
     delta = jt.dot(vs, c1)  # plane: vs . x = delta
     T1, T2, arc = _planar_path(p1, p2, p1v, p2v, c1, vs, delta, a, factor, sg)
     inv = (1.0 / factor)[:, None]
-    return code, T1 * inv, T2 * inv, arc * (1.0 / factor)
+    return T1 * inv, T2 * inv, arc * (1.0 / factor)
 
 
 def _planar_path(p1, p2, p1v, p2v, c1, vs, delta, a, factor, sg):

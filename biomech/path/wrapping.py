@@ -43,6 +43,9 @@ from biomech.path.wrap_sphere import wrap_sphere
 MAX_SWEEPS = 60
 #: A multi-object path has converged when no tangent point moves more than this (m).
 SWEEP_TOLERANCE = 1e-11
+#: The same when all its wraps are shortest paths (the length is then second order, and the
+#: moment arm first order, in the tangent points' error).
+STATIONARY_TOLERANCE = 1e-9
 
 _KINDS = {"cylinder": 0, "sphere": 1, "ellipsoid": 2}
 
@@ -122,6 +125,10 @@ class WrapEngine:
         self.i_R = np.array(inst["R"], dtype=float).reshape(-1, 3, 3)
         self.i_p = np.array(inst["p"], dtype=float).reshape(-1, 3)
         self.i_exact = np.array(inst["exact"], dtype=bool)
+        #: shortest-path wraps (a length stationary in the tangent points): cylinders on paths
+        #: with several wrap objects and spheres; OpenSim's single-wrap cylinder and its
+        #: ellipsoid are not
+        self.i_stationary = ((self.i_kind == 0) & self.i_exact) | (self.i_kind == 1)
         self.i_active = np.array(inst["active"], dtype=bool)
         self.i_start = np.array(inst["start"], dtype=int)
         self.i_end = np.array(inst["end"], dtype=int)
@@ -193,45 +200,145 @@ class WrapEngine:
         state = dict(pos=pos, key=key, act=act, Tloc=np.zeros((self.ni, n, 2, 3)),
                      on=np.zeros((self.ni, n), dtype=bool))
         frames = np.arange(n)
-        all_rows = np.arange(nw)
-        base = self.row_inst  # (nw, maxW)
-        swapped = np.zeros((nw, n), dtype=bool)
+        state["nb"] = np.full((self.ni, n, 2), -1)
+        # sweep 0: every wrapped path, every wrap object in PathWrapSet order
         results = np.zeros((nw, n, self.max_wraps), dtype=int)
-        rows = all_rows
-        prev_T = None
-        for sweep in range(MAX_SWEEPS):
-            for j in range(self.max_wraps):
-                rj = rows[self.n_wraps_row[rows] > j]
-                if rj.size == 0:
-                    continue
-                inst = np.repeat(base[rj, j][:, None], n, axis=1)
-                if j < 2 and sweep > 0:
-                    other = base[rj, 1 - j]
-                    sw = swapped[rj] & (other[:, None] >= 0)
-                    inst = np.where(sw, other[:, None], inst)
-                res = self._apply(state, rj, inst, frames)
-                if sweep == 0:
-                    results[rj, :, j] = res
-            if sweep == 0:
-                if self.multi_rows.size == 0:
-                    break
-                # OpenSim: first object no wrap, second a point inside it -> swap them
-                swapped = (self.n_wraps_row[:, None] >= 2) & (results[:, :, 0] == NO_WRAP) & (
-                    results[:, :, min(1, self.max_wraps - 1)] == INSIDE)
-                if np.any(swapped):
-                    rr, ff = np.nonzero(swapped)
-                    i0 = base[rr, 0]
-                    s1 = self.i_slot1[i0]
-                    for s in (s1, s1 + 1):
-                        state["act"][rr, ff, s] = False
-                        state["key"][rr, ff, s] = np.inf
-                    state["on"][i0, ff] = False
-                rows = self.multi_rows
-            T_now = np.where(state["on"][..., None, None], state["Tloc"], 0.0)[self._multi_inst()]
-            if prev_T is not None and np.max(np.abs(T_now - prev_T), initial=0.0) < SWEEP_TOLERANCE:
-                break
-            prev_T = T_now
+        self._sweep(state, np.arange(nw), frames, None, results)
+        if self.multi_rows.size:
+            self._converge_multi(state, frames, results)
         return self._finish(state, frames)
+
+    def _sweep(self, state, rows, frames, swapped, results=None):
+        """One OpenSim sweep over the wrap objects of ``rows`` (all candidate segments)."""
+        n = frames.size
+        base = self.row_inst
+        for j in range(self.max_wraps):
+            rj = rows[self.n_wraps_row[rows] > j]
+            if rj.size == 0:
+                continue
+            inst = np.repeat(base[rj, j][:, None], n, axis=1)
+            if j < 2 and swapped is not None:
+                other = base[rj, 1 - j]
+                sw = swapped[rj] & (other[:, None] >= 0)
+                inst = np.where(sw, other[:, None], inst)
+            res = self._apply(state, rj, inst, frames)
+            if results is not None:
+                results[rj, :, j] = res
+
+    def _converge_multi(self, state, frames, results):
+        """Paths with several wrap objects: OpenSim's repeated sweeps, run to the fixed point.
+        Between full sweeps, each wrap is recomputed on the segment it wrapped last ("lean"
+        sweeps, with Aitken-Steffensen acceleration); a full sweep then confirms the choice of
+        segments (or changes it, and the iteration goes on)."""
+        nw, n = self.nw, frames.size
+        base = self.row_inst
+        # OpenSim: first object no wrap, second a point inside it -> swap them from sweep 1 on
+        swapped = (self.n_wraps_row[:, None] >= 2) & (results[:, :, 0] == NO_WRAP) & (
+            results[:, :, min(1, self.max_wraps - 1)] == INSIDE)
+        if np.any(swapped):
+            rr, ff = np.nonzero(swapped)
+            i0 = base[rr, 0]
+            s1 = self.i_slot1[i0]
+            for s in (s1, s1 + 1):
+                state["act"][rr, ff, s] = False
+                state["key"][rr, ff, s] = np.inf
+            state["on"][i0, ff] = False
+        rows = self.multi_rows
+        mi = self._multi_inst()
+        tol = np.where(self.i_stationary[mi].all(), STATIONARY_TOLERANCE, SWEEP_TOLERANCE)
+        prev_T = None
+        for _ in range(MAX_SWEEPS):
+            self._sweep(state, rows, frames, swapped)
+            T_now = np.where(state["on"][mi][..., None, None], state["Tloc"][mi], 0.0)
+            if prev_T is not None and np.max(np.abs(T_now - prev_T), initial=0.0) < tol:
+                return
+            # lean sweeps on the segments just chosen
+            history = [(T_now, state["on"][mi].copy())]
+            for _ in range(MAX_SWEEPS):
+                broken = self._lean_sweep(state, rows, frames, swapped)
+                T_new = np.where(state["on"][mi][..., None, None], state["Tloc"][mi], 0.0)
+                step = np.max(np.abs(T_new - history[-1][0]), initial=0.0)
+                history.append((T_new, state["on"][mi].copy()))
+                if broken or step < tol:
+                    break
+                if len(history) == 3:
+                    T_x = self._extrapolate(state, mi, history)
+                    history = [(T_x, history[-1][1])]
+            prev_T = history[-1][0]
+
+    def _lean_sweep(self, state, rows, frames, swapped) -> bool:
+        """Recompute each active wrap of ``rows`` on its current end-point nodes. Returns True
+        if some wrap no longer wraps there (the caller's next full sweep decides)."""
+        n = frames.size
+        base = self.row_inst
+        broken = False
+        for j in range(self.max_wraps):
+            rj = rows[self.n_wraps_row[rows] > j]
+            if rj.size == 0:
+                continue
+            inst = np.repeat(base[rj, j][:, None], n, axis=1)
+            if j < 2 and swapped is not None:
+                other = base[rj, 1 - j]
+                sw = swapped[rj] & (other[:, None] >= 0)
+                inst = np.where(sw, other[:, None], inst)
+            on = state["on"][inst, frames]
+            rr, ff = np.nonzero(on)
+            if rr.size == 0:
+                continue
+            ii = inst[rr, ff]
+            row = rj[rr]
+            nb = state["nb"][ii, ff]
+            Rw, ow = self.Rw[ii, ff], self.ow[ii, ff]
+            e1 = np.einsum("vba,vb->va", Rw, state["pos"][row, ff, nb[:, 0]] - ow)
+            e2 = np.einsum("vba,vb->va", Rw, state["pos"][row, ff, nb[:, 1]] - ow)
+            code, T1, T2, _ = self._wrap(ii, e1, e2, with_d=False)
+            ok = code >= WRAPPED
+            broken |= not np.all(ok)
+            ii, ff, row, Rw, ow = ii[ok], ff[ok], row[ok], Rw[ok], ow[ok]
+            t1, t2 = T1.v[ok], T2.v[ok]
+            sl = self.i_slot1[ii]
+            state["pos"][row, ff, sl] = np.einsum("vab,vb->va", Rw, t1) + ow
+            state["pos"][row, ff, sl + 1] = np.einsum("vab,vb->va", Rw, t2) + ow
+            state["Tloc"][ii, ff, 0] = t1
+            state["Tloc"][ii, ff, 1] = t2
+        return broken
+
+    def _extrapolate(self, state, mi, history):
+        """Aitken's extrapolation of the sweeps' tangent points, per (muscle, frame), where the
+        last three sweeps wrapped the same objects and converged at a steady linear rate (the
+        sweeps are a fixed-point iteration whose error shrinks by a constant factor)."""
+        (T0, on0), (T1, on1), (T2, on2) = history
+        same = (on0 == on1) & (on1 == on2)  # (nmi, n)
+        rows = self.i_row[mi]
+        nr = self.nw
+        n = T0.shape[1]
+        d1 = (T2 - T1).reshape(len(mi), n, 6)
+        d0 = (T1 - T0).reshape(len(mi), n, 6)
+        a = np.zeros((nr, n))
+        b = np.zeros((nr, n))
+        ab = np.zeros((nr, n))
+        ok = np.ones((nr, n), dtype=bool)
+        np.add.at(a, rows, np.einsum("ink,ink->in", d1, d1))
+        np.add.at(b, rows, np.einsum("ink,ink->in", d0, d0))
+        np.add.at(ab, rows, np.einsum("ink,ink->in", d1, d0))
+        np.logical_and.at(ok, rows, same)
+        rho = np.sqrt(a / np.where(b > 0, b, np.inf))
+        aligned = ab > 0.9 * np.sqrt(a * b)
+        go = ok & aligned & (rho > 0) & (rho < 0.95) & (a > 0)
+        if not np.any(go):
+            return T2
+        gain = np.where(go, rho / (1.0 - rho), 0.0)[rows]  # (nmi, n)
+        Tx = T2 + (T2 - T1) * gain[..., None, None]
+        sel = go[rows] & on2
+        ii, ff = np.nonzero(sel)
+        inst = mi[ii]
+        state["Tloc"][inst, ff] = Tx[ii, ff]
+        Rw, ow = self.Rw[inst, ff], self.ow[inst, ff]
+        s1 = self.i_slot1[inst]
+        r = self.i_row[inst]
+        state["pos"][r, ff, s1] = np.einsum("vab,vb->va", Rw, Tx[ii, ff, 0]) + ow
+        state["pos"][r, ff, s1 + 1] = np.einsum("vab,vb->va", Rw, Tx[ii, ff, 1]) + ow
+        return np.where(sel[..., None, None], Tx, T2)
 
     def _multi_inst(self):
         if not hasattr(self, "_mi"):
@@ -314,6 +421,8 @@ class WrapEngine:
         state["Tloc"][i_on, ff, 0] = t1
         state["Tloc"][i_on, ff, 1] = t2
         state["on"][i_on, ff] = True
+        state["nb"][i_on, ff, 0] = order[rr, ff, cc]
+        state["nb"][i_on, ff, 1] = order[rr, ff, cc + 1]
         return result
 
     def _finish(self, state, frames):

@@ -7,7 +7,6 @@ thin layer over these.
 """
 from __future__ import annotations
 
-import warnings
 from pathlib import Path
 
 import numpy as np

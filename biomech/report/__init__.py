@@ -1,0 +1,33 @@
+"""Reports built from saved results only (a report can be rebuilt without recomputing):
+one self-contained HTML file per trial (:func:`trial_report`) or per session
+(:func:`session_report`); :func:`build_report` picks one from the folders it is given.
+
+This layer reads results folders (:mod:`biomech.report.results`) with :mod:`biomech.io` and
+draws with matplotlib; it imports nothing from :mod:`biomech.pipeline`, which calls it.
+"""
+from __future__ import annotations
+
+from biomech.report.results import TrialResults, load_results, load_session
+from biomech.report.trial_report import trial_report
+
+
+def session_report(*args, **kwargs):
+    """See :func:`biomech.report.session_report.session_report`."""
+    from biomech.report.session_report import session_report as _session_report
+    return _session_report(*args, **kwargs)
+
+
+def build_report(paths, out, *, references: dict | None = None):
+    """The report of saved results: one trial folder gives a trial report, a session folder or
+    several trial folders a session report. Returns the path written."""
+    from pathlib import Path
+
+    from biomech.report.results import is_session
+
+    paths = [Path(p) for p in ([paths] if isinstance(paths, (str, Path)) else paths)]
+    if len(paths) == 1 and not is_session(paths[0]):
+        return trial_report(paths[0], out, references=references)
+    return session_report(paths, out)
+
+
+__all__ = ["TrialResults", "load_results", "load_session", "trial_report", "session_report", "build_report"]

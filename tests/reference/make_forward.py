@@ -38,6 +38,36 @@ MODEL = MODELS["gait2392"]
 IK = DATA / "gait2392" / "subject01_walk1_ik.mot"
 PELVIS = ["pelvis_tilt", "pelvis_list", "pelvis_rotation", "pelvis_tx", "pelvis_ty", "pelvis_tz"]
 NAME = "forward_gait2392"
+SETUP = """<?xml version="1.0" encoding="UTF-8" ?>
+<OpenSimDocument Version="40000">
+  <ForwardTool name="{name}">
+    <model_file>{model}</model_file>
+    <replace_force_set>false</replace_force_set>
+    <force_set_files />
+    <results_directory>{results}</results_directory>
+    <output_precision>20</output_precision>
+    <initial_time>{t0}</initial_time>
+    <final_time>{t1}</final_time>
+    <solve_for_equilibrium_for_auxiliary_states>false</solve_for_equilibrium_for_auxiliary_states>
+    <maximum_number_of_integrator_steps>1000000</maximum_number_of_integrator_steps>
+    <maximum_integrator_step_size>1</maximum_integrator_step_size>
+    <minimum_integrator_step_size>1e-08</minimum_integrator_step_size>
+    <integrator_error_tolerance>{tol}</integrator_error_tolerance>
+    <AnalysisSet name="Analyses"><objects /><groups /></AnalysisSet>
+    <ControllerSet name="Controllers">
+      <objects>
+        <ControlSetController name="controls">
+          <controls_file>{controls}</controls_file>
+        </ControlSetController>
+      </objects>
+      <groups />
+    </ControllerSet>
+    <external_loads_file />
+    <states_file>{states}</states_file>
+    <use_specified_dt>false</use_specified_dt>
+  </ForwardTool>
+</OpenSimDocument>
+"""
 
 
 def excitations(names, t):
@@ -67,7 +97,7 @@ def main() -> None:
     q = {}
     for c in coords:
         coord = cs.get(c)
-        val = rows[k, labels.index(c)]
+        val = rows[k, 1 + labels.index(c)]  # rows hold time first
         if in_deg and coord.getMotionType() == 1:  # Rotational
             val = np.deg2rad(val)
         q[c] = float(val)
@@ -80,7 +110,14 @@ def main() -> None:
     u = excitations(mnames, tc)
     controls = OUT / f"{NAME}_controls.sto"
     write_sto(controls, "controls", mnames, tc, u)
+    tmpdir = tempfile.TemporaryDirectory()
+    tmp = Path(tmpdir.name)
+    model_path = tmp / "subject01_simbody_pelvis_locked.osim"
+    model.printToXML(str(model_path))
     # initial state: pose, zero speeds, activations u(0), equilibrium fiber lengths
+    model = osim.Model(str(model_path))
+    cs = model.getCoordinateSet()
+    muscles = model.getMuscles()
     state = model.initSystem()
     for c in coords:
         cs.get(c).setValue(state, q[c], False)
@@ -90,27 +127,23 @@ def main() -> None:
     model.equilibrateMuscles(state)
     svn = list(model.getStateVariableNames().to_numpy()) if hasattr(model.getStateVariableNames(), "to_numpy") \
         else [model.getStateVariableNames().get(i) for i in range(model.getNumStateVariables())]
-    init_vals = model.getStateVariableValues(state).to_numpy()
+    # by name: getStateVariableValues is not in the order of getStateVariableNames
+    init_vals = np.array([model.getStateVariableValue(state, n) for n in svn])
     init_path = OUT / f"{NAME}_initial_states.sto"
     write_sto(init_path, "initial_states", svn, np.array([T0]), init_vals[None, :])
 
-    with tempfile.TemporaryDirectory() as tmp:
-        tool = osim.ForwardTool()
-        tool.setModel(model)
-        tool.setName(NAME)
-        tool.setInitialTime(T0)
-        tool.setFinalTime(T1)
-        tool.setControlsFileName(str(controls))
-        tool.setStatesFileName(str(init_path))
-        tool.setSolveForEquilibrium(False)
-        tool.setErrorTolerance(TOLERANCE)
-        tool.setMaximumNumberOfSteps(1_000_000)
-        tool.setResultsDir(tmp)
-        tic = time.perf_counter()
-        tool.run()
-        wall = time.perf_counter() - tic
-        states = osim.TimeSeriesTable(str(Path(tmp) / f"{NAME}_states.sto"))
-        ctrl_out = osim.TimeSeriesTable(str(Path(tmp) / f"{NAME}_controls.sto"))
+    # OpenSim 4's ForwardTool takes its controls from the model's controllers: a setup file with a
+    # ControlSetController reading the controls .sto (the Python bindings do not wrap that class)
+    setup = tmp / f"setup_{NAME}.xml"
+    setup.write_text(SETUP.format(name=NAME, model=model_path, results=tmp, t0=T0, t1=T1, tol=TOLERANCE,
+                                  controls=controls, states=init_path))
+    tool = osim.ForwardTool(str(setup))
+    tic = time.perf_counter()
+    tool.run()
+    wall = time.perf_counter() - tic
+    states = osim.TimeSeriesTable(str(tmp / f"{NAME}_states.sto"))
+    ctrl_out = osim.TimeSeriesTable(str(tmp / f"{NAME}_controls.sto"))
+    (OUT / f"setup_{NAME}.xml").write_text(setup.read_text())
     st_labels = list(states.getColumnLabels())
     st_time = np.array(states.getIndependentColumn())
     st_data = states.getMatrix().to_numpy()
@@ -126,7 +159,6 @@ def main() -> None:
     pick = np.unique([int(np.argmin(np.abs(st_time - g))) for g in grid])
     sel_t = st_time[pick]
     col = {lab: i for i, lab in enumerate(st_labels)}
-    order = [col[s] for s in svn]
     qv = np.empty((pick.size, len(coords)))
     uv = np.empty_like(qv)
     act = np.empty((pick.size, len(mnames)))
@@ -135,7 +167,8 @@ def main() -> None:
     s2 = model.initSystem()
     for r, i in enumerate(pick):
         s2.setTime(float(st_time[i]))
-        model.setStateVariableValues(s2, osim.Vector.createFromMat(st_data[i, order]))
+        for name in svn:  # by name (see above)
+            model.setStateVariableValue(s2, name, float(st_data[i, col[name]]))
         model.realizeDynamics(s2)
         for c, name in enumerate(coords):
             qv[r, c] = cs.get(name).getValue(s2)
@@ -153,7 +186,7 @@ def main() -> None:
     moved = {c: float(np.rad2deg(np.ptp(qv[:, i]))) for i, c in enumerate(coords) if c not in PELVIS}
     biggest = sorted(moved.items(), key=lambda kv: -kv[1])[:5]
     body = f"""
-Tool: OpenSim version {opensim_version()} `ForwardTool` (Python bindings). Script:
+Tool: OpenSim {opensim_version()} `ForwardTool` (Python bindings). Script:
 `tests/reference/make_forward.py` (`/work/osimenv/bin/python tests/reference/make_forward.py`).
 Seed {SEED} (`numpy.random.default_rng`, the excitation phases).
 
@@ -164,7 +197,9 @@ coordinates); all speeds 0; no external loads, gravity as in the model. Excitati
 `u_m(t) = 0.25 + 0.15 sin(2 pi 2 t + phi_m)`, phi_m ~ U(0, 2 pi), sampled every {CONTROL_DT * 1e3:.0f} ms
 (`{NAME}_controls.sto`, one column per muscle). Initial state (`{NAME}_initial_states.sto`, every
 state variable by its OpenSim name): activations u(0), fiber lengths from `Model.equilibrateMuscles`.
-ForwardTool: t = {T0}–{T1} s, controls_file and states_file as above, solve_for_equilibrium false,
+ForwardTool: t = {T0}–{T1} s, states_file as above, the controls file read by a ControlSetController
+added to the model (OpenSim 4's ForwardTool takes controls from the model's controllers; its
+`controls_file` property is read only when the tool is built from a setup file), solve_for_equilibrium false,
 integrator error tolerance {TOLERANCE:g}, default integrator (Runge-Kutta-Merson); {len(st_time)} steps.
 The tool's `_controls.sto` equals the linear interpolation of the input samples to
 {control_check:.1e} (ControlLinear, linear between nodes).

@@ -1,0 +1,385 @@
+"""One trial, start to finish: inverse dynamics, muscle analysis, static optimization in each
+formulation, events and cycles, every result in OpenSim's file formats in one folder, a
+machine-readable ``summary.json`` and a self-contained ``report.html``.
+
+Files written in ``out_dir`` (``<n>`` is the trial name, ``<f>`` a formulation):
+
+- ``<n>_id.sto``, ``<n>_id_residuals.sto``: InverseDynamicsTool's generalized forces (N m, N),
+  root residual force and moment;
+- ``<n>_MuscleAnalysis_Length.sto``, ``_Speed.sto``, ``_MomentArm_<coord>.sto`` (m, m/s);
+- ``<n>_<f>_StaticOptimization_activation.sto``, ``_force.sto``, ``_status.sto`` (OpenSim's
+  StaticOptimization files, plus per-frame status), and for every formulation the fiber
+  states in MuscleAnalysis' names: ``<n>_<f>_MuscleAnalysis_FiberLength.sto`` (m),
+  ``_NormalizedFiberLength.sto``, ``_FiberVelocity.sto`` (m/s),
+  ``_ActiveFiberForceAlongTendon.sto``, ``_PassiveFiberForceAlongTendon.sto``,
+  ``_TendonForce.sto`` (N); tendon formulations also ``<n>_<f>_StaticOptimization_excitation.sto``;
+- ``<n>_vertical_grf.sto``: the vertical force of each external load (N), the events' source;
+- ``summary.json`` (:data:`SUMMARY_SCHEMA`): settings, fingerprint, model, events and cycles,
+  residuals, reserves, infeasible frames, comparisons, reference agreement, timings, warnings;
+- ``report.html``: :func:`biomech.report.trial_report` of the folder.
+
+A formulation that fails is recorded in the summary (status ``partial``) and the others still
+run; an error before any result (missing file, coordinates of another model) raises.
+"""
+from __future__ import annotations
+
+import json
+import os
+import time as _time
+import traceback
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+from biomech.errors import DataError
+from biomech.pipeline.config import FORMULATIONS, TrialConfig, fingerprint
+
+SUMMARY_SCHEMA = "biomech.trial-summary/1"
+SUMMARY_FILE = "summary.json"
+ERROR_FILE = "error.json"
+REPORT_FILE = "report.html"
+
+#: MuscleAnalysis output names of the fiber states written per formulation
+FIBER_FILES = {"fiber_length": "FiberLength", "normalized_fiber_length": "NormalizedFiberLength",
+               "fiber_velocity": "FiberVelocity", "active_fiber_force": "ActiveFiberForceAlongTendon",
+               "passive_fiber_force": "PassiveFiberForceAlongTendon", "tendon_force": "TendonForce"}
+#: OpenSim's guidance: peak reserve torque below 10 % of the peak joint moment
+#: (OpenSim documentation, "Reserves and Residuals", CMC best practices) ...
+RESERVE_LIMIT = 0.10
+#: ... with a floor (N m or N) for coordinates that carry almost no moment (mtp: ~0.2 N m),
+#: where 10 % of the peak would call any reserve a failure
+RESERVE_FLOOR = 1.0
+
+
+def _load_model(config: TrialConfig):
+    from biomech.model.load import load_model
+    if config.model.lower().endswith(".osim"):
+        return load_model(config.model)
+    return load_model(config.model, subject=config.variant)
+
+
+def check_inputs(config: TrialConfig) -> None:
+    """Every input file exists; DataError naming the trial, the role and the path otherwise."""
+    roles = ["coordinates", "external_loads", "actuators", "reference_id", "reference_so_activation",
+             "reference_so_force"]
+    if config.model.lower().endswith(".osim"):
+        roles.insert(0, "model")
+    for role in roles:
+        path = getattr(config, role)
+        if path and not os.path.isfile(path):
+            raise DataError(f"trial {config.name!r}: {role} file {path} does not exist")
+
+
+def check_coordinate_columns(model, table, allow_extra: bool = False) -> None:
+    """The coordinates file must be the model's: a column that is no coordinate of the model
+    (speeds ``.../speed`` aside) is an error unless ``allow_extra`` — a file from another model
+    would otherwise run silently with part of its motion ignored."""
+    from biomech.inverse.coordinates import coordinate_label
+    names = set(model.coord_names)
+    extra = [lab for lab in table.labels if not lab.endswith("/speed") and coordinate_label(lab) not in names]
+    if extra and not allow_extra:
+        raise DataError(f"{table.path}: column(s) {', '.join(extra)} are not coordinates of model {model.name!r} "
+                        f"({model.source}); is the file from another model? (allow_extra_columns = true ignores "
+                        "them)")
+
+
+def _root_coordinates(model) -> set:
+    roots = {j.name for j in model.spec.joints if j.parent == "ground"}
+    return {n for n, j in zip(model.coord_names, model.coord_joint) if j in roots}
+
+
+def _fiber_states(model, res, form: str) -> dict:
+    """Per-frame fiber states (n, nm) of a static optimization result, along the tendon."""
+    p = model.muscles.params
+    lopt = np.asarray(p.optimal_fiber_length, float)
+    if form == "rigid":
+        from biomech.api import muscle_geometry
+        from biomech.muscle.tendon import rigid_tendon
+        kin = res.extras["kinematics"]
+        geo = muscle_geometry(model, kin.q, kin.v)
+        a = np.nan_to_num(res.activation, nan=0.0)
+        r = rigid_tendon(p, geo.lengths, geo.speeds, np.clip(a, 0.0, 1.0))
+        active = res.activation * res.extras["max_force"]
+        passive = r.passive_fiber_force * r.cos_pennation
+        out = {"fiber_length": r.fiber_length, "fiber_velocity": r.fiber_velocity,
+               "active_fiber_force": active, "passive_fiber_force": passive, "tendon_force": res.muscle_force}
+    else:
+        ex = res.extras
+        out = {"fiber_length": ex["fiber_length"], "fiber_velocity": ex["fiber_velocity"],
+               "active_fiber_force": ex["active_fiber_force"], "passive_fiber_force": ex["passive_fiber_force"],
+               "tendon_force": ex["tendon_force"]}
+    out["normalized_fiber_length"] = out["fiber_length"] / lopt[None, :]
+    return out
+
+
+def _reserves(model, res, tau_id, coord_names) -> dict:
+    """Peak and RMS of every actuator; for reserves on non-root coordinates also the peak as a
+    fraction of the peak inverse-dynamics moment of that coordinate, the limit
+    (max(:data:`RESERVE_LIMIT` x peak moment, :data:`RESERVE_FLOOR`)) and the verdict."""
+    roots = _root_coordinates(model)
+    out = {}
+    for k, name in enumerate(res.actuator_names):
+        f = res.actuator_force[:, k]
+        good = np.isfinite(f)
+        peak = float(np.abs(f[good]).max()) if good.any() else float("nan")
+        rec = {"peak": peak, "rms": float(np.sqrt(np.mean(f[good] ** 2))) if good.any() else float("nan")}
+        coord = name[len("reserve_"):] if name.startswith("reserve_") else None
+        if coord in coord_names and coord not in roots:
+            c = coord_names.index(coord)
+            ref = float(np.abs(tau_id[:, c]).max())
+            rec["coordinate"] = coord
+            rec["peak_moment"] = ref
+            rec["fraction_of_peak_moment"] = peak / ref if ref > 0 else float("inf")
+            rec["limit"] = max(RESERVE_LIMIT * ref, RESERVE_FLOOR)
+            rec["ok"] = bool(peak <= rec["limit"])
+            rec["kind"] = "reserve"
+        else:
+            rec["kind"] = "residual"
+            if coord:
+                rec["coordinate"] = coord
+        out[name] = rec
+    return out
+
+
+def _write_table(path: Path, time, labels, data, name: str) -> str:
+    from biomech.io.storage import write_storage
+    write_storage(path, time, list(labels), np.asarray(data, float), name=name)
+    return path.name
+
+
+def _json_safe(x):
+    """Floats that JSON can hold (NaN and inf become None), recursively."""
+    if isinstance(x, dict):
+        return {str(k): _json_safe(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_json_safe(v) for v in x]
+    if isinstance(x, (np.floating, float)):
+        return float(x) if np.isfinite(x) else None
+    if isinstance(x, (np.integer,)):
+        return int(x)
+    if isinstance(x, np.bool_):
+        return bool(x)
+    if isinstance(x, np.ndarray):
+        return _json_safe(x.tolist())
+    return x
+
+
+def write_json(path: Path, data: dict) -> None:
+    """Write ``data`` as JSON atomically (a reader never sees half a file)."""
+    tmp = Path(str(path) + ".tmp")
+    tmp.write_text(json.dumps(_json_safe(data), indent=1, allow_nan=False))
+    os.replace(tmp, path)
+
+
+def _static_optimization(model, table, loads, config: TrialConfig, form: str):
+    kw = dict(actuators=config.actuators, t0=config.t0, t1=config.t1, lowpass=config.lowpass_hz,
+              solver=config.solver, reserves=config.reserves, simbody_compat=config.simbody_compat)
+    if form == "rigid":
+        from biomech.inverse.static_optimization import static_optimization
+        return static_optimization(model, table, loads, passive=config.passive, **kw)
+    from biomech.inverse.compliant_static_optimization import compliant_static_optimization
+    return compliant_static_optimization(model, table, loads, tendon=form, **kw)
+
+
+def analyze_trial(config: TrialConfig, out_dir, *, report: bool = True) -> dict:
+    """Analyse one trial into ``out_dir`` (created) and return its summary (also written to
+    ``out_dir/summary.json``). See the module docstring for the files.
+
+    Raises :class:`~biomech.errors.BiomechError` when the trial cannot be analysed at all
+    (missing or malformed input, coordinates from another model, inverse dynamics failing);
+    a static optimization formulation or the report failing is recorded instead."""
+    from biomech.inverse.dynamics import inverse_dynamics
+    from biomech.io.external_loads import read_external_loads
+    from biomech.io.storage import read_storage
+    from biomech.pipeline.events import task_cycles
+    from biomech.pipeline.tools import muscle_analysis
+
+    tic0 = _time.perf_counter()
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    for stale in (SUMMARY_FILE, ERROR_FILE):
+        (out / stale).unlink(missing_ok=True)
+    name = config.name
+    timings = {}
+    summary = {"schema": SUMMARY_SCHEMA, "name": name, "task": config.task, "subject": config.subject,
+               "status": "running", "fingerprint": fingerprint(config), "settings": config.settings(),
+               "errors": {}, "files": {}, "timings": timings}
+    from biomech import __version__
+    summary["biomech_version"] = __version__
+    files = summary["files"]
+    caught: list = []
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        check_inputs(config)
+        tic = _time.perf_counter()
+        model = _load_model(config)
+        timings["load_model_s"] = _time.perf_counter() - tic
+        if model.muscles is None:
+            raise DataError(f"trial {name!r}: model {model.name!r} ({model.source}) has no muscles")
+        mass = config.mass if config.mass is not None else model.total_mass
+        if config.mass is not None and abs(config.mass - model.total_mass) > 0.05 * config.mass:
+            warnings.warn(f"trial {name!r}: stated mass {config.mass:.1f} kg differs from the model's "
+                          f"{model.total_mass:.1f} kg by more than 5 %")
+        p = model.muscles.params
+        summary["model"] = {"name": model.name, "source": model.source, "nq": model.nq, "nm": model.nm,
+                            "model_mass_kg": model.total_mass, "mass_kg": mass,
+                            "coord_names": list(model.coord_names),
+                            "coord_motion": list(model.coord_motion),
+                            "root_coordinates": sorted(_root_coordinates(model))}
+        summary["muscles"] = {"names": list(p.names),
+                              "max_isometric_force": np.asarray(p.max_isometric_force, float),
+                              "optimal_fiber_length": np.asarray(p.optimal_fiber_length, float),
+                              "tendon_slack_length": np.asarray(p.tendon_slack_length, float),
+                              "max_contraction_velocity": np.asarray(p.max_contraction_velocity, float)}
+
+        tic = _time.perf_counter()
+        table = read_storage(config.coordinates)
+        check_coordinate_columns(model, table, config.allow_extra_columns)
+        loads = read_external_loads(config.external_loads) if config.external_loads else None
+        timings["read_inputs_s"] = _time.perf_counter() - tic
+
+        # inverse dynamics
+        tic = _time.perf_counter()
+        ids = inverse_dynamics(model, table, loads, t0=config.t0, t1=config.t1, lowpass=config.lowpass_hz,
+                               simbody_compat=config.simbody_compat)
+        files["id"] = Path(ids.write(out / f"{name}_id.sto")).name
+        files["id_residuals"] = _write_table(out / f"{name}_id_residuals.sto", ids.time,
+                                             ["FX", "FY", "FZ", "MX", "MY", "MZ"],
+                                             np.column_stack([ids.residual_force, ids.residual_moment]), "Residuals")
+        timings["inverse_dynamics_s"] = _time.perf_counter() - tic
+        t0, t1 = float(ids.time[0]), float(ids.time[-1])
+        summary["window"] = [t0, t1]
+        summary["frames"] = int(ids.time.size)
+        summary["inverse_dynamics"] = {
+            "residuals": ids.residual_summary(),
+            "peak_abs": {lab: float(np.abs(ids.tau[:, i]).max()) for i, lab in enumerate(ids.labels)}}
+
+        # events and cycles
+        tic = _time.perf_counter()
+        up = -model.gravity / np.linalg.norm(model.gravity)
+        events, cycles = task_cycles(config.task, loads, t0, t1, side=config.cycle_side,
+                                     threshold=config.event_threshold_n, up=up)
+        summary["events"] = {e.name: e.as_dict() for e in events}
+        summary["cycles"] = [c.as_dict() for c in cycles]
+        summary["event_threshold_n"] = config.event_threshold_n
+        if loads is not None:
+            ground = [F for F in loads.forces if F.force_expressed_in_body == "ground"]
+            if ground:
+                keep = (loads.time >= t0 - 0.05) & (loads.time <= t1 + 0.05)
+                files["vertical_grf"] = _write_table(out / f"{name}_vertical_grf.sto", loads.time[keep],
+                                                     [F.name for F in ground],
+                                                     np.column_stack([F.force[keep] @ up for F in ground]),
+                                                     "Vertical GRF")
+        timings["events_s"] = _time.perf_counter() - tic
+
+        # muscle analysis (geometry)
+        if config.muscle_analysis:
+            tic = _time.perf_counter()
+            ma = muscle_analysis(model, table, out, t0=config.t0, t1=config.t1, lowpass=config.lowpass_hz, name=name)
+            files["muscle_analysis"] = {k: Path(v).name for k, v in ma.items() if not k.startswith("moment_arm_")}
+            files["muscle_analysis"]["moment_arms"] = sorted(Path(v).name for k, v in ma.items()
+                                                             if k.startswith("moment_arm_"))
+            timings["muscle_analysis_s"] = _time.perf_counter() - tic
+
+        # static optimization, one formulation at a time
+        summary["static_optimization"] = {}
+        files["static_optimization"] = {}
+        for form in config.formulations:
+            tic = _time.perf_counter()
+            try:
+                res = _static_optimization(model, table, loads, config, form)
+                prefix = f"{name}_{form}"
+                so_files = {k: Path(v).name for k, v in res.write(out, prefix).items()}
+                states = _fiber_states(model, res, form)
+                for key, label in FIBER_FILES.items():
+                    so_files[key] = _write_table(out / f"{prefix}_MuscleAnalysis_{label}.sto", res.time,
+                                                 res.muscle_names, states[key], label)
+                if "excitation" in res.extras:
+                    so_files["excitation"] = _write_table(out / f"{prefix}_StaticOptimization_excitation.sto",
+                                                          res.time, res.muscle_names, res.extras["excitation"],
+                                                          "Excitation")
+            except Exception as exc:  # recorded: the other formulations still run
+                summary["errors"][f"static_optimization:{form}"] = {
+                    "type": type(exc).__name__, "message": str(exc), "traceback": traceback.format_exc()}
+                summary["static_optimization"][form] = {"status": "failed", "error": f"{type(exc).__name__}: {exc}"}
+                timings[f"so_{form}_s"] = _time.perf_counter() - tic
+                continue
+            files["static_optimization"][form] = so_files
+            tau_id = res.extras["tau_id"]
+            st = res.status
+            ls = st == "least-squares"
+            rec = {"status": "ok", "frames": int(res.time.size), "optimal_frames": int(np.sum(st == "optimal")),
+                   "infeasible_frames": int(np.sum(ls)), "failed_frames": int(np.sum(st == "failed")),
+                   "infeasible_times": [float(x) for x in res.time[ls][:200]],
+                   "max_violation": float(np.nanmax(res.violation)) if res.violation.size else 0.0,
+                   "solve_time_s": float(np.nansum(res.solve_time)), "solver": res.solver,
+                   "passive": res.passive,
+                   "activation_peak": float(np.nanmax(res.activation)) if res.activation.size else 0.0,
+                   "reserves": _reserves(model, res, tau_id, list(model.coord_names))}
+            rec["reserves_ok"] = all(r.get("ok", True) for r in rec["reserves"].values())
+            if "excitation_out_of_range" in res.extras:
+                rec["excitation_out_of_range_frames"] = int(np.any(res.extras["excitation_out_of_range"], axis=1).sum())
+            summary["static_optimization"][form] = rec
+            timings[f"so_{form}_s"] = _time.perf_counter() - tic
+            del res, states
+    summary["warnings"] = sorted({f"{w.category.__name__}: {w.message}" for w in caught})
+
+    # comparisons from the saved files (the report reads the same numbers)
+    from biomech.report.compare import formulation_comparison, reference_agreement
+    from biomech.report.results import TrialResults
+    tic = _time.perf_counter()
+    summary["status"] = "partial" if summary["errors"] else "ok"
+    results = TrialResults(out, _plain(summary))
+    summary["comparison"] = {}
+    for other in ("compliant", "fully-activated"):
+        if "rigid" in results.formulations and other in results.formulations:
+            summary["comparison"][f"rigid_vs_{other}"] = formulation_comparison(results, "rigid", other)
+    summary["reference"] = reference_agreement(results)
+    timings["comparison_s"] = _time.perf_counter() - tic
+    if report:
+        tic = _time.perf_counter()
+        try:
+            from biomech.report import trial_report
+            timings["total_s"] = _time.perf_counter() - tic0
+            trial_report(TrialResults(out, _plain(summary)), out / REPORT_FILE)
+            files["report"] = REPORT_FILE
+        except Exception as exc:
+            summary["errors"]["report"] = {"type": type(exc).__name__, "message": str(exc),
+                                           "traceback": traceback.format_exc()}
+            summary["status"] = "partial"
+        timings["report_s"] = _time.perf_counter() - tic
+    timings["total_s"] = _time.perf_counter() - tic0
+    write_json(out / SUMMARY_FILE, summary)
+    return _plain(summary)
+
+
+def _plain(summary: dict) -> dict:
+    """The summary as it reads back from summary.json (plain JSON values)."""
+    return json.loads(json.dumps(_json_safe(summary), allow_nan=False))
+
+
+def up_to_date(config: TrialConfig, out_dir) -> dict | None:
+    """The saved summary when ``out_dir`` holds a successful analysis of exactly these inputs
+    and settings (same fingerprint, every listed file present), else None."""
+    path = Path(out_dir) / SUMMARY_FILE
+    try:
+        summary = json.loads(path.read_text())
+    except (OSError, ValueError):
+        return None
+    if summary.get("status") != "ok" or summary.get("fingerprint") != fingerprint(config):
+        return None
+
+    def names(x):
+        if isinstance(x, dict):
+            for v in x.values():
+                yield from names(v)
+        elif isinstance(x, list):
+            for v in x:
+                yield from names(v)
+        elif isinstance(x, str):
+            yield x
+
+    if not all((Path(out_dir) / f).is_file() for f in names(summary.get("files", {}))):
+        return None
+    return summary

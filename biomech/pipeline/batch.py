@@ -1,0 +1,314 @@
+"""Batch processing of a session: every trial analysed by :func:`analyze_trial` in parallel, on
+a local process pool (default) or on a Dask distributed cluster (``scheduler=ADDRESS``).
+
+- **Resumable**: a trial whose folder holds a successful analysis with the same fingerprint
+  (settings, input file contents, biomech version) is skipped.
+- **Failures isolated**: a trial that raises gets ``<trial>/error.json`` (type, message,
+  traceback) and a failed record; the others run on. A worker process that dies fails the
+  trials it was running, not the batch.
+- **Flat memory**: workers return a small record (the results stay on disk); the parent keeps
+  only the records.
+- Progress on stderr (:class:`~biomech.pipeline.progress.Progress`); at the end
+  ``session_summary.json``, ``session_report.html`` and a summary table.
+
+With Dask the workers must see the input files and the results folder at the same paths (one
+machine, or a shared file system).
+"""
+from __future__ import annotations
+
+import concurrent.futures as cf
+import contextlib
+import json
+import multiprocessing
+import os
+import time as _time
+import traceback
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from biomech.errors import DataError
+from biomech.pipeline.analyze import ERROR_FILE, SUMMARY_FILE, analyze_trial, up_to_date, write_json
+from biomech.pipeline.config import TrialConfig, fingerprint
+from biomech.pipeline.progress import Progress
+
+SESSION_SCHEMA = "biomech.session-summary/1"
+SESSION_FILE = "session_summary.json"
+SESSION_REPORT = "session_report.html"
+_THREAD_ENV = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
+_COST = {"rigid": 1.0, "fully-activated": 8.0, "compliant": 25.0}
+
+
+@dataclass
+class BatchResult:
+    """``records``: one dict per trial (name, status ok | partial | failed | skipped, folder,
+    seconds, message, metrics), in manifest order; ``wall_s``: the session's wall time."""
+
+    session: str
+    out_dir: Path
+    records: list
+    wall_s: float
+    backend: str
+    workers: int | None = None
+    files: dict = field(default_factory=dict)
+
+    @property
+    def failed(self) -> list[dict]:
+        return [r for r in self.records if r["status"] == "failed"]
+
+    @property
+    def partial(self) -> list[dict]:
+        return [r for r in self.records if r["status"] == "partial"]
+
+    @property
+    def exit_code(self) -> int:
+        """0 when every trial is ok or skipped, else the number of failed and partial trials
+        (at most 100)."""
+        return min(len(self.failed) + len(self.partial), 100)
+
+    def table(self) -> str:
+        return summary_table(self.records)
+
+
+def record_from_summary(summary: dict, folder: Path, status: str | None = None, seconds: float | None = None) -> dict:
+    """The short record of a trial the session keeps (from its summary)."""
+    res = summary.get("inverse_dynamics", {}).get("residuals", {})
+    so = {}
+    for form, r in summary.get("static_optimization", {}).items():
+        so[form] = ({"status": "ok", "infeasible_frames": r["infeasible_frames"], "failed_frames": r["failed_frames"],
+                     "reserves_ok": r["reserves_ok"]} if r.get("status") == "ok" else
+                    {"status": "failed", "error": r.get("error", "")})
+    errors = [f"{k}: {v['type']}: {v['message']}" for k, v in summary.get("errors", {}).items()]
+    return {"name": summary.get("name", folder.name), "status": status or summary.get("status", "unknown"),
+            "folder": folder.name, "task": summary.get("task"), "subject": summary.get("subject", ""),
+            "fingerprint": summary.get("fingerprint"), "frames": summary.get("frames"),
+            "residual_force_pct_bw": res.get("force_peak_pct_bw"), "residual_moment_pct_bw_h": res.get("moment_peak_pct_bw_h"),
+            "static_optimization": so, "seconds": seconds if seconds is not None else summary.get("timings", {}).get("total_s"),
+            "message": "; ".join(errors)}
+
+
+def run_trial_task(config: TrialConfig, folder: str, report: bool = True) -> dict:
+    """Analyse one trial into ``folder``; never raises. On failure writes ``error.json`` and
+    returns a failed record with the message. (Runs in the worker processes.)"""
+    tic = _time.perf_counter()
+    folder = Path(folder)
+    try:
+        summary = analyze_trial(config, folder, report=report)
+        return record_from_summary(summary, folder, seconds=_time.perf_counter() - tic)
+    except Exception as exc:  # isolate: any failure of this trial is its record, not the batch's
+        folder.mkdir(parents=True, exist_ok=True)
+        err = {"name": config.name, "status": "failed", "type": type(exc).__name__, "message": str(exc),
+               "traceback": traceback.format_exc(), "fingerprint": _safe_fingerprint(config),
+               "settings": config.settings()}
+        write_json(folder / ERROR_FILE, err)
+        return failed_record(config.name, folder, type(exc).__name__, str(exc), _time.perf_counter() - tic,
+                             task=config.task, subject=config.subject)
+
+
+def _safe_fingerprint(config) -> str | None:
+    try:
+        return fingerprint(config)
+    except OSError:
+        return None
+
+
+def failed_record(name, folder: Path, error_type: str, message: str, seconds: float | None = None, task=None,
+                  subject="") -> dict:
+    return {"name": name, "status": "failed", "folder": Path(folder).name, "task": task, "subject": subject,
+            "error_type": error_type, "message": f"{error_type}: {message}", "seconds": seconds, "frames": None,
+            "static_optimization": {}}
+
+
+def _cost(config: TrialConfig) -> float:
+    span = (config.t1 - config.t0) if config.time_window else 2.0
+    return span * sum(_COST.get(f, 1.0) for f in config.formulations) + 0.5
+
+
+@contextlib.contextmanager
+def _single_threaded_blas():
+    """Worker processes started inside this block use one BLAS/OpenMP thread each (the
+    parallelism is across trials); the parent's environment is restored afterwards."""
+    saved = {k: os.environ.get(k) for k in _THREAD_ENV}
+    for k in _THREAD_ENV:
+        os.environ.setdefault(k, "1")
+    try:
+        yield
+    finally:
+        for k, v in saved.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+
+
+class _Backend:
+    """submit / poll over a process pool, a Dask client or the current process."""
+
+    def __init__(self, kind: str, workers: int, scheduler=None):
+        self.kind = kind
+        self.workers = workers
+        self.client = None
+        self._own_client = False
+        self.pool = None
+        if kind == "dask":
+            try:
+                from distributed import Client
+            except ImportError:
+                raise DataError("a Dask scheduler was given but dask.distributed is not installed "
+                                "(pip install 'biomech[dask]')") from None
+            if isinstance(scheduler, Client):
+                self.client = scheduler
+            else:
+                self.client = Client(scheduler, set_as_default=False)
+                self._own_client = True
+            self.workers = len(self.client.scheduler_info().get("workers", {}))
+        elif kind == "pool":
+            self.pool = cf.ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"))
+
+    def submit(self, config, folder, report):
+        if self.kind == "dask":
+            key = f"biomech-{config.name}-{_safe_fingerprint(config) or 'x'}"[:120]
+            return self.client.submit(run_trial_task, config, folder, report, key=key, pure=False, retries=0)
+        if self.kind == "pool":
+            return self.pool.submit(run_trial_task, config, folder, report)
+        fut = cf.Future()
+        fut.set_result(run_trial_task(config, folder, report))
+        return fut
+
+    def running_keys(self, futures: dict) -> set:
+        """Names of the trials being computed now (best effort)."""
+        if self.kind == "dask":
+            try:
+                keys = {k for ks in self.client.processing().values() for k in ks}
+            except Exception:
+                return set()
+            return {name for name, f in futures.items() if f.key in keys}
+        return {name for name, f in futures.items() if f.running()}
+
+    def close(self):
+        if self.pool is not None:
+            self.pool.shutdown(wait=True, cancel_futures=True)
+        if self.client is not None and self._own_client:
+            self.client.close()
+
+
+def _result(fut, name, folder, config) -> dict:
+    try:
+        return fut.result()
+    except BaseException as exc:  # the worker died (BrokenProcessPool, a Dask KilledWorker, ...)
+        return failed_record(name, folder, type(exc).__name__, f"the worker running this trial failed: {exc}",
+                             task=config.task, subject=config.subject)
+
+
+def run_batch(session, out_dir=None, *, workers: int | None = None, scheduler=None, force: bool = False,
+              report: bool = True, progress: bool | object = True, poll_s: float = 0.2) -> BatchResult:
+    """Analyse every trial of ``session`` (a :class:`~biomech.pipeline.session.Session` or a
+    manifest path) into ``out_dir/<trial>/`` and write ``out_dir/session_summary.json`` (and
+    ``session_report.html`` with ``report``).
+
+    ``workers``: processes of the local pool (default: CPU count; 0 runs in this process);
+    ``scheduler``: a Dask scheduler address (or a ``distributed.Client``) to run on instead;
+    ``force``: rerun trials that are up to date; ``progress``: True (stderr), False, or a
+    stream."""
+    from biomech.pipeline.session import Session, load_session
+
+    tic0 = _time.perf_counter()
+    if not isinstance(session, Session):
+        session = load_session(session)
+    out = Path(out_dir) if out_dir is not None else Path(session.results or Path("results") / session.name)
+    out.mkdir(parents=True, exist_ok=True)
+    names = session.names
+    stream = progress if progress not in (True, False, None) else None
+    prog = Progress(names, stream=stream, enabled=bool(progress))
+    records: dict = {}
+    for bad in session.invalid:
+        records[bad.name] = failed_record(bad.name, out / bad.name, "DataError", bad.message)
+        prog.update(bad.name, "failed", bad.message)
+    todo = []
+    for cfg in session.trials:
+        saved = None if force else up_to_date(cfg, out / cfg.name)
+        if saved is not None:
+            records[cfg.name] = record_from_summary(saved, out / cfg.name, status="skipped")
+            prog.update(cfg.name, "skipped", "inputs and settings unchanged")
+        else:
+            todo.append(cfg)
+    todo.sort(key=_cost, reverse=True)  # longest first: the pool stays busy to the end
+    if scheduler is not None:
+        kind = "dask"
+    elif workers == 0:
+        kind = "serial"
+    else:
+        kind = "pool"
+        workers = max(1, min(workers or os.cpu_count() or 1, len(todo) or 1))
+    backend = None
+    if todo:
+        with _single_threaded_blas():
+            backend = _Backend(kind, workers or 1, scheduler)
+            try:
+                futures = {}
+                configs = {c.name: c for c in todo}
+                for cfg in todo:
+                    futures[cfg.name] = backend.submit(cfg, str(out / cfg.name), report)
+                    if kind == "serial":
+                        rec = futures.pop(cfg.name).result()
+                        records[cfg.name] = rec
+                        prog.update(cfg.name, rec["status"], _detail(rec))
+                while futures:
+                    for name in backend.running_keys(futures):
+                        prog.update(name, "running")
+                    finished = [n for n, f in futures.items() if f.done()]
+                    for name in finished:
+                        rec = _result(futures.pop(name), name, out / name, configs[name])
+                        records[name] = rec
+                        prog.update(name, rec["status"], _detail(rec))
+                    if futures and not finished:
+                        _time.sleep(poll_s)
+            finally:
+                backend.close()
+    prog.close()
+    ordered = [records[n] for n in names]
+    wall = _time.perf_counter() - tic0
+    result = BatchResult(session.name, out, ordered, wall, kind, backend.workers if backend else workers)
+    session_summary = {"schema": SESSION_SCHEMA, "name": session.name, "manifest": session.path,
+                       "results": str(out), "backend": kind, "workers": result.workers,
+                       "scheduler": scheduler if isinstance(scheduler, str) else None,
+                       "wall_s": wall, "counts": {s: sum(r["status"] == s for r in ordered)
+                                                  for s in ("ok", "partial", "failed", "skipped")},
+                       "trials": ordered}
+    write_json(out / SESSION_FILE, session_summary)
+    result.files["summary"] = out / SESSION_FILE
+    if report:
+        try:
+            from biomech.report import session_report
+            result.files["report"] = session_report(out, out / SESSION_REPORT)
+        except Exception as exc:  # the trials' results stand; say why the report is missing
+            result.files["report_error"] = f"{type(exc).__name__}: {exc}"
+    return result
+
+
+def _detail(rec: dict) -> str:
+    if rec["status"] in ("failed", "partial"):
+        return rec.get("message", "")
+    s = f"{rec['seconds']:.1f} s" if rec.get("seconds") is not None else ""
+    return s
+
+
+def summary_table(records: list[dict]) -> str:
+    """A plain-text table of the session: one row per trial."""
+    head = ["trial", "task", "status", "frames", "resid F %BW", "infeasible", "reserves", "time s", "message"]
+    rows = []
+    for r in records:
+        so = r.get("static_optimization", {})
+        ok = [v for v in so.values() if v.get("status") == "ok"]
+        infeasible = "/".join(str(v["infeasible_frames"]) for v in ok) if ok else "-"
+        reserves = ("ok" if all(v["reserves_ok"] for v in ok) else "above") if ok else "-"
+        rf = r.get("residual_force_pct_bw")
+        rows.append([r["name"], r.get("task") or "-", r["status"], str(r.get("frames") or "-"),
+                     f"{rf:.1f}" if rf is not None else "-", infeasible, reserves,
+                     f"{r['seconds']:.1f}" if r.get("seconds") is not None else "-", (r.get("message") or "")[:120]])
+    widths = [max(len(h), *(len(row[i]) for row in rows)) for i, h in enumerate(head)]
+    line = lambda cells: "  ".join(c.ljust(w) for c, w in zip(cells, widths)).rstrip()  # noqa: E731
+    return "\n".join([line(head), line(["-" * w for w in widths])] + [line(r) for r in rows])
+
+
+def read_session_summary(out_dir) -> dict:
+    return json.loads((Path(out_dir) / SESSION_FILE).read_text())

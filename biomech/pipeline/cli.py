@@ -1,0 +1,141 @@
+"""``biomech analyze``, ``biomech batch`` and ``biomech report`` (registered by
+:func:`biomech.cli.build_parser` through :func:`register`)."""
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+from biomech.errors import DataError
+
+
+def _analyze(a) -> int:
+    from biomech.pipeline.analyze import analyze_trial
+    from biomech.pipeline.config import load_trial_config, read_toml, trial_config
+
+    flags = {"name": a.name, "task": a.task, "model": a.model, "variant": a.variant, "mass": a.mass,
+             "coordinates": a.coordinates, "external_loads": a.external_loads, "lowpass_hz": a.lowpass,
+             "formulations": a.formulation, "actuators": a.actuators, "reserves": a.reserves,
+             "reference_id": a.reference_id, "reference_so_activation": a.reference_so_activation,
+             "reference_so_force": a.reference_so_force, "solver": a.solver, "passive": a.passive,
+             "cycle_side": a.side, "event_threshold_n": a.event_threshold}
+    for key, flag in (("simbody_compat", a.opensim_compat), ("allow_extra_columns", a.allow_extra_columns)):
+        if flag:
+            flags[key] = True
+    if a.no_muscle_analysis:
+        flags["muscle_analysis"] = False
+    if a.t0 is not None or a.t1 is not None:
+        base = (read_toml(a.trial).get("time_window") if a.trial else None) or [None, None]
+        t0 = a.t0 if a.t0 is not None else base[0]
+        t1 = a.t1 if a.t1 is not None else base[1]
+        if t0 is None or t1 is None:
+            raise DataError("give both --t0 and --t1 (or a time_window in the trial file)")
+        flags["time_window"] = [t0, t1]
+    if a.trial:
+        config = load_trial_config(a.trial, **flags)
+    else:
+        if not a.coordinates or not a.model:
+            raise DataError("give a trial file, or at least --model and --coordinates")
+        flags["name"] = flags["name"] or Path(a.coordinates).stem.removesuffix("_ik")
+        config = trial_config({k: v for k, v in flags.items() if v is not None})
+    out = Path(a.out) if a.out else Path("results") / config.name
+    s = analyze_trial(config, out, report=not a.no_report)
+    r = s["inverse_dynamics"]["residuals"]
+    print(f"{config.name}: {s['frames']} frames {s['window'][0]:.3f}-{s['window'][1]:.3f} s; residual force peak "
+          f"{r['force_peak_pct_bw']:.1f}% BW, moment peak {r['moment_peak_pct_bw_h']:.2f}% BW*h")
+    for form, rec in s["static_optimization"].items():
+        if rec["status"] != "ok":
+            print(f"  {form}: FAILED: {rec['error']}")
+            continue
+        print(f"  {form}: {rec['infeasible_frames']} infeasible, {rec['failed_frames']} failed frames; reserves "
+              f"{'within limits' if rec['reserves_ok'] else 'ABOVE limits'}; solve {rec['solve_time_s']:.2f} s")
+    for key, c in s.get("comparison", {}).items():
+        worst = max(c["groups"].items(), key=lambda kv: kv[1]["force_rms_difference_pct"] or 0, default=None)
+        if worst:
+            print(f"  {key}: largest group force difference {worst[0]} {worst[1]['force_rms_difference_pct']:.0f}% "
+                  "of its peak (RMS)")
+    for kind, e in s.get("reference", {}).items():
+        print(f"  reference {kind}: " + (e["error"] if "error" in e else
+                                         f"largest RMS {e['max_rms']:.3g} ({e['worst']}), median r {e['median_r']:.3f}"))
+    print(f"wrote {out}/ (summary.json{', report.html' if not a.no_report else ''}) in {s['timings']['total_s']:.1f} s")
+    return 0 if s["status"] == "ok" else 1
+
+
+def _batch(a) -> int:
+    from biomech.pipeline.batch import run_batch
+
+    res = run_batch(a.session, a.out, workers=a.workers, scheduler=a.scheduler, force=a.force,
+                    report=not a.no_report, progress=not a.quiet)
+    print(res.table())
+    n = len(res.records)
+    print(f"session {res.session}: {n - len(res.failed) - len(res.partial)} of {n} trials ok "
+          f"({sum(r['status'] == 'skipped' for r in res.records)} skipped as up to date), {len(res.failed)} failed, "
+          f"{len(res.partial)} partial, {res.wall_s:.1f} s on {res.backend} ({res.workers} workers); "
+          f"results in {res.out_dir}")
+    if "report_error" in res.files:
+        print(f"session report not written: {res.files['report_error']}", file=sys.stderr)
+    if res.exit_code:
+        print(f"{len(res.failed) + len(res.partial)} trial(s) failed (exit code {res.exit_code})", file=sys.stderr)
+    return res.exit_code
+
+
+def _report(a) -> int:
+    from biomech.report import build_report
+
+    refs = {"reference_id": a.reference_id, "reference_so_activation": a.reference_so_activation,
+            "reference_so_force": a.reference_so_force}
+    refs = {k: str(Path(v).resolve()) for k, v in refs.items() if v}
+    path = build_report(a.results, a.out, references=refs or None)
+    print(f"wrote {path}")
+    return 0
+
+
+def register(sub) -> None:
+    """Add the analyze, batch and report subcommands to ``sub`` (argparse subparsers)."""
+    an = sub.add_parser("analyze", help="one trial: ID, muscle analysis, SO (rigid, fully-activated, compliant), "
+                                        "OpenSim files, summary.json and report.html")
+    an.add_argument("trial", nargs="?", help="trial TOML file (flags override its values)")
+    an.add_argument("--out", help="results folder (default results/<name>)")
+    an.add_argument("--name")
+    an.add_argument("--task", choices=["walk", "run", "jump", "other"])
+    an.add_argument("--model", help=".osim path or bundled model name")
+    an.add_argument("--variant", help="bundled model variant, e.g. subject01")
+    an.add_argument("--mass", type=float, help="subject mass, kg")
+    an.add_argument("--coordinates")
+    an.add_argument("--external-loads")
+    an.add_argument("--t0", type=float)
+    an.add_argument("--t1", type=float)
+    an.add_argument("--lowpass", type=float, help="Hz (0: no filter)")
+    an.add_argument("--formulation", action="append", choices=["rigid", "fully-activated", "compliant"],
+                    help="repeatable; default all three")
+    an.add_argument("--actuators", help="OpenSim force-set XML of residual/reserve actuators")
+    an.add_argument("--reserves", type=float, help="reserve optimal force on every free coordinate (0: none)")
+    an.add_argument("--passive", choices=["exclude", "include"])
+    an.add_argument("--solver")
+    an.add_argument("--side", choices=["r", "l"], help="foot whose gait cycle the report uses")
+    an.add_argument("--event-threshold", type=float, help="vertical GRF threshold of a contact, N")
+    an.add_argument("--opensim-compat", action="store_true", help="Simbody's approximate walker-knee terms")
+    an.add_argument("--allow-extra-columns", action="store_true", help="accept coordinates the model does not have")
+    an.add_argument("--no-muscle-analysis", action="store_true")
+    an.add_argument("--reference-id", help="reference ID .sto (e.g. OpenSim's) to compare with")
+    an.add_argument("--reference-so-activation", help="reference SO activation .sto")
+    an.add_argument("--reference-so-force", help="reference SO force .sto")
+    an.add_argument("--no-report", action="store_true")
+    an.set_defaults(func=_analyze)
+
+    b = sub.add_parser("batch", help="a session manifest's trials in parallel (local pool or Dask), resumable")
+    b.add_argument("session", help="session TOML manifest")
+    b.add_argument("--workers", type=int, help="local processes (default: CPU count; 0: in this process)")
+    b.add_argument("--scheduler", help="Dask scheduler address (tcp://host:port) to run on")
+    b.add_argument("--out", help="results folder (default: the manifest's 'results', else results/<name>)")
+    b.add_argument("--force", action="store_true", help="rerun trials that are up to date")
+    b.add_argument("--no-report", action="store_true")
+    b.add_argument("--quiet", action="store_true", help="no progress display")
+    b.set_defaults(func=_batch)
+
+    r = sub.add_parser("report", help="HTML report from saved results (a trial folder, several, or a session folder)")
+    r.add_argument("results", nargs="+")
+    r.add_argument("--out", required=True, help="the .html file to write")
+    r.add_argument("--reference-id")
+    r.add_argument("--reference-so-activation")
+    r.add_argument("--reference-so-force")
+    r.set_defaults(func=_report)

@@ -1,0 +1,271 @@
+"""What to analyse for one trial: :class:`TrialConfig`, read from a small TOML file, a session's
+trial entry, or command-line flags.
+
+A trial file (paths relative to the file)::
+
+    name = "walk"
+    task = "walk"                    # walk | run | jump | other: which events and cycles
+    model = "lowerlimb43"            # an .osim path or a bundled model name
+    variant = "subject01"            # a bundled model's variant (load_model's subject=)
+    mass = 72.6                      # kg, optional: normalizes moments (default: the model's mass)
+    coordinates = "walk_ik.mot"
+    external_loads = "walk_grf.xml"
+    time_window = [0.5, 2.0]         # s
+    lowpass_hz = 6.0
+    formulations = ["rigid", "fully-activated", "compliant"]
+    actuators = "residuals.xml"      # OpenSim force set of residual/reserve actuators, optional
+    reserves = 1.0                   # a reserve of this optimal force on every free coordinate; 0: none
+    reference_id = "opensim_id.sto"  # optional results to compare with (OpenSim's ID, SO .sto files)
+    reference_so_activation = "opensim_so_activation.sto"
+
+:data:`TRIAL_KEYS` lists every key with its meaning; an unknown key is an error naming it.
+"""
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from biomech.errors import DataError
+
+try:
+    import tomllib
+except ModuleNotFoundError:  # Python 3.10
+    try:
+        import tomli as tomllib
+    except ModuleNotFoundError:
+        tomllib = None
+
+#: the static optimization formulations: OpenSim's rigid tendon, the thesis' fully activated
+#: tendon state, the standard compliant tendon
+FORMULATIONS = ("rigid", "fully-activated", "compliant")
+TASKS = ("walk", "run", "jump", "other")
+
+#: every key of a trial (file, session entry or [defaults]) and what it means
+TRIAL_KEYS = {
+    "name": "trial name: the results folder and the file prefix",
+    "task": "walk | run | jump | other (gait cycles strike to strike; jump: landing to take-off)",
+    "model": "an OpenSim .osim path or a bundled model name (biomech.load_model)",
+    "variant": "a bundled model's variant, e.g. 'subject01'",
+    "mass": "subject mass, kg (normalizes joint moments; default: the model's mass)",
+    "coordinates": "inverse-kinematics result, .mot/.sto",
+    "external_loads": "OpenSim ExternalLoads .xml (its data file is found as OpenSim does)",
+    "time_window": "[t0, t1] s",
+    "lowpass_hz": "low-pass cut-off of the coordinates, Hz (none: no filter)",
+    "formulations": "static optimization formulations: rigid, fully-activated, compliant",
+    "actuators": "OpenSim force-set .xml of residual and reserve actuators",
+    "reserves": "optimal force of a reserve actuator on every free coordinate (N m or N); 0: none",
+    "passive": "rigid formulation: 'exclude' passive fiber force (OpenSim) or 'include' it",
+    "solver": "QP solver (qpsolvers name)",
+    "simbody_compat": "reproduce Simbody's approximate walker-knee velocity terms (OpenSim parity)",
+    "muscle_analysis": "write MuscleAnalysis lengths, speeds and moment arms (true/false)",
+    "event_threshold_n": "vertical force threshold of a contact, N",
+    "cycle_side": "foot whose gait cycle the report uses: r or l",
+    "allow_extra_columns": "accept coordinate columns the model does not have (default: error)",
+    "reference_id": "reference inverse dynamics .sto to compare with (e.g. OpenSim's)",
+    "reference_so_activation": "reference static optimization activation .sto (compared with rigid)",
+    "reference_so_force": "reference static optimization force .sto (compared with rigid)",
+}
+_PATH_KEYS = ("coordinates", "external_loads", "actuators", "reference_id", "reference_so_activation",
+              "reference_so_force")
+
+
+@dataclass(frozen=True)
+class TrialConfig:
+    """One trial's inputs and settings (see :data:`TRIAL_KEYS`). Paths are absolute after
+    :func:`trial_config`; ``model`` is an absolute .osim path or a bundled model name."""
+
+    name: str
+    model: str
+    coordinates: str
+    task: str = "other"
+    variant: str | None = None
+    mass: float | None = None
+    external_loads: str | None = None
+    time_window: tuple | None = None
+    lowpass_hz: float | None = 6.0
+    formulations: tuple = FORMULATIONS
+    actuators: str | None = None
+    reserves: float | None = 1.0
+    passive: str = "exclude"
+    solver: str = "daqp"
+    simbody_compat: bool = False
+    muscle_analysis: bool = True
+    event_threshold_n: float = 20.0
+    cycle_side: str = "r"
+    allow_extra_columns: bool = False
+    reference_id: str | None = None
+    reference_so_activation: str | None = None
+    reference_so_force: str | None = None
+    subject: str = field(default="", compare=False)  # the session's subject id, for reports
+
+    @property
+    def t0(self) -> float | None:
+        return None if self.time_window is None else float(self.time_window[0])
+
+    @property
+    def t1(self) -> float | None:
+        return None if self.time_window is None else float(self.time_window[1])
+
+    def settings(self) -> dict:
+        """Every setting as plain JSON values (what the fingerprint and the summary record)."""
+        d = dataclasses.asdict(self)
+        d["formulations"] = list(self.formulations)
+        d["time_window"] = list(self.time_window) if self.time_window is not None else None
+        return d
+
+    def input_files(self) -> dict:
+        """The files the results depend on, by role: the model file(s), the coordinates, the
+        external loads and their data file, the actuators."""
+        files = {}
+        from biomech.model.named_models import BUNDLED, bundled_model_dir
+
+        where = Path(bundled_model_dir(self.model, self.variant)) if self.model in BUNDLED else Path(self.model)
+        if where.is_file() and where.suffix.lower() != ".osim":
+            where = where.parent  # a converted model's .urdf or .sidecar.json: the whole folder
+        files["model"] = sorted(str(p) for p in where.iterdir() if p.is_file()) if where.is_dir() else [str(where)]
+        files["coordinates"] = [self.coordinates]
+        if self.external_loads:
+            files["external_loads"] = [self.external_loads]
+            data = _external_loads_datafile(self.external_loads)
+            if data:
+                files["external_loads_data"] = [data]
+        if self.actuators:
+            files["actuators"] = [self.actuators]
+        for key in ("reference_id", "reference_so_activation", "reference_so_force"):
+            if getattr(self, key):
+                files[key] = [getattr(self, key)]
+        return files
+
+
+def _external_loads_datafile(xml_path: str) -> str | None:
+    """The data file an ExternalLoads .xml names (resolved as the reader resolves it), or None."""
+    import xml.etree.ElementTree as ET
+    try:
+        root = ET.parse(xml_path).getroot()
+    except (OSError, ET.ParseError):
+        return None
+    node = root.find(".//datafile")
+    if node is None or not (node.text or "").strip():
+        return None
+    p = Path(node.text.strip())
+    return str(p if p.is_absolute() else Path(xml_path).parent / p)
+
+
+def _check_keys(d: dict, where: str, extra: tuple = ()) -> None:
+    unknown = sorted(set(d) - set(TRIAL_KEYS) - set(extra))
+    if unknown:
+        raise DataError(f"{where}: unknown key(s) {', '.join(unknown)} (valid: {', '.join(list(TRIAL_KEYS) + list(extra))})")
+
+
+def trial_config(values: dict, base: str | os.PathLike | None = None, where: str = "trial") -> TrialConfig:
+    """A :class:`TrialConfig` from a dict of :data:`TRIAL_KEYS` (TOML values or flags).
+    Relative paths are taken relative to ``base`` (a folder); a ``model`` that is neither an
+    .osim path nor a bundled name is an error."""
+    _check_keys(values, where, extra=("subject",))
+    v = {k: x for k, x in values.items() if x is not None}
+    for key in ("name", "model", "coordinates"):
+        if key not in v:
+            raise DataError(f"{where}: missing key '{key}' ({TRIAL_KEYS[key]})")
+    base = Path(base) if base is not None else Path.cwd()
+
+    def resolve(p):
+        p = Path(os.path.expanduser(str(p)))
+        return str(p if p.is_absolute() else (base / p).resolve())
+
+    for key in _PATH_KEYS:
+        if key in v:
+            v[key] = resolve(v[key])
+    from biomech.model.named_models import BUNDLED
+
+    model = str(v["model"])
+    v["model"] = model if model in BUNDLED else resolve(model)
+    task = str(v.get("task", "other"))
+    if task not in TASKS:
+        raise DataError(f"{where}: task {task!r} is not one of {', '.join(TASKS)}")
+    v["task"] = task
+    forms = v.get("formulations", FORMULATIONS)
+    if isinstance(forms, str):
+        forms = [forms]
+    bad = [f for f in forms if f not in FORMULATIONS]
+    if bad:
+        raise DataError(f"{where}: unknown formulation(s) {', '.join(map(str, bad))} (use {', '.join(FORMULATIONS)})")
+    v["formulations"] = tuple(dict.fromkeys(forms))
+    if "time_window" in v:
+        tw = v["time_window"]
+        if len(tw) != 2 or not float(tw[0]) < float(tw[1]):
+            raise DataError(f"{where}: time_window must be [t0, t1] with t0 < t1, got {tw!r}")
+        v["time_window"] = (float(tw[0]), float(tw[1]))
+    if "reserves" in v:
+        v["reserves"] = float(v["reserves"]) or None
+    for key in ("mass", "event_threshold_n"):
+        if key in v:
+            v[key] = float(v[key])
+    if "lowpass_hz" in v:  # TOML has no null: 0 means no filter
+        v["lowpass_hz"] = float(v["lowpass_hz"]) if float(v["lowpass_hz"]) > 0 else None
+    if v.get("passive", "exclude") not in ("exclude", "include"):
+        raise DataError(f"{where}: passive must be 'exclude' or 'include', got {v['passive']!r}")
+    if v.get("cycle_side", "r") not in ("r", "l"):
+        raise DataError(f"{where}: cycle_side must be 'r' or 'l', got {v['cycle_side']!r}")
+    v["name"] = str(v["name"])
+    if not v["name"] or any(c in v["name"] for c in "/\\") or v["name"].startswith("."):
+        raise DataError(f"{where}: name {v['name']!r} cannot name a results folder")
+    v["subject"] = str(v.get("subject", ""))
+    return TrialConfig(**v)
+
+
+def read_toml(path) -> dict:
+    """A TOML file as a dict; DataError naming the file and the line on a syntax error."""
+    if tomllib is None:
+        raise DataError(f"{path}: reading TOML needs Python >= 3.11 or the 'tomli' package")
+    try:
+        with open(path, "rb") as fh:
+            return tomllib.load(fh)
+    except FileNotFoundError:
+        raise DataError(f"{path}: no such file") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise DataError(f"{path}: not valid TOML: {exc}") from None
+
+
+def load_trial_config(path, **overrides) -> TrialConfig:
+    """A trial file (see the module docstring); ``overrides`` (not None) replace its values
+    (command-line flags). Without ``name`` the file's stem names the trial."""
+    d = read_toml(path)
+    d.setdefault("name", Path(path).stem)
+    for k, x in overrides.items():
+        if x is not None:
+            d[k] = x
+    return trial_config(d, Path(path).resolve().parent, where=str(path))
+
+
+_HASHES: dict = {}
+
+
+def file_digest(path: str) -> str:
+    """sha256 of a file's bytes (cached on path, size and modification time)."""
+    st = os.stat(path)
+    key = (path, st.st_size, st.st_mtime_ns)
+    if key not in _HASHES:
+        h = hashlib.sha256()
+        with open(path, "rb") as fh:
+            for chunk in iter(lambda: fh.read(1 << 20), b""):
+                h.update(chunk)
+        _HASHES[key] = h.hexdigest()
+    return _HASHES[key]
+
+
+def fingerprint(config: TrialConfig) -> str:
+    """sha256 of the settings, the bytes of every input file and the biomech version: equal
+    fingerprints mean the results would be the same. A missing file hashes as 'missing'."""
+    from biomech import __version__
+
+    files = {}
+    for role, paths in config.input_files().items():
+        files[role] = [file_digest(p) if os.path.isfile(p) else "missing" for p in paths]
+    settings = config.settings()
+    settings.pop("subject", None)
+    payload = json.dumps({"settings": settings, "files": files, "biomech": __version__}, sort_keys=True)
+    return hashlib.sha256(payload.encode()).hexdigest()

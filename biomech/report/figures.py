@@ -1,0 +1,126 @@
+"""Figures of the reports (matplotlib, no pyplot state: every figure is a fresh ``Figure``).
+
+Two layouts cover every plot: :func:`cycle_panels` (curves over 0-100 % of a cycle, mean with
+a shaded spread and optional thin individual curves) and :func:`time_panels` (curves over time
+with threshold lines, event markers and shaded intervals). A panel is a dict::
+
+    {"title": str, "ylabel": str,
+     "lines": [{"label": str, "y": (n,), "x": (n,) (time panels), "spread": (n,) or None,
+                "curves": (k, n) or None, "color": str, "style": "-"}],
+     "hlines": [(value, label)], "vlines": [(x, label, color)], "shade": [(x0, x1)]}
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from matplotlib.ticker import MaxNLocator
+
+COLORS = {"rigid": "#1f77b4", "fully-activated": "#2ca02c", "compliant": "#d62728", "reference": "#333333",
+          "active": "#9467bd", "passive": "#8c564b"}
+_CYCLE = ["#1f77b4", "#d62728", "#2ca02c", "#ff7f0e", "#9467bd", "#8c564b", "#e377c2", "#7f7f7f"]
+
+
+def color(key: str, i: int = 0) -> str:
+    return COLORS.get(key, _CYCLE[i % len(_CYCLE)])
+
+
+def _grid(n: int, ncols: int, panel=(2.7, 2.1), title: str | None = None):
+    """A figure of n panels in rows of ``ncols``, with fixed margins in inches (no layout
+    engine: constrained layout doubles the drawing time of a many-panel figure)."""
+    from matplotlib.figure import Figure
+
+    ncols = max(1, min(ncols, n))
+    nrows = max(1, math.ceil(n / ncols))
+    left, right, top, bottom, gap_w, gap_h = 0.6, 0.15, 0.55 if title else 0.3, 0.85, 0.55, 0.55
+    width = panel[0] * ncols
+    height = panel[1] * nrows + top + bottom
+    fig = Figure(figsize=(width, height))
+    axes = fig.subplots(nrows, ncols, squeeze=False).ravel()
+    ax_w = (width - left - right - gap_w * (ncols - 1)) / ncols
+    ax_h = (height - top - bottom - gap_h * (nrows - 1)) / nrows
+    fig.subplots_adjust(left=left / width, right=1 - right / width, top=1 - top / height, bottom=bottom / height,
+                        wspace=gap_w / ax_w, hspace=gap_h / ax_h)
+    for ax in axes[n:]:
+        ax.set_visible(False)
+    if title:
+        fig.suptitle(title, fontsize=11, y=1 - 0.12 / height, va="top")
+    return fig, axes[:n]
+
+
+def _decorate(ax, panel: dict, x_is_cycle: bool) -> None:
+    ax.set_title(panel.get("title", ""), fontsize=9)
+    ax.set_ylabel(panel.get("ylabel", ""), fontsize=8)
+    ax.tick_params(labelsize=7)
+    for value, label in panel.get("hlines", []):
+        ax.axhline(value, color="#999999", lw=0.8, ls=":", label=label)
+    for x, label, c in panel.get("vlines", []):
+        ax.axvline(x, color=c, lw=0.8, ls="--", label=label)
+    for x0, x1 in panel.get("shade", []):
+        ax.axvspan(x0, x1, color="#dddddd", alpha=0.5, lw=0)
+    if x_is_cycle:
+        ax.set_xlim(0, 100)
+    ax.grid(True, lw=0.3, alpha=0.5)
+    ax.xaxis.set_major_locator(MaxNLocator(5))
+    ax.yaxis.set_major_locator(MaxNLocator(4))
+
+
+def cycle_panels(panels: list[dict], *, title: str | None = None, xlabel: str = "% of cycle", ncols: int = 4,
+                 toe_off: float | None = None):
+    """Curves over 0-100 % of a cycle; ``toe_off`` (% of cycle) is marked in every panel."""
+    fig, axes = _grid(len(panels), ncols, title=title)
+    x = None
+    for ax, panel in zip(axes, panels):
+        for i, line in enumerate(panel["lines"]):
+            y = np.asarray(line["y"], float)
+            x = np.linspace(0, 100, y.size)
+            c = line.get("color") or color(line.get("label", ""), i)
+            curves = line.get("curves")
+            if curves is not None and len(curves) > 1:
+                for cv in np.asarray(curves, float):
+                    ax.plot(x, cv, color=c, lw=0.4, alpha=0.35)
+            spread = line.get("spread")
+            if spread is not None and np.any(np.asarray(spread) > 0):
+                s = np.asarray(spread, float)
+                ax.fill_between(x, y - s, y + s, color=c, alpha=0.18, lw=0)
+            ax.plot(x, y, color=c, lw=1.3, ls=line.get("style", "-"), label=line.get("label"))
+        if toe_off is not None and np.isfinite(toe_off):
+            ax.axvline(toe_off, color="#777777", lw=0.7, ls="--")
+        _decorate(ax, panel, True)
+    for ax in axes[-min(len(axes), ncols):]:
+        ax.set_xlabel(xlabel, fontsize=8)
+    _legend(fig, axes)
+    return fig
+
+
+def time_panels(panels: list[dict], *, title: str | None = None, xlabel: str = "time (s)", ncols: int = 3,
+                legend: str = "figure"):
+    """Curves over time with threshold lines, event markers and shaded intervals; ``legend``
+    'figure' (one for all panels) or 'panel' (each panel its own)."""
+    fig, axes = _grid(len(panels), ncols, panel=(3.5, 2.2), title=title)
+    for ax, panel in zip(axes, panels):
+        for i, line in enumerate(panel["lines"]):
+            c = line.get("color") or color(line.get("label", ""), i)
+            ax.plot(line["x"], line["y"], color=c, lw=1.1, ls=line.get("style", "-"), label=line.get("label"))
+        _decorate(ax, panel, False)
+    for ax in axes[-min(len(axes), ncols):]:
+        ax.set_xlabel(xlabel, fontsize=8)
+    if legend == "panel":
+        for ax in axes:
+            if any(not lab.startswith("_") for lab in ax.get_legend_handles_labels()[1]):
+                ax.legend(fontsize=6, frameon=False, loc="best")
+    else:
+        _legend(fig, axes)
+    return fig
+
+
+def _legend(fig, axes) -> None:
+    """One legend for the figure, from the labelled lines of all panels (each label once)."""
+    seen = {}
+    for ax in axes:
+        for h, lab in zip(*ax.get_legend_handles_labels()):
+            if lab and not lab.startswith("_") and lab not in seen:
+                seen[lab] = h
+    if seen:
+        fig.legend(list(seen.values()), list(seen.keys()), loc="lower center", ncols=min(len(seen), 6),
+                   fontsize=8, frameon=False, bbox_to_anchor=(0.5, 0.0))

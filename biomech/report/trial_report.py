@@ -1,0 +1,398 @@
+"""The report of one trial, built from its results folder alone (:class:`TrialResults`).
+
+Sections: summary (settings, status, residuals, reserves, infeasible frames, timings), events,
+joint moments, activations and muscle forces normalized to the cycle, the rigid-versus-compliant
+comparison per muscle group, agreement with reference results, residuals and reserves over
+time with their thresholds, warnings and errors.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from biomech.report.compare import reference_agreement
+from biomech.report.cycles import cycle_curves, mean_and_spread
+from biomech.report.figures import COLORS, color, cycle_panels, time_panels
+from biomech.report.groups import group_members, group_mean, group_sum
+from biomech.report.html import HtmlDocument
+
+#: limits drawn on the residual and reserve figures (see biomech.inverse.dynamics and
+#: biomech.pipeline.analyze for their sources)
+RESIDUAL_FORCE_PCT_BW = 5.0
+RESIDUAL_MOMENT_PCT_BW_H = 1.0
+RESERVE_FRACTION = 0.10
+_LEG = ("hip_flexion", "hip_adduction", "hip_rotation", "knee_angle", "knee_flexion", "ankle_angle", "subtalar_angle",
+        "mtp_angle")
+
+
+# ------------------------------------------------------------------------------ helpers
+def leg_coordinates(results) -> list[str]:
+    """The side's leg coordinates the moment plots show (all rotational non-root coordinates
+    when the model has none of the usual names)."""
+    m = results.summary.get("model", {})
+    names, motion = m.get("coord_names", []), m.get("coord_motion", [])
+    side = results.side
+    legs = [n for n in names if n.endswith("_" + side) and n[: -len(side) - 1] in _LEG]
+    if legs:
+        return legs
+    roots = set(m.get("root_coordinates", []))
+    return [n for n, mo in zip(names, motion) if mo == "rotational" and n not in roots][:12]
+
+
+def _id_label(table, coord: str) -> str | None:
+    for suffix in ("_moment", "_force"):
+        if coord + suffix in table.labels:
+            return coord + suffix
+    return None
+
+
+def toe_off_percent(cycles: list[dict]) -> float | None:
+    vals = [100.0 * (c["toe_off"] - c["start"]) / (c["end"] - c["start"]) for c in cycles
+            if c.get("toe_off") is not None and c["end"] > c["start"]]
+    return float(np.mean(vals)) if vals else None
+
+
+def cycle_description(cycles: list[dict]) -> str:
+    if not cycles:
+        return "no cycle"
+    kind = cycles[0]["kind"]
+    if kind == "window":
+        return (f"no complete cycle in the window: curves span the window {cycles[0]['start']:.3f}–"
+                f"{cycles[0]['end']:.3f} s (0–100 %)")
+    what = {"gait": "gait cycle(s), foot strike to foot strike", "contact": "contact phase(s), landing to take-off"}[kind]
+    side = f" of the {'right' if cycles[0]['side'] == 'r' else 'left'} foot" if cycles[0].get("side") else ""
+    spans = ", ".join(f"{c['start']:.3f}–{c['end']:.3f} s" for c in cycles)
+    return f"{len(cycles)} {what}{side}: {spans}"
+
+
+def moment_curves(results, coords) -> dict:
+    """coordinate -> (n_cycles, 101) joint moment per body mass (N m/kg or N/kg) over the cycles."""
+    tab = results.table("id")
+    out = {}
+    for c in coords:
+        lab = _id_label(tab, c)
+        if lab is not None:
+            out[c] = cycle_curves(tab.time, tab.column(lab) / results.mass, results.cycles)
+    return out
+
+
+def group_curves(results, form: str, quantity: str, how: str = "mean") -> dict:
+    """group -> (n_cycles, 101) of a muscle quantity of one formulation, summed over the
+    group's muscles (``how='sum'``, forces) or their max-isometric-force-weighted mean."""
+    tab = results.so(form, quantity)
+    if tab is None:
+        return {}
+    vals = results.muscle_columns(tab)
+    f0 = results.muscles["max_isometric_force"]
+    out = {}
+    for g, idx in group_members(results.muscles["names"], results.side).items():
+        y = group_sum(vals, idx) if how == "sum" else group_mean(vals, idx, f0)
+        out[g] = cycle_curves(tab.time, y, results.cycles)
+    return out
+
+
+def _bw(summary: dict) -> tuple[float | None, float | None]:
+    """Body weight (N) and body weight x COM height (N m) implied by the residual summary."""
+    r = summary.get("inverse_dynamics", {}).get("residuals", {})
+    try:
+        bw = 100.0 * r["force_peak_N"] / r["force_peak_pct_bw"]
+        bwh = 100.0 * r["moment_peak_Nm"] / r["moment_peak_pct_bw_h"]
+        return bw, bwh
+    except (KeyError, ZeroDivisionError, TypeError):
+        return None, None
+
+
+# ------------------------------------------------------------------------------ sections
+def section_summary(doc: HtmlDocument, results) -> None:
+    s = results.summary
+    st = s.get("settings", {})
+    doc.verdict(f"Status: {results.status}" + (f" — errors in: {', '.join(s['errors'])}" if s.get("errors") else ""),
+                results.status == "ok")
+    m = s.get("model", {})
+    rows = [["task", results.task], ["model", f"{m.get('name', st.get('model'))} ({m.get('source', '')})"],
+            ["mass", f"{results.mass:.2f} kg" + (" (model)" if st.get("mass") is None else " (stated)")],
+            ["coordinates", st.get("coordinates")], ["external loads", st.get("external_loads")],
+            ["window", f"{s['window'][0]:.4f}–{s['window'][1]:.4f} s, {s.get('frames')} frames" if "window" in s
+             else "–"],
+            ["low-pass", f"{st.get('lowpass_hz')} Hz" if st.get("lowpass_hz") else "none"],
+            ["formulations", ", ".join(st.get("formulations", []))],
+            ["actuators", st.get("actuators") or "none"],
+            ["reserves", f"optimal force {st.get('reserves')} on every free coordinate" if st.get("reserves") else "none"],
+            ["cycles", cycle_description(results.cycles)]]
+    doc.table(["setting", "value"], rows, text_columns=2)
+    res = s.get("inverse_dynamics", {}).get("residuals")
+    if res:
+        doc.heading("Residuals (inverse dynamics)", 3)
+        doc.table(["quantity", "peak", "RMS", "peak relative", "limit", "verdict"],
+                  [["force (N)", res["force_peak_N"], res["force_rms_N"], f"{res['force_peak_pct_bw']:.1f} % BW",
+                    f"{RESIDUAL_FORCE_PCT_BW:g} % BW", "ok" if res["force_ok"] else "above"],
+                   ["moment (N m)", res["moment_peak_Nm"], res["moment_rms_Nm"],
+                    f"{res['moment_peak_pct_bw_h']:.2f} % BW·h", f"{RESIDUAL_MOMENT_PCT_BW_H:g} % BW·h",
+                    "ok" if res["moment_ok"] else "above"]], text_columns=1,
+                  classes=[["", "", "", "", "", "ok" if res["force_ok"] else "bad"],
+                           ["", "", "", "", "", "ok" if res["moment_ok"] else "bad"]])
+    so = s.get("static_optimization", {})
+    if so:
+        doc.heading("Static optimization", 3)
+        rows, cls = [], []
+        for form, r in so.items():
+            if r.get("status") != "ok":
+                rows.append([form, "failed", None, None, None, None, None, None, r.get("error", "")])
+                cls.append(["", "bad"] + [""] * 7)
+                continue
+            reserves = [x for x in r["reserves"].values() if x.get("kind") == "reserve"]
+            worst = max((x["fraction_of_peak_moment"] for x in reserves), default=None)
+            rows.append([form, "ok", r["frames"], r["infeasible_frames"], r["failed_frames"], r["max_violation"],
+                         None if worst is None else 100 * worst, r["solve_time_s"],
+                         "reserves within 10 % of peak moments" if r["reserves_ok"] else "reserves above 10 %"])
+            cls.append(["", "ok", "", "bad" if r["infeasible_frames"] else "", "bad" if r["failed_frames"] else "",
+                        "", "" if r["reserves_ok"] else "bad", "", ""])
+        doc.table(["formulation", "status", "frames", "infeasible", "failed", "max violation (N m)",
+                   "worst reserve (% peak moment)", "solve time (s)", "note"], rows, text_columns=2, classes=cls)
+    t = s.get("timings", {})
+    if t:
+        doc.heading("Timings", 3)
+        doc.table(["step", "seconds"], [[k.removesuffix("_s").replace("_", " "), v] for k, v in t.items()])
+
+
+def section_events(doc: HtmlDocument, results) -> None:
+    tab = results.table("vertical_grf")
+    if tab is None:
+        doc.paragraph("No external loads in ground: no events.", "note")
+        return
+    thr = results.summary.get("event_threshold_n", 20.0)
+    panels = []
+    for j, name in enumerate(tab.labels):
+        ev = results.summary.get("events", {}).get(name, {})
+        vl = [(x, "foot strike", "#1a7f37") for x in ev.get("foot_strike", [])] + \
+             [(x, "toe off", "#b42318") for x in ev.get("toe_off", [])]
+        panels.append({"title": f"{name} ({ev.get('body', '')})", "ylabel": "vertical force (N)",
+                       "lines": [{"x": tab.time, "y": tab.data[:, j], "color": color("", j), "label": "_"}],
+                       "hlines": [(thr, f"threshold {thr:g} N")], "vlines": vl,
+                       "shade": [(c["start"], c["end"]) for c in results.cycles if c["kind"] != "window"]})
+    doc.figure(time_panels(panels, title="Vertical ground reaction forces and events", ncols=min(3, len(panels))),
+               f"Events from the vertical GRF (threshold {thr:g} N); shaded: {cycle_description(results.cycles)}.")
+
+
+def section_moments(doc: HtmlDocument, results) -> None:
+    coords = leg_coordinates(results)
+    curves = moment_curves(results, coords)
+    if not curves:
+        return
+    panels = []
+    for c, cv in curves.items():
+        mean, sd = mean_and_spread(cv)
+        unit = "N/kg" if _id_label(results.table("id"), c).endswith("_force") else "N m/kg"
+        panels.append({"title": c, "ylabel": unit, "lines": [{"label": "inverse dynamics", "y": mean, "spread": sd,
+                                                             "curves": cv, "color": "#333333"}]})
+    doc.figure(cycle_panels(panels, title=f"Joint moments per body mass ({results.name})",
+                            toe_off=toe_off_percent(results.cycles)),
+               f"Inverse dynamics normalized to the cycle: mean ± SD over {len(results.cycles)} cycle(s); "
+               "dashed: toe off.")
+
+
+def section_muscles(doc: HtmlDocument, results) -> None:
+    forms = results.formulations
+    if not forms:
+        doc.paragraph("No static optimization results.", "note")
+        return
+    for quantity, how, unit, title in (("activation", "mean", "activation", "Activations"),
+                                       ("tendon_force", "sum", "N", "Muscle forces")):
+        per_form = {f: group_curves(results, f, quantity, how) for f in forms}
+        groups = list(next(iter(per_form.values())).keys())
+        if not groups:
+            doc.paragraph("No muscle of the compared groups in this model.", "note")
+            return
+        panels = []
+        for g in groups:
+            lines = []
+            for f in forms:
+                if g in per_form[f]:
+                    mean, sd = mean_and_spread(per_form[f][g])
+                    lines.append({"label": f, "y": mean, "spread": sd, "color": color(f)})
+            panels.append({"title": g, "ylabel": unit, "lines": lines})
+        what = "force-weighted mean activation" if how == "mean" else "summed tendon force"
+        doc.figure(cycle_panels(panels, title=f"{title} by muscle group ({results.side} side)", ncols=5,
+                                toe_off=toe_off_percent(results.cycles)),
+                   f"{title}: {what} of each group, per formulation, mean ± SD over the cycles.")
+
+
+def section_comparison(doc: HtmlDocument, results) -> None:
+    comp = results.summary.get("comparison", {})
+    forms = results.formulations
+    if "rigid" not in forms or not any(f in forms for f in ("compliant", "fully-activated")):
+        doc.paragraph("The comparison needs the rigid and a tendon (compliant or fully-activated) formulation.", "note")
+        return
+    for key, c in comp.items():
+        a, b = c["formulations"]
+        doc.heading(f"{a} against {b}", 3)
+        rows = []
+        for g, v in c["groups"].items():
+            rows.append([g, v["force_peak_N"][a], v["force_peak_N"][b], v["force_rms_difference_N"],
+                         v["force_rms_difference_pct"], v["force_r"], 100 * (v["passive_share"][a] or np.nan),
+                         100 * (v["passive_share"][b] or np.nan), v["activation_mean"][a], v["activation_mean"][b],
+                         v["activation_rms_difference"], v["normalized_fiber_length_mean"][a],
+                         v["normalized_fiber_length_mean"][b], v["fiber_velocity_peak_m_s"][a],
+                         v["fiber_velocity_peak_m_s"][b]])
+        doc.table(["group", f"peak force {a} (N)", f"peak force {b} (N)", "force RMS diff (N)", "RMS diff (% peak)",
+                   "r", f"passive {a} (%)", f"passive {b} (%)", f"mean act. {a}", f"mean act. {b}", "act. RMS diff",
+                   f"l/lopt {a}", f"l/lopt {b}", f"peak |v| {a} (m/s)", f"peak |v| {b} (m/s)"], rows)
+        doc.paragraph(f"Over {c['frames']} frames ({c['window'][0]:.3f}–{c['window'][1]:.3f} s), {c['side']} side. "
+                      "Passive share: passive fiber force impulse over tendon force impulse. Fiber states are the "
+                      "group's max-isometric-force-weighted means.", "note")
+    tendon_forms = [f for f in forms if f in ("rigid", "fully-activated", "compliant")]
+    qty = [("active_fiber_force", "sum", "active (solid), passive (dashed), N"),
+           ("normalized_fiber_length", "mean", "fiber length, l/lopt"),
+           ("fiber_velocity", "mean", "fiber velocity, m/s")]
+    curves = {(f, q): group_curves(results, f, q, how) for f in tendon_forms for q, how, _ in qty}
+    passive = {f: group_curves(results, f, "passive_fiber_force", "sum") for f in tendon_forms}
+    panels = []
+    for g in group_members(results.muscles["names"], results.side):
+        for q, how, label in qty:
+            lines = []
+            for f in tendon_forms:
+                cv = curves[(f, q)].get(g)
+                if cv is None:
+                    continue
+                lines.append({"label": f, "y": mean_and_spread(cv)[0], "color": color(f)})
+                if q == "active_fiber_force" and g in passive[f]:
+                    lines.append({"label": "_", "y": mean_and_spread(passive[f][g])[0], "color": color(f),
+                                  "style": "--"})
+            panels.append({"title": f"{g}: {label}", "ylabel": "", "lines": lines})
+    doc.figure(cycle_panels(panels, title="Rigid against compliant tendon: fiber forces and states by group", ncols=3,
+                            toe_off=toe_off_percent(results.cycles)),
+               f"Per muscle group ({results.side} side), mean over the cycles: active and passive fiber force along the "
+               "tendon (summed), fiber length and velocity (max-isometric-force-weighted means). Muscle forces and "
+               "activations of the same groups are in the previous section.")
+
+
+def section_reference(doc: HtmlDocument, results, agreement: dict) -> None:
+    if not agreement:
+        doc.paragraph("No reference results given (settings reference_id, reference_so_activation, "
+                      "reference_so_force).", "note")
+        return
+    from biomech.io.storage import read_storage
+    for kind, entry in agreement.items():
+        doc.heading(f"{kind}: {entry['compared_with']} against {Path(entry['file']).name}", 3)
+        if "error" in entry:
+            doc.verdict(entry["error"], False)
+            continue
+        cols = sorted(entry["columns"].items(), key=lambda kv: -(kv[1]["rms"] if kv[1]["rms"] is not None else -1))
+        doc.paragraph(f"{entry['frames']} frames compared; largest RMS {entry['max_rms']:.3g} ({entry['worst']}); "
+                      f"median correlation {entry['median_r']:.3f}." if entry["worst"] else "No common columns.")
+        limit = 40
+        doc.table(["column", "RMS difference", "correlation r", "reference peak"],
+                  [[k, v["rms"], v["r"], v["reference_peak"]] for k, v in cols[:limit]])
+        if len(cols) > limit:
+            doc.paragraph(f"... and {len(cols) - limit} more columns with smaller differences.", "note")
+        ours = results.table("id") if kind == "id" else results.so("rigid", kind.split("_")[-1])
+        ref = read_storage(entry["file"])
+        if kind == "id":
+            show = [lab for lab in (_id_label(ours, c) for c in leg_coordinates(results)) if lab in entry["columns"]]
+        else:
+            show = [k for k, _ in cols[:4]]
+        panels = []
+        for lab in show[:12]:
+            panels.append({"title": lab, "ylabel": "", "lines": [
+                {"x": ours.time, "y": ours.column(lab), "label": "biomech", "color": COLORS["rigid"]},
+                {"x": ref.time, "y": ref.column(lab), "label": "reference", "color": COLORS["reference"],
+                 "style": "--"}]})
+        if panels:
+            doc.figure(time_panels(panels, title=f"{entry['compared_with']}: ours against the reference", ncols=4),
+                       f"Overlay of {len(panels)} columns ({'leg coordinates' if kind == 'id' else 'largest RMS'}).")
+
+
+def section_residuals_reserves(doc: HtmlDocument, results) -> None:
+    res = results.table("id_residuals")
+    bw, bwh = _bw(results.summary)
+    panels = []
+    if res is not None:
+        fmag = np.linalg.norm(res.columns(["FX", "FY", "FZ"]), axis=1)
+        mmag = np.linalg.norm(res.columns(["MX", "MY", "MZ"]), axis=1)
+        panels.append({"title": "residual force", "ylabel": "N", "lines": [{"x": res.time, "y": fmag, "label": "|F|"}],
+                       "hlines": [(RESIDUAL_FORCE_PCT_BW / 100 * bw, f"{RESIDUAL_FORCE_PCT_BW:g} % BW")] if bw else []})
+        panels.append({"title": "residual moment", "ylabel": "N m",
+                       "lines": [{"x": res.time, "y": mmag, "label": "|M|", "color": "#ff7f0e"}],
+                       "hlines": [(RESIDUAL_MOMENT_PCT_BW_H / 100 * bwh, f"{RESIDUAL_MOMENT_PCT_BW_H:g} % BW·h")]
+                       if bwh else []})
+    rows, cls, residual_rows = [], [], []
+    for form in results.formulations:
+        rec = results.summary.get("static_optimization", {}).get(form, {})
+        tab = results.so(form, "force")
+        lines = []
+        reserves = {k: v for k, v in rec.get("reserves", {}).items() if v.get("kind") == "reserve"}
+        top = sorted(reserves.items(), key=lambda kv: -kv[1]["fraction_of_peak_moment"])
+        for i, (name, v) in enumerate(top[:6]):
+            if name in tab.labels and v["peak_moment"]:
+                lines.append({"x": tab.time, "y": tab.column(name) / v["peak_moment"], "label": name,
+                              "color": color("", i)})
+        shown = [kv for kv in top if not kv[1]["ok"]] or top[:3]
+        for name, v in shown:
+            rows.append([form, name, v["peak"], v["rms"], v["peak_moment"], 100 * v["fraction_of_peak_moment"],
+                         v["limit"], "ok" if v["ok"] else "above"])
+            cls.append([""] * 7 + ["ok" if v["ok"] else "bad"])
+        within = len(top) - sum(1 for _, v in top if not v["ok"])
+        if within:
+            rows.append([form, f"{within} reserves within their limit", None, None, None, None, None, "ok"])
+            cls.append([""] * 7 + ["ok"])
+        resid = {k: v for k, v in rec.get("reserves", {}).items() if v.get("kind") == "residual"}
+        if resid:
+            residual_rows.append([form, ", ".join(f"{k} {v['peak']:.3g}" for k, v in resid.items())])
+        if lines:
+            panels.append({"title": f"reserves ({form})", "ylabel": "reserve / peak joint moment", "lines": lines,
+                           "hlines": [(RESERVE_FRACTION, "±10 %"), (-RESERVE_FRACTION, "_")]})
+    if panels:
+        doc.figure(time_panels(panels, title="Residuals and reserves", ncols=3, legend="panel"),
+                   "Root residuals of inverse dynamics with the Hicks et al. (2015) limits; the six largest reserves "
+                   "of each formulation relative to their coordinate's peak moment, with OpenSim's 10 % guideline.")
+    if rows:
+        doc.table(["formulation", "reserve", "peak (N m or N)", "RMS", "peak joint moment", "% of peak moment",
+                   "limit", "verdict"], rows, text_columns=2, classes=cls)
+        doc.paragraph("Limit: 10 % of the coordinate's peak joint moment (OpenSim's guideline), at least 1 N m "
+                      "(coordinates such as mtp carry almost no moment).", "note")
+    if residual_rows:
+        doc.table(["formulation", "residual actuators: peak (N or N m)"], residual_rows, text_columns=2)
+
+
+def section_messages(doc: HtmlDocument, results) -> None:
+    s = results.summary
+    if s.get("errors"):
+        doc.heading("Errors", 2)
+        for where, e in s["errors"].items():
+            doc.verdict(f"{where}: {e['type']}: {e['message']}", False)
+    if s.get("warnings"):
+        doc.heading("Warnings", 2)
+        for w in s["warnings"]:
+            doc.paragraph(w, "note")
+
+
+def trial_report(results, out=None, *, references: dict | None = None) -> Path:
+    """Write the HTML report of one trial's results (a :class:`TrialResults` or its folder) to
+    ``out`` (default: ``<folder>/report.html``) and return the path. ``references`` (keys
+    ``reference_id``, ``reference_so_activation``, ``reference_so_force``) add or replace the
+    reference files of the trial's settings."""
+    from biomech.report.results import TrialResults, load_results
+
+    if not isinstance(results, TrialResults):
+        results = load_results(results)
+    if references:
+        results.summary = dict(results.summary, settings=dict(results.settings, **{k: str(v) for k, v in
+                                                                                   references.items() if v}))
+    doc = HtmlDocument(f"biomech report — trial {results.name} ({results.task})")
+    section_summary(doc, results)
+    if results.summary.get("files", {}).get("id"):
+        doc.heading("Events and cycles")
+        section_events(doc, results)
+        doc.heading("Joint moments")
+        section_moments(doc, results)
+        doc.heading("Muscle activations and forces")
+        section_muscles(doc, results)
+        doc.heading("Rigid against compliant tendon")
+        section_comparison(doc, results)
+        doc.heading("Agreement with reference results")
+        section_reference(doc, results, reference_agreement(results))
+        doc.heading("Residuals and reserves")
+        section_residuals_reserves(doc, results)
+    section_messages(doc, results)
+    return doc.write(out if out is not None else results.folder / "report.html")
