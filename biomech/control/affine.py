@@ -24,7 +24,11 @@ with k~T = df_T/dl~T (at the same force floor as the MTU layer) and v_max = v~ma
 g > 0 everywhere (beta > 0), so the input never loses authority. The input and the activation
 are one to one for a given state: u(a) = a f_L K / (a f_L c1 + beta), K = c1 N + beta c0, and
 a(u) = beta u / (f_L (K - c1 u)) (monotone in a, increasing where K > 0); so a controller is
-designed on u and maps back to a. Substituting u(a) reproduces the MTU layer's derivative
+designed on u and maps back to a. (Where K <= 0 the line c1 v~ + c0 is negative at every
+activation, i.e. the fiber shortens faster than where the line crosses zero; more activation
+would only push, an artifact of the line, and the controllers' map
+:meth:`~biomech.control.closed_form_mtu.ClosedFormMTU.activation_from_input` then returns the
+lowest activation.) Substituting u(a) reproduces the MTU layer's derivative
 (to round-off; the tests hold it to 1e-12). One exception, as in the MTU layer: a fiber at its
 minimum length that would shorten is held (v~ = 0) and dF~/dt = k~T v_MT / l_s there, whatever
 the input (:attr:`ClosedFormAffine.at_minimum_length` flags where this can happen).

@@ -53,9 +53,8 @@ def _where_scalar(c, x, y):
 
 
 class _ScalarOps:
-    exp = staticmethod(math.exp)
-    log = staticmethod(math.log)
-    sqrt = staticmethod(math.sqrt)
+    """The few elementwise operations the controllers use, on Python floats."""
+
     maximum = staticmethod(max)
     minimum = staticmethod(min)
     where = staticmethod(_where_scalar)
@@ -65,28 +64,15 @@ class _ScalarOps:
     def clip(x, lo, hi):
         return lo if x < lo else (hi if x > hi else x)
 
-    @staticmethod
-    def finite(x) -> bool:
-        return math.isfinite(x)
-
-    @staticmethod
-    def asin_cos(s):
-        return math.cos(math.asin(s))
-
 
 class _ArrayOps:
-    exp = staticmethod(np.exp)
-    log = staticmethod(np.log)
-    sqrt = staticmethod(np.sqrt)
+    """The same operations on numpy arrays."""
+
     maximum = staticmethod(np.maximum)
     minimum = staticmethod(np.minimum)
     where = staticmethod(np.where)
     logical_and = staticmethod(np.logical_and)
     clip = staticmethod(np.clip)
-
-    @staticmethod
-    def finite(x) -> bool:
-        return bool(np.isfinite(np.add.reduce(x)))
 
 
 SCALAR_OPS = _ScalarOps()
@@ -137,15 +123,14 @@ class ClosedFormMTU:
         amin = np.nan_to_num(np.asarray(p.minimum_activation, float), nan=0.0)
         cast = (lambda x: float(np.asarray(x, float).reshape(-1)[0])) if self.scalar else \
             (lambda x: np.broadcast_to(np.asarray(x, float), (nm,)).copy())
-        self._cast = cast
         self.f0 = cast(p.max_isometric_force)
         self.beta, self.c1, self.c0 = cast(beta), cast(self._fit[0]), cast(self._fit[1])
         self.minimum_activation = cast(amin)
         if self.fused:
-            self._build_thelen(p, cast)
+            self._build_thelen(p)
 
     # -------------------------------------------------------------------------------------
-    def _build_thelen(self, p, cast):
+    def _build_thelen(self, p):
         f = lambda name: np.asarray(getattr(p, name), dtype=float)  # noqa: E731
         etoe, klin = th._tendon_constants(p)
         A = th.FTOE / (math.exp(th.KTOE) - 1.0)
@@ -247,21 +232,21 @@ class ClosedFormMTU:
             K = c1 * net + beta * c0
             afl = lo_a * fl
             u_lo = afl * K / (afl * c1 + beta)
-            u_hi = fl * K / (fl * c1 + beta)
-            if u_lo > u_hi:
-                u_lo, u_hi = u_hi, u_lo
+            u_hi = fl * K / (fl * c1 + beta) if K > 0.0 else u_lo
             if u > u_hi:
                 side, u = 1.0, u_hi
             elif u < u_lo:
                 side, u = -1.0, u_lo
             else:
                 side = 0.0
-            den = fl * (K - c1 * u)
-            a = beta * u / den if (den * K > 0.0 and fl > 0.0) else lo_a
+            if not (K > 0.0 and fl > 0.0):
+                return lo_a, side
+            a = beta * u / (fl * (K - c1 * u))
             return (lo_a if a < lo_a else (1.0 if a > 1.0 else a)), side
 
-        self._scalar_terms = terms
-        self._scalar_derivative = derivative
+        # instance attributes shadow the array methods: no dispatch on the scalar path
+        self._scalar_terms = self.terms = terms
+        self._scalar_derivative = self.derivative = derivative
         self.input_from_activation = input_from_activation
         self.activation_from_input = activation_from_input
 
@@ -300,7 +285,8 @@ class ClosedFormMTU:
         lm = where(lat >= c["lmin_at"], np.sqrt(c["w2"] + lat * lat), c["lmin_pen"])
         at_min = lm <= c["lmin"]
         lm = maximum(lm, c["lmin"])
-        cos = where(c["straight"], 1.0, maximum(lat / lm, c["cos_floor"]))
+        with np.errstate(divide="ignore", invalid="ignore"):   # straight fibers: cos = 1
+            cos = where(c["straight"], 1.0, maximum(lat / lm, c["cos_floor"]))
         # Thelen f_L and f_PE
         d = lm * c["inv_lopt"] - 1.0
         fl = np.exp(d * d * c["neg_inv_ka"])
@@ -324,23 +310,24 @@ class ClosedFormMTU:
 
     def activation_from_input(self, t: AffineTerms, u, lowest=0.0):
         """The activation in [max(a_min, lowest), 1] whose input is nearest to u: u is clipped
-        to the reachable range and mapped by a(u) = beta u / (f_L (K - c1 u)).
+        to the reachable range [u(lowest), u(1)] and mapped by a(u) = beta u / (f_L (K - c1 u)).
 
-        Returns ``(a, side)``: side = +1 where u was above what the range allows in the
-        direction of more tendon force, -1 below it, 0 inside (for anti-windup)."""
+        Where K = c1 N + beta c0 <= 0 the linearized f_V is negative at every activation (the
+        fiber would shorten faster than v_max c0/c1, where the line crosses zero and the real
+        curve is 0): more activation would only *push*, an artifact of the line, so the lowest
+        activation is returned there. Returns ``(a, side)``: side = +1 where u was above the
+        reachable range (more tendon force wanted than a = 1 gives), -1 below it, 0 inside
+        (for anti-windup)."""
         o = self.ops
-        lo_a = o.maximum(self.minimum_activation, lowest)
+        lo_a = o.minimum(o.maximum(self.minimum_activation, lowest), 1.0)
         K = self.c1 * t.net + self.beta * self.c0
         u_lo = self.input_from_activation(t, lo_a)
-        u_hi = self.input_from_activation(t, 1.0)
-        # g > 0: more input, more dF/dt. The reachable inputs are between u_lo and u_hi.
-        top, bottom = o.maximum(u_lo, u_hi), o.minimum(u_lo, u_hi)
-        side = o.where(u > top, 1.0, o.where(u < bottom, -1.0, 0.0))
-        uc = o.minimum(o.maximum(u, bottom), top)
+        u_hi = o.where(K > 0.0, self.input_from_activation(t, 1.0), u_lo)
+        side = o.where(u > u_hi, 1.0, o.where(u < u_lo, -1.0, 0.0))
+        uc = o.minimum(o.maximum(u, u_lo), u_hi)
         den = t.fl * (K - self.c1 * uc)
-        ok = o.logical_and(den * K > 0.0, t.fl > 0.0)
-        # |K - c1 u| >= |K| beta/(f_L c1 + beta) inside the range, so den is 0 only with K = 0
-        # (no activation moves the input): take the lowest activation there
+        # inside the range K - c1 u >= K beta/(f_L c1 + beta) > 0
+        ok = o.logical_and(K > 0.0, t.fl > 0.0)
         a = o.where(ok, self.beta * uc / o.where(ok, den, 1.0), lo_a)
         return o.clip(a, lo_a, 1.0), side
 

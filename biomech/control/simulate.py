@@ -118,7 +118,7 @@ class MTUPlant:
     substeps=None, activation_model='native', scalar=False)``: ``tendon`` 'damped' (the
     closed-form MTU) or 'compliant'; ``activation_dynamics`` (default: True for 'compliant',
     False for 'damped') puts the first-order activation dynamics in front, so that the input is
-    the excitation; ``substeps`` ROS2 steps per control period (default 1 for 'damped', 4 for
+    the excitation; ``substeps`` ROS2 steps per control period (default 2 for 'damped', 4 for
     'compliant'); ``scalar`` (one Thelen muscle, damped, no activation dynamics) works on Python
     floats. State: ``force`` (normalized tendon force F~) and ``activation`` ((nm,) arrays, or
     floats).
@@ -131,7 +131,7 @@ class MTUPlant:
             raise DataError(f"MTUPlant: tendon must be one of {PLANTS}, got {tendon!r}")
         self.p, self.tendon, self.curves = p, tendon, curves
         self.activation_dynamics = (tendon == "compliant") if activation_dynamics is None else bool(activation_dynamics)
-        self.substeps = int(substeps if substeps is not None else (1 if tendon == "damped" else 4))
+        self.substeps = int(substeps if substeps is not None else (2 if tendon == "damped" else 4))
         if self.substeps < 1:
             raise DataError(f"MTUPlant: substeps must be >= 1, got {substeps}")
         self.activation_model = activation_model
@@ -175,6 +175,9 @@ class MTUPlant:
         """Advance the state over ``len(lengths) - 1`` substeps of ``h`` seconds with the command
         (activation or excitation) held; ``lengths`` / ``speeds`` are the MTU length [m] and
         speed [m/s] at the substep nodes (each (nm,) or a float)."""
+        if self.scalar:
+            self._step_scalar(command, lengths, speeds, h)
+            return
         F, a = self.force, self.activation
         tendon = self._tendon
         gh = _GAMMA * h
@@ -208,6 +211,23 @@ class MTUPlant:
             self.activation = a
         else:
             self.activation = command
+
+    def _step_scalar(self, a, lengths, speeds, h: float) -> None:
+        """:meth:`step` on floats (damped tendon, activation as input): the same ROS2 steps."""
+        F = self.force
+        tendon = self.model.derivative
+        gh = _GAMMA * h
+        for j in range(len(lengths) - 1):
+            l0, v0 = lengths[j], speeds[j]
+            dF0 = tendon(l0, v0, a, F)
+            delta = 1e-7 * (abs(F) + 1.0)
+            jF = (tendon(l0, v0, a, F + delta) - dF0) / delta
+            wF = 1.0 / (1.0 - gh * jF) if jF < 0.0 else 1.0
+            k1F = wF * dF0
+            k2F = wF * (tendon(lengths[j + 1], speeds[j + 1], a, F + h * k1F) - 2.0 * k1F)
+            F = F + 1.5 * h * k1F + 0.5 * h * k2F
+        self.force = F
+        self.activation = a
 
     def steady_activation(self, l_mt, v_mt, force, rate, iterations: int = 60):
         """The activation in [a_min, 1] at which dF~/dt = ``rate`` at normalized ``force``
