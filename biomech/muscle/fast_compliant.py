@@ -1,14 +1,15 @@
-"""A fused fast path of the compliant tendon-force derivative for whole muscle sets.
+"""A fused fast path of the tendon-force state derivative for whole muscle sets.
 
 :class:`CompliantDerivative` computes what :func:`biomech.muscle.tendon.compliant_tendon`
-returns as its first output, dF~/dt [1/s], for muscles of one curve family ('thelen2003'
-undamped, or 'degroote2016'), more than ten times faster: every per-muscle constant
-(geometry clamps, curve constants, stiffness factors) is computed once from the parameters,
-the curves are written out branch-free with few numpy calls on preallocated buffers (rows of
-independent quantities stacked so that one call computes them together), and no result
-object is built. It is meant for right-hand sides evaluated many thousand times (forward
-simulation, the in-silico dynamometer). The generic function stays the reference: the tests
-hold the two equal to 1e-12.
+(or, with ``tendon='damped'``, :func:`~biomech.muscle.tendon.damped_tendon`) returns as its
+first output, dF~/dt [1/s], for muscles of one curve family ('thelen2003' undamped, or
+'degroote2016'), more than ten times faster: every per-muscle constant (geometry clamps, curve
+constants, stiffness factors) is computed once from the parameters, the curves are written
+out branch-free with few numpy calls on preallocated buffers (rows of independent quantities
+stacked so that one call computes them together), and no result object is built. It is meant
+for right-hand sides evaluated many thousand times (forward simulation, the in-silico
+dynamometer). The generic functions stay the reference: the tests hold the two equal to
+1e-12 of the terms' size.
 
 Same physics as ``compliant_tendon`` (see :mod:`biomech.muscle.tendon`): activation clamped
 to [minimum_activation, 1]; tendon stiffness taken at ``STIFFNESS_FLOOR_FORCE`` below it;
@@ -30,12 +31,14 @@ from biomech.errors import ModelError, SolverError
 from biomech.muscle import curves_degroote2016 as dg
 from biomech.muscle import curves_thelen2003 as th
 from biomech.muscle.geometry import minimum_fiber_length, pennation_minimum_fiber_length
-from biomech.muscle.tendon import STIFFNESS_FLOOR_FORCE
+from biomech.muscle.tendon import STIFFNESS_FLOOR_FORCE, _damped_beta, linear_force_velocity_fit
 
-__all__ = ["CompliantDerivative", "FAST_FAMILIES"]
+__all__ = ["CompliantDerivative", "FAST_FAMILIES", "FAST_TENDONS"]
 
 #: Curve families with a fused path.
 FAST_FAMILIES = ("thelen2003", "degroote2016")
+#: Tendon formulations with a fused path (the tendon-force-state ones with a closed-form velocity).
+FAST_TENDONS = ("compliant", "damped")
 _EPS = float(np.finfo(float).eps)
 
 
@@ -56,11 +59,14 @@ def _family(p, curves) -> str | None:
 
 
 class CompliantDerivative:
-    """dF~/dt of the compliant tendon for nm muscles, built once from their parameters.
+    """dF~/dt of the compliant (or damped) tendon for nm muscles, built once from their
+    parameters.
 
     ``f = CompliantDerivative(p, curves='native')``; then ``f(l_mt, v_mt, activation, F)``
     with (nm,) arrays returns dF~/dt (nm,) [1/s], equal to
-    ``compliant_tendon(p, l_mt, v_mt, activation, F, curves)[0]``.
+    ``compliant_tendon(p, l_mt, v_mt, activation, F, curves)[0]``. With
+    ``tendon='damped'`` (and ``damping``, ``fit`` as there) it equals
+    ``damped_tendon(p, l_mt, v_mt, activation, F, curves, damping, fit)[0]``.
 
     Supported: all muscles of family 'thelen2003' (undamped) or all 'degroote2016', with
     ``curves`` 'native' or that family (:meth:`supports` says whether a set qualifies);
@@ -71,9 +77,11 @@ class CompliantDerivative:
 
     family = ""
 
-    def __new__(cls, p, curves: str = "native"):
+    def __new__(cls, p, curves: str = "native", tendon: str = "compliant", damping=None, fit=None):
         if cls is CompliantDerivative:
             family = _family(p, curves)
+            if tendon not in FAST_TENDONS:
+                raise ModelError(f"CompliantDerivative: tendon {tendon!r}, expected one of {FAST_TENDONS}")
             if family is None:
                 raise ModelError(
                     "CompliantDerivative: needs muscles all of family 'thelen2003' (undamped) or "
@@ -83,7 +91,9 @@ class CompliantDerivative:
             cls = _ThelenCompliant if family == "thelen2003" else _DeGrooteCompliant
         return super().__new__(cls)
 
-    def __init__(self, p, curves: str = "native"):
+    def __init__(self, p, curves: str = "native", tendon: str = "compliant", damping=None, fit=None):
+        self.tendon = tendon
+        self.damped = tendon == "damped"
         self.names = np.asarray(p.names)
         self.n_muscles = nm = p.n_muscles
         f = self._f = lambda name: np.asarray(getattr(p, name), dtype=float).copy()  # noqa: E731
@@ -104,12 +114,21 @@ class CompliantDerivative:
         self.any_clamp = bool(np.any(lmin > 0))
         self.lmin_tol = lmin * (1.0 + 8 * _EPS)
         self.one, self.zero = np.ones(nm), np.zeros(nm)
+        # the damped closed form: v~ = (F/cos - f_PE - a f_L c0)/(a f_L c1 + beta)
+        if self.damped:
+            c1, c0 = linear_force_velocity_fit(p, curves) if fit is None else fit
+            self.c1 = np.broadcast_to(np.asarray(c1, float), (nm,)).copy()
+            self.c0 = np.broadcast_to(np.asarray(c0, float), (nm,)).copy()
+            self.beta = np.asarray(_damped_beta(p, damping), float).copy()
+        else:
+            self.c1 = self.c0 = self.beta = self.zero
         self._setup(p)
 
     @staticmethod
-    def supports(p, curves: str = "native") -> bool:
-        """Whether :class:`CompliantDerivative` can be built for these muscles and curves."""
-        return _family(p, curves) is not None
+    def supports(p, curves: str = "native", tendon: str = "compliant") -> bool:
+        """Whether :class:`CompliantDerivative` can be built for these muscles, curves and
+        tendon formulation."""
+        return tendon in FAST_TENDONS and _family(p, curves) is not None
 
     def _setup(self, p):  # pragma: no cover - the subclasses define it
         raise NotImplementedError
@@ -155,18 +174,19 @@ class _ThelenCompliant(CompliantDerivative):
         d_mul = np.stack([1.0 / af, -1.0 / c])
         d_add = np.stack([one, flen / c])
         T, X, D = np.empty((6, nm)), np.empty((2, nm)), np.empty((2, nm))
+        self._fv = (np.asarray(f0, float), d_mul, d_add, np.asarray(s_con, float),
+                    np.asarray(s_ecc, float), 0.75 * self.vmax, 0.25 * self.vmax)
         self._state = (
             lts, t_lo, t_mul, t_add, lts * etoe / th.KTOE, np.full(nm, th.FTOE), lmin_at,
             self.w, 1.0 / self.lopt, one, zero, c_mul, 1.0 / np.expm1(f("KshapePassive")),
-            self.amin, np.asarray(f0, float), d_mul, d_add, np.asarray(s_con, float),
-            np.asarray(s_ecc, float), 0.75 * self.vmax, 0.25 * self.vmax, lmin_tol,
+            self.amin, lmin_tol, self.c0, self.c1, self.beta, self.vmax,
             T, T[0], T[1], T[0:2], T[2:4], T[4], T[5], X, X[0], X[1], D, D[0], D[1],
             *(np.empty(nm) for _ in range(5)), np.empty(nm, bool), np.empty(nm, bool))
 
     def __call__(self, l_mt, v_mt, activation, normalized_tendon_force):
         F = normalized_tendon_force
         (lts, t_lo, t_mul, t_add, toe_c, ftoe, lmin_at, w, inv_lopt, one, zero, c_mul,
-         inv_den_pe, amin, f0, d_mul, d_add, s_con, s_ecc, kv1, kv0, lmin_tol,
+         inv_den_pe, amin, lmin_tol, c0, c1, beta, vmax,
          T, lt, ks, lt_ks, lin, lts_slack, fpos, X, fpe, fl, D, d_con, d_ecc,
          lat, lm, cos, fv, ac, m, m2) = self._state
         mul, add, sub, div, cpy = np.multiply, np.add, np.subtract, np.divide, np.copyto
@@ -200,10 +220,38 @@ class _ThelenCompliant(CompliantDerivative):
         np.maximum(activation, amin, out=ac)
         np.minimum(ac, one, out=ac)
         mul(fl, ac, fl)
+        if self.damped:
+            v = fl
+            mul(fl, c0, fpe)
+            sub(fv, fpe, fv)
+            mul(fl, c1, fl)
+            add(fl, beta, fl)
+            div(fv, fl, v)
+            mul(v, vmax, v)
+        else:
+            self._thelen_velocity(fv, fl, ac, fpe, D, d_con, d_ecc, m)
+            v = fl
+        np.less_equal(lm, lmin_tol, m2)
+        if np.count_nonzero(m2):                            # held at the minimum length
+            np.less_equal(v, zero, m)
+            np.logical_and(m, m2, m)
+            cpy(v, zero, where=m)
+        div(v, cos, v)
+        sub(v_mt, v, v)
+        out = mul(ks, v)
+        if not math.isfinite(np.dot(out, one)):
+            self._fail(out)
+        return out
+
+    def _thelen_velocity(self, fv, fl, ac, fc, D, d_con, d_ecc, m):
+        """Fiber velocity [m/s] into fl: Thelen's calcdlceN at the required f_V = fv / fl."""
+        mul, add, sub, div, cpy = np.multiply, np.add, np.subtract, np.divide, np.copyto
+        zero, one = self.zero, self.one
+        f0, d_mul, d_add, s_con, s_ecc, kv1, kv0 = self._fv
         div(fv, fl, fv)
         # Thelen's calcdlceN, branch-free: the regular branch at f_V clipped to [0, f0] plus
         # the linear extrapolation of the clipped part
-        fc, v = fpe, fl
+        v = fl
         np.maximum(fv, zero, out=fc)
         np.minimum(fc, f0, out=fc)
         np.less_equal(fc, one, m)                           # concentric
@@ -219,17 +267,6 @@ class _ThelenCompliant(CompliantDerivative):
         mul(ac, kv1, ac)
         add(ac, kv0, ac)
         mul(v, ac, v)                                       # fiber velocity [m/s]
-        np.less_equal(lm, lmin_tol, m2)
-        if np.count_nonzero(m2):                            # held at the minimum length
-            np.less_equal(v, zero, m)
-            np.logical_and(m, m2, m)
-            cpy(v, zero, where=m)
-        div(v, cos, v)
-        sub(v_mt, v, v)
-        out = mul(ks, v)
-        if not math.isfinite(np.dot(out, one)):
-            self._fail(out)
-        return out
 
 
 class _DeGrooteCompliant(CompliantDerivative):
@@ -303,12 +340,19 @@ class _DeGrooteCompliant(CompliantDerivative):
         np.maximum(activation, self.amin, out=ac)
         np.minimum(ac, self.one, out=ac)
         mul(x, ac, out=x)
-        div(fv, x, out=fv)                                  # required f_V
-        sub(fv, self.d4, out=fv)
-        mul(fv, self.inv_d1, out=fv)
-        np.sinh(fv, out=fv)
-        sub(fv, self.d3, out=fv)
-        mul(fv, self.inv_d2, out=fv)                        # v~M
+        if self.damped:
+            mul(x, self.c0, out=lt)
+            sub(fv, lt, out=fv)
+            mul(x, self.c1, out=x)
+            add(x, self.beta, out=x)
+            div(fv, x, out=fv)                              # v~M
+        else:
+            div(fv, x, out=fv)                              # required f_V
+            sub(fv, self.d4, out=fv)
+            mul(fv, self.inv_d1, out=fv)
+            np.sinh(fv, out=fv)
+            sub(fv, self.d3, out=fv)
+            mul(fv, self.inv_d2, out=fv)                    # v~M
         mul(fv, self.vmax, out=fv)
         if self.any_clamp:
             np.less_equal(lm, self.lmin_tol, out=m2)

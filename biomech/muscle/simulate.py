@@ -10,7 +10,12 @@ the tendon-force state (nm,) of the tendon formulation (normalized tendon force 
 'compliant' and 'damped', the fully-activated force F~max for 'fully-activated', none for
 'rigid'). Each muscle's states depend only on themselves, so the Jacobian is a 2 x 2 block
 pattern of diagonals; it is handed to the solver as ``jac_sparsity``, which finite-differences
-the whole Jacobian in two extra evaluations whatever nm is.
+the whole Jacobian in two extra evaluations whatever nm is. The default method is BDF (about
+half the evaluations of Radau on these problems). Where the muscles allow it (all Thelen2003
+or all DeGroote2016, see :class:`~biomech.muscle.fast_compliant.CompliantDerivative`) the
+tendon-state derivative of 'compliant', 'damped' and 'fully-activated' comes from the fused
+path, equal to the generic formulation to round-off; the outputs are always computed by the
+generic formulation at the output times.
 
 Initial state: a(t0) = ``initial_activation`` (default u(t0)); the tendon state at the static
 equilibrium of its formulation at l_MT(t0) and a(t0) (zero fiber velocity,
@@ -266,8 +271,21 @@ def simulate_mtu(p: MuscleParameters, l_mt, excitation, times, *, v_mt=None,
     length, speed, exc = _inputs(p, l_mt, v_mt, excitation, times)
     fit = linear_force_velocity_fit(p, c) if tendon == "damped" else None
 
-    fast = (CompliantDerivative(p, curves) if tendon == "compliant"
-            and CompliantDerivative.supports(p, curves) else None)
+    # fused derivatives (biomech.muscle.fast_compliant) where the muscles allow; the
+    # fully-activated state is the compliant one at a = 1 (0 for its rigid muscles)
+    fast = None
+    if tendon in ("compliant", "damped") and CompliantDerivative.supports(p, curves, tendon):
+        fast = CompliantDerivative(p, curves, tendon, damping=damping, fit=fit)
+    elif tendon == "fully-activated" and CompliantDerivative.supports(p, curves):
+        full = CompliantDerivative(p, curves)
+        ones = np.ones(nm)
+        rigid = (np.asarray(p.tendon_slack_length, float)
+                 / np.asarray(p.optimal_fiber_length, float) <= 1.0)
+
+        def fast(l, v, a, f):
+            out = full(l, v, ones, f)
+            out[rigid] = 0.0
+            return out
 
     def tendon_rate(l, v, a, f):
         if tendon == "compliant":
