@@ -301,13 +301,13 @@ def test_damped_mtu_runs_ten_seconds_at_zero_activation(two, family):
 def test_damped_mtu_stays_within_3_percent_of_the_compliant_model(two):
     """The same 10 s trial at u = 0 (Thelen clamps the activation to 0.01 in both models),
     where |v| <= 0.5 v_max. The damper adds beta v~ F0 to the fiber force, so the agreement
-    needs beta <= ~0.05 (with the default 0.1 the difference reaches 4-5% F0 here)."""
+    needs beta <= ~0.05, the default (with Millard's 0.1 the difference reaches 4-5% F0 here)."""
     t = np.linspace(0.0, 10.0, 1001)
     length, speed = _ten_seconds(two)
     zero = lambda x: np.zeros(2)  # noqa: E731
     kw = dict(v_mt=speed, activation_dynamics=False, rtol=1e-4, atol=1e-6)
     co = simulate_mtu(two, length, zero, t, tendon="compliant", **kw)
-    da = simulate_mtu(two, length, zero, t, tendon="damped", damping=0.05, **kw)
+    da = simulate_mtu(two, length, zero, t, tendon="damped", **kw)  # default damping
     vmax = two.max_contraction_velocity * two.optimal_fiber_length
     slow = np.abs(co.fiber_velocity) <= 0.5 * vmax
     assert slow.mean() > 0.99

@@ -11,6 +11,7 @@ from scipy.integrate import solve_ivp
 import biomech.muscle as bm
 from biomech.errors import SolverError
 from biomech.muscle import MuscleParameters, default_parameters
+from biomech.muscle.tendon import DEFAULT_DAMPING
 
 REF = Path(__file__).parent / "reference" / "data"
 CLASS = {"thelen2003": "Thelen2003Muscle", "millard2012": "Millard2012EquilibriumMuscle",
@@ -199,7 +200,7 @@ def test_damped_velocity_solves_its_linear_balance_and_is_finite_at_zero_activat
     lmt = p.tendon_slack_length * 1.01 + p.optimal_fiber_length * 1.2
     for a in (0.0, 0.5):
         dft, r = bm.damped_tendon(p, lmt, 0.1, a, 0.3, fit=(c1, c0))
-        beta = np.where(np.nan_to_num(p.fiber_damping) > 0, p.fiber_damping, 0.1)
+        beta = np.where(np.nan_to_num(p.fiber_damping) > 0, p.fiber_damping, DEFAULT_DAMPING)
         v = r.normalized_fiber_velocity
         a_used = r.activation  # clamped to minimum_activation (0.01 Thelen/Millard, 0 DeGroote)
         np.testing.assert_array_equal(a_used, np.maximum(a, np.nan_to_num(p.minimum_activation)))

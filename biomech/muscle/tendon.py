@@ -63,8 +63,10 @@ __all__ = [
 STIFFNESS_FLOOR_FORCE = 1e-3
 #: Guard on f_L in the velocity solve per family (the thesis seed: f_L > 0.1 for zajac1989).
 _FL_FLOOR = {"zajac1989": 0.1}
-#: Default parallel damping of the damped formulation when a muscle has none (Millard's 0.1).
-DEFAULT_DAMPING = 0.1
+#: Default parallel damping of the damped formulation when a muscle has none. 0.05, not
+#: Millard's 0.1: the damper adds beta v~ F0 to the fiber force, and at 0.1 the closed-form MTU
+#: departs from the compliant one by 4-5% F0 at half the maximum speed (at 0.05: 2-2.6%).
+DEFAULT_DAMPING = 0.05
 
 
 @dataclass(frozen=True)
