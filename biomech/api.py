@@ -9,6 +9,8 @@ from biomech.inverse.static_optimization import StaticOptimizationResult, static
 from biomech.io.ik_setup import IKTaskSet, read_ik_setup
 from biomech.model.kinematics import body_poses, marker_positions
 from biomech.model.load import load_model
+from biomech.forward.results import SimulationResult
+from biomech.forward.simulation import simulate
 from biomech.path.geometry import MuscleGeometry
 from biomech.pipeline.scale import scale_model
 from biomech.io.scale_setup import read_scale_setup
@@ -26,4 +28,4 @@ def muscle_geometry(model, q, v=None, data=None) -> MuscleGeometry:
 __all__ = ["load_model", "body_poses", "marker_positions", "muscle_geometry", "inverse_dynamics",
            "generalized_forces", "InverseDynamicsResult", "MuscleGeometry", "static_optimization",
            "compliant_static_optimization", "StaticOptimizationResult", "inverse_kinematics", "IKResult",
-           "read_ik_setup", "IKTaskSet", "scale_model", "read_scale_setup"]
+           "read_ik_setup", "IKTaskSet", "scale_model", "read_scale_setup", "simulate", "SimulationResult"]

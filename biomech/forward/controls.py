@@ -131,19 +131,54 @@ class ControlMap:
         self.default = float(default)
         self._last_t = None
         self._last = None
+        self._nm = nm
+        # sampled controls: columns already in (muscles, actuators) order
+        self._table = None
+        if controls is not None and controls.function is None:
+            idx = np.concatenate([self._m, self._a]).astype(int)
+            vals = np.where(idx >= 0, controls.values[:, np.maximum(idx, 0)] if idx.size else 0.0, self.default)
+            self._table = (controls.time, np.ascontiguousarray(vals))
 
     def __call__(self, t: float):
-        """(excitations (nm,), actuator controls (na,)) at time t."""
+        """(excitations (nm,), actuator controls (na,)) at time t (arrays to be read, not written)."""
         if self._last_t == t:
             return self._last
-        if self.controls is None:
-            u = np.zeros(0)
+        if self._table is not None:
+            tt, vals = self._table
+            if tt.size == 1:
+                u = vals[0]
+            else:
+                k = min(max(int(np.searchsorted(tt, t, side="right")) - 1, 0), tt.size - 2)
+                f = (t - tt[k]) / (tt[k + 1] - tt[k]) if tt[k + 1] > tt[k] else 1.0
+                u = vals[k] + f * (vals[k + 1] - vals[k])
+            e, c = u[:self._nm], u[self._nm:]
         else:
-            u = self.controls(t)
-        e = np.where(self._m >= 0, u[np.maximum(self._m, 0)] if u.size else 0.0, self.default)
-        c = np.where(self._a >= 0, u[np.maximum(self._a, 0)] if u.size else 0.0, self.default)
+            u = np.zeros(0) if self.controls is None else self.controls(t)
+            e = np.where(self._m >= 0, u[np.maximum(self._m, 0)] if u.size else 0.0, self.default)
+            c = np.where(self._a >= 0, u[np.maximum(self._a, 0)] if u.size else 0.0, self.default)
         self._last_t, self._last = t, (e, c)
         return e, c
 
     def breakpoints(self, t0: float, t1: float) -> np.ndarray:
         return np.zeros(0) if self.controls is None else self.controls.breakpoints(t0, t1)
+
+
+def excitations_from_activations(params, time, activation, *, model: str = "native", extra=None) -> Controls:
+    """Controls whose excitations reproduce the activations ``activation`` (n, nm) at ``time``
+    (n,) s through the muscles' activation dynamics (:func:`biomech.muscle.activation.
+    excitation_from_activation` with da/dt from a cubic spline of the activations): the way
+    from a static-optimization result to a forward simulation of the same trial. ``extra``:
+    optional ``(names, values (n, k))`` of other actuators' controls (e.g. reserves)."""
+    from scipy.interpolate import CubicSpline
+
+    from biomech.muscle.activation import excitation_from_activation
+
+    time = np.asarray(time, dtype=float)
+    act = np.asarray(activation, dtype=float)
+    rate = CubicSpline(time, act, axis=0)(time, 1) if time.size > 1 else np.zeros_like(act)
+    u = excitation_from_activation(params, act, rate, model=model)
+    names = tuple(str(n) for n in params.names)
+    if extra is not None:
+        names += tuple(extra[0])
+        u = np.column_stack([u, np.asarray(extra[1], dtype=float)])
+    return Controls(names, time, u, source="excitations from activations")

@@ -114,6 +114,9 @@ class FreeCoordinates:
         self.Gsel[np.flatnonzero(onq), user_free[onq]] = 1.0
         self._pin_on = on.astype(float)
         self._user_on = onq.astype(float)
+        self._on_idx = np.flatnonzero(onq)
+        self._on_src = user_free[onq]
+        self._dep_moves = user_free[self._dep] >= 0 if self._dep.size else np.zeros(0, dtype=bool)
         #: True when q_pin = z exactly (no locks, couplers or non-identity joint functions)
         self.is_identity = bool(cm.is_identity and not model.couplers and self.nz == nq)
 
@@ -137,27 +140,31 @@ class FreeCoordinates:
         """Evaluate the map at free coordinates z and speeds w (nz,)."""
         q = self.q_fixed.copy()
         q[self.index] = z
-        q, d1, d2 = self._apply_couplers(q)
-        g1 = self._user_on.copy()
-        g2 = np.zeros(self.nq)
+        wz = np.zeros(self.nq)  # speed of the free coordinate driving each user coordinate
+        wz[self._on_idx] = w[self._on_src]
         if self._dep.size:
-            g1[self._dep] = np.where(self.user_free[self._dep] >= 0, d1, 0.0)
-            g2[self._dep] = np.where(self.user_free[self._dep] >= 0, d2, 0.0)
-        wz = np.zeros(self.nq)
-        on = self.user_free >= 0
-        wz[on] = w[self.user_free[on]]  # speed of the free coordinate driving each user coordinate
-        v = g1 * wz
+            q, d1, d2 = self._apply_couplers(q)
+            g1 = self._user_on.copy()
+            g2 = np.zeros(self.nq)
+            g1[self._dep] = np.where(self._dep_moves, d1, 0.0)
+            g2[self._dep] = np.where(self._dep_moves, d2, 0.0)
+            v = g1 * wz
+            gc1, gc2 = g1[self.pin_coord], g2[self.pin_coord]
+        else:
+            g1, v = self._user_on, wz
+            gc1, gc2 = self._pin_on, None
         # Pinocchio dofs: q_pin = f(q[c]), chain rule through g
-        qc = q[self.pin_coord]
-        qp = qc.copy()
-        f1 = np.ones(self.npin)
-        f2 = np.zeros(self.npin)
+        qp = q[self.pin_coord]
         if self._nonident.size:
-            fv, fd1, fd2 = self._pin_bank(qc[self._nonident])
+            f1 = np.ones(self.npin)
+            f2 = np.zeros(self.npin)
+            fv, fd1, fd2 = self._pin_bank(qp[self._nonident])
             qp[self._nonident], f1[self._nonident], f2[self._nonident] = fv, fd1, fd2
-        gc1, gc2 = g1[self.pin_coord], g2[self.pin_coord]
-        h1 = f1 * gc1
-        h2 = f2 * gc1 * gc1 + f1 * gc2
+            h1 = f1 * gc1
+            h2 = f2 * gc1 * gc1 if gc2 is None else f2 * gc1 * gc1 + f1 * gc2
+        else:
+            h1 = gc1
+            h2 = np.zeros(self.npin) if gc2 is None else gc2
         wp = wz[self.pin_coord]
         return CoordinateState(z=z, w=w, q=q, v=v, q_pin=qp, v_pin=h1 * wp, h1=h1, h2=h2,
                                a_bias_pin=h2 * wp * wp, g1=g1)

@@ -15,13 +15,21 @@ speeds, tendon-force states, activations). At each state:
    ``b_z = H^T rnea(q_pin, v_pin, h'' w^2)`` (gravity and velocity terms); where the map is the
    identity Pinocchio's ``aba`` solves it directly.
 
+Two OpenSim semantics are kept: the generalized muscle force uses OpenSim's moment arms (a
+MovingPathPoint pulls with its derivative at the *unclamped* coordinate, also beyond the
+coordinate's range where the point itself is held), while the tendon states follow the true rate
+of change of the MTU length, as OpenSim's fiber-length states do; and where a conditional path
+point switches (the MTU length jumps) the integrators carry the fiber lengths across
+(:meth:`ForwardModel.remap_tendon_states`), as OpenSim's continuous fiber-length states do.
+
 The Jacobian (:meth:`ForwardModel.jacobian`) uses the structure: given the kinematics each
 muscle's states depend only on themselves, so the muscle blocks ``d(ds/dt)/ds``, ``d(ds/dt)/da``,
 ``d(da/dt)/da`` are diagonal (one batched, central-difference evaluation of all muscles);
 ``d wdot/ds = M^-1 R^T diag(dF/ds)``; the muscles' dependence on z and w goes through l and
 v_mt (``dl/dz = dv_mt/dw = -R``; the change of R itself with z is left out); the skeleton's
-``d wdot/dz`` and ``d wdot/dw`` (gravity, velocity terms, contact, loads, limit forces) are
-central differences of the muscle-free part with the muscle generalized force held.
+``d wdot/d(z, w)`` comes from Pinocchio's RNEA derivatives through the map, the limit forces
+analytically, the loads and actuators fixed in ground by their geometric stiffness, the contact
+forces by central differences.
 """
 from __future__ import annotations
 
@@ -31,12 +39,11 @@ from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
-from scipy.linalg import cho_factor, cho_solve
 
-from biomech.errors import DataError, ModelError, SolverError
-from biomech.forward.bodies import BodyFrames
+from biomech.errors import DataError, SolverError
+from biomech.forward.bodies import BodyFrames, cross
 from biomech.forward.contact import ContactModel
-from biomech.forward.controls import ControlMap, Controls, read_controls
+from biomech.forward.controls import ControlMap, read_controls
 from biomech.forward.coordinates import FreeCoordinates
 from biomech.forward.forces import ActuatorForces, CoordinateForces, PointSprings
 from biomech.forward.loads import PrescribedLoads
@@ -68,6 +75,7 @@ class Evaluation:
     bias: np.ndarray  # (nz,)
     M: np.ndarray | None
     contact_force: np.ndarray | None  # (n_pairs, 3) on the sphere bodies
+    fixed_wrenches: tuple | None = None  # (slots, W) of the wrenches fixed in ground
 
 
 def _actuator_list(model, actuators):
@@ -114,11 +122,13 @@ class ForwardModel:
     model_forces : include the .osim's non-muscle force elements (limit forces, springs,
         contact, actuators); False gives a skeleton driven by muscles and loads only
     muscles : include the muscles (False: a passive skeleton)
+    correction : a :class:`~biomech.forward.controllers.CorrectionController` (OpenSim's PD
+        correction toward a desired trajectory), or None
     """
 
     def __init__(self, model, controls=None, *, q_fixed=None, locked=None, tendon="native",
                  activation_model: str = "native", external_loads=None, actuators=None,
-                 model_forces: bool = True, muscles: bool = True, gravity: bool = True):
+                 model_forces: bool = True, muscles: bool = True, gravity: bool = True, correction=None):
         from biomech.io.osim_forces import ForceSpecs, model_forces as read_model_forces
 
         self.model = model
@@ -165,6 +175,16 @@ class ForwardModel:
         self.need_frames = bool(self.has_muscles or self.loads is not None or not self.contact.empty
                                 or not self.point_springs.empty or self.actuators.spatial)
         self.use_aba = self.coords.is_identity
+        pm = self.pm
+        anc = np.zeros((self.coords.npin, self.coords.npin))
+        for j in range(1, pm.njoints):  # strict ancestors (in the kinematic tree) of each dof
+            for i in pm.supports[j]:
+                if 0 < i < j:
+                    anc[pm.joints[i].idx_v, pm.joints[j].idx_v] = 1.0
+        self._strict_ancestor = anc
+        self.correction = correction
+        self._free_user = np.zeros(model.nq, dtype=bool)
+        self._free_user[self.coords.index] = True
         self.nm = nm
         self.n_rhs = 0
         self.n_jac = 0
@@ -183,28 +203,49 @@ class ForwardModel:
             J = self.data.J.copy()
         return cs, X, J
 
-    def _other_forces(self, t, cs, X, J, H, G, controls):
-        """Generalized forces (nz,) of everything but muscles, gravity and velocity terms; and
-        the contact forces on the sphere bodies."""
-        tau_user = np.zeros(self.model.nq)
-        tau_pin = np.zeros(self.coords.npin)
+    def _other_forces(self, t, cs, X, J, H, G, controls, with_wrenches: bool = False):
+        """Generalized forces (nz,) of everything but muscles, gravity and velocity terms; the
+        contact forces on the sphere bodies; with ``with_wrenches`` also the body wrenches that
+        are fixed in ground (external loads, actuators) as (slots, W) for the Jacobian."""
+        tau_user = None
         contact_force = None
+        slots, wrenches = [], []
+        fixed = 0
         if not self.coord_forces.empty:
-            tau_user += self.coord_forces.evaluate(cs.q, cs.v)[0]
-        if not self.actuators.empty:
-            tu, (slots, W) = self.actuators.evaluate(controls, X)
-            tau_user += tu
-            if slots.size:
-                tau_pin += self.frames.generalized(slots, W, J)
+            tau_user = self.coord_forces.evaluate(cs.q, cs.v)[0]
+        if self.correction is not None:
+            tc = self.correction.generalized(t, cs.q, cs.v, self._free_user)
+            tau_user = tc if tau_user is None else tau_user + tc
         if self.loads is not None:
-            tau_pin += self.frames.generalized(self._load_slots, self.loads.wrenches(t, X), J)
+            slots.append(self._load_slots)
+            wrenches.append(self.loads.wrenches(t, X))
+        if not self.actuators.empty:
+            tu, (sl, W) = self.actuators.evaluate(controls, X)
+            if self.actuators.coord_act.size:
+                tau_user = tu if tau_user is None else tau_user + tu
+            if sl.size:
+                slots.append(sl)
+                wrenches.append(W)
+        fixed = len(slots)
         if not self.point_springs.empty:
-            slots, W = self.point_springs.wrenches(X)
-            tau_pin += self.frames.generalized(slots, W, J)
+            sl, W = self.point_springs.wrenches(X)
+            slots.append(sl)
+            wrenches.append(W)
         if not self.contact.empty:
-            slots, W, contact_force = self.contact.evaluate(X, self.frames.twists(J, cs.v_pin))
-            tau_pin += self.frames.generalized(slots, W, J)
-        return H.T @ tau_pin + G.T @ tau_user, contact_force
+            sl, W, contact_force = self.contact.evaluate(X, self.frames.twists(J, cs.v_pin))
+            slots.append(sl)
+            wrenches.append(W)
+        tau = np.zeros(self.nz)
+        if slots:
+            sl = np.concatenate(slots) if len(slots) > 1 else slots[0]
+            W = np.concatenate(wrenches) if len(wrenches) > 1 else wrenches[0]
+            tau = H.T @ self.frames.generalized(sl, W, J)
+        if tau_user is not None:
+            tau = tau + G.T @ tau_user
+        if with_wrenches:
+            fixed_w = ((np.concatenate(slots[:fixed]), np.concatenate(wrenches[:fixed])) if fixed else None)
+            return tau, contact_force, fixed_w
+        return tau, contact_force
 
     def _bias(self, cs, H):
         b_pin = pin.rnea(self.pm, self.data, cs.q_pin, cs.v_pin, cs.a_bias_pin)
@@ -213,6 +254,8 @@ class ForwardModel:
     def _mass(self, cs, H):
         Mp = pin.crba(self.pm, self.data, cs.q_pin)
         Mp = np.triu(Mp) + np.triu(Mp, 1).T
+        if self.coords.is_identity:
+            return Mp
         return H.T @ Mp @ H
 
     # ------------------------------------------------------------------ the RHS
@@ -249,7 +292,7 @@ class ForwardModel:
             R = np.zeros((0, self.nz))
             ds = adot = np.zeros(0)
             tau_m = np.zeros(self.nz)
-        tau_o, contact_force = self._other_forces(t, cs, X, J, H, G, ctrl)
+        tau_o, contact_force, fixed_w = self._other_forces(t, cs, X, J, H, G, ctrl, with_wrenches=True)
         if self.use_aba:
             wdot = pin.aba(self.pm, self.data, cs.q_pin, cs.v_pin, tau_m + tau_o)
             bias = M = None
@@ -257,7 +300,7 @@ class ForwardModel:
             bias = self._bias(cs, H)
             M = self._mass(cs, H)
             try:
-                wdot = cho_solve(cho_factor(M), tau_m + tau_o - bias)
+                wdot = np.linalg.solve(M, tau_m + tau_o - bias)
             except np.linalg.LinAlgError:
                 raise SolverError("forward dynamics: the mass matrix of the free coordinates is singular "
                                   "(a coordinate that moves no mass?)", time=t) from None
@@ -265,7 +308,7 @@ class ForwardModel:
         if not np.all(np.isfinite(xdot)):
             raise SolverError("forward dynamics: non-finite state derivative", time=t)
         ev = Evaluation(t, x.copy(), xdot, cs, X, J, H, G, lengths, v_mt, R, F, exc, ctrl, tau_m, tau_o,
-                        bias, M, contact_force)
+                        bias, M, contact_force, fixed_w)
         self._last = ev
         self.n_rhs += 1
         self.rhs_time += _time.perf_counter() - tic
@@ -276,16 +319,26 @@ class ForwardModel:
         return self.evaluate(t, x).xdot
 
     # ------------------------------------------------------------------ Jacobian
-    def _body_tau(self, t, z, w, with_loads: bool):
-        """Generalized force (nz,) of the contact forces (and the external loads) at (z, w)."""
+    def _contact_tau(self, z, w):
+        """Generalized force (nz,) of the contact forces at (z, w)."""
         cs, X, J = self._kinematics(z, w)
-        tau = np.zeros(self.coords.npin)
-        if not self.contact.empty:
-            slots, W, _ = self.contact.evaluate(X, self.frames.twists(J, cs.v_pin))
-            tau += self.frames.generalized(slots, W, J)
-        if with_loads and self.loads is not None:
-            tau += self.frames.generalized(self._load_slots, self.loads.wrenches(t, X), J)
-        return self.coords.H(cs).T @ tau
+        slots, W, _ = self.contact.evaluate(X, self.frames.twists(J, cs.v_pin))
+        return self.coords.H(cs).T @ self.frames.generalized(slots, W, J)
+
+    def _fixed_wrench_stiffness(self, J, slots, W) -> np.ndarray:
+        """d tau_pin / d q_pin (npin, npin) of wrenches W (k, 6) fixed in ground (about the ground
+        origin) on body slots: tau_j = S_j . W, and a world joint axis S_j moves with every joint
+        i above it, dS_j/dq_i = S_i x S_j (spatial cross product), so
+        K[j, i] = W . (S_i x S_j) for i a strict ancestor of j in the body's chain."""
+        v, om = J[:3].T, J[3:].T  # (npin, 3) each
+        K = np.zeros((J.shape[1], J.shape[1]))
+        for b in np.unique(slots):
+            Wb = W[slots == b].sum(axis=0)
+            F, T = Wb[:3], Wb[3:]
+            C = cross(F, om) @ v.T + cross(F, v) @ om.T + cross(T, om) @ om.T  # C[i, j] = W.(S_i x S_j)
+            sup = self.frames.support[b]
+            K += (C * self._strict_ancestor * sup[:, None] * sup[None, :]).T
+        return K
 
     def jacobian(self, t: float, x: np.ndarray) -> np.ndarray:
         """d xdot / d x (n, n), dense (scipy's ``jac``); see the module docstring.
@@ -315,16 +368,20 @@ class ForwardModel:
             _, dq, dv = self.coord_forces.evaluate(cs.q, cs.v)
             Kz += G.T @ (dq[:, None] * G)
             Cw += G.T @ (dv[:, None] * G)
-        if not self.contact.empty or self.loads is not None:
+        if self.correction is not None:
+            Kz -= self.correction.kp * (G.T @ (self._free_user[:, None] * G))
+            Cw -= self.correction.kv * (G.T @ (self._free_user[:, None] * G))
+        if ev.fixed_wrenches is not None:
+            Kz += H.T @ self._fixed_wrench_stiffness(ev.J, *ev.fixed_wrenches) @ H
+        if not self.contact.empty:
             hz = 1e-7 * np.maximum(1.0, np.abs(z))
             hw = 1e-6 * np.maximum(1.0, np.abs(w))
             for i in range(nz):
                 e = np.zeros(nz)
                 e[i] = hz[i]
-                Kz[:, i] += (self._body_tau(t, z + e, w, True) - self._body_tau(t, z - e, w, True)) / (2 * hz[i])
-                if not self.contact.empty:
-                    e[i] = hw[i]
-                    Cw[:, i] += (self._body_tau(t, z, w + e, False) - self._body_tau(t, z, w - e, False)) / (2 * hw[i])
+                Kz[:, i] += (self._contact_tau(z + e, w) - self._contact_tau(z - e, w)) / (2 * hz[i])
+                e[i] = hw[i]
+                Cw[:, i] += (self._contact_tau(z, w + e) - self._contact_tau(z, w - e)) / (2 * hw[i])
         Minv = self._minv(ev)
         if self.has_muscles:
             R = ev.R
@@ -377,7 +434,7 @@ class ForwardModel:
 
     def _minv(self, ev):
         if ev.M is not None:
-            return cho_solve(cho_factor(ev.M), np.eye(self.nz))
+            return np.linalg.inv(ev.M)
         Mi = pin.computeMinverse(self.pm, self.data, ev.cs.q_pin)
         return np.triu(Mi) + np.triu(Mi, 1).T
 
@@ -388,9 +445,6 @@ class ForwardModel:
         ``default_activation``), and tendon states (ns,) or fiber lengths (nm,) [m]; muscles
         without either (NaN entries) start at static equilibrium (zero fiber velocity) at
         their initial activation, as OpenSim's ``equilibrateMuscles``."""
-        from biomech.muscle.curves import get_curves
-        from biomech.muscle.geometry import pennation_angle
-
         model = self.model
         q = model.default_q() if q is None else model.apply_couplers(np.asarray(q, dtype=float))
         v = model.coord_default_speed.copy() if v is None else np.asarray(v, dtype=float)

@@ -126,6 +126,7 @@ class ActuatorForces:
         self.coord_of = np.array([self.actuators[k].coordinate for k in coord], dtype=int)
         self.spatial = [k for k, a in enumerate(self.actuators) if a.kind != "CoordinateActuator"]
         self.empty = self.n == 0
+        self._compile_spatial()
 
     def coordinate_matrix(self) -> np.ndarray:
         """(nq, na) generalized force of each coordinate actuator at unit control."""
@@ -138,22 +139,49 @@ class ActuatorForces:
         tau = np.zeros(self.nq)
         if self.coord_act.size:
             np.add.at(tau, self.coord_of, c[self.coord_act] * self.optimal_force[self.coord_act])
-        slots, W = [], []
+        if not self.spatial:
+            return tau, (np.zeros(0, dtype=int), np.zeros((0, 6)))
+        return tau, (self._slots, self._wrenches(c, X))
+
+    def _compile_spatial(self):
+        """Per spatial actuator: its body slot(s) and the constant parts of its wrench."""
+        slots, rows = [], []
         for k in self.spatial:
             a = self.actuators[k]
-            mag = c[k] * a.optimal_force
-            Xb = X[1 + a.body]
             if a.kind == "PointActuator":
-                p = a.point if a.point_is_global else Xb[:3, :3] @ a.point + Xb[:3, 3]
-                f = mag * (a.direction if a.direction_is_global else Xb[:3, :3] @ a.direction)
                 slots.append(1 + a.body)
-                W.append(np.concatenate([f, np.cross(p, f)]))
+                rows.append((k, 1 + a.body, 1.0, "point"))
             else:
-                axis = a.direction if a.direction_is_global else Xb[:3, :3] @ a.direction
                 for body, sign in ((a.body, 1.0), (a.body_b, -1.0)):
                     if body >= 0:
                         slots.append(1 + body)
-                        W.append(np.concatenate([np.zeros(3), sign * mag * axis]))
-        if not slots:
-            return tau, (np.zeros(0, dtype=int), np.zeros((0, 6)))
-        return tau, (np.array(slots, dtype=int), np.array(W))
+                        rows.append((k, 1 + a.body, sign, "torque"))
+        self._slots = np.array(slots, dtype=int)
+        self._rows = rows
+        acts = [self.actuators[k] for k, *_ in rows]
+        self._row_act = np.array([k for k, *_ in rows], dtype=int)
+        self._row_frame = np.array([fs for _, fs, _, _ in rows], dtype=int)
+        self._sign = np.array([sg for _, _, sg, _ in rows], dtype=float)
+        self._is_point = np.array([kind == "point" for *_, kind in rows], dtype=bool)
+        self._dir = np.array([a.direction for a in acts], dtype=float).reshape(-1, 3)
+        self._dir_global = np.array([a.direction_is_global for a in acts], dtype=bool)
+        self._pt = np.array([a.point if a.point is not None else np.zeros(3) for a in acts], dtype=float).reshape(-1, 3)
+        self._pt_global = np.array([a.point_is_global for a in acts], dtype=bool)
+        self._row_force = self.optimal_force[self._row_act] if rows else np.zeros(0)
+        self._point_gain = self._is_point.astype(float)  # a point actuator's force; torques have none
+        self._torque_gain = np.where(self._is_point, 0.0, self._sign)
+        self._all_global = bool(np.all(self._dir_global))
+
+    def _wrenches(self, c, X):
+        """(k, 6) wrenches in ground about the origin of the spatial actuators' rows."""
+        mag = c[self._row_act] * self._row_force
+        Xb = X[self._row_frame]
+        R = Xb[:, :3, :3]
+        d = self._dir if self._all_global else np.where(self._dir_global[:, None], self._dir,
+                                                        np.matmul(R, self._dir[..., None])[..., 0])
+        p = np.where(self._pt_global[:, None], self._pt, np.matmul(R, self._pt[..., None])[..., 0] + Xb[:, :3, 3])
+        f = (mag * self._point_gain)[:, None] * d
+        W = np.empty((mag.size, 6))
+        W[:, :3] = f
+        W[:, 3:] = cross(p, f) + (mag * self._torque_gain)[:, None] * d
+        return W

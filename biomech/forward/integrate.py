@@ -4,11 +4,13 @@
   the model's Jacobian; the explicit ``'RK45'``, ``'DOP853'`` suit passive skeletons only):
   ``scipy.integrate.solve_ivp`` with the structured Jacobian of
   :meth:`ForwardModel.jacobian`, output at requested times, stop events.
-- :func:`integrate` with ``method='semi-implicit'`` (linearly implicit Euler,
-  ``(I - h J) dx = h f(t, x)``, order 1) or ``'rosenbrock2'`` (Verwer's ROS2, order 2, two
-  right-hand sides per step, L-stable, order 2 with any Jacobian approximation): a fixed step
-  ``h`` whose cost per simulated second is known in advance, for real-time use. The Jacobian
-  and its LU factors are refreshed every ``jacobian_interval`` steps.
+- :func:`integrate` with ``method='semi-implicit'``: linearly implicit Euler,
+  ``(I - h J) dx = h f(t, x)``, one right-hand side per step, first order, strongly damping for
+  the stiff muscle and contact modes: a fixed step ``h`` whose cost per simulated second is known
+  in advance, for real-time use. The Jacobian and its factorization (:class:`BlockLU`) are
+  refreshed every ``jacobian_interval`` steps (1 where contacts open and close); a step that
+  fails (non-finite, or a normalized muscle state jumping by more than 0.5) is redone with fresh
+  Jacobians in halves, recursively.
 
 Events are callables ``event(t, x) -> float`` with optional ``terminal`` and ``direction``
 attributes, as for solve_ivp; :mod:`biomech.forward.events` builds the common ones.
@@ -24,17 +26,32 @@ from biomech.errors import SolverError
 from biomech.forward.linear_solve import BlockLU, StructuredBDF
 from biomech.forward.results import SimulationResult
 
-FIXED_STEP_METHODS = ("semi-implicit", "rosenbrock2")
-_ROS2_GAMMA = 1.0 + 1.0 / np.sqrt(2.0)
+FIXED_STEP_METHODS = ("semi-implicit",)
 
 
-def integrate(fm, x0, t0: float, t1: float, *, method: str = "BDF", rtol: float = 1e-5, atol=1e-6,
+#: Absolute tolerance of the speeds relative to that of the other states (speeds are 10-100 times
+#: larger than angles, normalized forces and activations).
+SPEED_ATOL_FACTOR = 100.0
+
+
+def state_atol(layout, atol) -> np.ndarray:
+    """Per-state absolute tolerances (n,): ``atol`` for coordinates, tendon states and
+    activations, ``SPEED_ATOL_FACTOR * atol`` for speeds; an array is used as given."""
+    if np.ndim(atol) > 0:
+        return np.asarray(atol, dtype=float)
+    out = np.full(layout.n, float(atol))
+    out[layout.w] *= SPEED_ATOL_FACTOR
+    return out
+
+
+def integrate(fm, x0, t0: float, t1: float, *, method: str = "BDF", rtol: float = 1e-4, atol=1e-5,
               t_eval=None, events=(), max_step: float = np.inf, first_step=None, step: float = 1e-3,
               jacobian_interval: int = 10) -> SimulationResult:
     """Integrate ``fm`` from state ``x0`` (n,) over [t0, t1] s.
 
     ``t_eval``: output times (default: every step for fixed-step methods, 100 Hz otherwise, plus
-    t1). ``rtol``/``atol``: solve_ivp tolerances (``atol`` a scalar or (n,)). ``step`` and
+    t1). ``rtol``/``atol``: solve_ivp tolerances (``atol`` a scalar, see :func:`state_atol`, or
+    (n,)). ``step`` and
     ``jacobian_interval``: the fixed-step methods' step [s] and Jacobian refresh period."""
     x0 = np.asarray(x0, dtype=float)
     if x0.shape != (fm.layout.n,):
@@ -52,7 +69,8 @@ def integrate(fm, x0, t0: float, t1: float, *, method: str = "BDF", rtol: float 
         if t_eval is None:
             t_eval = np.unique(np.append(np.arange(t0, t1, 0.01), t1))
         t_eval = np.asarray(t_eval, dtype=float)
-        out = _solve_ivp_with_switches(fm, x0, t0, t1, method, rtol, atol, t_eval, list(events), max_step,
+        out = _solve_ivp_with_switches(fm, x0, t0, t1, method, rtol, state_atol(fm.layout, atol), t_eval,
+                                       list(events), max_step,
                                        first_step)
     wall = _time.perf_counter() - tic
     if out["status"] < 0:
@@ -90,10 +108,12 @@ def _solve_ivp_with_switches(fm, x0, t0, t1, method, rtol, atol, t_eval, events,
             raise
         except (ValueError, np.linalg.LinAlgError) as exc:
             raise SolverError(f"forward integration ({method}) failed: {exc}", time=t) from None
-        if sol.t.size:
-            keep = sol.t > times[-1][-1] if times else np.ones(sol.t.size, dtype=bool)
-            times.append(sol.t[keep])
-            states.append(sol.y.T[keep])
+        st, sy = np.asarray(sol.t, dtype=float), np.asarray(sol.y, dtype=float).reshape(x.size, -1)
+        if st.size:
+            last = max((tt[-1] for tt in times if tt.size), default=-np.inf)
+            keep = st > last
+            times.append(st[keep])
+            states.append(sy.T[keep])
         if sol.status < 0:
             return dict(time=np.concatenate(times) if times else np.zeros(0),
                         x=np.concatenate(states) if states else np.zeros((0, x.size)),
@@ -128,6 +148,41 @@ def _solve_ivp_with_switches(fm, x0, t0, t1, method, rtol, atol, t_eval, events,
                 y_events=[np.array(v).reshape(-1, x.size) for v in y_events], steps=None)
 
 
+#: Largest change of a tendon state or activation in one fixed step before the step is redone in
+#: smaller steps (these states are normalized: a change of more than this is a failed step).
+MAX_MUSCLE_STATE_CHANGE = 0.5
+MAX_SUBSTEP_DEPTH = 5
+
+
+def _euler_step(fm, lu, t, x, h):
+    """One linearly implicit Euler step, or None when it fails (non-finite, or a muscle state
+    jumping by more than MAX_MUSCLE_STATE_CHANGE)."""
+    try:
+        dx = h * lu.solve(fm(t, x))
+    except SolverError:
+        return None
+    L = fm.layout
+    if not np.all(np.isfinite(dx)):
+        return None
+    if L.ns + L.nm and np.abs(dx[L.s.start:]).max() > MAX_MUSCLE_STATE_CHANGE:
+        return None
+    return x + dx
+
+
+def _substeps(fm, I, t, x, h, scheme, h_nominal, depth=1):
+    """The step [t, t + h] in two halves with fresh Jacobians, recursively."""
+    if depth > MAX_SUBSTEP_DEPTH:
+        raise SolverError(f"fixed-step integration ({scheme}, h = {h_nominal} s) diverged even in steps of "
+                          f"{h:.2e} s; reduce the step", time=float(t))
+    half = 0.5 * h
+    for k in range(2):
+        tk = t + k * half
+        lu = BlockLU(I - half * fm.jacobian(tk, x), fm.layout)
+        x_new = _euler_step(fm, lu, tk, x, half)
+        x = x_new if x_new is not None else _substeps(fm, I, tk, x, half, scheme, h_nominal, depth + 1)
+    return x
+
+
 def _fixed_step(fm, x0, t0, t1, h, scheme, jacobian_interval, t_eval, events):
     n_steps = max(int(np.ceil((t1 - t0) / h - 1e-9)), 1)
     times = t0 + h * np.arange(n_steps + 1)
@@ -148,19 +203,12 @@ def _fixed_step(fm, x0, t0, t1, h, scheme, jacobian_interval, t_eval, events):
     for k in range(n_steps):
         t, hk = times[k], times[k + 1] - times[k]
         if lu is None or k % jacobian_interval == 0:
-            gamma = _ROS2_GAMMA if scheme == "rosenbrock2" else 1.0
-            lu = BlockLU(I - gamma * hk * fm.jacobian(t, x), fm.layout)
-        f0 = fm(t, x)
-        k1 = lu.solve(f0)
-        if scheme == "rosenbrock2":
-            f1 = fm(t + hk, x + hk * k1)
-            k2 = lu.solve(f1 - 2.0 * k1)
-            x = x + hk * (1.5 * k1 + 0.5 * k2)
-        else:
-            x = x + hk * k1
-        if not np.all(np.isfinite(x)):
-            raise SolverError(f"fixed-step integration ({scheme}, h = {h} s) diverged; reduce the step",
-                              time=float(times[k + 1]))
+            lu = BlockLU(I - hk * fm.jacobian(t, x), fm.layout)
+        x_new = _euler_step(fm, lu, t, x, hk)
+        if x_new is None:  # the step failed: redo it with fresh Jacobians in smaller steps
+            x_new = _substeps(fm, I, t, x, hk, scheme, h)
+            lu = None
+        x = x_new
         if track:
             new = fm.paths.active(fm.coords.full_q(x[fm.layout.z]))
             if not np.array_equal(new, pattern):  # a conditional path point switched in this step

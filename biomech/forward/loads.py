@@ -67,7 +67,15 @@ class PrescribedLoads:
         self.force_frame = np.array(self.force_frame, dtype=int)
         self.point_frame = np.array(self.point_frame, dtype=int)
         self._simple = bool(np.all(self.force_frame < 0) and np.all(self.point_frame < 0)
-                            and all(c[1] is not None for c in self._cols))
+                            and all(c[0] is not None and c[1] is not None for c in self._cols))
+        if self._simple:
+            self._fcols = np.array([np.arange(c[0].start, c[0].stop) for c in self._cols], dtype=int).reshape(-1, 3)
+            self._pcols = np.array([np.arange(c[1].start, c[1].stop) for c in self._cols], dtype=int).reshape(-1, 3)
+            self._tcols = (np.array([np.arange(c[2].start, c[2].stop) for c in self._cols], dtype=int).reshape(-1, 3)
+                           if all(c[2] is not None for c in self._cols) else None)
+            if self._tcols is None and any(c[2] is not None for c in self._cols):
+                self._simple = False
+        self._last_t, self._last_y = None, None
 
     def check_window(self, t0: float, t1: float) -> None:
         lo, hi = self.t_range
@@ -80,7 +88,16 @@ class PrescribedLoads:
         """(n_loads, 6) wrenches [force, moment about the ground origin] in ground at time t.
 
         ``X`` (1 + n_bodies, 4, 4): placements of ground (slot 0) and the bodies (slot 1 + b)."""
-        y = np.asarray(self._spline(t), dtype=float)
+        if self._last_t != t:
+            self._last_t, self._last_y = t, np.asarray(self._spline(t), dtype=float)
+        y = self._last_y
+        if self._simple:  # force, point (and torque) in ground: one vectorized pass
+            F = y[self._fcols]
+            p = y[self._pcols]
+            M = cross(p, F)
+            if self._tcols is not None:
+                M = M + y[self._tcols]
+            return np.concatenate([F, M], axis=1)
         out = np.zeros((self.n, 6))
         for k in range(self.n):
             cf, cp, ct = self._cols[k]

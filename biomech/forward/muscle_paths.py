@@ -137,6 +137,11 @@ class PathEvaluator:
         self.mv_fpos = self.mv_pos[self.mv_point] if nf else np.zeros(0, int)
         self._nf = np.arange(nf)
         self._nk = np.arange(nk)
+        # flat indices into (3 n_slots, k) products: row 3 body + axis, column k
+        ax = np.arange(3)[:, None]
+        self._gather = (3 * self.body[None, :] + ax) * P + np.arange(P)[None, :]
+        self._mv_gather = (3 * self.mv_body[None, :] + ax) * nk + np.arange(nk)[None, :]
+        self._mvf_gather = (3 * self.mv_fbody[None, :] + ax) * nf + np.arange(nf)[None, :]
         self._topology = {}
 
     def active(self, q: np.ndarray) -> np.ndarray:
@@ -194,7 +199,7 @@ class PathEvaluator:
         moment arms, ``(lengths, r, r_kinematic)`` (the same array where no point is held).
         ``active`` (n_points,) overrides which conditional points are in the path (default: from q)."""
         A = X[:, :3, :].reshape(-1, 4)  # every body transform, stacked: (3 n_slots, 4)
-        pg = (A @ self.loc1).reshape(self.n_slots, 3, self.n_points)[self.body, :, self._cols]
+        pg = (A @ self.loc1).ravel()[self._gather]  # (3, P): every point in ground
         nf = self._nf.size
         if nf:
             x = np.where(self.mv_has_coord, q[np.maximum(self.mv_coord, 0)], 0.0)
@@ -204,28 +209,28 @@ class PathEvaluator:
                 der = self.mv_bank(x)[1]  # OpenSim's getdPointdQ: derivative at the unclamped value
             inbody = self.mv_c0 + (self.mv_B @ (val - self.mv_default)).reshape(-1, 3)
             inb1 = np.concatenate([inbody.T, np.ones((1, inbody.shape[0]))], axis=0)
-            pg[self.mv_pos] = (A @ inb1).reshape(self.n_slots, 3, -1)[self.mv_body, :, self._nk]
-            rot = X[:, :3, :3].reshape(-1, 3) @ self.mv_dir  # (3 n_slots, nf)
-            dpg = rot.reshape(self.n_slots, 3, nf)[self.mv_fbody, :, self._nf] * der[:, None]
+            pg[:, self.mv_pos] = (A @ inb1).ravel()[self._mv_gather]
+            rot = (X[:, :3, :3].reshape(-1, 3) @ self.mv_dir).ravel()[self._mvf_gather]  # (3, nf)
+            dpg = rot * der
         a, b, seg_muscle = self._segments(self.active(q) if active is None else active)
-        d = pg[b] - pg[a]
-        seg_len = np.sqrt(np.einsum("sc,sc->s", d, d))
-        u = d / np.where(seg_len > 0, seg_len, 1.0)[:, None]
+        d = pg[:, b] - pg[:, a]
+        seg_len = np.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2])
+        u = d / np.where(seg_len > 0, seg_len, 1.0)
         lengths = np.bincount(seg_muscle, weights=seg_len, minlength=self.nm)
-        f = np.zeros((self.n_points, 3))
-        f[a] = u  # a point starts at most one segment and ends at most one
-        f[b] -= u
+        f = np.zeros((3, self.n_points))
+        f[:, a] = u  # a point starts at most one segment and ends at most one
+        f[:, b] -= u
         # each point's pull as a wrench about the ground origin, summed per (muscle, body) pair
-        w = np.empty((self.n_points, 6))
-        w[:, :3] = f
-        w[:, 3] = pg[:, 1] * f[:, 2] - pg[:, 2] * f[:, 1]
-        w[:, 4] = pg[:, 2] * f[:, 0] - pg[:, 0] * f[:, 2]
-        w[:, 5] = pg[:, 0] * f[:, 1] - pg[:, 1] * f[:, 0]
-        W = np.add.reduceat(w, self.pair_starts, axis=0)
-        r_pin = self.muscle_of_pair @ ((W @ J) * self.pair_support)
+        w = np.empty((6, self.n_points))
+        w[:3] = f
+        w[3] = pg[1] * f[2] - pg[2] * f[1]
+        w[4] = pg[2] * f[0] - pg[0] * f[2]
+        w[5] = pg[0] * f[1] - pg[1] * f[0]
+        W = np.add.reduceat(w, self.pair_starts, axis=1)  # (6, K)
+        r_pin = self.muscle_of_pair @ ((W.T @ J) * self.pair_support)
         r = r_pin @ Hmap
         if nf:
-            contrib = np.einsum("fi,fi->f", f[self.mv_fpos], dpg)
+            contrib = np.einsum("if,if->f", f[:, self.mv_fpos], dpg)
             on = self.mv_has_coord
             coord = np.maximum(self.mv_coord, 0)
             if coord_col is None:

@@ -11,11 +11,13 @@ Each muscle has an activation state and, unless its tendon is rigid, one tendon-
 
 The physics is :mod:`biomech.muscle.tendon` and :mod:`biomech.muscle.activation`. For speed,
 the compliant and rigid formulations of undamped muscles are evaluated here with the
-per-muscle constants of the fiber geometry computed once and the family's curve functions
-called directly, one call per family (``tendon.py`` recomputes the geometry constants and
-dispatches per call, which costs ~0.4 ms for 92 muscles; this costs ~0.1 ms). The tests check
+per-muscle constants of the fiber geometry (and of Thelen's curves) computed once and the
+family's curve functions called directly, one call per family (``tendon.py`` recomputes the
+constants and dispatches per call: ~0.4 ms for 92 muscles against ~0.07 ms here). The tests check
 the two paths agree to round-off. Damped (Millard with fiber damping) and fully-activated
-muscles go through ``tendon.py`` itself.
+muscles go through ``tendon.py`` itself. Two additions of this layer, both documented below:
+the continuation of the state below zero for a slack tendon (:data:`SLACK_CONTINUATION`) and
+the fade of shortening at the minimum fiber length (:data:`MIN_LENGTH_TRANSITION`).
 
 Arrays: ``l_mt``, ``v_mt``, ``a`` (..., nm); tendon states ``s`` (..., ns) with ``ns`` the
 number of muscles that have one (``stateful`` indexes them); forces in N.
@@ -39,6 +41,8 @@ FORMULATIONS = ("rigid", "compliant", "fully-activated")
 #: dynamics only within this band above the minimum length while the fiber shortens. 0 restores
 #: the hard switch of :func:`biomech.muscle.tendon.compliant_tendon`.
 MIN_LENGTH_TRANSITION = 1e-4
+#: Longest fiber (in optimal lengths) the compliant kernel evaluates; see Group.compliant.
+MAX_FIBER_LENGTH = 5.0
 #: Families whose tendon force is zero for a slack tendon. For these the compliant state is
 #: continued below zero: s < 0 means a slack tendon of strain s / k_T0 (k_T0 the normalized
 #: stiffness at STIFFNESS_FLOOR_FORCE), carrying zero force. OpenSim's fiber-length state keeps
@@ -62,6 +66,43 @@ def _formulations(p, tendon) -> np.ndarray:
     if out.shape != (nm,) or not set(out) <= set(FORMULATIONS):
         raise ModelError(f"tendon formulations: expected {nm} entries from {', '.join(FORMULATIONS)}")
     return out
+
+
+class _ThelenConstants:
+    """Thelen (2003) curves of :mod:`biomech.muscle.curves_thelen2003` with their per-muscle
+    constants evaluated once, values only (the forward kernel's inner loop; the tests check
+    them against the curve module to round-off)."""
+
+    def __init__(self, p):
+        from biomech.muscle import curves_thelen2003 as th
+        self.etoe, self.klin = th._tendon_constants(p)
+        self.A = th.FTOE / (np.exp(th.KTOE) - 1.0)
+        self.ftoe, self.ktoe = th.FTOE, th.KTOE
+        self.af, self.flen, self.c, self.f0, self.w0, self.s_ecc, self.s_con = th._fv_constants(p)
+        self.ka = np.asarray(p.KshapeActive, float)
+        self.kpe_e0 = np.asarray(p.KshapePassive, float) / np.asarray(p.FmaxMuscleStrain, float)
+        self.den = np.exp(np.asarray(p.KshapePassive, float)) - 1.0
+
+    def tendon_length(self, f):
+        """l~T and dl~T/df for f > 0."""
+        lin = f > self.ftoe
+        x = np.where(lin, self.etoe + (f - self.ftoe) / self.klin, self.etoe / self.ktoe * np.log(f / self.A + 1.0))
+        dx = np.where(lin, 1.0 / self.klin, self.etoe / (self.ktoe * (f + self.A)))
+        return 1.0 + x, dx
+
+    def force_length(self, l):
+        d = l - 1.0
+        fl = np.exp(-d * d / self.ka)
+        fpe = np.where(d > 0.0, (np.exp(self.kpe_e0 * d) - 1.0) / self.den, 0.0)
+        return fl, fpe
+
+    def velocity(self, f, a):
+        with np.errstate(divide="ignore", invalid="ignore"):
+            w = np.where(f <= 0.0, -1.0 + self.s_con * f,
+                         np.where(f <= 1.0, (f - 1.0) / (1.0 + f / self.af),
+                                  np.where(f < self.f0, self.c * (f - 1.0) / (self.flen - f),
+                                           self.w0 + self.s_ecc * (f - self.f0))))
+        return (0.25 + 0.75 * a) * w
 
 
 class _Group:
@@ -98,6 +139,7 @@ class _Group:
         self.applies = np.asarray(q.applies_force, bool)
         #: tendon curves that are zero for a slack tendon get the state's continuation below zero
         self.slack_continuation = lean and formulation == "compliant" and family in SLACK_CONTINUATION
+        self.thelen = _ThelenConstants(q) if lean and family == "thelen2003" else None
 
     # ---------------------------------------------------------------- fiber geometry
     def _fiber(self, lat):
@@ -105,8 +147,8 @@ class _Group:
         l = np.where(lat >= self.lmin_at, np.sqrt(self.w * self.w + lat * lat), self.lmin_pen)
         clamped = l <= self.lmin
         l = np.maximum(l, self.lmin)
-        s = self.w / l
-        with np.errstate(invalid="ignore"):
+        with np.errstate(invalid="ignore", divide="ignore"):
+            s = self.w / l
             free = np.arcsin(np.clip(s, -1.0, 1.0))
         alpha = np.where(self.has_max, np.where((l > self.lmin_pen) & (s < self.sin_mx), free, self.mx), free)
         alpha = np.where(self.pennated, alpha, 0.0)
@@ -118,24 +160,41 @@ class _Group:
         pennation_angle, active/passive fiber force, tendon_force)."""
         c = self.curves
         a = np.clip(a, self.amin, 1.0)
-        both, dboth = c.tendon_force_length_inverse(np.stack([ft, np.maximum(ft, mtu.STIFFNESS_FLOOR_FORCE)]), self.p)
-        k_t = 1.0 / dboth[1]
-        l_tn = both[0]
+        floor = mtu.STIFFNESS_FLOOR_FORCE
+        low = ft < floor
+        th = self.thelen
+        if th is not None:
+            l_tn, dl = th.tendon_length(np.maximum(ft, floor))
+        else:
+            l_tn, dl = c.tendon_force_length_inverse(np.maximum(ft, floor), self.p)
+        k_t = 1.0 / dl
+        if np.any(low):  # below the floor force: the length at ft itself, the stiffness at the floor
+            l_tn = np.where(low, c.tendon_force_length_inverse(ft, self.p)[0], l_tn)
         if self.slack_continuation:
             # below zero the state is the slack strain times the stiffness at the floor force
-            l_tn = np.where(ft < 0.0, 1.0 + ft * dboth[1], l_tn)
+            l_tn = np.where(ft < 0.0, 1.0 + ft * dl, l_tn)
             force_n = np.maximum(ft, 0.0)
         else:
             force_n = ft
         l_t = self.lts * l_tn
         l_m, clamped, cos = self._fiber(l_mt - l_t)
+        # a guard for the trial states of Newton iterations (a fiber several times its optimal
+        # length, where the passive curves overflow); never reached by a physical state
+        l_m = np.minimum(l_m, MAX_FIBER_LENGTH * self.lopt)
         ln = l_m / self.lopt
-        fl, _ = c.active_force_length(ln, self.p)
-        fpe, _ = c.passive_force_length(ln, self.p)
-        fl_v = np.maximum(fl, self.fl_floor)
+        if th is not None:
+            fl, fpe = th.force_length(ln)
+            fl_v = fl
+        else:
+            fl, _ = c.active_force_length(ln, self.p)
+            fpe, _ = c.passive_force_length(ln, self.p)
+            fl_v = np.maximum(fl, self.fl_floor)
         with np.errstate(divide="ignore", invalid="ignore"):
             fv_req = (force_n / cos - fpe) / (a * fl_v)
-        vn, _ = c.force_velocity_inverse(fv_req, self.p, a)
+        if th is not None:
+            vn = th.velocity(fv_req, a)
+        else:
+            vn, _ = c.force_velocity_inverse(fv_req, self.p, a)
         vn = np.where(clamped & (vn <= 0.0), 0.0, vn)
         if self.transition > 0:
             # shortening fades out over the last `transition` l_opt above the minimum fiber length
@@ -315,12 +374,15 @@ class MuscleDynamics:
         for g in self.groups:
             if g.formulation != "compliant":
                 continue
+            given = np.isfinite(l_m[g.idx])
             if g.lean:
-                out[g.sidx] = g.state_from_fiber_length(l_mt[g.idx], l_m[g.idx])
+                val = g.state_from_fiber_length(l_mt[g.idx], np.where(given, l_m[g.idx], g.lopt))
             else:
                 from biomech.muscle.geometry import pennation_angle
-                l_t = l_mt[g.idx] - l_m[g.idx] * np.cos(pennation_angle(g.p, l_m[g.idx]))
-                out[g.sidx] = get_curves("native").tendon_force_length(l_t / g.lts, g.p)[0]
+                lm = np.where(given, l_m[g.idx], g.lopt)
+                l_t = l_mt[g.idx] - lm * np.cos(pennation_angle(g.p, lm))
+                val = get_curves("native").tendon_force_length(l_t / g.lts, g.p)[0]
+            out[g.sidx] = np.where(given, val, np.nan)  # the curves map NaN to 0: keep "not given"
         return out
 
     def details(self, l_mt, v_mt, a, s):

@@ -39,8 +39,8 @@ def coordinates_at(model, coordinates, t: float):
 
 def simulate(model, controls=None, initial_state=None, *, t0: float = 0.0, t1: float, external_loads=None,
              initial_coordinates=None, actuators=None, tendon="native", locked=None, method: str = "BDF",
-             rtol: float = 1e-5, atol: float = 1e-6, t_eval=None, events=(), step: float = 1e-3,
-             model_forces: bool = True, muscles: bool = True, **integrate_options):
+             rtol: float = 1e-4, atol: float = 1e-5, t_eval=None, events=(), step: float = 1e-3,
+             model_forces: bool = True, muscles: bool = True, correction=None, **integrate_options):
     """Forward simulation of ``model`` from t0 to t1 s; returns a
     :class:`~biomech.forward.results.SimulationResult`.
 
@@ -49,7 +49,8 @@ def simulate(model, controls=None, initial_state=None, *, t0: float = 0.0, t1: f
     with any of ``q``, ``v`` (nq,), ``activation`` (nm,), ``tendon_state`` (ns,),
     ``fiber_length`` (nm,), a state vector (n,), or None (model defaults).
     ``initial_coordinates``: a motion file whose coordinates (and spline speeds) at t0 start
-    the simulation (instead of ``initial_state``). Other options: see :class:`ForwardModel` and
+    the simulation (instead of ``initial_state``). ``correction``: a
+    :class:`~biomech.forward.controllers.CorrectionController`. Other options: see :class:`ForwardModel` and
     :func:`~biomech.forward.integrate.integrate`.
     """
     from biomech.io.storage import Table, read_storage
@@ -71,7 +72,7 @@ def simulate(model, controls=None, initial_state=None, *, t0: float = 0.0, t1: f
         x0 = np.asarray(initial_state, dtype=float)
     q_fixed = init.get("q")
     fm = ForwardModel(model, controls, q_fixed=q_fixed, locked=locked, tendon=tendon, external_loads=external_loads,
-                      actuators=actuators, model_forces=model_forces, muscles=muscles)
+                      actuators=actuators, model_forces=model_forces, muscles=muscles, correction=correction)
     if x0 is None:
         ts = init.get("tendon_state")
         ft = init.pop("normalized_tendon_force", None)

@@ -197,10 +197,12 @@ coordinates); all speeds 0; no external loads, gravity as in the model. Excitati
 `u_m(t) = 0.25 + 0.15 sin(2 pi 2 t + phi_m)`, phi_m ~ U(0, 2 pi), sampled every {CONTROL_DT * 1e3:.0f} ms
 (`{NAME}_controls.sto`, one column per muscle). Initial state (`{NAME}_initial_states.sto`, every
 state variable by its OpenSim name): activations u(0), fiber lengths from `Model.equilibrateMuscles`.
-ForwardTool: t = {T0}–{T1} s, states_file as above, the controls file read by a ControlSetController
-added to the model (OpenSim 4's ForwardTool takes controls from the model's controllers; its
-`controls_file` property is read only when the tool is built from a setup file), solve_for_equilibrium false,
-integrator error tolerance {TOLERANCE:g}, default integrator (Runge-Kutta-Merson); {len(st_time)} steps.
+ForwardTool built from a setup file (`setup_{NAME}.xml`, copied here; absolute paths of the machine
+that ran it): the model with the pelvis locked (written to a temporary file), t = {T0}–{T1} s,
+states_file as above, solve_for_equilibrium false, integrator error tolerance {TOLERANCE:g}, default
+integrator (Runge-Kutta-Merson); the controls through a `ControlSetController` in the tool's
+ControllerSet (OpenSim 4's ForwardTool takes its controls from controllers, and the Python
+bindings do not wrap ControlSetController); {len(st_time)} steps.
 The tool's `_controls.sto` equals the linear interpolation of the input samples to
 {control_check:.1e} (ControlLinear, linear between nodes).
 

@@ -1,10 +1,10 @@
 <?xml version="1.0" encoding="UTF-8" ?>
 <OpenSimDocument Version="40000">
   <ForwardTool name="forward_gait2392">
-    <model_file>/tmp/tmppcq8b0lz/subject01_simbody_pelvis_locked.osim</model_file>
+    <model_file>/tmp/tmpkb6axbo_/subject01_simbody_pelvis_locked.osim</model_file>
     <replace_force_set>false</replace_force_set>
     <force_set_files />
-    <results_directory>/tmp/tmppcq8b0lz</results_directory>
+    <results_directory>/tmp/tmpkb6axbo_</results_directory>
     <output_precision>20</output_precision>
     <initial_time>0.0</initial_time>
     <final_time>0.5</final_time>
