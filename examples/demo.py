@@ -1,38 +1,32 @@
-"""The main job on bundled data: load the gait2392 model, compute the walking trial's
-kinematics, muscle geometry and inverse dynamics, and write OpenSim files to results/demo/.
+"""``make demo``: the walking, running and jumping analyses of the bundled trials, each with its
+OpenSim files, summary.json and report.html, and a report of the three together.
 
-Run with ``make demo`` (or ``python examples/demo.py``)."""
+Writes results/demo/{walk,run,jump}/report.html and results/demo/session_report.html."""
 from __future__ import annotations
 
 import time
-from pathlib import Path
 
-import numpy as np
+import jump_analysis
+import run_analysis
+import walk_analysis
+from bundled import RESULTS
 
-import biomech as bm
-from biomech.pipeline.tools import body_kinematics, inverse_dynamics_tool, muscle_analysis
-
-ROOT = Path(__file__).resolve().parents[1]
-DATA = ROOT / "data" / "gait2392"
+from biomech.report import build_report
 
 
-def run(out: Path = ROOT / "results" / "demo", t0: float = 0.5, t1: float = 2.0) -> dict:
+def run(out=RESULTS / "demo") -> dict:
     tic = time.perf_counter()
-    model = bm.load_model(DATA / "subject01_simbody.osim")
-    print(model.summary())
-    coords, loads = DATA / "subject01_walk1_ik.mot", DATA / "subject01_walk1_grf.xml"
-    written = {"kinematics": body_kinematics(model, coords, out)}
-    ma = muscle_analysis(model, coords, out, t0=t0, t1=t1, lowpass=6.0)
-    written["muscle_lengths"] = ma["length"]
-    id_ = inverse_dynamics_tool(model, coords, loads, out, t0=t0, t1=t1, lowpass=6.0)
-    written["inverse_dynamics"] = id_["id"]
-    res = id_["result"]
-    peak = {c: float(np.abs(res.column(c)).max()) for c in ("hip_flexion_r", "knee_angle_r", "ankle_angle_r")}
-    print("peak joint moments (N m): " + ", ".join(f"{c} {v:.1f}" for c, v in peak.items()))
-    s = id_["summary"]
-    print(f"pelvis residual force peak {s['force_peak_pct_bw']:.1f}% of body weight")
-    print(f"done in {time.perf_counter() - tic:.2f} s; results in {out}")
-    return written
+    reports = {}
+    for name, example in (("walk", walk_analysis), ("run", run_analysis), ("jump", jump_analysis)):
+        t = time.perf_counter()
+        summary = example.run(out / name)
+        reports[name] = out / name / summary["files"]["report"]
+        print(f"  ({time.perf_counter() - t:.1f} s)")
+    reports["all"] = build_report([out / "walk", out / "run", out / "jump"], out / "session_report.html")
+    print(f"demo done in {time.perf_counter() - tic:.1f} s; reports:")
+    for name, path in reports.items():
+        print(f"  {name}: {path}")
+    return reports
 
 
 def main():

@@ -78,10 +78,5 @@ def make_muscle_set(model: Model, paths, source: str):
     from biomech.muscle.parameters import parse_muscle_properties
 
     compiled = CompiledPaths(model, paths)
-    if compiled.has_wrapping:
-        warnings.warn(f"{source}: {len(compiled.has_wrapping)} muscle(s) route over wrap objects "
-                      f"({', '.join(compiled.has_wrapping[:5])}{', ...' if len(compiled.has_wrapping) > 5 else ''}); "
-                      "wrapping is not supported yet, so their paths are straight lines between path points",
-                      stacklevel=3)
     params = parse_muscle_properties([p.element for p in paths], source)
     return MuscleSet(tuple(p.name for p in paths), params, compiled, tuple(paths))

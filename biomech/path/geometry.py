@@ -23,7 +23,7 @@ import numpy as np
 import pinocchio as pin
 from scipy import sparse
 
-from biomech.errors import ModelError
+from biomech.errors import ModelError, SolverError
 from biomech.path.points import CONDITIONAL_TOLERANCE, MusclePathSpec
 from biomech.path.wrapping import WrapEngine
 
@@ -98,7 +98,7 @@ class CompiledPaths:
         # and which Pinocchio dofs move each body slot.
         pairs = set(zip(self.pt_muscle.tolist(), self.pt_body.tolist()))
         if self.wraps.nw:
-            inst_pairs = list(zip(self.wraps.muscles[self.wraps.i_row].tolist(), self.wraps.i_body.tolist()))
+            inst_pairs = list(zip(self.wraps.inst_muscle.tolist(), self.wraps.inst_body.tolist()))
             pairs |= set(inst_pairs)
         pairs = sorted(pairs)
         pair_of = {pq: i for i, pq in enumerate(pairs)}
@@ -124,9 +124,49 @@ class CompiledPaths:
         self.muscle_of_pair = sparse.csr_matrix(
             (np.ones(len(pairs)), (self.pair_muscle, np.arange(len(pairs)))), shape=(self.nm, len(pairs)))
         self.pair_support = support[self.pair_body]  # (npairs, npin)
+        # moment arms are assembled body by body: the pairs on a body and the dofs that move it
+        self._by_body = []
+        for b in range(nbs):
+            ks = np.flatnonzero(self.pair_body == b)
+            dofs = np.flatnonzero(support[b])
+            if ks.size and dofs.size:
+                self._by_body.append((ks, self.pair_muscle[ks], dofs))
+        # each point's successor on its path (static when no point is conditional)
+        nxt = np.arange(1, self.n_points + 1)
+        last = np.r_[self.pt_muscle[1:] != self.pt_muscle[:-1], True]
+        self._succ = np.where(last, -1, nxt)
+        self._muscle_start = np.searchsorted(self.pt_muscle, np.arange(self.nm))
+        self._max_points = int(np.max(np.bincount(self.pt_muscle, minlength=self.nm))) if self.nm else 0
+        self._coupled = not model.cmap.is_identity
+        self._points_by_body = [(b, np.flatnonzero(self.pt_body == b)) for b in np.unique(self.pt_body)]
+        pin_coord = np.asarray(model.cmap.pin_coord, dtype=int)
+        self._first_dof = np.array([np.flatnonzero(pin_coord == c)[0] if np.any(pin_coord == c) else 0
+                                    for c in range(nq)], dtype=int)
+        self._extra_dofs = [(c, j) for c in range(nq) for j in np.flatnonzero(pin_coord == c)[1:]]
+        self._unused = np.array([not np.any(pin_coord == c) for c in range(nq)], dtype=bool)
         self._nq = nq
         self._npin = npin
         self._compile_kinematics(pm)
+
+    @staticmethod
+    def _pin_derivatives(cmap, q):
+        """d q_pin_k / d q_coord(k) (n, npin) (the coordinate map's first derivatives only)."""
+        d1 = np.ones(q.shape[:-1] + (cmap.npin,))
+        for k in cmap._nonident:
+            d1[..., k] = cmap.functions[k].d1(q[..., cmap.pin_coord[k]])
+        return d1
+
+    def _successors(self, active: np.ndarray) -> np.ndarray:
+        """(P, n): index of the next active point of the same path, -1 if none."""
+        P = self.n_points
+        succ = np.full((P, active.shape[0]), -1)
+        act = active.T
+        for step in range(self._max_points - 1, 0, -1):  # nearest wins: longest step first
+            k = np.arange(P - step)
+            same = self.pt_muscle[k] == self.pt_muscle[k + step]
+            ok = same[:, None] & act[k + step]
+            succ[k] = np.where(ok, (k + step)[:, None], succ[k])
+        return succ
 
     # ------------------------------------------------------------------ kinematics
     def _compile_kinematics(self, pm):
@@ -187,6 +227,24 @@ class CompiledPaths:
 
     def evaluate(self, model, q: np.ndarray, v: np.ndarray | None = None, data: pin.Data | None = None) -> MuscleGeometry:
         """Lengths, speeds (if ``v``) and moment arms at ``q`` (see the module docstring)."""
+        return self._evaluate(model, q, v)[0]
+
+    @property
+    def wrap_objects(self) -> tuple:
+        """(muscle name, wrap object name) of every wrap instance, in the order of
+        :meth:`wrap_status`."""
+        return tuple((self.names[m], w) for m, w in zip(self.wraps.inst_muscle, self.wraps.inst_names)) \
+            if self.wraps.nw else ()
+
+    def wrap_status(self, model, q: np.ndarray) -> np.ndarray:
+        """Where each wrap instance (:attr:`wrap_objects`) wraps at ``q`` (nq,) or (n, nq):
+        (..., ni) int, the 0-based index in its path of the path point before its tangent
+        points, -1 where it does not wrap."""
+        q = np.asarray(q, dtype=float)
+        status = self._evaluate(model, q, None, status=True)[1]
+        return status[0] if q.ndim == 1 else status
+
+    def _evaluate(self, model, q, v, status: bool = False):
         q = np.asarray(q, dtype=float)
         single = q.ndim == 1
         q = q.reshape(-1, self._nq)
@@ -196,8 +254,10 @@ class CompiledPaths:
         R, p, J = self._body_kinematics(model, model.cmap.q_pin(q))
 
         # point positions in ground, point-major (P, n, 3); moving points depend on q
-        Rb = R[self.pt_body]  # (P, n, 3, 3)
-        pg = np.einsum("pnij,pj->pni", Rb, self.pt_loc, optimize=False) + p[self.pt_body]
+        pg = np.empty((self.n_points, n, 3))
+        for b, pts in self._points_by_body:
+            pg[pts] = np.einsum("nij,pj->pni", R[b], self.pt_loc[pts]) + p[b]
+        Rb = R[self.pt_body] if self.moving else None  # (P, n, 3, 3)
         dloc = []  # (point, coord, d location / d q in ground (n, 3))
         for k, slot, R0, p0, axes, default in self.moving:
             local = np.broadcast_to(default, (n, 3)).copy()
@@ -208,62 +268,92 @@ class CompiledPaths:
                     dloc.append((k, ci, np.einsum("nij,j->ni", Rb[k], R0[:, ax]) * fn.d1(x)[:, None]))
             pg[k] = np.einsum("nij,nj->ni", Rb[k], local @ R0.T + p0) + p[slot]
 
-        # conditional points: which are active, frame by frame; frames grouped by pattern
-        active = np.ones((n, self.n_points), dtype=bool)
+        # straight segments from each active point to the next active point of its path
+        frames = np.arange(n)
         if self.cond_pt.size:
+            active = np.ones((n, self.n_points), dtype=bool)
             qc = np.where(self.cond_coord >= 0, q[:, np.maximum(self.cond_coord, 0)], np.nan)
             active[:, self.cond_pt] = (qc >= self.cond_lo) & (qc <= self.cond_hi)
-        patterns, group = np.unique(active, axis=0, return_inverse=True)
-        group = np.asarray(group).reshape(-1)
-
-        lengths = np.empty((self.nm, n))
-        forces = np.zeros((self.n_points, n, 3))
-        for g, pattern in enumerate(patterns):
-            rows = np.flatnonzero(group == g) if len(patterns) > 1 else slice(None)
-            idx = np.flatnonzero(pattern)
-            same = self.pt_muscle[idx[:-1]] == self.pt_muscle[idx[1:]]
-            a, b = idx[:-1][same], idx[1:][same]
-            d = pg[b][:, rows] - pg[a][:, rows]  # (nseg, ng, 3)
-            seg_len = np.sqrt(np.einsum("snc,snc->sn", d, d))
-            u = d / np.where(seg_len > 0, seg_len, 1.0)[..., None]
-            seg_muscle = self.pt_muscle[a]  # sorted: muscles in order, segments in path order
-            starts = np.searchsorted(seg_muscle, np.arange(self.nm))
-            if np.any(np.bincount(seg_muscle, minlength=self.nm) == 0):
-                empty = [self.names[m] for m in np.flatnonzero(np.bincount(seg_muscle, minlength=self.nm) == 0)]
+            succ = self._successors(active)  # (P, n)
+            valid = (succ >= 0) & active.T
+            d = pg[np.maximum(succ, 0), frames] - pg
+        else:
+            active = None
+            valid = np.broadcast_to((self._succ >= 0)[:, None], (self.n_points, n))
+            succ = None
+            d = np.zeros_like(pg)
+            d[:-1] = pg[1:] - pg[:-1]
+        seg_len = np.sqrt(np.einsum("pnc,pnc->pn", d, d))
+        seg_len = np.where(valid, seg_len, 0.0)
+        u = d / np.where(seg_len > 0, seg_len, 1.0)[..., None]
+        u *= valid[..., None]
+        lengths = np.add.reduceat(seg_len, self._muscle_start, axis=0)  # (nm, n)
+        forces = u.copy()
+        if succ is None:
+            forces[1:] -= u[:-1]
+        else:
+            idx = (np.maximum(succ, 0) * n + frames).ravel()
+            for c in range(3):
+                forces[..., c] -= np.bincount(idx, weights=u[..., c].ravel(), minlength=self.n_points * n
+                                              ).reshape(self.n_points, n)
+            nseg = np.add.reduceat(valid, self._muscle_start, axis=0)
+            if np.any(nseg == 0):
+                empty = [self.names[m] for m in np.flatnonzero((nseg == 0).any(axis=1))]
                 raise ModelError(f"{model.source}: muscle(s) {', '.join(empty)} have fewer than two active "
                                  "path points at some pose, so their length is undefined")
-            lengths[:, rows] = np.add.reduceat(seg_len, starts, axis=0)
-            if isinstance(rows, slice):
-                forces[a] += u
-                forces[b] -= u
-            else:
-                fa = forces[:, rows]
-                fa[a] += u
-                fa[b] -= u
-                forces[:, rows] = fa
 
+        seg = np.zeros((n, 0), dtype=int)
         if self.wraps.nw:
-            wl, pf, wrench, _ = self.wraps.evaluate(R, p, pg, active)
-            lengths[self.wraps.muscles] = wl
-            forces[self.wraps.pt_global] = pf
+            wrench, seg = self.wraps.evaluate(R, p, pg, succ, valid, active, lengths, forces)
+            seg = seg.T
+            if status:
+                return None, seg
 
         # wrench of each point about the ground origin, summed per (muscle, body) pair
-        w = np.concatenate([forces, np.cross(pg, forces)], axis=-1)  # (P, n, 6)
-        W = (self.pair_incidence @ w.reshape(self.n_points, n * 6)).reshape(-1, n, 6)  # (K, n, 6)
+        Wf = (self.pair_incidence @ forces.reshape(self.n_points, n * 3)).reshape(-1, n, 3)
+        Wm = (self.pair_incidence @ _cross(pg, forces).reshape(self.n_points, n * 3)).reshape(-1, n, 3)
+        W = np.concatenate([Wf, Wm], axis=-1)  # (K, n, 6)
         if self.wraps.nw:
             np.add.at(W, self.inst_pair, wrench)
-        rp = np.matmul(W.transpose(1, 0, 2), J)  # (n, K, npin)
-        rp *= self.pair_support
-        r_pin = (self.muscle_of_pair @ rp.transpose(1, 0, 2).reshape(rp.shape[1], -1)).reshape(self.nm, n, -1)
-        r = np.matmul(r_pin.transpose(1, 0, 2), model.cmap.jacobian(q))  # (n, nm, nq)
+        Wt = W.transpose(1, 0, 2)  # (n, K, 6)
+        # r_pin[:, m, j] = sum over the muscle's bodies of W . J_j, for the dofs that move the body
+        r_pin = np.zeros((n, self.nm, self._npin))
+        for ks, ms, dofs in self._by_body:
+            r_pin[:, ms[:, None], dofs[None, :]] += np.matmul(Wt[:, ks], J[:, :, dofs])
+        # user coordinates: r[:, :, c] = sum over the pin dofs j of c of r_pin[:, :, j] f_j'(q_c)
+        if self._coupled:
+            d1 = self._pin_derivatives(model.cmap, q)
+            r = r_pin[:, :, self._first_dof] * d1[:, None, self._first_dof]
+            for c, j in self._extra_dofs:
+                r[:, :, c] += r_pin[:, :, j] * d1[:, None, j]
+        else:
+            r = r_pin[:, :, self._first_dof]
+        if np.any(self._unused):
+            r[:, :, self._unused] = 0.0
         for k, ci, dpg in dloc:
             r[:, self.pt_muscle[k], ci] += np.einsum("ni,ni->n", forces[k], dpg)
 
         lengths = lengths.T
+        bad = ~(np.isfinite(lengths) & np.isfinite(r).all(axis=2))
+        if np.any(bad):
+            k, m = np.argwhere(bad)[0]
+            names = sorted({self.names[j] for j in np.flatnonzero(bad.any(axis=0))})
+            raise SolverError(f"{model.source}: the path of {', '.join(names)} is degenerate at "
+                              f"{bad.any(axis=1).sum()} pose(s) (non-finite length or moment arm; first: "
+                              f"{self.names[m]}, e.g. a path point on a wrap surface's axis or centre)", frame=int(k))
         speeds = None if v is None else -np.einsum("nmc,nc->nm", r, v)
         if single:
-            return MuscleGeometry(lengths[0], None if speeds is None else speeds[0], r[0])
-        return MuscleGeometry(lengths, speeds, r)
+            return MuscleGeometry(lengths[0], None if speeds is None else speeds[0], r[0]), seg
+        return MuscleGeometry(lengths, speeds, r), seg
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a x b over the last axis (size 3), faster than np.cross for large stacks."""
+    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
+    out[..., 0] = a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1]
+    out[..., 1] = a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2]
+    out[..., 2] = a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
+    return out
 
 
 def _without_wraps(path: MusclePathSpec) -> MusclePathSpec:

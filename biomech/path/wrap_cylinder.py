@@ -44,6 +44,13 @@ def dsign(x):
     return np.where(np.asarray(x) >= 0.0, 1, -1)
 
 
+def _contiguous(x):
+    """A component of a vector Jet as contiguous arrays (the scalar arithmetic runs faster)."""
+    if isinstance(x, Jet):
+        return Jet(np.ascontiguousarray(x.v), None if x.d is None else np.ascontiguousarray(x.d))
+    return np.ascontiguousarray(x)
+
+
 def _wrap_pi(a):
     """Angle into (-pi, pi]."""
     return a - _TWO_PI * np.ceil((a - np.pi) / _TWO_PI)
@@ -98,29 +105,35 @@ def wrap_cylinder(P1: Jet, P2: Jet, radius, half_length, quadrant_axis, quadrant
 
 def _tangents(P1, P2, r, h, ax, sg, exact):
     """Tangent points and arc of segments that may wrap; ``z_ok`` False where both tangent
-    points lie beyond the cylinder's ends. The choices are made on values; derivatives are
-    carried (in scalar components, which is cheaper) only along the chosen branch."""
+    points lie beyond the cylinder's ends.
+
+    The tangent points from a point at distance rho from the axis lie at angles
+    alpha +/- acos(r / rho); their cosines and sines are algebraic,
+    ``(r x -/+ s y, r y +/- s x) / rho^2`` with ``s = sqrt(rho^2 - r^2)`` (the tangent length), so
+    no trigonometry is needed. The choices are made on values; derivatives are carried (in
+    scalar components) only along the chosen branch."""
     p1v, p2v = jt.value(P1), jt.value(P2)
     constrained = sg != 0
-    # tangent point candidates at each end point's height: a = +angle, b = -angle
-    AL1, AL2 = np.arctan2(p1v[:, 1], p1v[:, 0]), np.arctan2(p2v[:, 1], p2v[:, 0])
-    BE1 = np.arccos(np.clip(r / np.hypot(p1v[:, 0], p1v[:, 1]), -1.0, 1.0))
-    BE2 = np.arccos(np.clip(r / np.hypot(p2v[:, 0], p2v[:, 1]), -1.0, 1.0))
-    A1a, A1b, A2a, A2b = AL1 + BE1, AL1 - BE1, AL2 + BE2, AL2 - BE2
+    x1v, y1v, x2v, y2v = p1v[:, 0], p1v[:, 1], p2v[:, 0], p2v[:, 1]
+    q1, q2 = x1v * x1v + y1v * y1v, x2v * x2v + y2v * y2v
+    s1v, s2v = np.sqrt(np.maximum(q1 - r * r, 0.0)), np.sqrt(np.maximum(q2 - r * r, 0.0))
+    # candidate radial directions (cos, sin): a = +angle, b = -angle
+    c1a, n1a = (r * x1v - s1v * y1v) / q1, (r * y1v + s1v * x1v) / q1
+    c1b, n1b = (r * x1v + s1v * y1v) / q1, (r * y1v - s1v * x1v) / q1
+    c2a, n2a = (r * x2v - s2v * y2v) / q2, (r * y2v + s2v * x2v) / q2
+    c2b, n2b = (r * x2v + s2v * y2v) / q2, (r * y2v - s2v * x2v) / q2
 
     # unconstrained: the pair of radial directions closest to each other
-    j1, j2, j3, j4 = np.cos(A2a - A1a), np.cos(A2b - A1a), np.cos(A2a - A1b), np.cos(A2b - A1b)
+    j1, j2, j3, j4 = c1a * c2a + n1a * n2a, c1a * c2b + n1a * n2b, c1b * c2a + n1b * n2a, c1b * c2b + n1b * n2b
     pair_u = np.where((j1 > j2) & (j1 > j3) & (j1 > j4), 0,
                       np.where((j2 > j3) & (j2 > j4), 1, np.where(j3 > j4, 2, 3)))  # aa, ab, ba, bb
     # constrained: by which candidates lie on the active side
-    def active(angle, z):
-        comp = np.where(ax == 0, r * np.cos(angle), np.where(ax == 1, r * np.sin(angle), z))
+    def active(c, n_, z):
+        comp = np.where(ax == 0, r * c, np.where(ax == 1, r * n_, z))
         return dsign(comp) == sg
-    act1a, act1b = active(A1a, p1v[:, 2]), active(A1b, p1v[:, 2])
-    act2a, act2b = active(A2a, p2v[:, 2]), active(A2b, p2v[:, 2])
-    alpha = np.abs(_wrap_pi(A2b - A1a))
-    beta = np.abs(_wrap_pi(A2a - A1b))
-    ab_far = alpha > beta  # far_side_wrap when the pair is (a, b)
+    act1a, act1b = active(c1a, n1a, p1v[:, 2]), active(c1b, n1b, p1v[:, 2])
+    act2a, act2b = active(c2a, n2a, p2v[:, 2]), active(c2b, n2b, p2v[:, 2])
+    ab_far = j2 < j3  # far_side_wrap when the pair is (a, b): angle(1a, 2b) > angle(1b, 2a)
     pair_c = np.where(act1a & act1b, np.where(act2a, 2, 1),
                       np.where(act1a, 1, np.where(act1b, 2,
                                                   np.where(act2a, 2, np.where(act2b, 1, np.where(ab_far, 1, 2))))))
@@ -137,34 +150,38 @@ def _tangents(P1, P2, r, h, ax, sg, exact):
         sig2 = -sig1
     else:
         sig2 = np.where((pair == 0) | (pair == 2), 1.0, -1.0)
-    x1, y1, z1 = P1[..., 0], P1[..., 1], P1[..., 2]
-    x2, y2, z2 = P2[..., 0], P2[..., 1], P2[..., 2]
-    rho1, rho2 = jt.sqrt(x1 * x1 + y1 * y1), jt.sqrt(x2 * x2 + y2 * y2)
-    t1 = jt.arctan2(y1, x1) + jt.arccos(r / rho1) * sig1
-    t2 = jt.arctan2(y2, x2) + jt.arccos(r / rho2) * sig2
+    x1, y1, z1 = (_contiguous(P1[..., i]) for i in range(3))
+    x2, y2, z2 = (_contiguous(P2[..., i]) for i in range(3))
+    rq1, rq2 = x1 * x1 + y1 * y1, x2 * x2 + y2 * y2
+    s1, s2 = jt.sqrt(rq1 - r * r), jt.sqrt(rq2 - r * r)
+    c1 = (x1 * r - s1 * y1 * sig1) / rq1
+    n1 = (y1 * r + s1 * x1 * sig1) / rq1
+    c2 = (x2 * r - s2 * y2 * sig2) / rq2
+    n2 = (y2 * r + s2 * x2 * sig2) / rq2
     if exact:
-        T1, T2, arc = _geodesic(z1, z2, r, rho1, rho2, t1, t2, sig1)
+        T1, T2, arc = _geodesic(z1, z2, r, s1, s2, c1, n1, c2, n2, sig1)
     else:
-        T1v_ang, T2v_ang = jt.value(t1), jt.value(t2)
+        c1v, n1v, c2v, n2v = jt.value(c1), jt.value(n1), jt.value(c2), jt.value(n2)
         # OpenSim's long_wrap (constrained only): do the tangent directions point back?
-        r1v = np.stack([r * np.cos(T1v_ang), r * np.sin(T1v_ang), p1v[:, 2]], axis=-1)
-        r2v = np.stack([r * np.cos(T2v_ang), r * np.sin(T2v_ang), p2v[:, 2]], axis=-1)
+        r1v = np.stack([r * c1v, r * n1v, p1v[:, 2]], axis=-1)
+        r2v = np.stack([r * c2v, r * n2v, p2v[:, 2]], axis=-1)
         sum_musc = (r1v - p1v) + (r2v - p2v)
         sum_r = r1v + r2v
         sum_r[:, 2] = 0.0
         long_wrap = constrained & (np.einsum("ni,ni->n", sum_r, sum_musc) < 0.0)
-        T1, T2, arc = _opensim_tangents(x1, y1, z1, x2, y2, z2, r, rho1, rho2, t1, t2, far_side, long_wrap)
+        T1, T2, arc = _opensim_tangents(x1, y1, z1, x2, y2, z2, r, jt.sqrt(rq1), jt.sqrt(rq2), c1, n1, c2, n2,
+                                        far_side, long_wrap)
     z1v, z2v = jt.value(T1)[:, 2], jt.value(T2)[:, 2]
     beyond = ((z1v < -h) | (z1v > h)) & ((z2v < -h) | (z2v > h))
     return T1, T2, arc, ~beyond
 
 
-def _opensim_tangents(x1, y1, z1, x2, y2, z2, r, rho1, rho2, t1, t2, far_side, long_wrap):
+def _opensim_tangents(x1, y1, z1, x2, y2, z2, r, rho1, rho2, c1, s1, c2, s2, far_side, long_wrap):
     """OpenSim's single-wrap construction (WrapCylinder::wrapLine after the tangent choice,
-    then _make_spiral_path without tangency adjustment). Scale factors that do not change a
-    direction or a plane (OpenSim's intermediate normalizations) are left out."""
+    then _make_spiral_path without tangency adjustment), from the tangent points' radial
+    directions (c, s). Scale factors that do not change a direction or a plane (OpenSim's
+    intermediate normalizations) are left out."""
     z1v, z2v = jt.value(z1), jt.value(z2)
-    c1, s1, c2, s2 = jt.cos(t1), jt.sin(t1), jt.cos(t2), jt.sin(t2)
     # apex: on the cylinder, in the plane through the end points and the axis point level
     # with the point that divides P1P2 in the ratio of the end points' axis distances
     mz = z1 + (z2 - z1) * (rho1 / (rho1 + rho2))
@@ -173,6 +190,8 @@ def _opensim_tangents(x1, y1, z1, x2, y2, z2, r, rho1, rho2, t1, t2, far_side, l
     pnx = y1 * a2 - a1 * y2
     pny = a1 * x2 - x1 * a2
     vn = jt.sqrt(pnx * pnx + pny * pny)
+    if np.any(jt.value(vn) <= 0):  # OpenSim's NormalizeOrZero: no apex offset if the plane is level
+        vn = jt.where(jt.value(vn) > 0, vn, 1.0)
     vx, vy = -pny / vn, pnx / vn
     # the apex on the side of the muscle line's point mpt (or away from it, for a far-side wrap)
     t = jt.value(rho1 / (rho1 + rho2))
@@ -193,7 +212,7 @@ def _opensim_tangents(x1, y1, z1, x2, y2, z2, r, rho1, rho2, t1, t2, far_side, l
     nzv = jt.value(nz)
     nnorm = np.sqrt(jt.value(nx) ** 2 + jt.value(ny) ** 2 + nzv ** 2)
     ok = np.abs(20.0 * nzv) >= 1e-5 * nnorm  # WrapMath::IntersectLineSegPlane on r -/+ 10 along the axis
-    nzs = jt.where(ok, nz, 1.0)
+    nzs = nz if np.all(ok) else jt.where(ok, nz, 1.0)
 
     def slide(c, s, z_own_v):
         zp = -(d + nx * (r * c) + ny * (r * s)) / nzs
@@ -214,34 +233,31 @@ def _opensim_tangents(x1, y1, z1, x2, y2, z2, r, rho1, rho2, t1, t2, far_side, l
     T2 = jt.stack([c2 * r, s2 * r, zt2])
     # helix between the tangent points: angle between their radial directions, the long way
     # round for a long wrap
-    dth = t2 - t1
-    dthv = jt.value(dth)
-    wrapped = _wrap_pi(dthv)
-    theta = (dth + (wrapped - dthv)) * np.where(wrapped >= 0, 1.0, -1.0)  # |angle| in [0, pi]
-    theta = jt.where(long_wrap, _TWO_PI - theta, theta)
+    cr = c1 * s2 - s1 * c2
+    theta = jt.arctan2(cr * np.where(jt.value(cr) >= 0, 1.0, -1.0), c1 * c2 + s1 * s2)  # in [0, pi]
+    if np.any(long_wrap):
+        theta = jt.where(long_wrap, _TWO_PI - theta, theta)
     rt = theta * r
     dz = zt2 - zt1
     arc = jt.sqrt(rt * rt + dz * dz)
     return T1, T2, arc
 
 
-def _geodesic(z1, z2, r, rho1, rho2, t1, t2, sense):
-    """The shortest path turning about ``sense`` * z from the tangent angle t1 to t2: in the
-    cylinder's development it is a straight line, so the axial positions of the tangent points
-    divide the end points' axial distance in proportion to the unrolled lengths."""
-    dth = (t2 - t1) * sense
-    dthv = jt.value(dth)
-    theta = dth + (np.mod(dthv, _TWO_PI) - dthv)
-    s1 = jt.sqrt(jt.where(jt.value(rho1) > r, rho1 * rho1 - r * r, 0.0))
-    s2 = jt.sqrt(jt.where(jt.value(rho2) > r, rho2 * rho2 - r * r, 0.0))
+def _geodesic(z1, z2, r, s1, s2, c1, n1, c2, n2, sense):
+    """The shortest path turning about ``sense`` * z between the tangent points with radial
+    directions (c1, n1) and (c2, n2), s1 and s2 the tangent lengths: in the cylinder's
+    development it is a straight line, so the axial positions of the tangent points divide
+    the end points' axial distance in proportion to the unrolled lengths."""
+    theta = jt.arctan2((c1 * n2 - n1 * c2) * sense, c1 * c2 + n1 * n2)
+    theta = theta + np.where(jt.value(theta) < 0, _TWO_PI, 0.0)  # turning angle in [0, 2 pi)
     rt = theta * r
     H = s1 + rt + s2
     dz = z2 - z1
-    Hs = jt.where(jt.value(H) > 0, H, 1.0)
+    Hs = H if np.all(jt.value(H) > 0) else jt.where(jt.value(H) > 0, H, 1.0)
     zt1 = z1 + dz * s1 / Hs
     zt2 = z1 + dz * (s1 + rt) / Hs
-    T1 = jt.stack([jt.cos(t1) * r, jt.sin(t1) * r, zt1])
-    T2 = jt.stack([jt.cos(t2) * r, jt.sin(t2) * r, zt2])
+    T1 = jt.stack([c1 * r, n1 * r, zt1])
+    T2 = jt.stack([c2 * r, n2 * r, zt2])
     slope = dz / Hs
     arc = rt * jt.sqrt(1.0 + slope * slope)
     return T1, T2, arc

@@ -87,9 +87,8 @@ def closest_point(a: np.ndarray, y, exclude=None):
     # implicit derivative of the root: dF/dy_i = 2 a_i^2 y_i / den_i^2, dF/dt = -2 sum a_i^2 y_i^2 / den_i^3
     Fy = np.where(exclude, 0.0, 2.0 * a2 * yv / (den * den))
     Ft = -2.0 * (ay2 / (den * den * den)).sum(-1)
-    dt = -np.einsum("...i,...ik->...k", Fy, y.d) / np.where(Ft < 0, Ft, -1.0)[..., None]
-    dx = np.where(exclude[..., None], y.d,
-                  (a2 / den)[..., None] * y.d - (a2 * yv / (den * den))[..., None] * dt[..., None, :])
+    dt = -(Fy * y.d).sum(-1) / np.where(Ft < 0, Ft, -1.0)  # (k, ...)
+    dx = np.where(exclude, y.d, (a2 / den) * y.d - (a2 * yv / (den * den)) * dt[..., None])
     return Jet(x, dx)
 
 
@@ -122,7 +121,6 @@ def wrap_ellipsoid(P1: Jet, P2: Jet, radii, quadrant_axis, quadrant_sign, method
     sg = np.asarray(quadrant_sign, dtype=int)
     method = np.asarray(method, dtype=int)
     N = radii.shape[0]
-    rows = np.arange(N)
     factor = 3.0 / radii.sum(-1)
     a = radii * factor[:, None]
     p1 = P1 * factor[:, None]
@@ -199,7 +197,7 @@ def _wrap_cutting(p1, p2, p1p2, l1, l2, a, radii, ax, sg, method, factor):
         r1k, r1r2k = r1[k], r1r2[k]
         if isinstance(r1k, Jet):
             svj = Jet(r1k.v[:, None, :] + tt[None, :, None] * r1r2k.v[:, None, :],
-                      None if r1k.d is None else r1k.d[:, None] + tt[None, :, None, None] * r1r2k.d[:, None])
+                      None if r1k.d is None else r1k.d[:, :, None, :] + tt[None, None, :, None] * r1r2k.d[:, :, None, :])
         else:
             svj = r1k[:, None, :] + tt[None, :, None] * r1r2k[:, None, :]
         ak = a[k][:, None, :]
@@ -319,17 +317,17 @@ def _planar_path(p1, p2, p1v, p2v, c1, vs, delta, a, factor, sg):
         length_v = 0.5 * jt.value(span) * (spd * _GL_W[None, :]).sum(-1)
         if not isinstance(span, Jet) or span.d is None:
             return Jet(length_v), span
-        # derivatives: through span, phi1, E1, E2
+        # derivatives (k, N): through span, phi1, E1, E2
         u = spd_vec / spd[..., None]  # unit tangent (N, G, 3)
         c, s_ = np.cos(phis_v), np.sin(phis_v)
         # d spd = u . (-dE1 sin + dE2 cos + (-E1 cos - E2 sin) dphi)
         acc = -E1v[:, None, :] * c[..., None] - E2v[:, None, :] * s_[..., None]
-        dphis = phi1.d[:, None, :] + direction[:, None, None] * span.d[:, None, :] * nodes[..., None]
-        dspd = (np.einsum("ngi,nik->ngk", u * (-s_)[..., None], E1.d)
-                + np.einsum("ngi,nik->ngk", u * c[..., None], E2.d)
-                + np.einsum("ngi,ngi->ng", u, acc)[..., None] * dphis)
-        dlen = 0.5 * (span.d * (spd * _GL_W[None, :]).sum(-1)[:, None]
-                      + jt.value(span)[:, None] * np.einsum("ngk,g->nk", dspd, _GL_W))
+        dphis = phi1.d[:, :, None] + direction[None, :, None] * span.d[:, :, None] * nodes[None]
+        dspd = (np.einsum("ngi,kni->kng", u * (-s_)[..., None], E1.d)
+                + np.einsum("ngi,kni->kng", u * c[..., None], E2.d)
+                + np.einsum("ngi,ngi->ng", u, acc)[None] * dphis)
+        dlen = 0.5 * (span.d * (spd * _GL_W[None, :]).sum(-1)[None]
+                      + jt.value(span)[None] * np.einsum("kng,g->kn", dspd, _GL_W))
         return Jet(length_v, dlen), span
 
     arc, span = arc_for(direction)

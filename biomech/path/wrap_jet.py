@@ -4,9 +4,10 @@ OpenSim's wrap constructions (the cylinder's tangent-point heuristic, the ellips
 wrapping plane) are not shortest paths, so the length of a wrapped path is not stationary in
 its tangent points and a moment arm needs the tangent points' own motion. The surface code
 is written once on :class:`Jet` values; a Jet carries an array ``v`` (shape S) and its
-derivatives ``d`` (shape S + (k,)) with respect to k seed variables (here the six
+derivatives ``d`` (shape (k,) + S) with respect to k seed variables (here the six
 coordinates of a segment's two end points in the wrap frame), so every result comes with
-its exact Jacobian. With ``d is None`` the same code computes values only.
+its exact Jacobian. With ``d is None`` the same code computes values only. The derivative
+axis comes first so that every operation runs along the long (rows) axes.
 
 Vectors are the last value axis (size 3). Only what the wrap code uses is implemented.
 """
@@ -16,7 +17,7 @@ import numpy as np
 
 
 class Jet:
-    """Value ``v`` (S) with derivatives ``d`` (S + (k,)) or ``None``."""
+    """Value ``v`` (S) with derivatives ``d`` ((k,) + S) or ``None``."""
 
     __slots__ = ("v", "d")
     __array_priority__ = 1000  # ndarray (op) Jet -> Jet's reflected operator
@@ -33,7 +34,7 @@ class Jet:
     def __getitem__(self, key):
         if not isinstance(key, tuple):
             key = (key,)
-        return Jet(self.v[key], None if self.d is None else self.d[key + (slice(None),)])
+        return Jet(self.v[key], None if self.d is None else self.d[(slice(None),) + key])
 
     def __setitem__(self, key, value):
         if not isinstance(key, tuple):
@@ -41,14 +42,14 @@ class Jet:
         value = lift(value, self)
         self.v[key] = value.v
         if self.d is not None:
-            self.d[key + (slice(None),)] = value.d
+            self.d[(slice(None),) + key] = value.d
 
     def copy(self):
         return Jet(self.v.copy(), None if self.d is None else self.d.copy())
 
     def expand(self):
         """Append a value axis of size 1 (for broadcasting a scalar field against vectors)."""
-        return Jet(self.v[..., None], None if self.d is None else self.d[..., None, :])
+        return Jet(self.v[..., None], None if self.d is None else self.d[..., None])
 
     # ---------------------------------------------------------------- arithmetic
     def __neg__(self):
@@ -71,11 +72,9 @@ class Jet:
 
     def __mul__(self, o):
         if isinstance(o, Jet):
-            d = _dsum(None if self.d is None else self.d * np.asarray(o.v)[..., None],
-                      None if o.d is None else o.d * np.asarray(self.v)[..., None])
+            d = _dsum(None if self.d is None else self.d * o.v, None if o.d is None else o.d * self.v)
             return Jet(self.v * o.v, d)
-        o = np.asarray(o)
-        return Jet(self.v * o, None if self.d is None else self.d * o[..., None])
+        return Jet(self.v * o, None if self.d is None else self.d * o)
 
     __rmul__ = __mul__
 
@@ -83,20 +82,18 @@ class Jet:
         if isinstance(o, Jet):
             inv = 1.0 / o.v
             v = self.v * inv
-            d = _dsum(None if self.d is None else self.d * inv[..., None],
-                      None if o.d is None else -o.d * (v * inv)[..., None])
+            d = _dsum(None if self.d is None else self.d * inv, None if o.d is None else o.d * (-v * inv))
             return Jet(v, d)
-        o = np.asarray(o)
-        return Jet(self.v / o, None if self.d is None else self.d / o[..., None])
+        return Jet(self.v / o, None if self.d is None else self.d / o)
 
     def __rtruediv__(self, o):
         v = o / self.v
-        return Jet(v, None if self.d is None else -self.d * (v / self.v)[..., None])
+        return Jet(v, None if self.d is None else self.d * (-v / self.v))
 
     def sum(self, axis=-1):
         """Sum over a value axis (negative axes count from the last value axis)."""
         ax = axis if axis >= 0 else self.v.ndim + axis
-        return Jet(self.v.sum(axis=ax), None if self.d is None else self.d.sum(axis=ax))
+        return Jet(self.v.sum(axis=ax), None if self.d is None else self.d.sum(axis=ax + 1))
 
 
 def _dsum(a, b):
@@ -111,11 +108,11 @@ def lift(x, like: Jet | None = None) -> Jet:
     """``x`` as a Jet (constants get zero derivatives when ``like`` carries derivatives)."""
     if isinstance(x, Jet):
         if x.d is None and like is not None and like.d is not None:
-            return Jet(x.v, np.zeros(np.shape(x.v) + (like.d.shape[-1],)))
+            return Jet(x.v, np.zeros((like.d.shape[0],) + np.shape(x.v)))
         return x
     x = np.asarray(x, dtype=float)
     if like is not None and like.d is not None:
-        return Jet(x, np.zeros(x.shape + (like.d.shape[-1],)))
+        return Jet(x, np.zeros((like.d.shape[0],) + x.shape))
     return Jet(x)
 
 
@@ -125,8 +122,8 @@ def seed(values: np.ndarray, offset: int, k: int, with_derivatives: bool = True)
     if not with_derivatives:
         return Jet(values)
     n, m = values.shape
-    d = np.zeros((n, m, k))
-    d[:, np.arange(m), offset + np.arange(m)] = 1.0
+    d = np.zeros((k, n, m))
+    d[offset + np.arange(m), :, np.arange(m)] = 1.0
     return Jet(values, d)
 
 
@@ -139,7 +136,7 @@ def _unary(x, f, df):
     if not isinstance(x, Jet):
         return f(np.asarray(x, dtype=float))
     v = f(x.v)
-    return Jet(v, None if x.d is None else x.d * df(x.v, v)[..., None])
+    return Jet(v, None if x.d is None else x.d * df(x.v, v))
 
 
 def sqrt(x):
@@ -173,24 +170,27 @@ def arctan2(y, x):
     r2 = xv * xv + yv * yv
     r2 = np.where(r2 > 0, r2, 1.0)
     y, x = lift(y, x if isinstance(x, Jet) else None), lift(x, y if isinstance(y, Jet) else None)
-    return Jet(v, _dsum(None if y.d is None else y.d * (xv / r2)[..., None],
-                        None if x.d is None else -x.d * (yv / r2)[..., None]))
+    return Jet(v, _dsum(None if y.d is None else y.d * (xv / r2), None if x.d is None else x.d * (-yv / r2)))
 
 
 def where(cond, a, b):
     """Elementwise choice; ``cond`` broadcasts against the value shape."""
     if not isinstance(a, Jet) and not isinstance(b, Jet):
         return np.where(cond, a, b)
-    like = a if isinstance(a, Jet) and a.d is not None else (b if isinstance(b, Jet) else None)
-    a, b = lift(a, like), lift(b, like)
     cond = np.asarray(cond)
-    v = np.where(cond, a.v, b.v)
-    if a.d is None and b.d is None:
+    v = np.where(cond, value(a), value(b))
+    ad = a.d if isinstance(a, Jet) else None
+    bd = b.d if isinstance(b, Jet) else None
+    if ad is None and bd is None:
         return Jet(v)
-    shape = np.broadcast_shapes(a.v.shape, b.v.shape, cond.shape)
-    ad = np.broadcast_to(a.d, shape + a.d.shape[-1:]) if a.d is not None else 0.0
-    bd = np.broadcast_to(b.d, shape + b.d.shape[-1:]) if b.d is not None else 0.0
-    return Jet(v, np.where(cond[..., None], ad, bd))
+    nd = v.ndim
+    return Jet(v, np.where(cond, 0.0 if ad is None else _dexpand(ad, nd), 0.0 if bd is None else _dexpand(bd, nd)))
+
+
+def _dexpand(d, ndim):
+    """Derivatives (k,) + S reshaped to broadcast against value arrays of ``ndim`` dims."""
+    missing = ndim - (d.ndim - 1)
+    return d.reshape(d.shape[:1] + (1,) * missing + d.shape[1:]) if missing > 0 else d
 
 
 # -------------------------------------------------------------------- vectors (last axis)
@@ -208,9 +208,9 @@ def cross(a, b):
     v = np.cross(a.v, b.v)
     d = None
     if a.d is not None:
-        d = np.cross(a.d, np.asarray(b.v)[..., None], axisa=-2, axisb=-2, axisc=-2)
+        d = np.cross(a.d, b.v)
     if b.d is not None:
-        t = np.cross(np.asarray(a.v)[..., None], b.d, axisa=-2, axisb=-2, axisc=-2)
+        t = np.cross(a.v, b.d)
         d = t if d is None else d + t
     return Jet(v, d)
 
@@ -233,13 +233,14 @@ def stack(parts, axis=-1):
     """Stack scalar fields into vectors along a new last value axis."""
     if not any(isinstance(p, Jet) for p in parts):
         return np.stack([np.asarray(p, dtype=float) for p in parts], axis=-1)
-    like = next(p for p in parts if isinstance(p, Jet) and p.d is not None) if any(
-        isinstance(p, Jet) and p.d is not None for p in parts) else None
-    parts = [lift(p, like) for p in parts]
-    shape = np.broadcast_shapes(*[p.v.shape for p in parts])
-    v = np.stack([np.broadcast_to(p.v, shape) for p in parts], axis=-1)
-    if like is None:
+    shape = np.broadcast_shapes(*[np.shape(value(p)) for p in parts])
+    v = np.stack([np.broadcast_to(value(p), shape) for p in parts], axis=-1)
+    ds = [p.d for p in parts if isinstance(p, Jet) and p.d is not None]
+    if not ds:
         return Jet(v)
-    k = like.d.shape[-1]
-    d = np.stack([np.broadcast_to(p.d, shape + (k,)) for p in parts], axis=-2)
+    k = ds[0].shape[0]
+    d = np.zeros((k,) + shape + (len(parts),))
+    for j, p in enumerate(parts):
+        if isinstance(p, Jet) and p.d is not None:
+            d[..., j] = _dexpand(p.d, len(shape))
     return Jet(v, d)

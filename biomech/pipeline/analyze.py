@@ -33,7 +33,7 @@ from pathlib import Path
 import numpy as np
 
 from biomech.errors import DataError
-from biomech.pipeline.config import FORMULATIONS, TrialConfig, fingerprint
+from biomech.pipeline.config import TrialConfig, fingerprint
 
 SUMMARY_SCHEMA = "biomech.trial-summary/1"
 SUMMARY_FILE = "summary.json"
@@ -60,9 +60,9 @@ def _load_model(config: TrialConfig):
 
 
 def check_inputs(config: TrialConfig) -> None:
-    """Every input file exists; DataError naming the trial, the role and the path otherwise."""
-    roles = ["coordinates", "external_loads", "actuators", "reference_id", "reference_so_activation",
-             "reference_so_force"]
+    """Every input file exists; DataError naming the trial, the role and the path otherwise.
+    (Reference files are not inputs: one that is missing is reported in the summary.)"""
+    roles = ["coordinates", "external_loads", "actuators"]
     if config.model.lower().endswith(".osim"):
         roles.insert(0, "model")
     for role in roles:
@@ -306,7 +306,7 @@ def analyze_trial(config: TrialConfig, out_dir, *, report: bool = True) -> dict:
                 timings[f"so_{form}_s"] = _time.perf_counter() - tic
                 continue
             files["static_optimization"][form] = so_files
-            tau_id = res.extras["tau_id"]
+            tau_id = ids.tau  # the peak joint moments the ID file reports
             st = res.status
             ls = st == "least-squares"
             rec = {"status": "ok", "frames": int(res.time.size), "optimal_frames": int(np.sum(st == "optimal")),
@@ -359,15 +359,18 @@ def _plain(summary: dict) -> dict:
     return json.loads(json.dumps(_json_safe(summary), allow_nan=False))
 
 
-def up_to_date(config: TrialConfig, out_dir) -> dict | None:
+def up_to_date(config: TrialConfig, out_dir, report: bool = False) -> dict | None:
     """The saved summary when ``out_dir`` holds a successful analysis of exactly these inputs
-    and settings (same fingerprint, every listed file present), else None."""
+    and settings (same fingerprint, every listed file present, and the report when ``report``),
+    else None."""
     path = Path(out_dir) / SUMMARY_FILE
     try:
         summary = json.loads(path.read_text())
     except (OSError, ValueError):
         return None
     if summary.get("status") != "ok" or summary.get("fingerprint") != fingerprint(config):
+        return None
+    if report and "report" not in summary.get("files", {}):
         return None
 
     def names(x):

@@ -12,7 +12,8 @@ a local process pool (default) or on a Dask distributed cluster (``scheduler=ADD
   ``session_summary.json``, ``session_report.html`` and a summary table.
 
 With Dask the workers must see the input files and the results folder at the same paths (one
-machine, or a shared file system).
+machine, or a shared file system). The local pool starts its workers with ``spawn``: a script
+that calls :func:`run_batch` needs the ``if __name__ == "__main__":`` guard.
 """
 from __future__ import annotations
 
@@ -23,11 +24,14 @@ import multiprocessing
 import os
 import time as _time
 import traceback
+import uuid
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import numpy as np
+
 from biomech.errors import DataError
-from biomech.pipeline.analyze import ERROR_FILE, SUMMARY_FILE, analyze_trial, up_to_date, write_json
+from biomech.pipeline.analyze import ERROR_FILE, analyze_trial, up_to_date, write_json
 from biomech.pipeline.config import TrialConfig, fingerprint
 from biomech.pipeline.progress import Progress
 
@@ -35,7 +39,7 @@ SESSION_SCHEMA = "biomech.session-summary/1"
 SESSION_FILE = "session_summary.json"
 SESSION_REPORT = "session_report.html"
 _THREAD_ENV = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
-_COST = {"rigid": 1.0, "fully-activated": 8.0, "compliant": 25.0}
+_COST = {"rigid": 1.0, "fully-activated": 30.0, "compliant": 25.0}  # per frame, relative (measured)
 
 
 @dataclass
@@ -119,8 +123,16 @@ def failed_record(name, folder: Path, error_type: str, message: str, seconds: fl
 
 
 def _cost(config: TrialConfig) -> float:
-    span = (config.t1 - config.t0) if config.time_window else 2.0
-    return span * sum(_COST.get(f, 1.0) for f in config.formulations) + 0.5
+    """A rough relative cost of a trial (frames in the window x the formulations' per-frame
+    cost, plus the report), to start the longest trials first."""
+    try:
+        from biomech.io.storage import read_storage
+        t = read_storage(config.coordinates).time
+        frames = int(np.sum((t >= (config.t0 if config.t0 is not None else -np.inf)) &
+                            (t <= (config.t1 if config.t1 is not None else np.inf))))
+    except Exception:  # an unreadable file fails fast in its worker
+        return 0.0
+    return 40.0 + frames * sum(_COST.get(f, 1.0) for f in config.formulations)
 
 
 @contextlib.contextmanager
@@ -166,7 +178,7 @@ class _Backend:
 
     def submit(self, config, folder, report):
         if self.kind == "dask":
-            key = f"biomech-{config.name}-{_safe_fingerprint(config) or 'x'}"[:120]
+            key = f"biomech-{config.name}-{uuid.uuid4().hex[:12]}"  # unique: a rerun is a new task
             return self.client.submit(run_trial_task, config, folder, report, key=key, pure=False, retries=0)
         if self.kind == "pool":
             return self.pool.submit(run_trial_task, config, folder, report)
@@ -225,7 +237,7 @@ def run_batch(session, out_dir=None, *, workers: int | None = None, scheduler=No
         prog.update(bad.name, "failed", bad.message)
     todo = []
     for cfg in session.trials:
-        saved = None if force else up_to_date(cfg, out / cfg.name)
+        saved = None if force else up_to_date(cfg, out / cfg.name, report=report)
         if saved is not None:
             records[cfg.name] = record_from_summary(saved, out / cfg.name, status="skipped")
             prog.update(cfg.name, "skipped", "inputs and settings unchanged")
@@ -282,6 +294,9 @@ def run_batch(session, out_dir=None, *, workers: int | None = None, scheduler=No
             result.files["report"] = session_report(out, out / SESSION_REPORT)
         except Exception as exc:  # the trials' results stand; say why the report is missing
             result.files["report_error"] = f"{type(exc).__name__}: {exc}"
+            session_summary["report_error"] = {"type": type(exc).__name__, "message": str(exc),
+                                               "traceback": traceback.format_exc()}
+            write_json(out / SESSION_FILE, session_summary)
     return result
 
 

@@ -128,3 +128,39 @@ def make_session(name: str, trials: list, results=None) -> Session:
     if dup:
         raise DataError(f"session {name!r}: trial name(s) {', '.join(dup)} used twice")
     return Session(name, tuple(configs), results=str(results) if results else None)
+
+
+def _toml_value(v) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, (int, float)):
+        return repr(float(v)) if isinstance(v, float) else str(v)
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    s = str(v).replace("\\", "\\\\").replace('"', '\\"')
+    return f'"{s}"'
+
+
+def write_session(session: Session, path) -> Path:
+    """Write ``session`` as a manifest that :func:`load_session` reads back to the same trial
+    configurations (every setting that differs from the default written out per trial, paths
+    absolute). Invalid entries are left out."""
+    import dataclasses
+
+    defaults = {f.name: f.default for f in dataclasses.fields(TrialConfig)}
+    lines = ["schema_version = 1", f"name = {_toml_value(session.name)}"]
+    if session.results:
+        lines.append(f"results = {_toml_value(session.results)}")
+    for t in session.trials:
+        lines += ["", "[[trial]]"]
+        for key, value in t.settings().items():
+            if key == "subject" or value is None and defaults.get(key) is None:
+                continue
+            if key in defaults and value == (list(defaults[key]) if isinstance(defaults[key], tuple) else defaults[key]):
+                continue
+            if value is None:  # a default that was switched off: TOML has no null
+                value = 0 if key in ("lowpass_hz", "reserves") else value
+            lines.append(f"{key} = {_toml_value(value)}")
+    path = Path(path)
+    path.write_text("\n".join(lines) + "\n")
+    return path

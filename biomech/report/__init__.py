@@ -7,14 +7,9 @@ draws with matplotlib; it imports nothing from :mod:`biomech.pipeline`, which ca
 """
 from __future__ import annotations
 
-from biomech.report.results import TrialResults, load_results, load_session
-from biomech.report.trial_report import trial_report
-
-
-def session_report(*args, **kwargs):
-    """See :func:`biomech.report.session_report.session_report`."""
-    from biomech.report.session_report import session_report as _session_report
-    return _session_report(*args, **kwargs)
+from biomech.report.results import TrialResults, load_results, load_session_results
+from biomech.report.session import session_report
+from biomech.report.trial import trial_report
 
 
 def build_report(paths, out, *, references: dict | None = None):
@@ -30,4 +25,4 @@ def build_report(paths, out, *, references: dict | None = None):
     return session_report(paths, out)
 
 
-__all__ = ["TrialResults", "load_results", "load_session", "trial_report", "session_report", "build_report"]
+__all__ = ["TrialResults", "load_results", "load_session_results", "trial_report", "session_report", "build_report"]

@@ -14,7 +14,12 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from matplotlib.ticker import MaxNLocator
+
+try:
+    from matplotlib.ticker import MaxNLocator
+except ImportError as exc:  # pragma: no cover - the reports are an optional feature
+    raise ImportError("biomech's reports draw with matplotlib, which is not installed "
+                      "(pip install 'biomech[plot]')") from exc
 
 COLORS = {"rigid": "#1f77b4", "fully-activated": "#2ca02c", "compliant": "#d62728", "reference": "#333333",
           "active": "#9467bd", "passive": "#8c564b"}

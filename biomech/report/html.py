@@ -96,7 +96,7 @@ class HtmlDocument:
 
     def figure(self, fig, caption: str = "") -> None:
         """Embed a matplotlib Figure as a PNG data URI (the figure is closed)."""
-        from matplotlib.backends.backend_agg import FigureCanvasAgg
+        from matplotlib.backends.backend_agg import FigureCanvasAgg  # figures.py has checked matplotlib
 
         FigureCanvasAgg(fig)
         buf = io.BytesIO()

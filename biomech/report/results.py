@@ -117,7 +117,7 @@ def is_session(path) -> bool:
     return (p / SESSION_FILE).is_file() or p.name == SESSION_FILE
 
 
-def load_session(path) -> tuple[dict, list[TrialResults]]:
+def load_session_results(path) -> tuple[dict, list[TrialResults]]:
     """A session folder's ``session_summary.json`` and the results of its trials that produced
     results (failed trials are in the summary's records only)."""
     p = Path(path)

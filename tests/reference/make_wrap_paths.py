@@ -7,11 +7,11 @@ Run with the OpenSim environment (never imported by tests or the package):
 
 Writes ``tests/reference/data/wrap_paths_<model>.npz`` for laiarnold (the 50 random poses of
 ``muscle_paths_laiarnold.npz`` and every 2nd frame of the drop jumps DJ1 and DJ2) and arm26 (the
-50 random poses of ``muscle_paths_arm26.npz``). For every muscle that has a PathWrapSet, per
-pose: ``getLength``, ``computeMomentArm`` for every coordinate, and -dL/dq by central
-differences of ``getLength`` (independent coordinates; a coupler's dependent coordinate follows
-its constraint), plus, for paths with several wrap objects, the points of OpenSim's current
-path (path points and wrap tangent points) in ground.
+50 random poses of ``muscle_paths_arm26.npz``). For every muscle, per pose: ``getLength``,
+``computeMomentArm`` for every coordinate, and -dL/dq by central differences of ``getLength``
+(independent coordinates; a coupler's dependent coordinate follows its constraint), plus, for
+paths with several wrap objects, the points of OpenSim's current path (path points and wrap
+tangent points) in ground.
 """
 from __future__ import annotations
 
@@ -75,8 +75,7 @@ def run(key: str, cfg: dict) -> tuple[dict, dict]:
     indep = [i for i, nm in enumerate(names) if nm not in deps]
 
     all_muscles = model.getMuscles()
-    wrapped = [all_muscles.get(m) for m in range(all_muscles.getSize())
-               if all_muscles.get(m).getGeometryPath().getWrapSet().getSize() > 0]
+    wrapped = [all_muscles.get(m) for m in range(all_muscles.getSize())]  # every muscle
     nw = len(wrapped)
     n_objects = np.array([m.getGeometryPath().getWrapSet().getSize() for m in wrapped])
     multi = [j for j in range(nw) if n_objects[j] >= 2]
@@ -148,8 +147,8 @@ Tool: OpenSim {opensim_version()} Python bindings. Script: `tests/reference/make
 
 Poses: the first 50 (random) poses of the `muscle_paths_<model>.npz` file named below, then
 every {TRIAL_EVERY}nd row (0, 2, 4, ...) of each trial file (degrees → radians for Rotational
-coordinates; dependent coupler coordinates from their constraint). Muscles: those whose
-GeometryPath has a PathWrapSet, in ForceSet order. Per pose: `setValue(state, q, False)` for
+coordinates; dependent coupler coordinates from their constraint). Muscles: those the
+ForceSet lists (all, in order; `n_wrap_objects` tells which wrap). Per pose: `setValue(state, q, False)` for
 every coordinate, `realizePosition`; `getLength`; `computeMomentArm(state, coord)` for every
 coordinate; and `length_fd_moment_arm[k, j, c] = -(getLength(q + h e_c) - getLength(q - h e_c)) / 2h`
 with h = {FD_STEP:g} (rad or m) for every coordinate that is not a coupler's dependent one

@@ -17,6 +17,12 @@ from biomech.report.figures import COLORS, color, cycle_panels, time_panels
 from biomech.report.groups import group_members, group_mean, group_sum
 from biomech.report.html import HtmlDocument
 
+
+def _pct(x):
+    """A fraction as a percentage; None (not computable) stays None."""
+    return None if x is None else 100.0 * x
+
+
 #: limits drawn on the residual and reserve figures (see biomech.inverse.dynamics and
 #: biomech.pipeline.analyze for their sources)
 RESIDUAL_FORCE_PCT_BW = 5.0
@@ -141,15 +147,18 @@ def section_summary(doc: HtmlDocument, results) -> None:
                 rows.append([form, "failed", None, None, None, None, None, None, r.get("error", "")])
                 cls.append(["", "bad"] + [""] * 7)
                 continue
-            reserves = [x for x in r["reserves"].values() if x.get("kind") == "reserve"]
-            worst = max((x["fraction_of_peak_moment"] for x in reserves), default=None)
+            reserves = {k: x for k, x in r["reserves"].items() if x.get("kind") == "reserve"}
+            worst = max(reserves, key=lambda k: reserves[k]["peak"] / reserves[k]["limit"], default=None)
             rows.append([form, "ok", r["frames"], r["infeasible_frames"], r["failed_frames"], r["max_violation"],
-                         None if worst is None else 100 * worst, r["solve_time_s"],
-                         "reserves within 10 % of peak moments" if r["reserves_ok"] else "reserves above 10 %"])
+                         None if worst is None else 100 * reserves[worst]["peak"] / reserves[worst]["limit"],
+                         r["solve_time_s"], ("reserves within their limits" if r["reserves_ok"] else
+                                             f"reserves above their limits (worst {worst})")])
             cls.append(["", "ok", "", "bad" if r["infeasible_frames"] else "", "bad" if r["failed_frames"] else "",
                         "", "" if r["reserves_ok"] else "bad", "", ""])
         doc.table(["formulation", "status", "frames", "infeasible", "failed", "max violation (N m)",
-                   "worst reserve (% peak moment)", "solve time (s)", "note"], rows, text_columns=2, classes=cls)
+                   "worst reserve (% of its limit)", "solve time (s)", "note"], rows, text_columns=2, classes=cls)
+        doc.paragraph("Reserve limit: 10 % of the coordinate's peak joint moment (OpenSim's guideline), at least "
+                      "1 N m; infeasible frames are solved in the least-squares sense and flagged.", "note")
     t = s.get("timings", {})
     if t:
         doc.heading("Timings", 3)
@@ -165,8 +174,9 @@ def section_events(doc: HtmlDocument, results) -> None:
     panels = []
     for j, name in enumerate(tab.labels):
         ev = results.summary.get("events", {}).get(name, {})
-        vl = [(x, "foot strike", "#1a7f37") for x in ev.get("foot_strike", [])] + \
-             [(x, "toe off", "#b42318") for x in ev.get("toe_off", [])]
+        inside = lambda x: tab.time[0] <= x <= tab.time[-1]  # noqa: E731
+        vl = [(x, "foot strike", "#1a7f37") for x in ev.get("foot_strike", []) if inside(x)] + \
+             [(x, "toe off", "#b42318") for x in ev.get("toe_off", []) if inside(x)]
         panels.append({"title": f"{name} ({ev.get('body', '')})", "ylabel": "vertical force (N)",
                        "lines": [{"x": tab.time, "y": tab.data[:, j], "color": color("", j), "label": "_"}],
                        "hlines": [(thr, f"threshold {thr:g} N")], "vlines": vl,
@@ -230,8 +240,8 @@ def section_comparison(doc: HtmlDocument, results) -> None:
         rows = []
         for g, v in c["groups"].items():
             rows.append([g, v["force_peak_N"][a], v["force_peak_N"][b], v["force_rms_difference_N"],
-                         v["force_rms_difference_pct"], v["force_r"], 100 * (v["passive_share"][a] or np.nan),
-                         100 * (v["passive_share"][b] or np.nan), v["activation_mean"][a], v["activation_mean"][b],
+                         v["force_rms_difference_pct"], v["force_r"], _pct(v["passive_share"][a]),
+                         _pct(v["passive_share"][b]), v["activation_mean"][a], v["activation_mean"][b],
                          v["activation_rms_difference"], v["normalized_fiber_length_mean"][a],
                          v["normalized_fiber_length_mean"][b], v["fiber_velocity_peak_m_s"][a],
                          v["fiber_velocity_peak_m_s"][b]])
@@ -239,8 +249,9 @@ def section_comparison(doc: HtmlDocument, results) -> None:
                    "r", f"passive {a} (%)", f"passive {b} (%)", f"mean act. {a}", f"mean act. {b}", "act. RMS diff",
                    f"l/lopt {a}", f"l/lopt {b}", f"peak |v| {a} (m/s)", f"peak |v| {b} (m/s)"], rows)
         doc.paragraph(f"Over {c['frames']} frames ({c['window'][0]:.3f}–{c['window'][1]:.3f} s), {c['side']} side. "
-                      "Passive share: passive fiber force impulse over tendon force impulse. Fiber states are the "
-                      "group's max-isometric-force-weighted means.", "note")
+                      "Passive share: passive / (active + passive) fiber force impulse along the tendon (for the "
+                      "rigid tendon with passive force excluded, as OpenSim, the part the fibers would carry). Fiber "
+                      "states are the group's max-isometric-force-weighted means.", "note")
     tendon_forms = [f for f in forms if f in ("rigid", "fully-activated", "compliant")]
     qty = [("active_fiber_force", "sum", "active (solid), passive (dashed), N"),
            ("normalized_fiber_length", "mean", "fiber length, l/lopt"),

@@ -11,8 +11,13 @@ import numpy as np
 from biomech.report.cycles import mean_and_spread
 from biomech.report.figures import color, cycle_panels
 from biomech.report.html import HtmlDocument
-from biomech.report.results import TrialResults, is_session, load_session
-from biomech.report.trial_report import group_curves, leg_coordinates, moment_curves, toe_off_percent
+from biomech.report.results import TrialResults, is_session, load_session_results
+from biomech.report.trial import group_curves, leg_coordinates, moment_curves, toe_off_percent
+
+
+def _pct(x):
+    """A fraction as a percentage; None (not computable) stays None."""
+    return None if x is None else 100.0 * x
 
 
 def _records_from_trials(trials: list[TrialResults]) -> list[dict]:
@@ -106,7 +111,7 @@ def _section_comparison(doc: HtmlDocument, trials: list[TrialResults]) -> None:
             for g, v in c["groups"].items():
                 rows.append([t.name, f"{a} vs {b}", g, v["force_peak_N"][a], v["force_peak_N"][b],
                              v["force_rms_difference_pct"], v["force_r"],
-                             100 * (v["passive_share"][a] or np.nan), 100 * (v["passive_share"][b] or np.nan),
+                             _pct(v["passive_share"][a]), _pct(v["passive_share"][b]),
                              v["activation_rms_difference"], v["normalized_fiber_length_rms_difference"]])
     if not rows:
         doc.paragraph("No trial has both the rigid and a tendon formulation.", "note")
@@ -135,7 +140,7 @@ def session_report(paths, out, *, title: str | None = None) -> Path:
     trial folders to ``out``; return the path."""
     paths = [Path(p) for p in ([paths] if isinstance(paths, (str, Path)) else paths)]
     if len(paths) == 1 and is_session(paths[0]):
-        session, trials = load_session(paths[0])
+        session, trials = load_session_results(paths[0])
         records, name = session["trials"], session.get("name", paths[0].name)
     else:
         trials = [TrialResults(p.parent if p.name == "summary.json" else p) for p in paths]

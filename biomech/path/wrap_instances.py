@@ -1,0 +1,133 @@
+"""The wrap objects of the wrapped paths of a model, as arrays: one row per (path, PathWrap).
+
+Shared by :mod:`biomech.path.wrap_single` (paths with one wrap object) and
+:mod:`biomech.path.wrap_chains` (paths with several): surface parameters, the wrap frame in
+its body, the point range, and one vectorized call that wraps segments over any mix of
+surfaces (:meth:`WrapInstances.solve`).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from biomech.path import wrap_jet as jt
+from biomech.path.wrap_cylinder import wrap_cylinder
+from biomech.path.wrap_ellipsoid import METHODS, wrap_ellipsoid
+from biomech.path.wrap_sphere import wrap_sphere
+
+KINDS = {"cylinder": 0, "sphere": 1, "ellipsoid": 2}
+#: rows per chunk in :meth:`WrapInstances.solve` (values only / with derivatives)
+CHUNK = 8192
+CHUNK_D = 2048
+
+
+class WrapInstances:
+    """``paths``: the model's path specs; ``rows``: the indices of the paths to compile (each
+    with at least one wrap); ``body_slot``: body name -> body slot (0 = ground).
+
+    Per instance i: ``muscle[i]`` (path index), ``pos[i]`` (position in its PathWrapSet),
+    surface ``kind``, ``radius``, ``half`` (cylinder half length), ``radii`` (3,), quadrant
+    ``qaxis``/``qsign``, ellipsoid ``method``, ``body`` slot, wrap frame ``R``/``p`` in the body,
+    ``exact`` (a cylinder on a path with several wrap objects: shortest path), ``active``,
+    point ``start``/``end`` (0-based, inclusive) of its range.
+    """
+
+    def __init__(self, paths, rows, body_slot):
+        cols = {k: [] for k in ("muscle", "pos", "kind", "radius", "half", "radii", "qaxis", "qsign", "method",
+                                "body", "R", "p", "exact", "active", "start", "end")}
+        for m in rows:
+            path = paths[m]
+            P = len(path.points)
+            for j, w in enumerate(path.wraps):
+                sf = w.surface
+                cols["muscle"].append(m)
+                cols["pos"].append(j)
+                cols["kind"].append(KINDS[sf.kind])
+                cols["radius"].append(sf.radius if sf.kind != "ellipsoid" else np.nan)
+                cols["half"].append(0.5 * sf.length if sf.kind == "cylinder" else np.nan)
+                cols["radii"].append(sf.radii)
+                cols["qaxis"].append(sf.quadrant_axis)
+                cols["qsign"].append(sf.quadrant_sign)
+                cols["method"].append(METHODS[w.method])
+                cols["body"].append(body_slot[sf.body])
+                cols["R"].append(sf.X_body_wrap[:3, :3])
+                cols["p"].append(sf.X_body_wrap[:3, 3])
+                cols["exact"].append(len(path.wraps) >= 2)
+                cols["active"].append(bool(sf.active))
+                lo, hi = w.range
+                cols["start"].append(0 if lo < 1 else lo - 1)
+                cols["end"].append(P - 1 if hi < 1 else hi - 1)
+        self.n = len(cols["muscle"])
+        self.muscle = np.array(cols["muscle"], dtype=int)
+        self.pos = np.array(cols["pos"], dtype=int)
+        self.kind = np.array(cols["kind"], dtype=int)
+        self.radius = np.array(cols["radius"], dtype=float)
+        self.half = np.array(cols["half"], dtype=float)
+        self.radii = np.array(cols["radii"], dtype=float).reshape(-1, 3)
+        self.qaxis = np.array(cols["qaxis"], dtype=int)
+        self.qsign = np.array(cols["qsign"], dtype=int)
+        self.method = np.array(cols["method"], dtype=int)
+        self.body = np.array(cols["body"], dtype=int)
+        self.R = np.array(cols["R"], dtype=float).reshape(-1, 3, 3)
+        self.p = np.array(cols["p"], dtype=float).reshape(-1, 3)
+        self.exact = np.array(cols["exact"], dtype=bool)
+        self.active = np.array(cols["active"], dtype=bool)
+        self.start = np.array(cols["start"], dtype=int)
+        self.end = np.array(cols["end"], dtype=int)
+        #: shortest-path wraps (length stationary in the tangent points): cylinders on paths
+        #: with several wrap objects, and spheres; OpenSim's single-wrap cylinder and its
+        #: ellipsoid are not
+        self.stationary = ((self.kind == 0) & self.exact) | (self.kind == 1)
+
+    def frames(self, R, p):
+        """Wrap frames in ground at n frames: rotations (ni, n, 3, 3), origins (ni, n, 3), from
+        the body slot poses R (nbs, n, 3, 3), p (nbs, n, 3)."""
+        Rb = R[self.body]
+        return np.matmul(Rb, self.R[:, None]), np.einsum("inab,ib->ina", Rb, self.p) + p[self.body]
+
+    def solve(self, inst, e1, e2, with_d: bool, chunk: int | None = None):
+        """Wrap the local segments e1 -> e2 (nv, 3) over instances ``inst`` (nv,).
+
+        Returns code (nv,) (see :mod:`biomech.path.wrap_cylinder`), Jets T1, T2 (nv, 3) and
+        arc (nv,), with derivatives (6, nv, ...) with respect to (e1, e2) when ``with_d``. Long inputs are
+        processed in chunks of ``chunk`` rows (the geometry is many small array operations,
+        faster while their operands stay in cache).
+        """
+        nv = inst.size
+        chunk = chunk or (CHUNK_D if with_d else CHUNK)
+        if nv > chunk:
+            parts = [self.solve(inst[k:k + chunk], e1[k:k + chunk], e2[k:k + chunk], with_d, chunk)
+                     for k in range(0, nv, chunk)]
+            code = np.concatenate([pt[0] for pt in parts])
+            out = [code]
+            for j in (1, 2, 3):
+                v = np.concatenate([pt[j].v for pt in parts])
+                d = np.concatenate([pt[j].d for pt in parts], axis=1) if with_d else None
+                out.append(jt.Jet(v, d))
+            return tuple(out)
+        X = jt.seed(np.concatenate([e1, e2], axis=1), 0, 6, with_d)
+        E1, E2 = X[:, :3], X[:, 3:]
+        code = np.zeros(nv, dtype=int)
+        T1v, T2v, arcv = np.zeros((nv, 3)), np.zeros((nv, 3)), np.zeros(nv)
+        T1d = np.zeros((6, nv, 3)) if with_d else None
+        T2d = np.zeros((6, nv, 3)) if with_d else None
+        arcd = np.zeros((6, nv)) if with_d else None
+        kind = self.kind[inst]
+        for k, exact in ((0, False), (0, True), (1, None), (2, None)):
+            sel = (kind == k) if exact is None else ((kind == k) & (self.exact[inst] == exact))
+            if not np.any(sel):
+                continue
+            idx = np.flatnonzero(sel) if not np.all(sel) else slice(None)
+            ii = inst[idx]
+            a, b = (E1, E2) if isinstance(idx, slice) else (E1[idx], E2[idx])
+            if k == 0:
+                c, t1, t2, arc = wrap_cylinder(a, b, self.radius[ii], self.half[ii], self.qaxis[ii], self.qsign[ii],
+                                               exact)
+            elif k == 1:
+                c, t1, t2, arc = wrap_sphere(a, b, self.radius[ii], self.qaxis[ii], self.qsign[ii])
+            else:
+                c, t1, t2, arc = wrap_ellipsoid(a, b, self.radii[ii], self.qaxis[ii], self.qsign[ii], self.method[ii])
+            code[idx] = c
+            T1v[idx], T2v[idx], arcv[idx] = t1.v, t2.v, arc.v
+            if with_d:
+                T1d[:, idx], T2d[:, idx], arcd[:, idx] = t1.d, t2.d, arc.d
+        return code, jt.Jet(T1v, T1d), jt.Jet(T2v, T2d), jt.Jet(arcv, arcd)
