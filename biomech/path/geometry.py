@@ -226,7 +226,9 @@ class CompiledPaths:
         return R, p, J
 
     def evaluate(self, model, q: np.ndarray, v: np.ndarray | None = None, data: pin.Data | None = None) -> MuscleGeometry:
-        """Lengths, speeds (if ``v``) and moment arms at ``q`` (see the module docstring)."""
+        """Lengths, speeds (if ``v``) and moment arms at ``q`` (see the module docstring).
+        ``data`` is accepted for the ``algo(model, data, ...)`` convention and not needed (the
+        kinematics are computed for all frames at once)."""
         return self._evaluate(model, q, v)[0]
 
     @property
