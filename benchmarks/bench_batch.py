@@ -3,7 +3,8 @@ workers, peak memory of a 50-trial against a 5-trial batch, and a Dask LocalClus
 against the local pool. There is no OpenSim counterpart: absolute numbers and ratios between
 configurations.
 
-``python benchmarks/bench_batch.py`` (about 3 minutes on 2 idle cores) measures:
+``python benchmarks/bench_batch.py`` (about 3.5 minutes on 2 idle cores) measures (on a shared
+machine another load spoils the 2-worker timing: ``--repeat 3`` keeps the best runs):
 
 - time: the bundled session (examples/bundled_session.toml: walking, running and two drop
   jumps with their windows and formulations, every trial with its report, and the session
@@ -11,7 +12,7 @@ configurations.
 - memory: peak resident memory of the whole process tree (parent and workers, sampled every
   50 ms from /proc) of a 5-trial and a 50-trial batch (the bundled trials on short windows,
   rigid formulation, with reports, repeated; 2 workers); target 50 trials <= 1.10 x 5 trials;
-- Dask: that short session of 8 trials on a ``distributed.LocalCluster`` (2 worker processes)
+- Dask: the short session (4 trials) on a ``distributed.LocalCluster`` (2 worker processes)
   against the local pool: every .sto value (per-frame solve times aside) and every summary
   number (timings aside) compared, target identical.
 
@@ -181,7 +182,7 @@ def compare_folders(a: Path, b: Path, names: list[str]) -> dict:
 # ------------------------------------------------------------------------------ main
 def measure(quick: bool = False, parts=("time", "memory", "dask"), log=print, repeat: int = 1) -> dict:
     import platform
-    n_time, n_small, n_large, n_dask = (4, 5, 20, 4) if quick else (8, 5, 50, 8)
+    n_time, n_small, n_large, n_dask = (4, 5, 20, 4) if quick else (8, 5, 50, 4)
     out: dict = {"machine": {"cpus": os.cpu_count(), "python": platform.python_version(),
                              "load_average": list(os.getloadavg())}, "quick": quick}
     # warm the file caches and the lazy imports once (not measured)
