@@ -6,6 +6,9 @@
   optimization in the rigid, fully-activated and compliant formulations, events and cycles),
   every result in one folder with ``summary.json`` and ``report.html``; configured by a
   :class:`TrialConfig` (:func:`load_trial_config` reads a TOML file).
+- :mod:`biomech.pipeline.markers`: trials from markers or C3D files (marker inverse kinematics,
+  C3D conversion) and scaling to a static trial, run first by :func:`analyze_trial` and
+  :func:`run_batch`.
 - :func:`run_batch`: a session's trials (:func:`load_session` reads a manifest) in parallel on a
   local process pool or a Dask cluster; resumable, failures isolated.
 - :mod:`biomech.pipeline.events`: foot strikes, toe offs and cycles from the ground reaction forces.

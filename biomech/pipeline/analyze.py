@@ -2,8 +2,17 @@
 formulation, events and cycles, every result in OpenSim's file formats in one folder, a
 machine-readable ``summary.json`` and a self-contained ``report.html``.
 
+The motion is an IK result (``coordinates``), or markers (``markers``: a .trc, or ``c3d``: a
+C3D converted first) from which marker inverse kinematics computes it; the model may be scaled
+to a static trial first (:mod:`biomech.pipeline.markers`).
+
 Files written in ``out_dir`` (``<n>`` is the trial name, ``<f>`` a formulation):
 
+- from markers: ``<n>_ik.mot`` (coordinates, degrees) and ``<n>_ik_marker_errors.sto`` (m); from a
+  C3D also ``<c3d stem>.trc``, ``_grf.mot`` and ``_external_loads.xml``; with a static trial
+  ``<label>_scaled.osim``, ``_scale_set.xml``, ``_static_pose.mot``, ``_scale.json`` (``<label>``:
+  the subject id, else the trial name; a batch writes these once per subject in
+  ``<session results>/scaled_models/`` instead);
 - ``<n>_id.sto``, ``<n>_id_residuals.sto``: InverseDynamicsTool's generalized forces (N m, N),
   root residual force and moment;
 - ``<n>_MuscleAnalysis_Length.sto``, ``_Speed.sto``, ``_MomentArm_<coord>.sto`` (m, m/s);
@@ -62,7 +71,8 @@ def _load_model(config: TrialConfig):
 def check_inputs(config: TrialConfig) -> None:
     """Every input file exists; DataError naming the trial, the role and the path otherwise.
     (Reference files are not inputs: one that is missing is reported in the summary.)"""
-    roles = ["coordinates", "external_loads", "actuators"]
+    roles = ["coordinates", "markers", "c3d", "ik_setup", "static_markers", "scale_setup", "marker_set",
+             "external_loads", "actuators"]
     if config.model.lower().endswith(".osim"):
         roles.insert(0, "model")
     for role in roles:
@@ -212,6 +222,15 @@ def analyze_trial(config: TrialConfig, out_dir, *, report: bool = True) -> dict:
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         check_inputs(config)
+        if config.scales_model:  # a single trial scales its own model (a batch does it per subject)
+            from biomech.pipeline.markers import scale_subject, scaled_config
+            tic = _time.perf_counter()
+            rec = scale_subject(config, out)
+            config = scaled_config(config, rec)
+            files["scaling"] = dict(rec["files"], record=Path(rec["record"]).name)
+            timings["scale_s"] = _time.perf_counter() - tic
+        if config.scale_record:
+            summary["scaling"] = json.loads(Path(config.scale_record).read_text())
         tic = _time.perf_counter()
         model = _load_model(config)
         timings["load_model_s"] = _time.perf_counter() - tic
@@ -233,10 +252,31 @@ def analyze_trial(config: TrialConfig, out_dir, *, report: bool = True) -> dict:
                               "tendon_slack_length": np.asarray(p.tendon_slack_length, float),
                               "max_contraction_velocity": np.asarray(p.max_contraction_velocity, float)}
 
+        coordinates, loads_file = config.coordinates, config.external_loads
+        if config.c3d:
+            from biomech.pipeline.markers import convert_trial_c3d
+            tic = _time.perf_counter()
+            c3d = convert_trial_c3d(config, out)
+            files["c3d"] = {k: Path(v).name for k, v in c3d.items() if k != "plates"}
+            summary["c3d"] = {"source": config.c3d, "rotation": config.c3d_rotation,
+                              "plates": c3d["plates"], "plate_mapping": config.settings()["c3d_plates"],
+                              "external_loads_used": "trial's external_loads" if loads_file else "converted"}
+            loads_file = loads_file or c3d.get("external_loads")
+            timings["c3d_s"] = _time.perf_counter() - tic
+        if config.markers or config.c3d:
+            from biomech.pipeline.markers import run_inverse_kinematics
+            tic = _time.perf_counter()
+            ik = run_inverse_kinematics(config, model, config.markers or c3d["trc"], out)
+            files.update(ik["files"])
+            summary["inverse_kinematics"] = ik["record"]
+            coordinates = ik["path"]
+            timings["inverse_kinematics_s"] = _time.perf_counter() - tic
+        summary["inputs"] = {"coordinates": coordinates, "external_loads": loads_file}
+
         tic = _time.perf_counter()
-        table = read_storage(config.coordinates)
+        table = read_storage(coordinates)
         check_coordinate_columns(model, table, config.allow_extra_columns)
-        loads = read_external_loads(config.external_loads) if config.external_loads else None
+        loads = read_external_loads(loads_file) if loads_file else None
         timings["read_inputs_s"] = _time.perf_counter() - tic
 
         # inverse dynamics

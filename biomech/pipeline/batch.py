@@ -6,6 +6,11 @@ a local process pool (default) or on a Dask distributed cluster (``scheduler=ADD
 - **Failures isolated**: a trial that raises gets ``<trial>/error.json`` (type, message,
   traceback) and a failed record; the others run on. A worker process that dies fails the
   trials it was running, not the batch.
+- **Scaled once per subject**: trials that name a static trial (``static_markers``,
+  ``scale_setup``, ``marker_set``) get a model scaled once per subject (trials with the same
+  scaling inputs share it) in ``<out>/scaled_models/`` before any trial runs
+  (:func:`biomech.pipeline.markers.scale_subject`); a scaling that fails fails its subject's
+  trials, each with the error, and the other trials run.
 - **Flat memory**: workers return a small record (the results stay on disk); the parent keeps
   only the records.
 - Progress on stderr (:class:`~biomech.pipeline.progress.Progress`); at the end
@@ -38,6 +43,7 @@ from biomech.pipeline.progress import Progress
 SESSION_SCHEMA = "biomech.session-summary/1"
 SESSION_FILE = "session_summary.json"
 SESSION_REPORT = "session_report.html"
+SCALED_DIR = "scaled_models"
 _THREAD_ENV = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
 _COST = {"rigid": 1.0, "fully-activated": 30.0, "compliant": 25.0}  # per frame, relative (measured)
 
@@ -126,8 +132,14 @@ def _cost(config: TrialConfig) -> float:
     """A rough relative cost of a trial (frames in the window x the formulations' per-frame
     cost, plus the report), to start the longest trials first."""
     try:
-        from biomech.io.storage import read_storage
-        t = read_storage(config.coordinates).time
+        if config.coordinates:
+            from biomech.io.storage import read_storage
+            t = read_storage(config.coordinates).time
+        elif config.markers:
+            from biomech.io.trc import read_trc
+            t = read_trc(config.markers).time
+        else:  # a C3D: not read here (that needs ezc3d and time); a typical trial
+            return 40.0 + 100 * sum(_COST.get(f, 1.0) for f in config.formulations)
         frames = int(np.sum((t >= (config.t0 if config.t0 is not None else -np.inf)) &
                             (t <= (config.t1 if config.t1 is not None else np.inf))))
     except Exception:  # an unreadable file fails fast in its worker
@@ -203,6 +215,47 @@ class _Backend:
             self.client.close()
 
 
+def _scale_subjects(trials, folder: Path, records: dict, prog) -> list:
+    """The trials with their scaled models (one scaling per distinct set of scaling inputs,
+    named after the subject); trials whose scaling fails get a failed record (and
+    ``error.json``) instead and are left out."""
+    from biomech.pipeline.markers import scale_fingerprint, scale_label, scale_subject, scaled_config
+
+    done: dict = {}
+    out = []
+    for cfg in trials:
+        if not cfg.scales_model:
+            out.append(cfg)
+            continue
+        try:
+            key = scale_fingerprint(cfg)
+            if key not in done:
+                label = scale_label(cfg)
+                used = {r["label"] for r in done.values() if isinstance(r, dict)}
+                if label in used:
+                    label = f"{label}_{key[:8]}"
+                try:
+                    done[key] = scale_subject(cfg, folder, label)
+                except Exception as exc:  # noqa: BLE001  recorded for every trial of the subject
+                    done[key] = exc
+            rec = done[key]
+            if isinstance(rec, Exception):
+                raise rec
+            out.append(scaled_config(cfg, rec))
+        except Exception as exc:
+            trial_dir = folder.parent / cfg.name
+            trial_dir.mkdir(parents=True, exist_ok=True)
+            message = f"scaling the model of subject {scale_label(cfg)!r} failed: {type(exc).__name__}: {exc}"
+            write_json(trial_dir / ERROR_FILE, {"name": cfg.name, "status": "failed", "type": type(exc).__name__,
+                                               "message": message, "traceback": "".join(
+                                                   traceback.format_exception(type(exc), exc, exc.__traceback__)),
+                                               "settings": cfg.settings()})
+            records[cfg.name] = failed_record(cfg.name, trial_dir, type(exc).__name__, message,
+                                              task=cfg.task, subject=cfg.subject)
+            prog.update(cfg.name, "failed", message)
+    return out
+
+
 def _result(fut, name, folder, config) -> dict:
     try:
         return fut.result()
@@ -235,8 +288,9 @@ def run_batch(session, out_dir=None, *, workers: int | None = None, scheduler=No
     for bad in session.invalid:
         records[bad.name] = failed_record(bad.name, out / bad.name, "DataError", bad.message)
         prog.update(bad.name, "failed", bad.message)
+    trials = _scale_subjects(session.trials, out / SCALED_DIR, records, prog)
     todo = []
-    for cfg in session.trials:
+    for cfg in trials:
         saved = None if force else up_to_date(cfg, out / cfg.name, report=report)
         if saved is not None:
             records[cfg.name] = record_from_summary(saved, out / cfg.name, status="skipped")

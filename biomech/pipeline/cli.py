@@ -17,7 +17,17 @@ def _analyze(a) -> int:
              "formulations": a.formulation, "actuators": a.actuators, "reserves": a.reserves,
              "reference_id": a.reference_id, "reference_so_activation": a.reference_so_activation,
              "reference_so_force": a.reference_so_force, "solver": a.solver, "passive": a.passive,
-             "cycle_side": a.side, "event_threshold_n": a.event_threshold}
+             "cycle_side": a.side, "event_threshold_n": a.event_threshold, "markers": a.markers, "c3d": a.c3d,
+             "ik_setup": a.ik_setup, "c3d_rotation": a.rotation, "static_markers": a.static_markers,
+             "scale_setup": a.scale_setup, "marker_set": a.marker_set}
+    if a.plate:
+        plates = {}
+        for item in a.plate:
+            plate, sep, body = item.partition("=")
+            if not sep or not plate.strip():
+                raise DataError(f"--plate {item!r}: expected N=BODY (or N=none)")
+            plates[plate.strip()] = body.strip() or "none"
+        flags["c3d_plates"] = plates
     for key, flag in (("simbody_compat", a.opensim_compat), ("allow_extra_columns", a.allow_extra_columns)):
         if flag:
             flags[key] = True
@@ -33,12 +43,27 @@ def _analyze(a) -> int:
     if a.trial:
         config = load_trial_config(a.trial, **flags)
     else:
-        if not a.coordinates or not a.model:
-            raise DataError("give a trial file, or at least --model and --coordinates")
-        flags["name"] = flags["name"] or Path(a.coordinates).stem.removesuffix("_ik")
+        motion = a.coordinates or a.markers or a.c3d
+        if not motion or not a.model:
+            raise DataError("give a trial file, or at least --model and one of --coordinates, --markers, --c3d")
+        flags["name"] = flags["name"] or Path(motion).stem.removesuffix("_ik")
         config = trial_config({k: v for k, v in flags.items() if v is not None})
     out = Path(a.out) if a.out else Path("results") / config.name
     s = analyze_trial(config, out, report=not a.no_report)
+    if "scaling" in s:
+        sc = s["scaling"]
+        pose = sc.get("static_pose", {})
+        print(f"scaled model {sc['model']}: {sc['total_mass_kg']:.2f} kg" + (
+            f"; static pose marker RMS {1e3 * pose['marker_error_rms_m']:.1f} mm" if pose else ""))
+    if "c3d" in s:
+        plates = ", ".join(f"{k} -> {v}" for k, v in s["c3d"]["plates"].items())
+        print(f"{Path(s['c3d']['source']).name}: plates {plates or 'none loaded'}")
+    if "inverse_kinematics" in s:
+        ik = s["inverse_kinematics"]
+        print(f"inverse kinematics: {ik['frames']} frames, {len(ik['markers'])} markers, marker RMS median "
+              f"{1e3 * ik['marker_error_rms_median_m']:.1f} mm, largest error {1e3 * ik['marker_error_max_m']:.1f} mm "
+              f"({ik['worst_marker']})" + (f"; {ik['unconverged_frames']} frames not converged"
+                                           if ik["unconverged_frames"] else ""))
     r = s["inverse_dynamics"]["residuals"]
     print(f"{config.name}: {s['frames']} frames {s['window'][0]:.3f}-{s['window'][1]:.3f} s; residual force peak "
           f"{r['force_peak_pct_bw']:.1f}% BW, moment peak {r['moment_peak_pct_bw_h']:.2f}% BW*h")
@@ -92,7 +117,15 @@ def _report(a) -> int:
 def register(sub) -> None:
     """Add the analyze, batch and report subcommands to ``sub`` (argparse subparsers)."""
     an = sub.add_parser("analyze", help="one trial: ID, muscle analysis, SO (rigid, fully-activated, compliant), "
-                                        "OpenSim files, summary.json and report.html")
+                                        "OpenSim files, summary.json and report.html; from an IK result, markers "
+                                        "(.trc) or a C3D, optionally scaling the model to a static trial first",
+                        description="Analyse one trial. The motion is an IK result (--coordinates .mot/.sto), "
+                                    "markers (--markers .trc: inverse kinematics runs first, writing <name>_ik.mot "
+                                    "and <name>_ik_marker_errors.sto) or a C3D (--c3d: converted to .trc, GRF .mot "
+                                    "and ExternalLoads .xml first, plates assigned to the feet by their markers or "
+                                    "--plate). A --coordinates value ending in .trc or .c3d is taken as --markers "
+                                    "or --c3d. With --static-markers and --scale-setup (or --marker-set and --mass) "
+                                    "the generic --model is scaled first (<name>_scaled.osim).")
     an.add_argument("trial", nargs="?", help="trial TOML file (flags override its values)")
     an.add_argument("--out", help="results folder (default results/<name>)")
     an.add_argument("--name")
@@ -100,8 +133,19 @@ def register(sub) -> None:
     an.add_argument("--model", help=".osim path or bundled model name")
     an.add_argument("--variant", help="bundled model variant, e.g. subject01")
     an.add_argument("--mass", type=float, help="subject mass, kg")
-    an.add_argument("--coordinates")
-    an.add_argument("--external-loads")
+    an.add_argument("--coordinates", help="IK result .mot/.sto (a .trc or .c3d is taken as --markers or --c3d)")
+    an.add_argument("--markers", help="marker trajectories .trc: inverse kinematics first")
+    an.add_argument("--c3d", help="C3D file: converted (markers, force plates, ExternalLoads), then as --markers")
+    an.add_argument("--ik-setup", help="OpenSim IK setup .xml: marker weights and coordinate tasks "
+                                       "(default: weight 1 for every model marker in the file)")
+    an.add_argument("--rotation", help="C3D lab-to-OpenSim axes: identity, z-up-to-y-up (default), y-forward-z-up, "
+                                       "-x-forward-z-up, -y-forward-z-up")
+    an.add_argument("--plate", action="append", metavar="N=BODY",
+                    help="C3D: apply plate N to BODY (N=none: leave it out); repeatable; default: by foot markers")
+    an.add_argument("--static-markers", help="static trial .trc: scale --model to it first")
+    an.add_argument("--scale-setup", help="OpenSim ScaleTool setup .xml for the scaling (generic model: --model)")
+    an.add_argument("--marker-set", help="OpenSim MarkerSet .xml put on the generic model before scaling")
+    an.add_argument("--external-loads", help="ExternalLoads .xml (with --c3d: instead of the converted one)")
     an.add_argument("--t0", type=float)
     an.add_argument("--t1", type=float)
     an.add_argument("--lowpass", type=float, help="Hz (0: no filter)")
@@ -122,7 +166,13 @@ def register(sub) -> None:
     an.add_argument("--no-report", action="store_true")
     an.set_defaults(func=_analyze)
 
-    b = sub.add_parser("batch", help="a session manifest's trials in parallel (local pool or Dask), resumable")
+    b = sub.add_parser("batch", help="a session manifest's trials in parallel (local pool or Dask), resumable",
+                       description="Analyse a session manifest's trials in parallel. A trial's motion is "
+                                   "'coordinates' (IK result), 'markers' (.trc: IK first, weighted by 'ik_setup') "
+                                   "or 'c3d' (converted first; 'c3d_rotation', 'c3d_plates'); a subject with "
+                                   "'static_markers' and 'scale_setup' (or 'marker_set' and 'mass') has its "
+                                   "generic 'model' scaled once, into <out>/scaled_models/. A trial that fails "
+                                   "(scaling, conversion, IK, ...) gets <trial>/error.json; the others run on.")
     b.add_argument("session", help="session TOML manifest")
     b.add_argument("--workers", type=int, help="local processes (default: CPU count; 0: in this process)")
     b.add_argument("--scheduler", help="Dask scheduler address (tcp://host:port) to run on")

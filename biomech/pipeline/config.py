@@ -8,7 +8,7 @@ A trial file (paths relative to the file)::
     model = "lowerlimb43"            # an .osim path or a bundled model name
     variant = "subject01"            # a bundled model's variant (load_model's subject=)
     mass = 72.6                      # kg, optional: normalizes moments (default: the model's mass)
-    coordinates = "walk_ik.mot"
+    coordinates = "walk_ik.mot"      # or markers = "walk.trc" (IK first), or c3d = "walk.c3d"
     external_loads = "walk_grf.xml"
     time_window = [0.5, 2.0]         # s
     lowpass_hz = 6.0
@@ -17,6 +17,20 @@ A trial file (paths relative to the file)::
     reserves = 1.0                   # a reserve of this optimal force on every free coordinate; 0: none
     reference_id = "opensim_id.sto"  # optional results to compare with (OpenSim's ID, SO .sto files)
     reference_so_activation = "opensim_so_activation.sto"
+
+The motion comes from exactly one of ``coordinates`` (an IK result, .mot/.sto), ``markers``
+(a .trc: marker inverse kinematics runs first, weighted by ``ik_setup`` when given) or ``c3d``
+(converted to .trc, GRF .mot and ExternalLoads .xml first; plates assigned to the feet by
+:func:`biomech.io.c3d_convert.assign_contacts`, or by ``c3d_plates``). A ``coordinates`` value
+ending in .trc or .c3d is taken as ``markers`` or ``c3d``. With ``static_markers`` (or a
+``scale_setup`` that names its static trial) the model is scaled first
+(:mod:`biomech.pipeline.markers`)::
+
+    model = "gait2392_thelen2003muscle.osim"   # the generic model
+    static_markers = "static.trc"
+    scale_setup = "Setup_Scale.xml"           # or marker_set = "MarkerSet.xml" with mass = ...
+    markers = "walk1.trc"
+    ik_setup = "Setup_IK.xml"
 
 :data:`TRIAL_KEYS` lists every key with its meaning; an unknown key is an error naming it.
 """
@@ -51,7 +65,20 @@ TRIAL_KEYS = {
     "model": "an OpenSim .osim path or a bundled model name (biomech.load_model)",
     "variant": "a bundled model's variant, e.g. 'subject01'",
     "mass": "subject mass, kg (normalizes joint moments; default: the model's mass)",
-    "coordinates": "inverse-kinematics result, .mot/.sto",
+    "coordinates": "inverse-kinematics result, .mot/.sto (a .trc or .c3d here is taken as markers or c3d)",
+    "markers": "marker trajectories, .trc: marker inverse kinematics runs first (instead of coordinates)",
+    "c3d": "C3D lab file: converted to .trc, GRF .mot and ExternalLoads .xml, then as markers",
+    "ik_setup": "OpenSim IK setup .xml: its marker weights and coordinate tasks (default: weight 1 for "
+                "every model marker in the file, no coordinate tasks)",
+    "c3d_rotation": "lab-to-OpenSim axes of the C3D: identity, z-up-to-y-up (default), y-forward-z-up, "
+                    "-x-forward-z-up, -y-forward-z-up",
+    "c3d_plates": "plate-to-body assignment, a table {\"1\" = \"calcn_r\", \"3\" = \"none\"} (default: "
+                  "each contact to the foot whose markers are nearest its centre of pressure)",
+    "static_markers": "static trial .trc: the model is scaled to it (ScaleTool) before the analysis",
+    "scale_setup": "OpenSim ScaleTool setup .xml (its generic model is 'model' when that is an .osim; "
+                   "static_markers and mass override its files and mass)",
+    "marker_set": "OpenSim MarkerSet .xml put on the generic model before scaling (without a scale_setup: "
+                  "masses normalised to 'mass' and markers placed on the static trial, segments not resized)",
     "external_loads": "OpenSim ExternalLoads .xml (its data file is found as OpenSim does)",
     "time_window": "[t0, t1] s",
     "lowpass_hz": "low-pass cut-off of the coordinates, Hz (none: no filter)",
@@ -69,8 +96,14 @@ TRIAL_KEYS = {
     "reference_so_activation": "reference static optimization activation .sto (compared with rigid)",
     "reference_so_force": "reference static optimization force .sto (compared with rigid)",
 }
-_PATH_KEYS = ("coordinates", "external_loads", "actuators", "reference_id", "reference_so_activation",
-              "reference_so_force")
+_PATH_KEYS = ("coordinates", "markers", "c3d", "ik_setup", "static_markers", "scale_setup", "marker_set",
+              "external_loads", "actuators", "reference_id", "reference_so_activation", "reference_so_force")
+#: the keys that can give a trial's motion (exactly one per trial)
+MOTION_KEYS = ("coordinates", "markers", "c3d")
+#: the keys that make the model be scaled before the analysis
+SCALE_KEYS = ("static_markers", "scale_setup", "marker_set")
+_SUFFIXES = {"coordinates": (".mot", ".sto"), "markers": (".trc",), "c3d": (".c3d",), "ik_setup": (".xml",),
+             "static_markers": (".trc",), "scale_setup": (".xml",), "marker_set": (".xml",)}
 
 
 @dataclass(frozen=True)
@@ -80,7 +113,7 @@ class TrialConfig:
 
     name: str
     model: str
-    coordinates: str
+    coordinates: str | None = None
     task: str = "other"
     variant: str | None = None
     mass: float | None = None
@@ -100,7 +133,28 @@ class TrialConfig:
     reference_id: str | None = None
     reference_so_activation: str | None = None
     reference_so_force: str | None = None
+    markers: str | None = None
+    c3d: str | None = None
+    ik_setup: str | None = None
+    c3d_rotation: str = "z-up-to-y-up"
+    c3d_plates: tuple | None = None  # ((plate, body or "none"), ...)
+    static_markers: str | None = None
+    scale_setup: str | None = None
+    marker_set: str | None = None
     subject: str = field(default="", compare=False)  # the session's subject id, for reports
+    #: set by the batch on a trial whose model it scaled: the scaling record (.json) of the
+    #: scaled model that ``model`` now names (not a TOML key)
+    scale_record: str | None = field(default=None, compare=False)
+
+    @property
+    def motion_source(self) -> str:
+        """Which input gives the motion: 'coordinates', 'markers' or 'c3d'."""
+        return next(k for k in MOTION_KEYS if getattr(self, k))
+
+    @property
+    def scales_model(self) -> bool:
+        """True when the model is to be scaled to a static trial before the analysis."""
+        return any(getattr(self, k) for k in SCALE_KEYS)
 
     @property
     def t0(self) -> float | None:
@@ -115,6 +169,7 @@ class TrialConfig:
         d = dataclasses.asdict(self)
         d["formulations"] = list(self.formulations)
         d["time_window"] = list(self.time_window) if self.time_window is not None else None
+        d["c3d_plates"] = dict(self.c3d_plates) if self.c3d_plates is not None else None
         return d
 
     def input_files(self) -> dict:
@@ -127,7 +182,11 @@ class TrialConfig:
         if where.is_file() and where.suffix.lower() != ".osim":
             where = where.parent  # a converted model's .urdf or .sidecar.json: the whole folder
         files["model"] = sorted(str(p) for p in where.iterdir() if p.is_file()) if where.is_dir() else [str(where)]
-        files["coordinates"] = [self.coordinates]
+        for key in MOTION_KEYS + ("ik_setup",) + SCALE_KEYS:
+            if getattr(self, key):
+                files[key] = [getattr(self, key)]
+        if self.scale_setup:  # the files the setup names (generic model, marker set, static trial)
+            files["scale_setup_files"] = _scale_setup_files(self.scale_setup)
         if self.external_loads:
             files["external_loads"] = [self.external_loads]
             data = _external_loads_datafile(self.external_loads)
@@ -155,6 +214,25 @@ def _external_loads_datafile(xml_path: str) -> str | None:
     return str(p if p.is_absolute() else Path(xml_path).parent / p)
 
 
+def _scale_setup_files(xml_path: str) -> list[str]:
+    """Existing files a ScaleTool setup names (marker set, marker files), for the fingerprint."""
+    import xml.etree.ElementTree as ET
+    try:
+        root = ET.parse(xml_path).getroot()
+    except (OSError, ET.ParseError):
+        return []
+    out = []
+    for tag in ("marker_set_file", "marker_file"):
+        for node in root.iter(tag):
+            text = (node.text or "").strip()
+            if text and text != "Unassigned":
+                p = Path(text)
+                p = p if p.is_absolute() else Path(xml_path).parent / p
+                if p.is_file() and str(p) not in out:
+                    out.append(str(p))
+    return out
+
+
 def _check_keys(d: dict, where: str, extra: tuple = ()) -> None:
     unknown = sorted(set(d) - set(TRIAL_KEYS) - set(extra))
     if unknown:
@@ -167,9 +245,21 @@ def trial_config(values: dict, base: str | os.PathLike | None = None, where: str
     .osim path nor a bundled name is an error."""
     _check_keys(values, where, extra=("subject",))
     v = {k: x for k, x in values.items() if x is not None}
-    for key in ("name", "model", "coordinates"):
+    for key in ("name", "model"):
         if key not in v:
             raise DataError(f"{where}: missing key '{key}' ({TRIAL_KEYS[key]})")
+    coords = str(v.get("coordinates", ""))
+    for key, suffix in (("markers", ".trc"), ("c3d", ".c3d")):
+        if coords.lower().endswith(suffix) and key not in v:  # a marker or C3D file given as the motion
+            v[key] = v.pop("coordinates")
+    given = [k for k in MOTION_KEYS if k in v]
+    if len(given) != 1:
+        raise DataError(f"{where}: give exactly one of coordinates (an IK result .mot/.sto), markers (.trc) or "
+                        f"c3d (.c3d), got {', '.join(given) if given else 'none'}")
+    for key, suffixes in _SUFFIXES.items():
+        if key in v and not str(v[key]).lower().endswith(suffixes):
+            raise DataError(f"{where}: {key} = {str(v[key])!r} should be a {' or '.join(suffixes)} file "
+                            f"({TRIAL_KEYS[key]})")
     base = Path(base) if base is not None else Path.cwd()
 
     def resolve(p):
@@ -214,7 +304,38 @@ def trial_config(values: dict, base: str | os.PathLike | None = None, where: str
     if not v["name"] or any(c in v["name"] for c in "/\\") or v["name"].startswith("."):
         raise DataError(f"{where}: name {v['name']!r} cannot name a results folder")
     v["subject"] = str(v.get("subject", ""))
+    _check_marker_keys(v, where)
     return TrialConfig(**v)
+
+
+def _check_marker_keys(v: dict, where: str) -> None:
+    """Validate (in place) the C3D and scaling keys of a trial's values."""
+    from biomech.io.c3d import ROTATIONS
+    from biomech.model.named_models import BUNDLED
+
+    rot = v.get("c3d_rotation", "z-up-to-y-up")
+    if rot not in ROTATIONS:
+        raise DataError(f"{where}: c3d_rotation {rot!r} is not one of {', '.join(ROTATIONS)}")
+    plates = v.get("c3d_plates")
+    if plates is not None:
+        items = plates.items() if isinstance(plates, dict) else plates
+        try:
+            pairs = tuple((str(int(k)), str(b) if b not in (None, "") else "none") for k, b in items)
+        except (TypeError, ValueError):
+            raise DataError(f"{where}: c3d_plates must map plate numbers to bodies, e.g. "
+                            f"{{\"1\" = \"calcn_r\", \"2\" = \"none\"}}, got {plates!r}") from None
+        v["c3d_plates"] = tuple(sorted(pairs, key=lambda kb: int(kb[0])))
+    if any(k in v for k in SCALE_KEYS):
+        if v["model"] in BUNDLED:
+            raise DataError(f"{where}: scaling ({', '.join(k for k in SCALE_KEYS if k in v)}) needs a generic "
+                            f"OpenSim .osim as model, not the bundled model {v['model']!r}")
+        if "scale_setup" not in v:
+            if "marker_set" not in v or "static_markers" not in v:
+                raise DataError(f"{where}: scaling needs a scale_setup, or a marker_set with static_markers and "
+                                f"mass (got {', '.join(k for k in SCALE_KEYS if k in v)})")
+            if v.get("mass") is None:
+                raise DataError(f"{where}: scaling with a marker_set and no scale_setup needs the subject's mass "
+                                "(mass = ... kg)")
 
 
 def read_toml(path) -> dict:
@@ -267,5 +388,6 @@ def fingerprint(config: TrialConfig) -> str:
         files[role] = [file_digest(p) if os.path.isfile(p) else "missing" for p in paths]
     settings = config.settings()
     settings.pop("subject", None)
+    settings.pop("scale_record", None)
     payload = json.dumps({"settings": settings, "files": files, "biomech": __version__}, sort_keys=True)
     return hashlib.sha256(payload.encode()).hexdigest()

@@ -14,6 +14,12 @@
     model = "models/s01_scaled.osim"        # or a bundled model name, with variant = "..."
     mass = 72.6
 
+    [subjects.s02]                          # scaled to a static trial first, once for all its trials
+    model = "models/gait2392_generic.osim"
+    static_markers = "s02/static.trc"
+    scale_setup = "s02/Setup_Scale.xml"
+    mass = 80.1
+
     [[trial]]
     name = "s01_walk1"
     subject = "s01"
@@ -21,6 +27,14 @@
     coordinates = "s01/walk1_ik.mot"
     external_loads = "s01/walk1_grf.xml"
     time_window = [0.5, 2.0]
+
+    [[trial]]
+    name = "s02_walk1"
+    subject = "s02"
+    task = "walk"
+    markers = "s02/walk1.trc"               # marker IK first; or c3d = "s02/walk1.c3d"
+    ik_setup = "s02/Setup_IK.xml"
+    external_loads = "s02/walk1_grf.xml"
 
 A trial's settings are the defaults, then its subject's, then its own. A trial entry that is
 not valid (unknown key, unknown subject, ...) does not stop the session: it is kept as an
@@ -137,6 +151,8 @@ def _toml_value(v) -> str:
         return repr(float(v)) if isinstance(v, float) else str(v)
     if isinstance(v, (list, tuple)):
         return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    if isinstance(v, dict):
+        return "{" + ", ".join(f"{_toml_value(str(k))} = {_toml_value(x)}" for k, x in v.items()) + "}"
     s = str(v).replace("\\", "\\\\").replace('"', '\\"')
     return f'"{s}"'
 
@@ -154,7 +170,7 @@ def write_session(session: Session, path) -> Path:
     for t in session.trials:
         lines += ["", "[[trial]]"]
         for key, value in t.settings().items():
-            if key == "subject" or value is None and defaults.get(key) is None:
+            if key in ("subject", "scale_record") or value is None and defaults.get(key) is None:
                 continue
             if key in defaults and value == (list(defaults[key]) if isinstance(defaults[key], tuple) else defaults[key]):
                 continue

@@ -118,7 +118,8 @@ def section_summary(doc: HtmlDocument, results) -> None:
     m = s.get("model", {})
     rows = [["task", results.task], ["model", f"{m.get('name', st.get('model'))} ({m.get('source', '')})"],
             ["mass", f"{results.mass:.2f} kg" + (" (model)" if st.get("mass") is None else " (stated)")],
-            ["coordinates", st.get("coordinates")], ["external loads", st.get("external_loads")],
+            ["coordinates", s.get("inputs", {}).get("coordinates") or st.get("coordinates")],
+            ["external loads", s.get("inputs", {}).get("external_loads") or st.get("external_loads")],
             ["window", f"{s['window'][0]:.4f}–{s['window'][1]:.4f} s, {s.get('frames')} frames" if "window" in s
              else "–"],
             ["low-pass", f"{st.get('lowpass_hz')} Hz" if st.get("lowpass_hz") else "none"],
