@@ -15,6 +15,7 @@ import pytest
 
 from biomech.errors import DataError
 from biomech.io.storage import read_storage
+from biomech.pipeline.markers import IK_MARGIN
 from conftest import DATA, REF
 
 G = DATA / "gait2392"
@@ -69,7 +70,8 @@ def test_markers_trial_equals_analysis_of_our_own_ik_result(from_markers, tmp_pa
     ik = s["inverse_kinematics"]
     assert ik["weights"] == "ik_setup" and len(ik["markers"]) == 31 and ik["unconverged_frames"] == 0
     # our own IK on the same markers, written, then analysed as a coordinates file
-    res = inverse_kinematics(_load(MODEL), read_trc(TRC), read_ik_setup(IK_SETUP), t0=T0, t1=T1)
+    res = inverse_kinematics(_load(MODEL), read_trc(TRC), read_ik_setup(IK_SETUP), t0=T0 - IK_MARGIN,
+                             t1=T1 + IK_MARGIN)
     mot, _ = res.write(tmp_path, "direct")
     s2 = _analyze(tmp_path / "from_mot", coordinates=str(mot), model=str(MODEL), external_loads=str(LOADS))
     a, b = read_storage(out / "walk_ik.mot"), read_storage(mot)
@@ -90,11 +92,14 @@ def test_markers_trial_ik_agrees_with_opensim(from_markers):
     out, s = from_markers
     ours = read_storage(out / "walk_ik.mot")
     ref = read_storage(REF / "ik_gait2392_walk.mot")
-    rows = [int(np.argmin(np.abs(ref.time - t))) for t in ours.time]
-    np.testing.assert_allclose(ref.time[rows], ours.time, atol=1e-9)
+    assert ours.time[0] <= T0 - IK_MARGIN + 1e-9 and ours.time[-1] >= T1 + IK_MARGIN - 1e-9  # the margin is solved
+    both = np.flatnonzero((ours.time >= ref.time[0] - 1e-9) & (ours.time <= ref.time[-1] + 1e-9))
+    assert both.size >= 19
+    rows = [int(np.argmin(np.abs(ref.time - t))) for t in ours.time[both]]
+    np.testing.assert_allclose(ref.time[rows], ours.time[both], atol=1e-9)
     rot = [c for c in ours.labels if not c.endswith(("_tx", "_ty", "_tz"))]
-    d_rot = np.array([ours.column(c) - ref.column(c)[rows] for c in rot])  # degrees
-    d_tr = np.array([ours.column(c) - ref.column(c)[rows] for c in ("pelvis_tx", "pelvis_ty", "pelvis_tz")])
+    d_rot = np.array([ours.column(c)[both] - ref.column(c)[rows] for c in rot])  # degrees
+    d_tr = np.array([ours.column(c)[both] - ref.column(c)[rows] for c in ("pelvis_tx", "pelvis_ty", "pelvis_tz")])
     assert np.sqrt(np.mean(d_rot ** 2)) < 0.05 and np.abs(d_rot).max() < 0.3  # measured 0.011, 0.14
     assert np.abs(d_tr).max() < 1e-4  # m (measured 1.9e-5)
 
@@ -112,7 +117,7 @@ def test_default_weights_and_garbage_markers(tmp_path):
     table = read_trc(TRC)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        res = inverse_kinematics(_load(MODEL), table, None, t0=T0, t1=T1)
+        res = inverse_kinematics(_load(MODEL), table, None, t0=T0 - IK_MARGIN, t1=T1 + IK_MARGIN)
     np.testing.assert_array_equal(read_storage(tmp_path / "a" / "t_ik.mot").data,
                                   np.where([m == "rotational" for m in res.coord_motion], np.rad2deg(res.q), res.q))
     # markers of another marker set: a clear error naming what is missing

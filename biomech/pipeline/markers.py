@@ -21,8 +21,9 @@ kinematics, as the first steps of :func:`biomech.pipeline.analyze.analyze_trial`
 - **Inverse kinematics** (:func:`run_inverse_kinematics`): the marker tasks of ``ik_setup``
   (its weights and coordinate tasks; its model and marker file are not used: the trial's are),
   or weight 1 for every model marker in the file. The frames solved are those of the marker
-  file that enclose the time window (the last at or before t0 to the first at or after t1), so
-  inverse dynamics sees the whole window. Written: ``<trial>_ik.mot`` (degrees) and
+  file that enclose the time window widened by ``IK_MARGIN`` (0.1 s) on each side (clipped to
+  the file), so that the filter and splines of inverse dynamics have data beyond the window's
+  edges, as they do when OpenSim's IK result covers the whole trial. Written: ``<trial>_ik.mot`` (degrees) and
   ``<trial>_ik_marker_errors.sto``; the analysis then reads ``<trial>_ik.mot`` exactly as a
   given coordinates file.
 """
@@ -207,6 +208,10 @@ def convert_trial_c3d(config: TrialConfig, out_dir) -> dict:
 # ----------------------------------------------------------------------------- inverse kinematics
 
 
+#: seconds of marker data solved beyond each end of the analysis window (module docstring)
+IK_MARGIN = 0.1
+
+
 def _enclosing_window(time: np.ndarray, t0, t1) -> tuple:
     """Times of the marker frames enclosing [t0, t1]: the last at or before t0, the first at
     or after t1 (clipped to the file)."""
@@ -270,7 +275,8 @@ def run_inverse_kinematics(config: TrialConfig, model, markers_path, out_dir) ->
     if t0 is not None and t1 is not None and (t1 < time[0] or t0 > time[-1]):
         raise DataError(f"{where}: time window {t0:g}-{t1:g} s is outside the marker data of {markers_path} "
                         f"({time[0]:g}-{time[-1]:g} s)")
-    a, b, i0, i1 = _enclosing_window(time, t0, t1)
+    a, b, i0, i1 = _enclosing_window(time, None if t0 is None else t0 - IK_MARGIN,
+                                     None if t1 is None else t1 + IK_MARGIN)
     weights = setup.tasks.marker_weights if setup is not None else {}
     coverage = check_marker_coverage(model, table, weights, slice(i0, i1 + 1), where)
     if setup is None and coverage["model_markers_not_in_file"]:
