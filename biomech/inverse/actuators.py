@@ -194,3 +194,37 @@ def actuator_generalized_forces(model, actuators: ActuatorSet, q: np.ndarray, da
                     tau += sign * (J[3:].T @ axis)
             out[i, :, k] = a.optimal_force * (tau @ Jmap[i])
     return out
+
+
+def model_actuators(model) -> ActuatorSet:
+    """The enabled CoordinateActuators, PointActuators and TorqueActuators in the model's own
+    ForceSet (an .osim model; empty for other sources). OpenSim's StaticOptimization with
+    ``use_model_force_set = true`` optimizes their controls together with the muscles'."""
+    from biomech.io.osim_forces import _actuator, _enabled, _ref
+
+    r = getattr(model.spec, "_reader", None)
+    if r is None:
+        return ActuatorSet(())
+
+    def coord_of(e, who):
+        c = _ref(e, "coordinate", "socket_coordinate").split("/")[-1]
+        if c not in model.coord_names:
+            raise r.err(f"{who}: coordinate {c!r} is not in model {model.name!r}")
+        return c
+
+    out = []
+    for e in r.model.findall("ForceSet/objects/*"):
+        if e.tag not in _KINDS or not _enabled(e):
+            continue
+        name = e.get("name", "")
+        s = _actuator(r, e, name, f"{e.tag} {name!r}", coord_of)
+        kw = dict(name=s.name, kind=s.kind, optimal_force=s.optimal_force, min_control=s.min_control,
+                  max_control=s.max_control)
+        if s.kind == "CoordinateActuator":
+            out.append(Actuator(coordinate=model.coord_index(s.coordinate), **kw))
+        else:
+            out.append(Actuator(body=model.body_index(s.body) if s.body else -1,
+                                body_b=model.body_index(s.body_b) if s.body_b else -1, point=s.point,
+                                point_is_global=s.point_is_global, direction=s.direction,
+                                direction_is_global=s.direction_is_global, **kw))
+    return ActuatorSet(tuple(out))

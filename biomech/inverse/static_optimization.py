@@ -26,7 +26,9 @@ import numpy as np
 import qpsolvers
 
 from biomech.errors import DataError
-from biomech.inverse.actuators import ActuatorSet, actuator_generalized_forces, read_actuators, reserve_actuators
+from biomech.inverse.actuators import (ActuatorSet, actuator_generalized_forces, read_actuators,
+                                      reserve_actuators)
+from biomech.inverse.actuators import model_actuators as _model_actuators
 from biomech.inverse.coordinates import natural_quintic
 
 #: weight of the equality slacks when a frame is infeasible (relative to unit activation cost)
@@ -113,6 +115,23 @@ def free_coordinates(model) -> np.ndarray:
                      if not locked and n not in dependents], dtype=int)
 
 
+def coordinate_reduction(model, q: np.ndarray, free: np.ndarray) -> np.ndarray:
+    """(n, nq, nfree) ``dq/dq_free`` at q (n, nq): the identity on the free coordinates plus,
+    for each CoordinateCouplerConstraint, ``scale f'(q_independent)`` in the dependent's row.
+    The frame equations are ``Phi^T (generalized forces)``: the constraint's Lagrange multiplier
+    drops out, as in OpenSim, where the independent coordinate's acceleration is met with the
+    coupler enforced (the dependent coordinate's generalized forces act through f')."""
+    q = np.atleast_2d(q)
+    col = {int(c): j for j, c in enumerate(free)}
+    phi = np.zeros((q.shape[0], model.nq, free.size))
+    phi[:, free, np.arange(free.size)] = 1.0
+    for c in model.couplers:
+        i, d = model.coord_index(c.independent), model.coord_index(c.dependent)
+        if i in col:
+            phi[:, d, col[i]] = c.scale_factor * c.function.d1(q[:, i])
+    return phi
+
+
 def opensim_so_accelerations(ts, qs, at):
     """OpenSim's StaticOptimization takes the target accelerations as the derivative of a
     quintic spline fitted to the speeds (themselves the derivative of the coordinates' spline)."""
@@ -136,12 +155,15 @@ class Frames:
 
 
 def prepare_frames(model, coordinates, external_loads, actuators, reserves, t0, t1, lowpass,
-                   accelerations: str = "opensim", simbody_compat: bool = False) -> Frames:
+                   accelerations: str = "opensim", simbody_compat: bool = False,
+                   clamp: bool = False) -> Frames:
     """Read and process a trial for static optimization: OpenSim's coordinate processing,
     target accelerations (``'opensim'``: derivative of the speeds' spline; ``'spline'``: the
     coordinates' second derivative), inverse dynamics with the external loads, actuators
     (force-set file and/or ``reserves`` of that optimal force on every free coordinate), and
-    muscle geometry."""
+    muscle geometry. ``clamp``: values of clamped coordinates outside their range are set to
+    the range's end (speeds and accelerations kept), as OpenSim's AnalyzeTool does when it
+    assembles each frame."""
     from biomech.api import muscle_geometry
     from biomech.inverse.coordinates import prepare_coordinates
     from biomech.inverse.dynamics import generalized_forces
@@ -151,6 +173,12 @@ def prepare_frames(model, coordinates, external_loads, actuators, reserves, t0, 
     table = read_storage(coordinates) if not hasattr(coordinates, "labels") else coordinates
     kin, (ts, qs) = prepare_coordinates(model, table, t0, t1, lowpass, return_samples=True)
     qdd = opensim_so_accelerations(ts, qs, kin.time) if accelerations == "opensim" else kin.a
+    if clamp and np.any(model.coord_clamped):
+        import dataclasses
+        c = np.asarray(model.coord_clamped, bool)
+        q = kin.q.copy()
+        q[:, c] = np.clip(q[:, c], model.coord_range[c, 0], model.coord_range[c, 1])
+        kin = dataclasses.replace(kin, q=q)
     loads = None
     if external_loads is not None:
         from biomech.io.external_loads import read_external_loads
@@ -170,7 +198,8 @@ def prepare_frames(model, coordinates, external_loads, actuators, reserves, t0, 
 def static_optimization(model, coordinates, external_loads=None, *, actuators=None, t0=None, t1=None,
                         lowpass=None, tendon: str = "rigid", passive: str = "exclude", solver: str = "daqp",
                         weights=None, reserves: float | None = None, simbody_compat: bool = False,
-                        accelerations: str = "opensim") -> StaticOptimizationResult:
+                        accelerations: str = "opensim", model_actuators: bool = True,
+                        clamp: bool = True) -> StaticOptimizationResult:
     """Static optimization of a trial.
 
     ``actuators``: an OpenSim force-set XML path or an :class:`ActuatorSet` (reserves and
@@ -181,6 +210,12 @@ def static_optimization(model, coordinates, external_loads=None, *, actuators=No
     activation weights (nm,) or 'volume' (weights proportional to muscle volume F0 l0).
     ``accelerations``: 'opensim' (derivative of the speeds' spline, as StaticOptimization does)
     or 'spline' (second derivative of the coordinates' spline, as inverse dynamics does).
+    ``model_actuators``: also optimize the actuators in the model's own ForceSet (first, then
+    ``actuators``), as OpenSim does with ``use_model_force_set = true``.
+    ``clamp``: clamped coordinates are held within their range (OpenSim's AnalyzeTool assembles
+    every frame and so clamps them; speeds and accelerations are not changed).
+    Coordinates driven by a CoordinateCouplerConstraint get no equation of their own: their
+    generalized forces act on the independent coordinate through the coupling's derivative.
     """
     from biomech.muscle.rigid_tendon_forces import (rigid_tendon_active_force_at_full_activation,
                                                     rigid_tendon_passive_force)
@@ -193,13 +228,20 @@ def static_optimization(model, coordinates, external_loads=None, *, actuators=No
         raise DataError(f"passive must be 'exclude' or 'include', got {passive!r}")
     if solver not in qpsolvers.available_solvers:
         raise DataError(f"QP solver {solver!r} is not installed (available: {', '.join(qpsolvers.available_solvers)})")
+    if model_actuators:
+        own = _model_actuators(model)
+        if own.n:
+            if actuators is not None and not isinstance(actuators, ActuatorSet):
+                actuators = read_actuators(actuators, model)
+            actuators = own + actuators if actuators is not None else own
     frames = prepare_frames(model, coordinates, external_loads, actuators, reserves, t0, t1, lowpass,
-                            accelerations=accelerations, simbody_compat=simbody_compat)
+                            accelerations=accelerations, simbody_compat=simbody_compat, clamp=clamp)
     kin, tau, acts, geo, T = frames.kinematics, frames.tau, frames.actuators, frames.geometry, frames.actuator_columns
     p = model.muscles.params
     fmax = rigid_tendon_active_force_at_full_activation(p, geo.lengths, geo.speeds)
     fpass = rigid_tendon_passive_force(p, geo.lengths, geo.speeds) if passive == "include" else None
     free = free_coordinates(model)
+    phi = coordinate_reduction(model, kin.q, free) if model.couplers else None
     nm, na = model.nm, acts.n
     w_act = _weights(model, weights)
     wts = np.concatenate([w_act, np.ones(na)])
@@ -213,9 +255,14 @@ def static_optimization(model, coordinates, external_loads=None, *, actuators=No
     cost = np.zeros(n)
     dt = np.zeros(n)
     for k in range(n):
-        R = geo.moment_arms[k][:, free]  # (nm, nfree)
-        A = np.hstack([R.T * fmax[k][None, :], T[k][free]])
-        b = tau[k, free] - (R.T @ fpass[k] if fpass is not None else 0.0)
+        if phi is None:
+            R = geo.moment_arms[k][:, free]  # (nm, nfree)
+            A = np.hstack([R.T * fmax[k][None, :], T[k][free]])
+            b = tau[k, free] - (R.T @ fpass[k] if fpass is not None else 0.0)
+        else:
+            R = geo.moment_arms[k] @ phi[k]  # (nm, nfree), through the couplers
+            A = np.hstack([R.T * fmax[k][None, :], phi[k].T @ T[k]])
+            b = phi[k].T @ tau[k] - (R.T @ fpass[k] if fpass is not None else 0.0)
         tic = _time.perf_counter()
         sol = qpsolvers.solve_problem(build_frame_qp(A, b, lb, ub, wts), solver=solver)
         st = "optimal"

@@ -36,24 +36,31 @@ ACTUATORS = DATA / "gait2392" / "gait2392_SO_Residual_Actuators.xml"
 
 
 def build_setup(tmp: Path) -> Path:
+    return so_setup(tmp, NAME, MODEL, COORDS, LOADS, [ACTUATORS], T0, T1)
+
+
+def so_setup(tmp: Path, name: str, model: Path, coords: Path, loads: Path, force_set_files, t0: float,
+             t1: float, lowpass: float = LOWPASS_HZ) -> Path:
+    """AnalyzeTool setup with one StaticOptimization analysis (settings of this module)."""
     tool = osim.AnalyzeTool()
-    tool.setName(NAME)
-    tool.setModelFilename(str(MODEL))
+    tool.setName(name)
+    tool.setModelFilename(str(model))
     tool.setReplaceForceSet(False)
     files = osim.ArrayStr()
-    files.append(str(ACTUATORS))
+    for f in force_set_files:
+        files.append(str(f))
     tool.setForceSetFiles(files)
-    tool.setExternalLoadsFileName(str(LOADS))
-    tool.setCoordinatesFileName(str(COORDS))
-    tool.setLowpassCutoffFrequency(LOWPASS_HZ)
-    tool.setInitialTime(T0)
-    tool.setFinalTime(T1)
+    tool.setExternalLoadsFileName(str(loads))
+    tool.setCoordinatesFileName(str(coords))
+    tool.setLowpassCutoffFrequency(lowpass)
+    tool.setInitialTime(t0)
+    tool.setFinalTime(t1)
     tool.setSolveForEquilibrium(False)
     tool.setResultsDir(str(tmp))
     so = osim.StaticOptimization()
     so.setName("StaticOptimization")
-    so.setStartTime(T0)
-    so.setEndTime(T1)
+    so.setStartTime(t0)
+    so.setEndTime(t1)
     so.setStepInterval(1)
     so.setInDegrees(True)
     so.setUseModelForceSet(True)
@@ -62,9 +69,44 @@ def build_setup(tmp: Path) -> Path:
     so.setConvergenceCriterion(CONVERGENCE)
     so.setMaxIterations(MAX_ITER)
     tool.getAnalysisSet().cloneAndAppend(so)
-    setup = tmp / f"setup_so_{NAME}.xml"
+    setup = tmp / f"setup_so_{name}.xml"
     tool.printToXML(str(setup))
     return setup
+
+
+def run_so(name: str, setup_of, repeats: int, kinds=("activation",)) -> dict:
+    """Run the AnalyzeTool ``repeats`` times (setup_of(tmp) writes the setup); copy the first
+    run's setup and ``so_<name>_<kind>.sto`` to tests/reference/data. Returns wall times
+    (run, load) and the optimizer messages of the first run."""
+    OUT.mkdir(parents=True, exist_ok=True)
+    logdir = tempfile.TemporaryDirectory()
+    log = Path(logdir.name) / "opensim.log"
+    walls, loads = [], []
+    for rep in range(repeats):
+        with tempfile.TemporaryDirectory() as tmpdir:
+            tmp = Path(tmpdir)
+            setup = setup_of(tmp)
+            tic = time.perf_counter()
+            tool = osim.AnalyzeTool(str(setup))
+            loads.append(time.perf_counter() - tic)
+            if rep == 0:
+                osim.Logger.setLevelString("warn")
+                osim.Logger.addFileSink(str(log))
+            tic = time.perf_counter()
+            ok = tool.run()
+            walls.append(time.perf_counter() - tic)
+            if rep == 0:
+                osim.Logger.removeFileSink()
+                osim.Logger.setLevelString("error")
+            assert ok, f"AnalyzeTool (StaticOptimization) failed for {name}"
+            if rep == 0:
+                shutil.copy(setup, OUT / setup.name)
+                for kind in kinds:
+                    src = tmp / f"{name}_StaticOptimization_{kind}.sto"
+                    assert src.exists(), f"{src.name} missing (have {sorted(p.name for p in tmp.iterdir())})"
+                    shutil.copy(src, OUT / f"so_{name}_{kind}.sto")
+        print(f"{name} run {rep}: {walls[-1]:.2f} s", flush=True)
+    return {"walls": walls, "loads": loads, "messages": optimizer_messages(log)}
 
 
 def optimizer_messages(log: Path) -> list[str]:
