@@ -30,9 +30,7 @@ ID_TOL = 1e-8  # N m / N
 
 @functools.lru_cache(maxsize=None)
 def converted(name: str, root: str) -> Path:
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")  # arm26 and laiarnold warn that wrapping is not supported yet
-        return convert_model(MODELS[name], Path(root) / name)
+    return convert_model(MODELS[name], Path(root) / name)
 
 
 @pytest.fixture(scope="module")
@@ -42,7 +40,7 @@ def outdir(tmp_path_factory):
 
 def load_converted(name, outdir):
     with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
+        warnings.simplefilter("error")  # wrapping models (arm26, laiarnold) load with their wraps, silently
         return bm.load_model(converted(name, outdir))
 
 

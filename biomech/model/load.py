@@ -3,7 +3,6 @@ from __future__ import annotations
 
 import dataclasses
 import os
-import warnings
 from pathlib import Path
 
 from biomech.errors import ModelError
@@ -65,10 +64,7 @@ def _load_converted(path: Path, with_muscles: bool) -> Model:
     model = build_model(spec)
     if not paths:
         return model
-    compiled = CompiledPaths(model, paths)
-    if compiled.has_wrapping:
-        warnings.warn(f"{spec.source}: {len(compiled.has_wrapping)} muscle(s) route over wrap objects; wrapping is "
-                      "not supported yet, so their paths are straight lines between path points", stacklevel=3)
+    compiled = CompiledPaths(model, paths)  # wrap surfaces included: the sidecar stores them resolved
     return dataclasses.replace(model, muscles=MuscleSet(tuple(p.name for p in paths), params, compiled, tuple(paths)))
 
 
