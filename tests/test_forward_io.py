@@ -135,24 +135,6 @@ def test_spring_generalized_force(tmp_path):
     assert tau[c] == pytest.approx(-30 * (1.2 - 0.5) + 2 * 0.7) and dq[c] == -30 and dv[c] == -2
 
 
-@pytest.mark.skip(reason="round trip not finished: the forward run needs the SO actuator controls (residuals, "
-                         "reserves) applied as well as the excitations; entry point: excitations_from_activations + simulate")
-def test_walking_round_trip_with_compliant_static_optimization():
-    """Excitations from the compliant static optimization of the walking trial, simulated
-    forward from the trial's state with the measured GRFs, reproduce the trial's kinematics."""
-    from biomech.forward.simulation import coordinates_at
-    from biomech.inverse.compliant_static_optimization import compliant_static_optimization
-    model = load("gait2392")
-    ik, grf = DATA / "gait2392" / "subject01_walk1_ik.mot", DATA / "gait2392" / "subject01_walk1_grf.xml"
-    so = compliant_static_optimization(model, ik, grf, t0=0.6, t1=0.9, lowpass=6.0, tendon="compliant")
-    ctrl = excitations_from_activations(model.muscles.params, so.time, so.activation)
-    q0, v0 = coordinates_at(model, ik, 0.6)
-    sim = simulate(model, ctrl, dict(q=q0, v=v0, activation=so.activation[0]), t0=0.6, t1=0.7,
-                   external_loads=grf, tendon="compliant", t_eval=np.linspace(0.6, 0.7, 6))
-    trial = np.array([coordinates_at(model, ik, t)[0] for t in sim.time])
-    assert np.rad2deg(np.abs(sim.q - trial)).max() < 5.0
-
-
 def test_states_file_without_muscle_states_starts_at_equilibrium(tmp_path):
     """A states file with coordinates and activations only: the muscles start at static
     equilibrium at those activations (OpenSim's equilibrateMuscles), not at zero force."""

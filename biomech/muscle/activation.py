@@ -19,7 +19,8 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["activation_derivative", "excitation_from_activation", "ACTIVATION_MODELS"]
+__all__ = ["activation_derivative", "excitation_from_activation", "excitations_tracking_activations",
+           "ACTIVATION_MODELS"]
 
 ACTIVATION_MODELS = ("first_order", "degroote2016", "thelen2003_deprecated", "native")
 
@@ -111,3 +112,73 @@ def excitation_from_activation(p, activation, activation_rate, model: str = "nat
                     break
             out[..., mask] = 0.5 * (lo + hi)
     return out
+
+
+def excitations_tracking_activations(p, time, activation, *, model: str = "native", substeps: int = 8,
+                                     iterations: int = 30):
+    """Excitations ``u`` (n, nm) at ``time`` (n,) s, linear in time between samples (as a
+    controls file is replayed), whose activation dynamics, integrated from ``activation[0]``,
+    reach ``activation[k]`` (n, nm) at every later sample -- or come as close as the
+    excitation bounds [min_control, max_control] allow, the next interval starting from the
+    activation actually reached. Returns ``(u, reached)``, both (n, nm).
+
+    Unlike inverting the dynamics pointwise from finite-difference rates
+    (:func:`excitation_from_activation`), this accounts for how the excitation varies between
+    samples, so a forward simulation driven by ``u`` reproduces the activations at the samples
+    (to the integrator's accuracy). Each interval: bisection on ``u[k]`` (the activation at the
+    interval's end increases with it), the dynamics integrated by classical Runge-Kutta in
+    ``substeps`` steps.
+    """
+    t = np.asarray(time, dtype=float)
+    target = np.asarray(activation, dtype=float)
+    if target.ndim != 2 or target.shape[0] != t.size:
+        raise ValueError(f"activation must be (n, nm) with n = {t.size} samples, got {target.shape}")
+    lo_b = np.nan_to_num(np.asarray(p.min_control, float), nan=0.0) + np.zeros(target.shape[1])
+    hi_b = np.nan_to_num(np.asarray(p.max_control, float), nan=1.0) + np.zeros(target.shape[1])
+    n = t.size
+    u = np.zeros_like(target)
+    reached = np.zeros_like(target)
+    reached[0] = target[0]
+    if n == 1:
+        u[0] = np.clip(target[0], lo_b, hi_b)
+        return u, reached
+    rate0 = (target[1] - target[0]) / (t[1] - t[0])
+    u[0] = np.clip(excitation_from_activation(p, target[0], rate0, model=model), lo_b, hi_b)
+
+    which = _models(p, model)
+    groups = [(which == name, p.select(which == name), _RATE[str(name)]) for name in np.unique(which)]
+
+    def rate(a, uu):  # activation_derivative with the per-model selections made once
+        out = np.empty(a.shape)
+        for mask, q, f in groups:
+            out[mask] = f(q, a[mask], uu[mask])
+        return out
+
+    def end_activation(a0, u0, u1, h):
+        a = a0.copy()
+        dt = h / substeps
+        for j in range(substeps):
+            s0, s1 = j / substeps, (j + 0.5) / substeps
+            ua, ub, uc = u0 + s0 * (u1 - u0), u0 + s1 * (u1 - u0), u0 + (s0 + 1.0 / substeps) * (u1 - u0)
+            k1 = rate(a, ua)
+            k2 = rate(a + 0.5 * dt * k1, ub)
+            k3 = rate(a + 0.5 * dt * k2, ub)
+            k4 = rate(a + dt * k3, uc)
+            a = a + dt / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
+        return a
+
+    for k in range(1, n):
+        h = t[k] - t[k - 1]
+        lo, hi = lo_b.copy(), hi_b.copy()
+        a_lo = end_activation(reached[k - 1], u[k - 1], lo, h)
+        a_hi = end_activation(reached[k - 1], u[k - 1], hi, h)
+        for _ in range(iterations):
+            mid = 0.5 * (lo + hi)
+            above = end_activation(reached[k - 1], u[k - 1], mid, h) > target[k]
+            hi = np.where(above, mid, hi)
+            lo = np.where(above, lo, mid)
+        uk = 0.5 * (lo + hi)
+        uk = np.where(a_lo >= target[k], lo_b, np.where(a_hi <= target[k], hi_b, uk))
+        u[k] = uk
+        reached[k] = end_activation(reached[k - 1], u[k - 1], uk, h)
+    return u, reached
