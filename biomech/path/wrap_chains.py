@@ -36,7 +36,7 @@ from __future__ import annotations
 import numpy as np
 
 from biomech.path.wrap_cylinder import INSIDE, MANDATORY, NO_WRAP, WRAPPED
-from biomech.path.wrap_instances import WrapInstances
+from biomech.path.wrap_instances import WrapInstances, cross
 
 #: Rounds of (fixed point for the chosen segments, full sweep) (OpenSim: at most 8 sweeps).
 MAX_ROUNDS = 8
@@ -228,9 +228,17 @@ class WrapChains:
         Rw, ow = state["Rw"][ii, fi], state["ow"][ii, fi]
         e1 = np.einsum("vba,vb->va", Rw, Ps[ri, fi, ci] - ow)
         e2 = np.einsum("vba,vb->va", Rw, Ps[ri, fi, ci + 1] - ow)
-        code, T1, T2, arc = self.W.solve(ii, e1, e2, with_d=False)
-        Lw = np.linalg.norm(e1 - T1.v, axis=1) + arc.v + np.linalg.norm(T2.v - e2, axis=1)
-        change = Lw - np.linalg.norm(e1 - e2, axis=1)
+        # the tangent points only where the cheap code says the segment may wrap
+        code = self.W.precode(ii, e1, e2)
+        may = np.flatnonzero(code >= WRAPPED)
+        change = np.zeros(ii.size)
+        T1v, T2v = np.zeros((ii.size, 3)), np.zeros((ii.size, 3))
+        if may.size:
+            code_k, T1, T2, arc = self.W.solve(ii[may], e1[may], e2[may], with_d=False, pre=code[may])
+            code[may] = code_k
+            T1v[may], T2v[may] = T1.v, T2.v
+            Lw = np.linalg.norm(e1[may] - T1.v, axis=1) + arc.v + np.linalg.norm(T2.v - e2[may], axis=1)
+            change[may] = Lw - np.linalg.norm(e1[may] - e2[may], axis=1)
         C = np.full((nr, n, S - 1), NO_WRAP)
         C[ri, fi, ci] = code
         CH = np.full((nr, n, S - 1), np.inf)
@@ -254,7 +262,7 @@ class WrapChains:
         cc = choice[rr, ff]
         v = flat[rr, ff, cc]
         i_on = inst[rr, ff]
-        t1, t2 = T1.v[v], T2.v[v]
+        t1, t2 = T1v[v], T2v[v]
         R_, o_ = state["Rw"][i_on, ff], state["ow"][i_on, ff]
         k0, k1 = Ks[rr, ff, cc], Ks[rr, ff, cc + 1]
         row = rows[rr]
@@ -328,13 +336,13 @@ class WrapChains:
         np.add.at(F, (r_of, ff, next_slot), g2)
         extra = np.zeros((self.ni, n, 6))
         extra[ii, ff, :3] = -(g1 + g2)
-        extra[ii, ff, 3:] = -(np.cross(Xp, g1) + np.cross(Xn, g2))
+        extra[ii, ff, 3:] = -(cross(Xp, g1) + cross(Xn, g2))
         wrench = extra
         for s in (s1, s1 + 1):
             f = F[r_of, ff, s]
             x = pos[r_of, ff, s]
             wrench[ii, ff, :3] += f
-            wrench[ii, ff, 3:] += np.cross(x, f)
+            wrench[ii, ff, 3:] += cross(x, f)
         point_force = -F[self.pt_rows, :, self.pt_slots]  # (Q, n, 3)
         seg = np.full((self.ni, n), -1)
         seg[ii, ff] = np.floor(state["key"][r_of, ff, s1]).astype(int)

@@ -56,20 +56,11 @@ def _wrap_pi(a):
     return a - _TWO_PI * np.ceil((a - np.pi) / _TWO_PI)
 
 
-def wrap_cylinder(P1: Jet, P2: Jet, radius, half_length, quadrant_axis, quadrant_sign, exact: bool):
-    """Wrap the segments P1 -> P2 (N, 3), in the cylinder frame (m), over cylinders of
-    ``radius`` (N,) and half length ``half_length`` (N,), with quadrant axis (N,) int and sign
-    (N,) int (0 = all).
-
-    Returns ``code`` (N,) int (NO_WRAP, INSIDE, WRAPPED, MANDATORY) and Jets ``T1``, ``T2``
-    (N, 3) (tangent points, meaningful where code >= WRAPPED) and ``arc`` (N,) m.
-    """
-    r = np.asarray(radius, dtype=float)
-    h = np.asarray(half_length, dtype=float)
-    ax = np.asarray(quadrant_axis, dtype=int)
-    sg = np.asarray(quadrant_sign, dtype=int)
+def cylinder_code(p1v, p2v, r, ax, sg):
+    """The code of segments p1v -> p2v (N, 3) (cylinder frame) before their tangent points are
+    placed: NO_WRAP, INSIDE, WRAPPED or MANDATORY; a segment coded WRAPPED or MANDATORY here
+    still does not wrap where both tangent points lie beyond the cylinder's ends."""
     rows = np.arange(r.size)
-    p1v, p2v = jt.value(P1), jt.value(P2)
     inside = (p1v[:, 0] ** 2 + p1v[:, 1] ** 2 < r * r) | (p2v[:, 0] ** 2 + p2v[:, 1] ** 2 < r * r)
 
     # closest approach of the (infinite) muscle line to the axis (WrapMath::IntersectLines)
@@ -90,12 +81,31 @@ def wrap_cylinder(P1: Jet, P2: Jet, radius, half_length, quadrant_axis, quadrant
     code = np.where(constrained,
                     np.where(on_side, np.where(cuts, MANDATORY, np.where(potential, WRAPPED, NO_WRAP)), WRAPPED),
                     np.where(cuts, MANDATORY, NO_WRAP))
-    code = np.where(inside, INSIDE, code)
+    return np.where(inside, INSIDE, code)
+
+
+def wrap_cylinder(P1: Jet, P2: Jet, radius, half_length, quadrant_axis, quadrant_sign, exact: bool, code=None):
+    """Wrap the segments P1 -> P2 (N, 3), in the cylinder frame (m), over cylinders of
+    ``radius`` (N,) and half length ``half_length`` (N,), with quadrant axis (N,) int and sign
+    (N,) int (0 = all).
+
+    Returns ``code`` (N,) int (NO_WRAP, INSIDE, WRAPPED, MANDATORY) and Jets ``T1``, ``T2``
+    (N, 3) (tangent points, meaningful where code >= WRAPPED) and ``arc`` (N,) m. ``code``:
+    :func:`cylinder_code` of these segments if known.
+    """
+    r = np.asarray(radius, dtype=float)
+    h = np.asarray(half_length, dtype=float)
+    ax = np.asarray(quadrant_axis, dtype=int)
+    sg = np.asarray(quadrant_sign, dtype=int)
+    code = cylinder_code(jt.value(P1), jt.value(P2), r, ax, sg) if code is None else np.array(code)
+    k = np.flatnonzero(code >= WRAPPED)
+    if k.size == r.size:  # every segment may wrap
+        T1, T2, arc, z_ok = _tangents(P1, P2, r, h, ax, sg, exact)
+        return np.where(z_ok, code, NO_WRAP), T1, T2, arc
     # tangent points only where the segment may wrap; elsewhere they are the end points
     T1 = P1.copy() if isinstance(P1, Jet) else Jet(np.array(P1, dtype=float))
     T2 = P2.copy() if isinstance(P2, Jet) else Jet(np.array(P2, dtype=float))
     arc = jt.lift(np.zeros(r.size), P1)
-    k = np.flatnonzero(code >= WRAPPED)
     if k.size:
         t1, t2, a_, z_ok = _tangents(P1[k], P2[k], r[k], h[k], ax[k], sg[k], exact)
         T1[k], T2[k], arc[k] = t1, t2, a_
@@ -184,7 +194,8 @@ def _opensim_tangents(x1, y1, z1, x2, y2, z2, r, rho1, rho2, c1, s1, c2, s2, far
     z1v, z2v = jt.value(z1), jt.value(z2)
     # apex: on the cylinder, in the plane through the end points and the axis point level
     # with the point that divides P1P2 in the ratio of the end points' axis distances
-    mz = z1 + (z2 - z1) * (rho1 / (rho1 + rho2))
+    ratio = rho1 / (rho1 + rho2)
+    mz = z1 + (z2 - z1) * ratio
     a1, a2 = z1 - mz, z2 - mz
     # normal of the plane through P1, P2 and the axis point; its horizontal perpendicular
     pnx = y1 * a2 - a1 * y2
@@ -194,7 +205,7 @@ def _opensim_tangents(x1, y1, z1, x2, y2, z2, r, rho1, rho2, c1, s1, c2, s2, far
         vn = jt.where(jt.value(vn) > 0, vn, 1.0)
     vx, vy = -pny / vn, pnx / vn
     # the apex on the side of the muscle line's point mpt (or away from it, for a far-side wrap)
-    t = jt.value(rho1 / (rho1 + rho2))
+    t = jt.value(ratio)
     mx, my = jt.value(x1) + t * (jt.value(x2) - jt.value(x1)), jt.value(y1) + t * (jt.value(y2) - jt.value(y1))
     vxv, vyv = jt.value(vx), jt.value(vy)
     dist1 = (mx - r * vxv) ** 2 + (my - r * vyv) ** 2

@@ -10,14 +10,25 @@ from __future__ import annotations
 import numpy as np
 
 from biomech.path import wrap_jet as jt
-from biomech.path.wrap_cylinder import wrap_cylinder
+from biomech.path.wrap_cylinder import WRAPPED, cylinder_code, wrap_cylinder
 from biomech.path.wrap_ellipsoid import METHODS, wrap_ellipsoid
 from biomech.path.wrap_sphere import wrap_sphere
 
 KINDS = {"cylinder": 0, "sphere": 1, "ellipsoid": 2}
 #: rows per chunk in :meth:`WrapInstances.solve` (values only / with derivatives)
-CHUNK = 8192
+CHUNK = 4096
 CHUNK_D = 2048
+
+
+def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a x b for (..., 3) arrays (``np.cross`` has a high fixed cost on small stacks)."""
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
+    np.subtract(a1 * b2, a2 * b1, out=out[..., 0])
+    np.subtract(a2 * b0, a0 * b2, out=out[..., 1])
+    np.subtract(a0 * b1, a1 * b0, out=out[..., 2])
+    return out
 
 
 class WrapInstances:
@@ -84,18 +95,31 @@ class WrapInstances:
         Rb = R[self.body]
         return np.matmul(Rb, self.R[:, None]), np.einsum("inab,ib->ina", Rb, self.p) + p[self.body]
 
-    def solve(self, inst, e1, e2, with_d: bool, chunk: int | None = None):
+    def precode(self, inst, e1, e2) -> np.ndarray:
+        """A cheap first code of the local segments e1 -> e2 (nv, 3) over instances ``inst``:
+        below WRAPPED the segment does not wrap (:meth:`solve` gives the same code); WRAPPED or
+        MANDATORY it may (for spheres and ellipsoids always WRAPPED: not decided here)."""
+        code = np.full(inst.size, WRAPPED)
+        cyl = self.kind[inst] == 0
+        if np.any(cyl):
+            ii = inst[cyl]
+            code[cyl] = cylinder_code(e1[cyl], e2[cyl], self.radius[ii], self.qaxis[ii], self.qsign[ii])
+        return code
+
+    def solve(self, inst, e1, e2, with_d: bool, chunk: int | None = None, pre=None):
         """Wrap the local segments e1 -> e2 (nv, 3) over instances ``inst`` (nv,).
 
         Returns code (nv,) (see :mod:`biomech.path.wrap_cylinder`), Jets T1, T2 (nv, 3) and
         arc (nv,), with derivatives (6, nv, ...) with respect to (e1, e2) when ``with_d``. Long inputs are
         processed in chunks of ``chunk`` rows (the geometry is many small array operations,
-        faster while their operands stay in cache).
+        faster while their operands stay in cache). ``pre``: :meth:`precode` of these rows, if
+        known (not recomputed).
         """
         nv = inst.size
         chunk = chunk or (CHUNK_D if with_d else CHUNK)
         if nv > chunk:
-            parts = [self.solve(inst[k:k + chunk], e1[k:k + chunk], e2[k:k + chunk], with_d, chunk)
+            parts = [self.solve(inst[k:k + chunk], e1[k:k + chunk], e2[k:k + chunk], with_d, chunk,
+                                None if pre is None else pre[k:k + chunk])
                      for k in range(0, nv, chunk)]
             code = np.concatenate([pt[0] for pt in parts])
             out = [code]
@@ -121,7 +145,7 @@ class WrapInstances:
             a, b = (E1, E2) if isinstance(idx, slice) else (E1[idx], E2[idx])
             if k == 0:
                 c, t1, t2, arc = wrap_cylinder(a, b, self.radius[ii], self.half[ii], self.qaxis[ii], self.qsign[ii],
-                                               exact)
+                                               exact, None if pre is None else pre[idx])
             elif k == 1:
                 c, t1, t2, arc = wrap_sphere(a, b, self.radius[ii], self.qaxis[ii], self.qsign[ii])
             else:

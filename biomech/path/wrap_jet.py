@@ -64,7 +64,9 @@ class Jet:
 
     def __sub__(self, o):
         if isinstance(o, Jet):
-            return Jet(self.v - o.v, _dsum(self.d, None if o.d is None else -o.d))
+            if o.d is None:
+                return Jet(self.v - o.v, self.d)
+            return Jet(self.v - o.v, -o.d if self.d is None else self.d - o.d)
         return Jet(self.v - o, self.d)
 
     def __rsub__(self, o):
@@ -72,7 +74,12 @@ class Jet:
 
     def __mul__(self, o):
         if isinstance(o, Jet):
-            d = _dsum(None if self.d is None else self.d * o.v, None if o.d is None else o.d * self.v)
+            if self.d is None:
+                d = None if o.d is None else o.d * self.v
+            else:
+                d = self.d * o.v
+                if o.d is not None:
+                    d += o.d * self.v
             return Jet(self.v * o.v, d)
         return Jet(self.v * o, None if self.d is None else self.d * o)
 
@@ -82,7 +89,12 @@ class Jet:
         if isinstance(o, Jet):
             inv = 1.0 / o.v
             v = self.v * inv
-            d = _dsum(None if self.d is None else self.d * inv, None if o.d is None else o.d * (-v * inv))
+            if self.d is None:
+                d = None if o.d is None else o.d * (-v * inv)
+            else:
+                d = self.d * inv
+                if o.d is not None:
+                    d -= o.d * (v * inv)
             return Jet(v, d)
         return Jet(self.v / o, None if self.d is None else self.d / o)
 
@@ -239,6 +251,9 @@ def stack(parts, axis=-1):
     if not ds:
         return Jet(v)
     k = ds[0].shape[0]
+    full = (k,) + shape
+    if len(ds) == len(parts) and all(x.shape == full for x in ds):
+        return Jet(v, np.stack(ds, axis=-1))
     d = np.zeros((k,) + shape + (len(parts),))
     for j, p in enumerate(parts):
         if isinstance(p, Jet) and p.d is not None:

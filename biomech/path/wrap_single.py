@@ -21,7 +21,7 @@ import numpy as np
 
 from biomech.path import wrap_jet as jt
 from biomech.path.wrap_cylinder import MANDATORY, WRAPPED
-from biomech.path.wrap_instances import WrapInstances
+from biomech.path.wrap_instances import WrapInstances, cross
 
 _BIG = np.iinfo(np.int64).max
 
@@ -74,13 +74,32 @@ class SingleWraps:
         if cc.size == 0:
             return on
         ii = self.cand_inst[cc]
-        bb = b[cc, ff]
-        R_, o_ = Rw[ii, ff], ow[ii, ff]
-        e1 = np.einsum("vba,vb->va", R_, pg[a[cc], ff] - o_)
-        e2 = np.einsum("vba,vb->va", R_, pg[bb, ff] - o_)
-        code, T1, T2, arc = self.W.solve(ii, e1, e2, with_d=False)
-        Lw = np.linalg.norm(e1 - T1.v, axis=1) + arc.v + np.linalg.norm(T2.v - e2, axis=1)
-        change = Lw - np.linalg.norm(e1 - e2, axis=1)
+        if cc.size == ok.size and succ is None:  # every candidate at every frame: whole blocks
+            ci = self.cand_inst
+            R_ = np.take(Rw, ci, axis=0)
+            o_ = np.take(ow, ci, axis=0)
+            e1 = np.einsum("cnba,cnb->cna", R_, np.take(pg, a, axis=0) - o_).reshape(-1, 3)
+            e2 = np.einsum("cnba,cnb->cna", R_, np.take(pg, a + 1, axis=0) - o_).reshape(-1, 3)
+        else:
+            bb = b[cc, ff]
+            R_, o_ = Rw[ii, ff], ow[ii, ff]
+            e1 = np.einsum("vba,vb->va", R_, pg[a[cc], ff] - o_)
+            e2 = np.einsum("vba,vb->va", R_, pg[bb, ff] - o_)
+        # a cheap code first; the tangent points (the expensive part) are placed here only where
+        # an (instance, frame) has several candidates that may wrap: with one, it is the choice,
+        # and the pass with derivatives below confirms it
+        code = self.W.precode(ii, e1, e2)
+        may = code >= WRAPPED
+        count = np.zeros((ns, n), dtype=int)
+        np.add.at(count, (self.cand_group[cc], ff), may)
+        several = may & (count[self.cand_group[cc], ff] >= 2)
+        change = np.zeros(cc.size)
+        if np.any(several):
+            k = np.flatnonzero(several)
+            code_k, T1, T2, arc = self.W.solve(ii[k], e1[k], e2[k], with_d=False, pre=code[k])
+            code[k] = code_k
+            Lw = np.linalg.norm(e1[k] - T1.v, axis=1) + arc.v + np.linalg.norm(T2.v - e2[k], axis=1)
+            change[k] = Lw - np.linalg.norm(e1[k] - e2[k], axis=1)
         # per (instance, frame): the first mandatory candidate, else the least lengthening one
         cidx = np.full((a.size, n), _BIG)
         cidx[cc, ff] = np.where(code == MANDATORY, cc, _BIG)
@@ -99,14 +118,28 @@ class SingleWraps:
         c = choice[gs, fs]
         i = self.cand_inst[c]
         pa, pb = a[c], b[c, fs]
-        on[gs, fs] = pa - self.point_start[self.W.muscle[i]]
         R_, o_ = Rw[i, fs], ow[i, fs]
         xa, xb = pg[pa, fs], pg[pb, fs]
         e1 = np.einsum("vba,vb->va", R_, xa - o_)
         e2 = np.einsum("vba,vb->va", R_, xb - o_)
-        _, T1, T2, arc = self.W.solve(i, e1, e2, with_d=True)
-        E = jt.seed(np.concatenate([e1, e2], axis=1), 0, 6)
-        Lw = jt.norm(E[:, :3] - T1) + arc + jt.norm(T2 - E[:, 3:])
+        row = np.full((a.size, n), -1)
+        row[cc, ff] = np.arange(cc.size)
+        code, T1, T2, arc = self.W.solve(i, e1, e2, with_d=True, pre=code[row[c, fs]])
+        keep = code >= WRAPPED  # a lone candidate whose tangent points both lie beyond the ends
+        if not np.all(keep):
+            k = np.flatnonzero(keep)
+            gs, fs, i, pa, pb, R_, xa, xb, e1, e2 = (x[k] for x in (gs, fs, i, pa, pb, R_, xa, xb, e1, e2))
+            T1, T2, arc = T1[k], T2[k], arc[k]
+        on[gs, fs] = pa - self.point_start[self.W.muscle[i]]
+        # L_w = |e1 - T1| + arc + |T2 - e2| and its gradient in (e1, e2) (6, nv)
+        w1, w2 = e1 - T1.v, T2.v - e2
+        n1, n2 = np.linalg.norm(w1, axis=1), np.linalg.norm(w2, axis=1)
+        u1 = w1 / np.where(n1 > 0, n1, np.inf)[:, None]
+        u2 = w2 / np.where(n2 > 0, n2, np.inf)[:, None]
+        grad = arc.d - np.einsum("kva,va->kv", T1.d, u1) + np.einsum("kva,va->kv", T2.d, u2)
+        grad[:3] += u1.T
+        grad[3:] -= u2.T
+        Lw = jt.Jet(n1 + arc.v + n2, grad)
         seg = xb - xa
         seg_len = np.linalg.norm(seg, axis=1)
         u = seg / np.where(seg_len > 0, seg_len, 1.0)[:, None]
@@ -117,5 +150,5 @@ class SingleWraps:
         forces[pa, fs] += -G1 - u
         forces[pb, fs] += -G2 + u
         wrench[i, fs, :3] += G1 + G2
-        wrench[i, fs, 3:] += np.cross(xa, G1) + np.cross(xb, G2)
+        wrench[i, fs, 3:] += cross(xa, G1) + cross(xb, G2)
         return on
