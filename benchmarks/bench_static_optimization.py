@@ -88,7 +88,8 @@ def entries(quick: bool = False) -> list[Entry]:
                            "equivalent."),
         Entry(name="static optimization: walking trial, compliant tendon per frame", unit="call",
               ours=ours_compliant, opensim=None, target_s=1.0, repeats=3,
-              notes=note + "Compliant tendon state carried frame to frame (BDF2 per frame, Newton-SQP); reserves "
-                           "10 N m. No OpenSim equivalent (MocoInverse solves a whole-trial NLP). Target: under "
-                           "1 s for the 91 frames."),
+              notes=note + "Compliant tendon state carried frame to frame (BDF2 per frame, tendon forces as "
+                           "unknowns, Newton steps on a closed-form a(F), activation-dynamics bounds, DAQP called "
+                           "directly); reserves 10 N m. No OpenSim equivalent (MocoInverse solves a whole-trial "
+                           "NLP). Target: under 1 s for the 91 frames."),
     ]

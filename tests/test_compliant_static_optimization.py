@@ -1,20 +1,35 @@
 """Static optimization with tendon dynamics: dynamic consistency of the compliant solution
-(integrating the MTUs forward reproduces it) and the fully-activated formulation."""
+(the MTU layer's own integrator, driven by the solved excitations, reproduces the solved tendon
+forces, and those forces the inverse-dynamics moments) on the walking and the running trial,
+the fused per-frame pieces against the muscle layer, and the fully-activated formulation."""
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
-from scipy.interpolate import CubicHermiteSpline, interp1d
+from scipy.interpolate import CubicHermiteSpline
 
-from biomech.inverse.compliant_static_optimization import (compliant_rate, compliant_static_optimization,
-                                                           fully_activated_rate)
+import biomech as bm
+from biomech.errors import SolverError
+from biomech.inverse.actuators import reserve_actuators
+from biomech.inverse.compliant_static_optimization import (ThelenActivation, activation_reach, compliant_rate,
+                                                           compliant_static_optimization, discretization,
+                                                           fully_activated_rate, held_excitation)
 from biomech.inverse.static_optimization import static_optimization
 from biomech.muscle.activation import activation_derivative
+from biomech.muscle.simulate import simulate_mtu
 from biomech.muscle.tendon import compliant_tendon, fully_activated_tendon
 from conftest import DATA, load
 
 WALK = (DATA / "gait2392/subject01_walk1_ik.mot", DATA / "gait2392/subject01_walk1_grf.xml")
 SETTINGS = dict(actuators=DATA / "gait2392/gait2392_SO_Residual_Actuators.xml", t0=0.5, t1=2.0, lowpass=6.0,
                 reserves=10.0)
+RUN = (DATA / "hamner/subject02_running_ik.mot", DATA / "hamner/External_Loads.xml")
+#: one running stride around the right stance (contact 1.10-1.33 s, left 1.43 s on)
+RUN_WINDOW = dict(t0=0.9, t1=1.6, lowpass=6.0)
+JOINTS = ("hip_flexion_r", "knee_angle_r", "ankle_angle_r", "hip_flexion_l", "knee_angle_l", "ankle_angle_l")
+
+
+def _pelvis_residuals(model, bound=np.inf):
+    return reserve_actuators(model, 1000.0, [c for c in model.coord_names if c.startswith("pelvis")], bound=bound)
 
 
 @pytest.fixture(scope="module")
@@ -22,55 +37,126 @@ def compliant():
     return compliant_static_optimization(load("gait2392"), *WALK, tendon="compliant", **SETTINGS)
 
 
-def test_compliant_solution_satisfies_the_moments(compliant):
-    assert np.mean(compliant.status == "optimal") > 0.95
-    tau = np.abs(compliant.extras["tau_id"]).max()
-    assert compliant.violation[compliant.status == "optimal"].max() < 1e-6 * (1 + tau)
-    # activations stay within their bounds up to the fiber-clamp ambiguity of Thelen's model
-    lo = np.asarray(load("gait2392").muscles.params.min_control)
-    assert compliant.activation.min() >= lo.min() - 0.05 and compliant.activation.max() <= 1.05
+@pytest.fixture(scope="module")
+def running():
+    """The running stride; fast movements need the dynamics discretized twice per frame."""
+    model = load("hamner")
+    return compliant_static_optimization(model, *RUN, tendon="compliant", actuators=_pelvis_residuals(model),
+                                         reserves=10.0, substeps=2, **RUN_WINDOW)
 
 
-def test_compliant_is_dynamically_consistent(compliant):
-    """Integrating dF/dt of the compliant MTUs forward with the solved activations (linear
-    between frames) from the first frame's tendon force reproduces the solved tendon forces,
-    and those forces produce the inverse-dynamics moments."""
-    model = load("gait2392")
+def _replay(model, r):
+    """Integrate the MTUs forward with the solved excitations (held over each sub-interval) from
+    the first frame's activation and tendon force, by the MTU layer's integrator (simulate_mtu,
+    BDF). A few fibers slide along their minimum-length clamp (a switching surface of the muscle
+    model), where BDF at rtol 1e-6 can stall; it is then rerun at 1e-5."""
     p = model.muscles.params
-    r = compliant
     t = r.time
     path = CubicHermiteSpline(t, r.extras["mtu_length"], r.extras["mtu_speed"], axis=0)
-    speed = path.derivative()
-    act = interp1d(t, r.activation, axis=0)
     f0 = np.asarray(p.max_isometric_force)
-    sol = solve_ivp(lambda tt, y: compliant_rate(p, path(tt), speed(tt), act(tt), y), (t[0], t[-1]),
-                    r.muscle_force[0] / f0, method="BDF", t_eval=t, rtol=1e-7, atol=1e-9,
-                    jac_sparsity=np.eye(model.nm))
-    assert sol.success
-    forward = sol.y.T * f0
-    rms = np.sqrt(np.mean((forward - r.muscle_force) ** 2, axis=0)) / f0
+    for rtol, atol in ((1e-6, 1e-8), (1e-5, 1e-7)):
+        try:
+            return simulate_mtu(p, path, r.extras["held_excitation"], t, v_mt=path.derivative(),
+                                initial_activation=r.activation[0], initial_state=r.muscle_force[0] / f0,
+                                rtol=rtol, atol=atol)
+        except SolverError:
+            continue
+    pytest.fail("simulate_mtu could not replay the solved excitations")
+
+
+def _check_consistency(model, r, label):
+    p = model.muscles.params
+    f0 = np.asarray(p.max_isometric_force)
+    sim = _replay(model, r)
+    # the activations follow from the held excitations (up to the integrator), except for the
+    # few muscles whose excitation left [0, 1] somewhere (flagged; on the run: a hamstring whose
+    # fiber sits at its minimum-length clamp, where the activation does not set the force)
+    out = r.extras["excitation_out_of_range"]
+    assert out.sum() <= 3
+    ok = ~out.any(axis=0)
+    assert np.abs(sim.activation - r.activation)[:, ok].max() < 1e-3
+    rms = np.sqrt(np.mean((sim.tendon_force - r.muscle_force) ** 2, axis=0)) / f0
     worst = int(rms.argmax())
-    print(f"tendon force RMS difference, forward vs solved: worst {100 * rms[worst]:.2f}% F0 ({r.muscle_names[worst]}), "
-          f"median {100 * np.median(rms):.3f}% F0")
+    print(f"{label}: tendon force RMS difference, forward vs solved: worst {100 * rms[worst]:.2f}% F0 "
+          f"({r.muscle_names[worst]}), median {100 * np.median(rms):.3f}% F0")
     assert rms.max() < 0.02
-    # joint moments of the forward forces (plus the solved actuators) against inverse dynamics
     R = r.extras["moment_arms"]
-    tau_fwd = np.einsum("nmc,nm->nc", R, forward) + np.einsum("nca,na->nc", r.extras["actuator_columns"], r.controls)
+    tau_fwd = np.einsum("nmc,nm->nc", R, sim.tendon_force) + np.einsum("nca,na->nc", r.extras["actuator_columns"],
+                                                                       r.controls)
     tau_id = r.extras["tau_id"]
-    for c in ("hip_flexion_r", "knee_angle_r", "ankle_angle_r", "hip_flexion_l", "knee_angle_l", "ankle_angle_l"):
+    for c in JOINTS:
         i = model.coord_index(c)
         err = np.sqrt(np.mean((tau_fwd[:, i] - tau_id[:, i]) ** 2)) / np.abs(tau_id[:, i]).max()
-        print(f"{c}: moment RMS difference {100 * err:.2f}% of peak")
-        # the issue asks for 2%; the knee reaches about 4% where the vasti burst at heel strike
-        # (see docs/ARCHITECTURE.md: per-frame discretization of rate-limited tendon forces)
-        assert err < 0.05
+        print(f"{label} {c}: moment RMS difference {100 * err:.2f}% of peak")
+        assert err < 0.02
+
+
+def test_compliant_solution_satisfies_the_moments(compliant):
+    assert np.all(compliant.status == "optimal")
+    tau = np.abs(compliant.extras["tau_id"]).max()
+    assert compliant.violation.max() < 1e-6 * (1 + tau)
+    lo = np.asarray(load("gait2392").muscles.params.min_control)
+    assert compliant.activation.min() >= lo.min() - 1e-6 and compliant.activation.max() <= 1 + 1e-6
+    # with the activation dynamics in the bounds, the held excitations stay in [0, 1]
+    assert not compliant.extras["excitation_out_of_range"].any()
+
+
+def test_compliant_walk_is_dynamically_consistent(compliant):
+    _check_consistency(load("gait2392"), compliant, "walk")
+
+
+def test_compliant_running_is_dynamically_consistent(running):
+    assert np.all(running.status == "optimal")
+    assert running.extras["substeps"] == 2 and running.time.size == 43
+    _check_consistency(load("hamner"), running, "run")
+
+
+def test_fused_activation_inverts_the_muscle_layer():
+    """a(F) of the fused evaluator makes compliant_tendon's dF/dt equal the discretized rate."""
+    model = load("gait2392")
+    p = model.muscles.params
+    rng = np.random.default_rng(1)
+    q = 0.4 * rng.uniform(*model.coord_range.T, size=(10, model.nq))
+    g = bm.muscle_geometry(model, q, 3 * rng.normal(size=q.shape))
+    ev = ThelenActivation(p)
+    checked = 0
+    for k in range(10):
+        prev = rng.uniform(0.02, 1.0, model.nm)
+        c0, c1 = discretization([prev], 1 / 60)
+        F = np.clip(prev + rng.normal(0, 0.1, model.nm), 0.01, 1.5)
+        a, (_, cos, fl, fpe, vn) = ev.frame(g.lengths[k], g.speeds[k], c0, c1).activation(F)
+        inside = (a > 0.0101) & (a < 0.999)
+        dfdt, _ = compliant_tendon(p, g.lengths[k], g.speeds[k], np.clip(a, 0.01, 1.0), F)
+        np.testing.assert_allclose(dfdt[inside], (c0 * F + c1)[inside], rtol=1e-9, atol=1e-9)
+        checked += inside.sum()
+    assert checked > 300
+
+
+def test_activation_dynamics_reach_and_held_excitation():
+    """Against an independent integration of the first-order activation dynamics."""
+    p = load("gait2392").muscles.params
+    rng = np.random.default_rng(0)
+    a0 = rng.uniform(0.01, 1.0, p.n_muscles)
+    dt = 1 / 60
+
+    def integrate(u):
+        sol = solve_ivp(lambda t, a: activation_derivative(p, a, u), (0, dt), a0, method="LSODA", rtol=1e-11,
+                        atol=1e-13)
+        return sol.y[:, -1]
+
+    lo, hi = activation_reach(p, a0, dt)
+    np.testing.assert_allclose(lo, integrate(np.zeros(p.n_muscles)), atol=1e-9)
+    np.testing.assert_allclose(hi, integrate(np.ones(p.n_muscles)), atol=1e-9)
+    a1 = np.clip(a0 + rng.normal(0, 0.2, p.n_muscles), lo, hi)
+    u = held_excitation(p, a0, a1, dt)
+    assert u.min() >= -1e-9 and u.max() <= 1 + 1e-9
+    np.testing.assert_allclose(integrate(u), a1, atol=1e-9)
 
 
 def test_fast_rates_equal_the_muscle_layer():
     model = load("gait2392")
     p = model.muscles.params
     rng = np.random.default_rng(0)
-    import biomech as bm
     q = 0.4 * rng.uniform(*model.coord_range.T, size=(4, model.nq))
     g = bm.muscle_geometry(model, q, rng.normal(size=q.shape))
     F = rng.uniform(0.02, 1.0, size=(4, model.nm))
@@ -94,5 +180,28 @@ def test_fully_activated_and_the_thesis_comparison(compliant):
               f"{fa.activation[:, i].mean():.3f}, compliant {compliant.activation[:, i].mean():.3f}; "
               f"fiber length fully-activated {1e3 * fa.extras['fiber_length'][:, i].mean():.1f} mm, "
               f"compliant {1e3 * compliant.extras['fiber_length'][:, i].mean():.1f} mm")
-    # the formulations agree on the total muscle work they must do (same moments), not on each muscle
     assert np.all(np.isfinite(fa.extras["fiber_velocity"]))
+
+
+@pytest.mark.parametrize("tendon", ["fully-activated", "compliant"])
+def test_running_with_weak_reserves_flags_frames(tendon):
+    """Leg reserves bounded to 1 N m on the running stride (arms, trunk and pelvis as before):
+    frames the muscles cannot meet are solved in the least-squares sense and flagged with their
+    violation; the others stay exact, and the output is complete."""
+    model = load("hamner")
+    legs = [c for c in model.coord_names
+            if c.endswith(("_r", "_l")) and not c.startswith(("arm", "elbow", "pro_sup", "wrist"))]
+    others = [c for c in model.coord_names if c not in legs and not c.startswith("pelvis")]
+    acts = _pelvis_residuals(model) + reserve_actuators(model, 10.0, others) + reserve_actuators(model, 1.0, legs,
+                                                                                                 bound=1.0)
+    r = compliant_static_optimization(model, *RUN, tendon=tendon, actuators=acts, **RUN_WINDOW)
+    assert r.time.size == 43 and set(r.status) <= {"optimal", "least-squares"}
+    assert np.all(np.isfinite(r.activation)) and np.all(np.isfinite(r.muscle_force))
+    tau = np.abs(r.extras["tau_id"]).max()
+    flagged = r.status == "least-squares"
+    print(f"{tendon}: {flagged.sum()} of {r.time.size} frames flagged, violation up to {r.violation.max():.1f} N m")
+    assert 0 < flagged.sum() < r.time.size
+    assert np.all(r.violation[flagged] > 1e-6 * (1 + tau))
+    assert np.all(r.violation[~flagged] < 1e-6 * (1 + tau))
+    leg = [r.actuator_names.index(f"reserve_{c}") for c in legs if f"reserve_{c}" in r.actuator_names]
+    assert np.abs(r.controls[:, leg]).max() <= 1.0 + 1e-6  # the bounded reserves hold their bounds
