@@ -193,8 +193,11 @@ def controls_from_static_optimization(result, params, excitations: str = "tracki
     ``excitations``: 'tracking' (default): those whose activation dynamics reach the solved
     activations at every frame, replayed linearly between frames
     (:func:`biomech.muscle.activation.excitations_tracking_activations`); 'solved': the
-    result's own pointwise excitations (``result.extras['excitation']``, where the formulation
-    reports them; otherwise :func:`excitations_from_activations`), clipped to the bounds."""
+    result's own excitations (``result.extras['excitation']``, where the formulation reports
+    them; otherwise :func:`excitations_from_activations`), clipped to the bounds and replayed
+    linearly. The compliant formulation reports excitations held over (t_{k-1}, t_k] (its
+    ``extras['held_excitation']`` replays them exactly), so their linear replay lags by about
+    half a frame; 'tracking' has no such offset."""
     time = np.asarray(result.time, dtype=float)
     act = np.asarray(result.activation, dtype=float)
     if not np.all(np.isfinite(act)):
