@@ -225,12 +225,22 @@ def _pad_resample_filter(t, q, cutoff, where):
         raise DataError(f"{where}: repeated time stamps; the coordinates cannot be resampled for filtering")
     avg = (tp[-1] - tp[0]) / (tp.size - 1)
     if avg - dtmin > np.finfo(float).eps:
-        times = []
-        x = tp[0]
-        while x <= tp[-1]:  # GCVSplineSet::constructStorage accumulates the step
-            times.append(x)
-            x += dtmin
-        times = np.array(times)
+        times = _accumulated_times(tp[0], tp[-1], dtmin)
         qp = natural_quintic(tp, qp)(times)
         tp = times
     return tp, lowpass_iir(qp, dtmin, cutoff)
+
+
+def _accumulated_times(start: float, stop: float, step: float) -> np.ndarray:
+    """``start, start + step, (start + step) + step, ...`` while ``<= stop``: the times
+    GCVSplineSet::constructStorage produces by accumulating the step (a running sum, so the
+    rounding of each addition carries on, exactly as a loop of ``x += step`` does; numpy's
+    cumulative sum adds in that order)."""
+    m = int((stop - start) / step) + 3
+    while True:
+        steps = np.full(m, step)
+        steps[0] = start
+        acc = np.cumsum(steps)
+        if acc[-1] > stop:
+            return acc[:int(np.searchsorted(acc, stop, side="right"))]
+        m *= 2

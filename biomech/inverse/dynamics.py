@@ -16,7 +16,7 @@ import pinocchio as pin
 
 from biomech.errors import DataError
 from biomech.inverse.coordinates import CoordinateSeries, prepare_coordinates
-from biomech.model.loads import SampledLoad, body_support, sample_external_loads, world_wrench
+from biomech.model.loads import SampledLoad, _cross, body_support, sample_external_loads, world_wrench
 
 #: Residual thresholds of Hicks, Uchida, Seth, Rajagopal & Delp (2015) "Is my model good
 #: enough?", J Biomech Eng 137:020905 (RRA guidance): peak residual force below 5% of the
@@ -84,13 +84,9 @@ class InverseDynamicsResult:
 
 def _root_joint(model) -> tuple[int, int]:
     """(first Pinocchio joint of the root body's chain, model body index of the root body)."""
-    pm = model.pin
     for b, jid in enumerate(model.body_joint_ids):
-        if jid == 0:
-            continue
-        chain = [j for j in pm.supports[int(jid)] if j > 0]
-        if chain and pm.parents[chain[0]] == 0:
-            return chain[0], b
+        if jid:  # supports[j] is the path universe -> j: its second entry is the chain's first joint
+            return int(model.pin.supports[int(jid)][1]), b
     return 0, -1
 
 
@@ -103,55 +99,89 @@ def generalized_forces(model, q, v, a, loads: list[SampledLoad] | None = None, d
     rotations share one coordinate (see :mod:`biomech.model.simbody_compat`)."""
     q = np.asarray(q, dtype=float)
     single = q.ndim == 1
-    q, v, a = (np.asarray(x, dtype=float).reshape(-1, model.nq) for x in (q, v, a))
-    n = q.shape[0]
-    d = data if data is not None else model.data()
-    qp, vp, ap = model.cmap.states(q, v, a)
-    if simbody_compat:
-        from biomech.model.simbody_compat import simbody_acceleration_correction
-        ap = ap + simbody_acceleration_correction(model, q, v)
-    tau_pin = np.empty((n, model.cmap.npin))
-    root_j, root_b = _root_joint(model)
-    pm = model.pin
-    need_frames = bool(loads) and any(L.force_frame >= 0 or L.point_frame >= 0 or L.point is None for L in loads)
-    J = np.empty((n, 6, model.cmap.npin)) if loads else None
-    root_w = np.zeros((n, 6))  # root joint wrench without the loads: world axes, about the origin
-    root_c = np.zeros((n, 3))  # root body COM in ground
-    X = {}  # body -> (n, 4, 4) placements, only for loads given in body frames
-    com_root = model.spec.bodies[root_b].com if root_b >= 0 else None
-    for k in range(n):
-        if loads:
-            pin.computeJointJacobians(pm, d, qp[k])
-            J[k] = d.J
-            if need_frames or with_residuals:
-                pin.updateFramePlacements(pm, d)
-            if need_frames:
-                for L in loads:
-                    for b in (L.body, L.force_frame, L.point_frame):
-                        if b >= 0:
-                            X.setdefault(b, np.empty((n, 4, 4)))[k] = d.oMf[int(model.body_frame_ids[b])].homogeneous
-        tau_pin[k] = pin.rnea(pm, d, qp[k], vp[k], ap[k])
-        if with_residuals and root_j > 0:
-            w = d.oMi[root_j].act(d.f[root_j])
-            root_w[k, :3], root_w[k, 3:] = w.linear, w.angular
-            if not loads:
-                pin.updateFramePlacements(pm, d)
-            root_c[k] = d.oMf[int(model.body_frame_ids[root_b])].act(com_root)
-    if loads:
-        # rnea(f_ext) = rnea - sum_l J_l^T w_l, with w_l the load's wrench about the ground origin
-        support = body_support(model)
-        for L in loads:
-            W = world_wrench(L, X)
-            tau_pin -= np.einsum("nc,ncj->nj", W, J) * support[L.body]
-            root_w -= W
-    res_f = root_w[:, :3]
-    res_m = root_w[:, 3:] - np.cross(root_c, res_f)
-    tau = model.cmap.tau_user(q, tau_pin)
+    tau, res_f, res_m, root_b, _ = _solve(model, q, v, a, loads, data, with_residuals, simbody_compat)
     if single:
         tau = tau[0]
     if with_residuals:
         return tau, res_f, res_m, root_b
     return tau
+
+
+def _com_frames(n: int) -> range:
+    """The frames whose whole-body centre of mass sets the COM height (about ten)."""
+    return range(0, n, max(1, n // 10))
+
+
+def _solve(model, q, v, a, loads, data, with_residuals: bool, simbody_compat: bool, com_frames=()):
+    """:func:`generalized_forces` for (n, nq) arrays; also the whole-body centres of mass
+    (len(com_frames), 3) m in ground at the frames ``com_frames``.
+
+    Per frame only Pinocchio runs: kinematics and joint Jacobians when there are loads, RNEA,
+    and the root joint's wrench and the root body's COM read through live references into
+    ``data`` (boost.python's vector proxies follow the data); the loads' wrenches, their
+    generalized forces ``J^T w`` and the residuals are formed for all frames at once after."""
+    q, v, a = (np.asarray(x, dtype=float).reshape(-1, model.nq) for x in (q, v, a))
+    n = q.shape[0]
+    d = data if data is not None else model.data()
+    cmap = model.cmap
+    # CoordinateMap.states and .tau_user, with the coordinate functions' derivatives
+    # evaluated once (the same arithmetic)
+    qp, d1, d2 = cmap.values_and_derivatives(q)
+    vc = v[..., cmap.pin_coord]
+    vp = d1 * vc
+    ap = d1 * a[..., cmap.pin_coord] + d2 * vc * vc
+    if simbody_compat:
+        from biomech.model.simbody_compat import simbody_acceleration_correction
+        ap = ap + simbody_acceleration_correction(model, q, v)
+    tau_pin = np.empty((n, cmap.npin))
+    root_j, root_b = _root_joint(model)
+    pm = model.pin
+    loads = loads or None
+    need_frames = bool(loads) and any(L.force_frame >= 0 or L.point_frame >= 0 or L.point is None for L in loads)
+    J = np.empty((n, 6, cmap.npin)) if loads else None
+    root = with_residuals and root_j > 0
+    root_w = np.zeros((n, 6))  # root joint wrench without the loads: world axes, about the origin
+    root_c = np.zeros((n, 3))  # root body COM in ground
+    frame_bodies = sorted({b for L in loads for b in (L.body, L.force_frame, L.point_frame) if b >= 0}) \
+        if need_frames else []
+    X = {b: np.empty((n, 4, 4)) for b in frame_bodies}  # placements of the bodies loads are given in
+    fids = [int(model.body_frame_ids[b]) for b in frame_bodies]
+    if root:
+        fr = pm.frames[int(model.body_frame_ids[root_b])]
+        com_j = fr.placement.act(model.spec.bodies[root_b].com)  # root body COM in its joint's frame
+        M_root, f_root, M_com = d.oMi[root_j], d.f[root_j], d.oMi[int(fr.parentJoint)]
+    com_at = {k: i for i, k in enumerate(com_frames)}
+    com = np.empty((len(com_at), 3))
+    oMf = d.oMf
+    rnea, jacobians, kinematics = pin.rnea, pin.computeJointJacobians, pin.forwardKinematics
+    center_of_mass, position = pin.centerOfMass, pin.KinematicLevel.POSITION
+    for k, (qk, vk, ak) in enumerate(zip(qp, vp, ap)):
+        if loads:
+            jacobians(pm, d, qk)
+            J[k] = d.J
+            if need_frames:
+                pin.updateFramePlacements(pm, d)
+                for b, fid in zip(frame_bodies, fids):
+                    X[b][k] = oMf[fid].homogeneous
+        elif root or k in com_at:
+            kinematics(pm, d, qk)
+        if k in com_at:
+            com[com_at[k]] = center_of_mass(pm, d, position)
+        tau_pin[k] = rnea(pm, d, qk, vk, ak)
+        if root:
+            root_w[k] = M_root.act(f_root).vector
+            root_c[k] = M_com.act(com_j)
+    if loads:
+        # rnea(f_ext) = rnea - sum_l J_l^T w_l, with w_l the load's wrench about the ground origin
+        support = body_support(model, sorted({L.body for L in loads}))
+        for L in loads:
+            W = world_wrench(L, X)
+            tau_pin -= np.einsum("nc,ncj->nj", W, J) * support[L.body]
+            root_w -= W
+    res_f = root_w[:, :3]
+    res_m = root_w[:, 3:] - _cross(root_c, res_f)
+    tau = (d1 * tau_pin) @ cmap.selection
+    return tau, res_f, res_m, root_b, com
 
 
 def _read(path_or_obj, reader):
@@ -181,9 +211,8 @@ def inverse_dynamics(model, coordinates, external_loads=None, *, t0: float | Non
     if external_loads is not None:
         loads = sample_external_loads(model, _read(external_loads, read_external_loads), kin.time)
     toc = _time.perf_counter()
-    data = model.data()
-    tau, rf, rm, root_b = generalized_forces(model, kin.q, kin.v, kin.a, loads, data=data, with_residuals=True,
-                                             simbody_compat=simbody_compat)
+    tau, rf, rm, root_b, com = _solve(model, kin.q, kin.v, kin.a, loads, model.data(), True, simbody_compat,
+                                      com_frames=_com_frames(kin.q.shape[0]))
     done = _time.perf_counter()
     g = float(np.linalg.norm(model.gravity))
     bw = model.total_mass * g
@@ -192,14 +221,19 @@ def inverse_dynamics(model, coordinates, external_loads=None, *, t0: float | Non
         labels=tuple(generalized_force_labels(model)), kinematics=kin,
         residual_force=rf, residual_moment=rm,
         root_body=model.body_names[root_b] if root_b >= 0 else "",
-        body_weight=bw, com_height=_com_height(model, kin.q, data),
+        body_weight=bw, com_height=_mean_height(model, com),
         timings={"prepare_s": toc - tic, "solve_s": done - toc})
+
+
+def _mean_height(model, com: np.ndarray) -> float:
+    """Mean height along -gravity of centres of mass (k, 3) (m); 1 m without any."""
+    up = -model.gravity / np.linalg.norm(model.gravity)
+    h = [float(up @ c) for c in com]
+    return float(np.mean(h)) if h else 1.0
 
 
 def _com_height(model, q, data=None) -> float:
     """Mean height of the whole-body centre of mass along -gravity over the frames (m)."""
     d = data if data is not None else model.data()
-    up = -model.gravity / np.linalg.norm(model.gravity)
     qp = model.cmap.q_pin(q)
-    h = [float(up @ pin.centerOfMass(model.pin, d, qp[k])) for k in range(0, qp.shape[0], max(1, qp.shape[0] // 10))]
-    return float(np.mean(h)) if h else 1.0
+    return _mean_height(model, np.array([pin.centerOfMass(model.pin, d, qp[k]) for k in _com_frames(qp.shape[0])]))

@@ -274,10 +274,14 @@ def read_external_loads(xml_path: PathLike, datafile: PathLike | None = None) ->
         point = torque = None
         if point_id is not None:
             point_cols = _vector_columns(table, point_id, xml_path, name, "point")
-            point = table.columns(list(point_cols)) * scale
+            point = table.columns(list(point_cols))
+            if scale != 1.0:
+                point = point * scale
         if torque_id is not None:
             torque_cols = _vector_columns(table, torque_id, xml_path, name, "torque")
-            torque = table.columns(list(torque_cols)) * scale
+            torque = table.columns(list(torque_cols))
+            if scale != 1.0:
+                torque = torque * scale
         forces.append(ExternalForce(
             name=name, applied_to_body=body,
             force_expressed_in_body=_text(element, "force_expressed_in_body") or "ground",

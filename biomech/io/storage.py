@@ -24,8 +24,6 @@ call :func:`coordinates_to_si` before handing coordinates to the engine.
 """
 from __future__ import annotations
 
-import io
-
 import math
 import os
 import warnings
@@ -113,7 +111,7 @@ class Table:
 
     def columns(self, labels: list[str]) -> np.ndarray:
         """Copy of several columns, shape (n, len(labels)); DataError on the first one absent."""
-        return self.data[:, [self.index(label) for label in labels]].copy()
+        return self.data[:, [self.index(label) for label in labels]]  # fancy indexing copies
 
 
 # --------------------------------------------------------------------------- reading
@@ -121,18 +119,22 @@ class Table:
 
 def _read_lines(path: PathLike) -> list[str]:
     """Lines of a text file (newlines removed, any line ending); DataError if unreadable."""
-    p = Path(path)
-    if not p.exists():
-        raise DataError(f"{p}: file not found")
-    if p.is_dir():
-        raise DataError(f"{p}: is a directory, expected a file")
     try:
-        with open(p, encoding="utf-8", errors="replace", newline=None) as fh:
-            text = fh.read()
+        with open(path, "rb") as fh:
+            raw = fh.read()
     except OSError as exc:
+        p = Path(path)
+        if not p.exists():
+            raise DataError(f"{p}: file not found") from None
+        if p.is_dir():
+            raise DataError(f"{p}: is a directory, expected a file") from None
         raise DataError(f"{p}: cannot be read ({exc.strerror or exc})") from None
-    if "\x00" in text:
-        raise DataError(f"{p}: contains binary data, expected a text file")
+    if b"\x00" in raw:
+        raise DataError(f"{Path(path)}: contains binary data, expected a text file")
+    # bytes + decode + newline translation: what open(..., newline=None) gives, faster
+    text = raw.decode("utf-8", errors="replace")
+    if "\r" in text:
+        text = text.replace("\r\n", "\n").replace("\r", "\n")
     lines = text.split("\n")
     if lines and lines[-1] == "":
         lines.pop()
@@ -196,17 +198,17 @@ def _numeric_rows(path: PathLike, rows: list[list[str]], linenos: list[int],
 
 
 def _fast_block(data_lines: list[str], n_all: int) -> np.ndarray | None:
-    """The data block as floats in one C-level call (numpy's loadtxt, which rejects ragged
-    rows), when every row holds n_all whitespace-separated numbers; None otherwise, so the
-    careful parser can say what is wrong and where."""
-    rows = [ln for ln in data_lines if ln.strip()]
-    if not rows:
+    """The data block as floats in one C-level call (numpy's loadtxt on the lines, which
+    skips blank lines and rejects ragged rows), when every non-blank row holds n_all
+    whitespace-separated numbers; None otherwise, so the careful parser can say what is
+    wrong and where."""
+    if not any(ln.strip() for ln in data_lines):
         return None
     try:
-        out = np.loadtxt(io.StringIO("\n".join(rows)), dtype=float, ndmin=2, comments=None)
+        out = np.loadtxt(data_lines, dtype=float, ndmin=2, comments=None)
     except ValueError:
         return None
-    if out.shape != (len(rows), n_all):
+    if out.shape[1] != n_all or out.shape[0] == 0:
         return None
     return out
 
@@ -422,7 +424,7 @@ def write_storage(path: PathLike, time: np.ndarray, labels: list[str], data: np.
     if time.shape[0] == 0:
         raise DataError(f"{p}: cannot write an empty table (no rows)")
     for lab in labels:
-        if not lab or any(ch in lab for ch in "\t\n\r") or lab != lab.strip():
+        if not lab or "\t" in lab or "\n" in lab or "\r" in lab or lab != lab.strip():
             raise DataError(f"{p}: cannot write column label {lab!r}: labels must be "
                             f"non-empty, without tabs, newlines or surrounding spaces")
         if lab.lower() == "time":
@@ -450,18 +452,36 @@ def write_storage(path: PathLike, time: np.ndarray, labels: list[str], data: np.
     out.append("\t".join(["time"] + labels))
 
     block = np.column_stack([time, data])
-    if np.isnan(data).any():
+    finite = bool(np.isfinite(data).all())
+    if not finite and np.isnan(data).any():
         warnings.warn(
             f"{p}: writing {int(np.isnan(data).sum())} NaN values; OpenSim's TimeSeriesTable "
             f"reads them, but its legacy Storage class (used by the ID/SO tools) stops "
             f"parsing at the first NaN", UserWarning, stacklevel=2)
-    out.extend("\t".join(map(_format_number, row)) for row in block.tolist())
+    # every number through one map (repr is _format_number for finite values), then rows
+    cells = list(map(repr if finite else _format_number, block.ravel().tolist()))
+    m = block.shape[1]
+    out.extend(["\t".join(cells[i:i + m]) for i in range(0, len(cells), m)])
+    _write_text(p, "\n".join(out) + "\n")
+    return p
+
+
+def _write_text(p: Path, text: str) -> None:
+    """Write ``text`` (UTF-8, newlines as given) to ``p``, replacing its content.
+
+    An existing file is overwritten in place and then cut to the new length, rather than
+    opened with truncation: on ext4 (``auto_da_alloc``) truncating a file to zero and
+    rewriting it makes close() start writeback of the data, which costs milliseconds of
+    I/O wait each time an analysis rewrites its output; the in-place write has the same
+    result (same inode, permissions and links) without it."""
     try:
-        with open(p, "w", encoding="utf-8", newline="\n") as fh:
-            fh.write("\n".join(out) + "\n")
+        fd = os.open(p, os.O_WRONLY | os.O_CREAT | getattr(os, "O_BINARY", 0), 0o666)
+        with open(fd, "w", encoding="utf-8", newline="\n", closefd=True) as fh:
+            fh.write(text)
+            if fh.seekable():  # a regular file: cut what is left of a longer old content
+                fh.truncate()
     except OSError as exc:
         raise DataError(f"{p}: cannot be written ({exc.strerror or exc})") from None
-    return p
 
 
 def write_table(path: PathLike, table: Table) -> Path:

@@ -65,6 +65,18 @@ class CoordinateMap:
             d2[..., k] = self.functions[k].d2(x)
         return d1, d2
 
+    def values_and_derivatives(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``q_pin(q)`` and ``derivatives(q)`` (same values) with one evaluation of each
+        function: three arrays (..., npin)."""
+        q = np.asarray(q, dtype=float)
+        out = np.empty(q.shape[:-1] + (self.npin,))
+        out[..., self._ident] = q[..., self.pin_coord[self._ident]]
+        d1 = np.ones(q.shape[:-1] + (self.npin,))
+        d2 = np.zeros(q.shape[:-1] + (self.npin,))
+        for k in self._nonident:
+            out[..., k], d1[..., k], d2[..., k] = self.functions[k].value_d1_d2(q[..., self.pin_coord[k]])
+        return out, d1, d2
+
     def jacobian(self, q: np.ndarray) -> np.ndarray:
         """J = d q_pin / d q, shape (..., npin, nq)."""
         d1, _ = self.derivatives(q)

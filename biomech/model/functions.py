@@ -36,6 +36,10 @@ class Function:
     def d2(self, x):
         raise NotImplementedError
 
+    def value_d1_d2(self, x):
+        """``(value(x), d1(x), d2(x))`` in one call; subclasses share the work between them."""
+        return self.value(x), self.d1(x), self.d2(x)
+
     @property
     def is_constant(self) -> bool:
         return False
@@ -158,6 +162,23 @@ class _PiecewiseCubic(Function):
         v = 2.0 * self.c[k] + 6.0 * dx * self.d[k]
         v = np.where(at_end, 2.0 * self.c[-1], v)
         return np.where(below | above, 0.0, v)
+
+    def value_d1_d2(self, xq):
+        """value, d1 and d2 (the same arithmetic) from one location of the knots."""
+        xq, k, below, above, at_end = self._locate(xq)
+        dx = xq - self.x[k]
+        y, b, c, d = self.y[k], self.b[k], self.c[k], self.d[k]
+        v = y + dx * (b + dx * (c + dx * d))
+        v = np.where(at_end, self.y[-1], v)
+        v = np.where(below, self.y[0] + (xq - self.x[0]) * self.b[0], v)
+        v = np.where(above, self.y[-1] + (xq - self.x[-1]) * self.b[-1], v)
+        v1 = b + dx * (2.0 * c + 3.0 * dx * d)
+        v1 = np.where(at_end, self.b[-1], v1)
+        v1 = np.where(below, self.b[0], v1)
+        v1 = np.where(above, self.b[-1], v1)
+        v2 = 2.0 * c + 6.0 * dx * d
+        v2 = np.where(at_end, 2.0 * self.c[-1], v2)
+        return v, v1, np.where(below | above, 0.0, v2)
 
 
 class SimmSpline(_PiecewiseCubic):
@@ -300,6 +321,10 @@ class Multiplier(Function):
 
     def d2(self, x):
         return self.scale * self.inner.d2(x)
+
+    def value_d1_d2(self, x):
+        v, v1, v2 = self.inner.value_d1_d2(x)
+        return self.scale * v, self.scale * v1, self.scale * v2
 
     @property
     def is_constant(self) -> bool:
