@@ -26,16 +26,19 @@ def entries(quick: bool = False) -> list[Entry]:
     model_path, coords, loads = str(GAIT2392), str(WALK_IK), str(WALK_GRF)
     model = our_model()
     last = {}
+    # every call, on both sides, writes a new file: rewriting an existing one costs a disk
+    # flush on ext4 (its truncate heuristic), which would time the file system, not the tools
+    serial = iter(range(10 ** 9))
 
     def ours_preloaded():
         res = bm.inverse_dynamics(model, coords, loads, t0=T0, t1=T1, lowpass=LOWPASS_HZ)
-        res.write(out / "ours.sto")
+        res.write(out / f"ours_{next(serial)}.sto")
         last["ours"] = res
         return res
 
     def ours_with_load():
         res = bm.inverse_dynamics(bm.load_model(model_path), coords, loads, t0=T0, t1=T1, lowpass=LOWPASS_HZ)
-        res.write(out / "ours.sto")
+        res.write(out / f"ours_{next(serial)}.sto")
         return res
 
     theirs_preloaded = theirs_with_load = check = None
@@ -59,9 +62,11 @@ def entries(quick: bool = False) -> list[Entry]:
             excluded.append("Muscles")
             tool.setExcludedForces(excluded)
             tool.setResultsDir(str(out))
-            tool.setOutputGenForceFileName(OUT_NAME)
+            name = f"{next(serial)}_{OUT_NAME}"
+            tool.setOutputGenForceFileName(name)
             if not tool.run():
                 raise RuntimeError("InverseDynamicsTool.run() returned false")
+            return out / name
 
         def theirs_preloaded():
             run_tool(True)
@@ -71,8 +76,7 @@ def entries(quick: bool = False) -> list[Entry]:
 
         def check():
             res = ours_preloaded()
-            run_tool(True)
-            table = read_storage(out / OUT_NAME)
+            table = read_storage(run_tool(True))
             cols = [table.labels.index(lab) for lab in res.labels]
             return (f"{res.tau.shape[0]} frames × {res.tau.shape[1]} generalized forces, largest difference to the "
                     f"tool's output {max_abs(res.tau, table.data[:, cols]):.1e} (N·m, N)")
@@ -82,7 +86,8 @@ def entries(quick: bool = False) -> list[Entry]:
               "grf_xml_path, t0=0.5, t1=2.0, lowpass=6.0)` (reads the two files, pads and filters, splines, "
               "samples the loads, RNEA per frame, residuals) and `InverseDynamicsResult.write` of the .sto, since "
               "the tool writes one too. OpenSim: a fresh `InverseDynamicsTool` with the same settings, `run()` "
-              "(writes `id.sto` to a temporary folder).")
+              "(writes `id.sto` to a temporary folder). Each call on either side writes a new file (rewriting one "
+              "costs an ext4 flush that would time the file system, not the tools).")
     preloaded = Entry(
         name="inverse dynamics: walking trial, 91 frames, model in memory", unit="call",
         ours=ours_preloaded, opensim=theirs_preloaded, check=check, target_ratio=30.0,
