@@ -91,19 +91,8 @@ def _actuator_list(model, actuators):
 
 
 def _model_actuators(model, specs):
-    from biomech.inverse.actuators import Actuator
-    out = []
-    for s in specs:
-        kw = dict(name=s.name, kind=s.kind, optimal_force=s.optimal_force, min_control=s.min_control,
-                  max_control=s.max_control)
-        if s.kind == "CoordinateActuator":
-            out.append(Actuator(coordinate=model.coord_index(s.coordinate), **kw))
-        else:
-            out.append(Actuator(body=model.body_index(s.body) if s.body else -1,
-                                body_b=model.body_index(s.body_b) if s.body_b else -1,
-                                point=s.point, point_is_global=s.point_is_global, direction=s.direction,
-                                direction_is_global=s.direction_is_global, **kw))
-    return tuple(out)
+    from biomech.inverse.actuators import actuator_from_spec
+    return tuple(actuator_from_spec(model, s) for s in specs)
 
 
 class ForwardModel:

@@ -217,14 +217,18 @@ def model_actuators(model) -> ActuatorSet:
         if e.tag not in _KINDS or not _enabled(e):
             continue
         name = e.get("name", "")
-        s = _actuator(r, e, name, f"{e.tag} {name!r}", coord_of)
-        kw = dict(name=s.name, kind=s.kind, optimal_force=s.optimal_force, min_control=s.min_control,
-                  max_control=s.max_control)
-        if s.kind == "CoordinateActuator":
-            out.append(Actuator(coordinate=model.coord_index(s.coordinate), **kw))
-        else:
-            out.append(Actuator(body=model.body_index(s.body) if s.body else -1,
-                                body_b=model.body_index(s.body_b) if s.body_b else -1, point=s.point,
-                                point_is_global=s.point_is_global, direction=s.direction,
-                                direction_is_global=s.direction_is_global, **kw))
+        out.append(actuator_from_spec(model, _actuator(r, e, name, f"{e.tag} {name!r}", coord_of)))
     return ActuatorSet(tuple(out))
+
+
+def actuator_from_spec(model, s) -> Actuator:
+    """An :class:`Actuator` of ``model`` from a parsed actuator spec (names resolved to the
+    model's coordinate and body indices)."""
+    kw = dict(name=s.name, kind=s.kind, optimal_force=s.optimal_force, min_control=s.min_control,
+              max_control=s.max_control)
+    if s.kind == "CoordinateActuator":
+        return Actuator(coordinate=model.coord_index(s.coordinate), **kw)
+    return Actuator(body=model.body_index(s.body) if s.body else -1,
+                    body_b=model.body_index(s.body_b) if s.body_b else -1, point=s.point,
+                    point_is_global=s.point_is_global, direction=s.direction,
+                    direction_is_global=s.direction_is_global, **kw)

@@ -240,19 +240,27 @@ def tendon_force_for_activation(p, l_mt, v_mt, activation, c0, c1, guess, curves
     def resid(f):
         return c0 * f + c1 - rate(l_mt, v_mt, activation, f)
 
-    # a tendon that cannot shed its force fast enough goes slack: F = 0 (no root above zero)
-    slack = resid(np.zeros_like(guess)) >= 0
-    lo = np.zeros_like(guess)
-    hi = np.full_like(guess, 3.0)
+    return _bracketed_newton(lambda f, h: (resid(f), resid(f + h)), np.asarray(guess, dtype=float))
+
+
+def _bracketed_newton(resid_pair, guess):
+    """Per-muscle roots F in [0, 3] of an increasing residual, by Newton steps with a
+    finite-difference slope, kept inside the bracket the iterates establish (bisection where a
+    step leaves it). ``resid_pair(f, h)`` -> (r(f), r(f + h)); a muscle whose residual at 0
+    is already >= 0 has no root above zero and goes slack: F = 0 (a tendon that cannot shed
+    its force fast enough). Returns (F, dr/dF), both shaped like ``guess``."""
+    zeros = np.zeros_like(guess)
+    slack = resid_pair(zeros, zeros)[0] >= 0
+    lo, hi = zeros.copy(), np.full_like(guess, 3.0)
     f = np.where(slack, 0.0, np.clip(guess, 1e-6, 3.0))
     dr = np.ones_like(f)
     active = ~slack
     for _ in range(40):
         if not np.any(active):
             break
-        r = resid(f)
         h = 1e-7 * np.maximum(1.0, f)
-        dr = np.where(active, (resid(f + h) - r) / h, dr)
+        r, rh = resid_pair(f, h)
+        dr = np.where(active, (rh - r) / h, dr)
         lo = np.where(r < 0, f, lo)
         hi = np.where(r > 0, f, hi)
         with np.errstate(divide="ignore", invalid="ignore"):
@@ -298,27 +306,7 @@ class _ForceBox:
             r = self.fast(L, V, A, np.concatenate([f, f + h]))
             return c0 * f + C1 - r[:2 * nm], c0 * (f + h) + C1 - r[2 * nm:]
 
-        r0, _ = resid(np.zeros(2 * nm), np.zeros(2 * nm))
-        slack = r0 >= 0  # a tendon that cannot shed its force fast enough goes slack: F = 0
-        lo, hi = np.zeros(2 * nm), np.full(2 * nm, 3.0)
-        f = np.where(slack, 0.0, np.clip(np.concatenate([guess_lo, guess_hi]), 1e-6, 3.0))
-        active = ~slack
-        for _ in range(40):
-            if not np.any(active):
-                break
-            h = 1e-7 * np.maximum(1.0, f)
-            r, rh = resid(f, h)
-            dr = (rh - r) / h
-            lo = np.where(r < 0, f, lo)
-            hi = np.where(r > 0, f, hi)
-            with np.errstate(divide="ignore", invalid="ignore"):
-                fn = f - r / dr
-            # (a bracket end is the current point once its residual has the sign: strict tests)
-            bad = ~np.isfinite(fn) | (fn < lo) | (fn > hi)
-            fn = np.where(bad, 0.5 * (lo + hi), fn)
-            fn = np.where(active, fn, f)
-            active = active & (np.abs(fn - f) > 1e-10 * np.maximum(1.0, f))
-            f = fn
+        f, _ = _bracketed_newton(resid, np.concatenate([guess_lo, guess_hi]))
         return f[:nm], f[nm:]
 
 
