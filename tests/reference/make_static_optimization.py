@@ -119,41 +119,15 @@ def optimizer_messages(log: Path) -> list[str]:
 
 
 def main() -> None:
-    OUT.mkdir(parents=True, exist_ok=True)
-    logdir = tempfile.TemporaryDirectory()
-    log = Path(logdir.name) / "opensim.log"
-    walls, loads = [], []
-    for rep in range(REPEATS):
-        with tempfile.TemporaryDirectory() as tmpdir:
-            tmp = Path(tmpdir)
-            setup = build_setup(tmp)
-            tic = time.perf_counter()
-            tool = osim.AnalyzeTool(str(setup))  # loads the model and the force set
-            loads.append(time.perf_counter() - tic)
-            if rep == 0:
-                osim.Logger.setLevelString("warn")
-                osim.Logger.addFileSink(str(log))
-            tic = time.perf_counter()
-            ok = tool.run()
-            walls.append(time.perf_counter() - tic)
-            if rep == 0:
-                osim.Logger.removeFileSink()
-                osim.Logger.setLevelString("error")
-            assert ok, "AnalyzeTool (StaticOptimization) failed"
-            if rep == 0:
-                shutil.copy(setup, OUT / setup.name)
-                for kind in ("activation", "force"):
-                    src = tmp / f"{NAME}_StaticOptimization_{kind}.sto"
-                    assert src.exists(), f"{src.name} missing (have {sorted(p.name for p in tmp.iterdir())})"
-                    shutil.copy(src, OUT / f"so_{NAME}_{kind}.sto")
-        print(f"run {rep}: {walls[-1]:.2f} s", flush=True)
+    run = run_so(NAME, build_setup, REPEATS, kinds=("activation", "force"))
+    walls, loads = run["walls"], run["loads"]
     cols, act, _ = read_mot(OUT / f"so_{NAME}_activation.sto")
     fcols, force, _ = read_mot(OUT / f"so_{NAME}_force.sto")
     assert np.all(np.isfinite(act)) and np.all(np.isfinite(force))
     n_mus = sum(1 for c in cols if c not in ("FX", "FY", "FZ", "MX", "MY", "MZ"))
     muscle_cols = [i for i, c in enumerate(cols) if c not in ("FX", "FY", "FZ", "MX", "MY", "MZ")]
     a = act[:, 1:][:, muscle_cols]
-    msgs = optimizer_messages(log)
+    msgs = run["messages"]
     sat_rows = np.where(np.any(a >= 0.999, axis=1))[0]
     sat_names = sorted(set(cols[muscle_cols[j]] for j in np.where(a >= 0.999)[1]))
     print(f"optimizer messages: {len(msgs)}; first: {msgs[:3]}")

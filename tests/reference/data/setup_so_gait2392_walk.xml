@@ -8,7 +8,7 @@
 		<!--List of xml files used to construct a force set for the model.-->
 		<force_set_files> /work/main/data/gait2392/gait2392_SO_Residual_Actuators.xml</force_set_files>
 		<!--Directory used for writing results.-->
-		<results_directory>/tmp/tmpbvn2qom4</results_directory>
+		<results_directory>/tmp/tmpzxfha7p3</results_directory>
 		<!--Output precision.  It is 8 by default.-->
 		<output_precision>8</output_precision>
 		<!--Initial time for the simulation.-->
