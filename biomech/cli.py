@@ -46,7 +46,7 @@ def _static_optimization(a):
     from biomech.pipeline.tools import static_optimization_tool
     r = static_optimization_tool(a.model, a.coordinates, a.external_loads, a.out, actuators=a.actuators,
                                  t0=a.t0, t1=a.t1, lowpass=a.lowpass, tendon=a.tendon, passive=a.passive,
-                                 solver=a.solver, reserves=a.reserves)
+                                 solver=a.solver, reserves=a.reserves, substeps=a.substeps)
     res = r["result"]
     print(f"wrote {', '.join(str(p) for p in r['paths'].values())}")
     print(f"{res.time.size} frames, {int(res.flagged.sum())} flagged, max equality violation "
@@ -112,6 +112,8 @@ def build_parser() -> argparse.ArgumentParser:
     so.add_argument("--tendon", choices=["rigid", "fully-activated", "compliant"], default="rigid")
     so.add_argument("--passive", choices=["exclude", "include"], default="exclude")
     so.add_argument("--solver", default="daqp")
+    so.add_argument("--substeps", type=int, default=1,
+                    help="compliant: tendon-dynamics sub-intervals per frame (2 for running)")
     so.add_argument("--strict", action="store_true", help="exit 1 when any frame is flagged")
     so.add_argument("--out", required=True)
     window(so)

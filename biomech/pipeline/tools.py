@@ -122,9 +122,10 @@ def muscle_analysis(model, coordinates, out_dir, *, speeds=None, t0=None, t1=Non
 
 def static_optimization_tool(model, coordinates, external_loads, out_dir, *, actuators=None, t0=None, t1=None,
                              lowpass=None, tendon="rigid", passive="exclude", solver="daqp", reserves=None,
-                             name: str | None = None) -> dict:
+                             name: str | None = None, substeps: int = 1) -> dict:
     """Static optimization, written as OpenSim's ``<name>_StaticOptimization_activation.sto`` and
-    ``_force.sto`` plus ``_status.sto`` (per-frame status, violation, cost, solve time)."""
+    ``_force.sto`` plus ``_status.sto`` (per-frame status, violation, cost, solve time).
+    ``substeps``: tendon-dynamics sub-intervals per frame of the compliant formulation."""
     from biomech.inverse.static_optimization import static_optimization
 
     model = _model(model)
@@ -134,6 +135,7 @@ def static_optimization_tool(model, coordinates, external_loads, out_dir, *, act
     else:
         from biomech.inverse.compliant_static_optimization import compliant_static_optimization
         res = compliant_static_optimization(model, coordinates, external_loads, actuators=actuators, t0=t0, t1=t1,
-                                            lowpass=lowpass, tendon=tendon, solver=solver, reserves=reserves)
+                                            lowpass=lowpass, tendon=tendon, solver=solver, reserves=reserves,
+                                            substeps=substeps)
     name = name or _name(coordinates if isinstance(coordinates, (str, Path)) else "trial")
     return {"paths": res.write(out_dir, name), "result": res}
