@@ -43,7 +43,7 @@ from scipy.interpolate import CubicHermiteSpline, CubicSpline
 
 from biomech.errors import DataError, SolverError
 from biomech.inverse.static_optimization import (StaticOptimizationResult, _weights, build_frame_qp,
-                                                 free_coordinates, prepare_frames)
+                                                 free_coordinates, prepare_frames, solve_frame_qp)
 from biomech.muscle.activation import excitation_from_activation
 from biomech.muscle.curves import get_curves
 from biomech.muscle.geometry import fiber_length_from_along_tendon, pennation_angle
@@ -96,7 +96,7 @@ def _qp(P, q, A, b, lb, ub, solver):
 
 
 def _solve(problem, solver):
-    sol = qpsolvers.solve_problem(problem, solver=solver)
+    sol = solve_frame_qp(problem, solver)
     if not sol.found or sol.x is None or not np.all(np.isfinite(sol.x)):
         return None
     return sol.x

@@ -57,6 +57,17 @@ def build_frame_qp(A: np.ndarray, b: np.ndarray, lb: np.ndarray, ub: np.ndarray,
     return qpsolvers.Problem(P=P, q=np.zeros(nx), A=A, b=b, lb=lb, ub=ub)
 
 
+def solve_frame_qp(problem, solver: str):
+    """``qpsolvers.solve_problem`` with the matrices in the form the backend takes: CSC for
+    the sparse-only backends (clarabel), which would otherwise convert them on every call."""
+    if solver in qpsolvers.sparse_solvers and solver not in qpsolvers.dense_solvers:
+        from scipy import sparse
+        problem = qpsolvers.Problem(P=sparse.csc_matrix(problem.P), q=problem.q,
+                                    A=None if problem.A is None else sparse.csc_matrix(problem.A), b=problem.b,
+                                    lb=problem.lb, ub=problem.ub)
+    return qpsolvers.solve_problem(problem, solver=solver)
+
+
 @dataclass
 class StaticOptimizationResult:
     """Per frame: ``activation`` (n, nm), ``muscle_force`` (n, nm) N, ``controls`` (n, na),
@@ -264,11 +275,11 @@ def static_optimization(model, coordinates, external_loads=None, *, actuators=No
             A = np.hstack([R.T * fmax[k][None, :], phi[k].T @ T[k]])
             b = phi[k].T @ tau[k] - (R.T @ fpass[k] if fpass is not None else 0.0)
         tic = _time.perf_counter()
-        sol = qpsolvers.solve_problem(build_frame_qp(A, b, lb, ub, wts), solver=solver)
+        sol = solve_frame_qp(build_frame_qp(A, b, lb, ub, wts), solver)
         st = "optimal"
         if not sol.found or sol.x is None or not np.all(np.isfinite(sol.x)) or \
                 np.abs(A @ sol.x - b).max() > 1e-6 * (1 + np.abs(b).max()):
-            sol = qpsolvers.solve_problem(build_frame_qp(A, b, lb, ub, wts, slack=True), solver=solver)
+            sol = solve_frame_qp(build_frame_qp(A, b, lb, ub, wts, slack=True), solver)
             st = "least-squares"
             if not sol.found or sol.x is None:
                 dt[k] = _time.perf_counter() - tic
