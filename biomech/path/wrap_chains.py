@@ -22,10 +22,11 @@ Semantics of OpenSim 4.6 ``GeometryPath::applyWrapObjects``:
 
 Moment arms. The length is ``L = sum of straight pieces + sum of arcs``; each wrap's tangent
 points and arc are functions of its two end points in the wrap frame (Jacobians from
-:mod:`biomech.path.wrap_jet`), and an end point is either a path point or a tangent point of
-another wrap. A virtual motion of the bodies changes L through (a) the straight pieces' ends
-moving with their bodies and (b) each wrap's end points moving relative to the wrap's body,
-which moves its tangent points and arc. (b) couples the wraps of a path; its adjoint
+:meth:`~biomech.path.wrap_instances.WrapInstances.solve`: written out for the cylinders'
+shortest paths, :mod:`biomech.path.wrap_jet` for the other surfaces), and an end point is
+either a path point or a tangent point of another wrap. A virtual motion of the bodies changes
+L through (a) the straight pieces' ends moving with their bodies and (b) each wrap's end points
+moving relative to the wrap's body, which moves its tangent points and arc. (b) couples the wraps of a path; its adjoint
 ``(I - M)^T lambda = c`` (one small system per path and frame) turns it into forces at the
 wrap's end points, pulling them and, with the opposite sign, the wrap's body. For shortest-
 path wraps ``c = 0`` and only unit tension along the straight pieces remains. Nothing is
@@ -223,11 +224,11 @@ class WrapChains:
         ri, fi, ci = np.nonzero(valid)
         if ri.size == 0:
             return np.zeros((nr, n), dtype=int)
-        Ps = np.take_along_axis(state["pos"][rows], order[..., None], axis=2)
+        pos, rw = state["pos"], rows[ri]
         ii = inst[ri, fi]
         Rw, ow = state["Rw"][ii, fi], state["ow"][ii, fi]
-        e1 = np.einsum("vba,vb->va", Rw, Ps[ri, fi, ci] - ow)
-        e2 = np.einsum("vba,vb->va", Rw, Ps[ri, fi, ci + 1] - ow)
+        e1 = np.einsum("vba,vb->va", Rw, pos[rw, fi, order[ri, fi, ci]] - ow)
+        e2 = np.einsum("vba,vb->va", Rw, pos[rw, fi, order[ri, fi, ci + 1]] - ow)
         # the tangent points only where the cheap code says the segment may wrap
         code = self.W.precode(ii, e1, e2)
         may = np.flatnonzero(code >= WRAPPED)
@@ -320,24 +321,21 @@ class WrapChains:
         Fs[..., 1:, :] += u
         F = np.zeros_like(Fs)
         np.put_along_axis(F, order[..., None], Fs, axis=2)
-        # c: what each wrap's tangent points and arc feed back, in its local end-point variables
-        Ft1 = np.einsum("vba,vb->va", Rw, F[r_of, ff, s1])
-        Ft2 = np.einsum("vba,vb->va", Rw, F[r_of, ff, s1 + 1])
-        if need_d:
+        wrench = np.zeros((self.ni, n, 6))
+        if need_d:  # (else lambda = 0: no extra forces)
+            # c: what each wrap's tangent points and arc feed back, in its local end-point variables
+            Ft1 = np.einsum("vba,vb->va", Rw, F[r_of, ff, s1])
+            Ft2 = np.einsum("vba,vb->va", Rw, F[r_of, ff, s1 + 1])
             c = (np.einsum("kva,va->vk", T1.d, Ft1) + np.einsum("kva,va->vk", T2.d, Ft2) + arc.d.T)  # (nv, 6)
             lam = self._adjoint(ii, ff, r_of, prev_slot, next_slot, Rw, T1.d.transpose(1, 2, 0),
                                 T2.d.transpose(1, 2, 0), c, n)
-        else:
-            lam = np.zeros((ii.size, 6))
-        g1 = np.einsum("vab,vb->va", Rw, lam[:, :3])
-        g2 = np.einsum("vab,vb->va", Rw, lam[:, 3:])
-        # end points pulled (whatever body carries them), the wrap's body pulled back there
-        np.add.at(F, (r_of, ff, prev_slot), g1)
-        np.add.at(F, (r_of, ff, next_slot), g2)
-        extra = np.zeros((self.ni, n, 6))
-        extra[ii, ff, :3] = -(g1 + g2)
-        extra[ii, ff, 3:] = -(cross(Xp, g1) + cross(Xn, g2))
-        wrench = extra
+            g1 = np.einsum("vab,vb->va", Rw, lam[:, :3])
+            g2 = np.einsum("vab,vb->va", Rw, lam[:, 3:])
+            # end points pulled (whatever body carries them), the wrap's body pulled back there
+            np.add.at(F, (r_of, ff, prev_slot), g1)
+            np.add.at(F, (r_of, ff, next_slot), g2)
+            wrench[ii, ff, :3] = -(g1 + g2)
+            wrench[ii, ff, 3:] = -(cross(Xp, g1) + cross(Xn, g2))
         for s in (s1, s1 + 1):
             f = F[r_of, ff, s]
             x = pos[r_of, ff, s]
@@ -356,14 +354,17 @@ class WrapChains:
         (local), J_i = dX_i/de_i (6 x 6, rows JT1 then JT2); an end point that is a tangent point
         of wrap v (its T2 for e1, its T1 for e2) gives de_i/dX_v = R_i^T R_v. Returns
         ``A = I - C J`` (variables e, ``tangent_space`` False) or ``I - J C`` (variables X),
-        and the flat index (p = path row * n + frame, slot = 6 * pos) of each active wrap.
+        one matrix per (path, frame) with an active wrap (in path row * n + frame order), and
+        each active wrap's index (matrix, slot = 6 * pos).
         """
         Wm = self.max_wraps
         nv = ii.size
         r_of = self.i_row[ii]
         rowf = r_of * n + ff
+        used = np.bincount(rowf, minlength=self.nw * n) > 0
+        rowf = (np.cumsum(used) - 1)[rowf]  # compact: only the (path, frame) pairs in use
         pos = self.W.pos[ii]
-        A = np.zeros((self.nw * n, 6 * Wm, 6 * Wm))
+        A = np.zeros((int(used.sum()), 6 * Wm, 6 * Wm))
         A[:, np.arange(6 * Wm), np.arange(6 * Wm)] = 1.0
         where_v = np.full((self.ni, n), -1)
         where_v[ii, ff] = np.arange(nv)
@@ -386,7 +387,9 @@ class WrapChains:
                 blk = np.einsum("vac,vck->vak", C, J[vo][:, 3 * part:3 * part + 3, :])
                 rr = 6 * pos[v][:, None, None] + 3 * side + np.arange(3)[None, :, None]
                 cc = 6 * self.W.pos[j_inst[v]][:, None, None] + np.arange(6)[None, None, :]
-            A[rowf[v][:, None, None], rr, cc] -= blk
+            M = 6 * Wm
+            flat = (rowf[v][:, None, None] * M + rr) * M + cc
+            A.reshape(-1)[flat.ravel()] -= blk.ravel()  # (distinct entries)
         return A, rowf, 6 * pos
 
     def _adjoint(self, ii, ff, r_of, prev_slot, next_slot, Rw, JT1, JT2, c, n):
@@ -397,11 +400,8 @@ class WrapChains:
         A, rowf, off = self._coupling(ii, ff, prev_slot, next_slot, Rw, JT1, JT2, n, tangent_space=False)
         b = np.zeros(A.shape[:2])
         b[rowf[:, None], off[:, None] + np.arange(6)] = c
-        used = np.unique(rowf)
-        sol = np.linalg.solve(np.transpose(A[used], (0, 2, 1)), b[used][..., None])[..., 0]
-        full = np.zeros_like(b)
-        full[used] = sol
-        return full[rowf[:, None], off[:, None] + np.arange(6)]
+        sol = np.linalg.solve(np.transpose(A, (0, 2, 1)), b[..., None])[..., 0]
+        return sol[rowf[:, None], off[:, None] + np.arange(6)]
 
     def _newton(self, state, frames, tol, todo):
         """Newton's method on the paths' fixed point X = Phi(E(X)) (X: all tangent points,
@@ -427,8 +427,9 @@ class WrapChains:
             phi = np.concatenate([T1.v, T2.v], axis=1)
             X = state["Tloc"][ii, ff].reshape(-1, 6)
             F = X - phi
-            err = np.zeros(n)
-            np.maximum.at(err, ff, np.max(np.abs(F), axis=1))
+            err = np.zeros((self.ni, n))
+            err[ii, ff] = np.max(np.abs(F), axis=1)
+            err = err.max(axis=0)
             done = (err < tol) & ~lost
             d = done[ff]
             if np.any(d):
@@ -443,15 +444,14 @@ class WrapChains:
             A, rowf, off = self._coupling(ii, ff, nb[:, 0], nb[:, 1], Rw, T1d, T2d, n, tangent_space=True)
             b = np.zeros(A.shape[:2])
             b[rowf[:, None], off[:, None] + np.arange(6)] = -F
-            used = np.unique(rowf)
-            sol = np.zeros_like(b)
-            sol[used] = np.linalg.solve(A[used], b[used][..., None])[..., 0]
+            sol = np.linalg.solve(A, b[..., None])[..., 0]
             step = sol[rowf[:, None], off[:, None] + np.arange(6)]
             Xn = X + step
             self._set_tangents(state, ii, ff, r_of, Xn[:, :3], Xn[:, 3:])
             # quadratic convergence: a step this small leaves an error of its square
-            small = np.zeros(n)
-            np.maximum.at(small, ff, np.max(np.abs(step), axis=1))
+            small = np.zeros((self.ni, n))
+            small[ii, ff] = np.max(np.abs(step), axis=1)
+            small = small.max(axis=0)
             todo &= ~((small < np.sqrt(tol) * 1e-2) & todo)
         return failed | todo
 

@@ -8,18 +8,21 @@ one that lengthens the path least.
 
 The wrapped segment a -> b is replaced by ``L_w(e1, e2) = |e1 - T1| + arc + |T2 - e2|``, with
 ``e1, e2`` the segment's end points in the wrap frame and the tangent points and arc functions
-of them (:mod:`biomech.path.wrap_jet` carries the derivatives, since OpenSim's constructions
-are not shortest paths). With ``g = dL_w / d(e1, e2)`` expressed in ground, a virtual motion
-changes L_w by ``g1 . (da - v_W(a)) + g2 . (db - v_W(b))`` (v_W: velocity of the wrap's body
-at that point), so a unit tension pulls a with ``-g1``, b with ``-g2`` and the wrap's body with
-``+g1`` at a and ``+g2`` at b. For a shortest path ``g1`` is the unit vector from T1 to a and
-these are the familiar forces along the straight parts.
+of them. OpenSim's constructions are not shortest paths, so the gradient of ``L_w`` includes
+the tangent points' motion: for cylinders it is OpenSim's construction differentiated in
+reverse mode (:func:`biomech.path.wrap_cylinder.opensim_length_grad`), for spheres and
+ellipsoids :mod:`biomech.path.wrap_jet` carries the derivatives
+(:meth:`~biomech.path.wrap_instances.WrapInstances.solve_length_grad`). With
+``g = dL_w / d(e1, e2)`` expressed in ground, a virtual motion changes L_w by
+``g1 . (da - v_W(a)) + g2 . (db - v_W(b))`` (v_W: velocity of the wrap's body at that point),
+so a unit tension pulls a with ``-g1``, b with ``-g2`` and the wrap's body with ``+g1`` at a
+and ``+g2`` at b. For a shortest path ``g1`` is the unit vector from T1 to a and these are the
+familiar forces along the straight parts.
 """
 from __future__ import annotations
 
 import numpy as np
 
-from biomech.path import wrap_jet as jt
 from biomech.path.wrap_cylinder import MANDATORY, WRAPPED
 from biomech.path.wrap_instances import WrapInstances, cross
 
@@ -49,6 +52,19 @@ class SingleWraps:
         self.cand_group = np.array([inst_of[i] for i in cand_inst], dtype=int)
         self.has_cand = np.bincount(self.cand_group, minlength=self.inst.size) > 0
         self.group_start = np.searchsorted(self.cand_group, np.arange(self.inst.size))
+        # every (instance, point of its range), instance by instance: the points' local
+        # coordinates are computed once per row, each candidate's ends being rows r, r + 1
+        kp, ki, first = [], [], {}
+        for i in self.inst:
+            g0 = point_start[W.muscle[i]]
+            first[i] = len(kp)
+            for a in range(W.start[i], W.end[i] + 1):
+                kp.append(g0 + a)
+                ki.append(i)
+        self.k_pt = np.array(kp, dtype=int)
+        self.k_inst = np.array(ki, dtype=int)
+        self.cand_row = np.array([first[i] + (p - point_start[W.muscle[i]] - W.start[i])
+                                  for i, p in zip(cand_inst, cand_pt)], dtype=int)
 
     def evaluate(self, Rw, ow, pg, succ, valid, lengths, forces, wrench):
         """Apply the wraps at n frames, in place.
@@ -75,11 +91,11 @@ class SingleWraps:
             return on
         ii = self.cand_inst[cc]
         if cc.size == ok.size and succ is None:  # every candidate at every frame: whole blocks
-            ci = self.cand_inst
-            R_ = np.take(Rw, ci, axis=0)
-            o_ = np.take(ow, ci, axis=0)
-            e1 = np.einsum("cnba,cnb->cna", R_, np.take(pg, a, axis=0) - o_).reshape(-1, 3)
-            e2 = np.einsum("cnba,cnb->cna", R_, np.take(pg, a + 1, axis=0) - o_).reshape(-1, 3)
+            ki = self.k_inst
+            x = np.take(pg, self.k_pt, axis=0) - np.take(ow, ki, axis=0)
+            loc = np.einsum("knba,knb->kna", np.take(Rw, ki, axis=0), x)
+            e1 = np.take(loc, self.cand_row, axis=0).reshape(-1, 3)
+            e2 = np.take(loc, self.cand_row + 1, axis=0).reshape(-1, 3)
         else:
             bb = b[cc, ff]
             R_, o_ = Rw[ii, ff], ow[ii, ff]
@@ -90,9 +106,9 @@ class SingleWraps:
         # and the pass with derivatives below confirms it
         code = self.W.precode(ii, e1, e2)
         may = code >= WRAPPED
-        count = np.zeros((ns, n), dtype=int)
-        np.add.at(count, (self.cand_group[cc], ff), may)
-        several = may & (count[self.cand_group[cc], ff] >= 2)
+        flat = self.cand_group[cc] * n + ff
+        count = np.bincount(flat, weights=may, minlength=ns * n)
+        several = may & (count[flat] >= 2)
         change = np.zeros(cc.size)
         if np.any(several):
             k = np.flatnonzero(several)
@@ -124,29 +140,19 @@ class SingleWraps:
         e2 = np.einsum("vba,vb->va", R_, xb - o_)
         row = np.full((a.size, n), -1)
         row[cc, ff] = np.arange(cc.size)
-        code, T1, T2, arc = self.W.solve(i, e1, e2, with_d=True, pre=code[row[c, fs]])
+        code, T1, T2, arc, Lw, g = self.W.solve_length_grad(i, e1, e2, code[row[c, fs]])
         keep = code >= WRAPPED  # a lone candidate whose tangent points both lie beyond the ends
         if not np.all(keep):
             k = np.flatnonzero(keep)
-            gs, fs, i, pa, pb, R_, xa, xb, e1, e2 = (x[k] for x in (gs, fs, i, pa, pb, R_, xa, xb, e1, e2))
-            T1, T2, arc = T1[k], T2[k], arc[k]
+            gs, fs, i, pa, pb, R_, xa, xb, Lw, g = (x[k] for x in (gs, fs, i, pa, pb, R_, xa, xb, Lw, g))
         on[gs, fs] = pa - self.point_start[self.W.muscle[i]]
-        # L_w = |e1 - T1| + arc + |T2 - e2| and its gradient in (e1, e2) (6, nv)
-        w1, w2 = e1 - T1.v, T2.v - e2
-        n1, n2 = np.linalg.norm(w1, axis=1), np.linalg.norm(w2, axis=1)
-        u1 = w1 / np.where(n1 > 0, n1, np.inf)[:, None]
-        u2 = w2 / np.where(n2 > 0, n2, np.inf)[:, None]
-        grad = arc.d - np.einsum("kva,va->kv", T1.d, u1) + np.einsum("kva,va->kv", T2.d, u2)
-        grad[:3] += u1.T
-        grad[3:] -= u2.T
-        Lw = jt.Jet(n1 + arc.v + n2, grad)
         seg = xb - xa
         seg_len = np.linalg.norm(seg, axis=1)
         u = seg / np.where(seg_len > 0, seg_len, 1.0)[:, None]
         m = self.W.muscle[i]
-        lengths[m, fs] += Lw.v - seg_len
-        G1 = np.einsum("vab,bv->va", R_, Lw.d[:3])
-        G2 = np.einsum("vab,bv->va", R_, Lw.d[3:])
+        lengths[m, fs] += Lw - seg_len
+        G1 = np.einsum("vab,vb->va", R_, g[:, :3])
+        G2 = np.einsum("vab,vb->va", R_, g[:, 3:])
         forces[pa, fs] += -G1 - u
         forces[pb, fs] += -G2 + u
         wrench[i, fs, :3] += G1 + G2

@@ -6,8 +6,9 @@ its straight path: the wrapped segment's length and forces), a path with several
 :mod:`biomech.path.wrap_chains` (OpenSim's repeated sweeps run to their fixed point, with the
 forces through the chain of wraps). The surfaces are :mod:`biomech.path.wrap_cylinder`,
 :mod:`biomech.path.wrap_sphere` and :mod:`biomech.path.wrap_ellipsoid`, as OpenSim 4.6 wraps
-them; :mod:`biomech.path.wrap_jet` differentiates them, so moment arms include the tangent
-points' motion (OpenSim's constructions are not shortest paths) and are exactly ``-dl/dq``.
+them, with their derivatives (written out for cylinders, :mod:`biomech.path.wrap_jet` for
+spheres and ellipsoids), so moment arms include the tangent points' motion (OpenSim's
+constructions are not shortest paths) and are exactly ``-dl/dq``.
 
 Deliberate differences from OpenSim 4.6, each documented where it is made: the ellipsoid's
 arc is its exact length (OpenSim sums ~1 mm chords) and its tangent points are exact (OpenSim
