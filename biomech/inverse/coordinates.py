@@ -95,10 +95,65 @@ def _initial_state(b: np.ndarray, a: np.ndarray, x_past: np.ndarray, y_past: np.
 
 def natural_quintic(t: np.ndarray, y: np.ndarray):
     """The natural quintic spline interpolating y (n, ...) at t (n,): third and fourth
-    derivatives zero at both ends (GCVSPL of half-order 3 with zero error variance)."""
+    derivatives zero at both ends (GCVSPL of half-order 3 with zero error variance).
+
+    A scipy BSpline: ``make_interp_spline(t, y, k=5, bc_type=natural, axis=0)``, built by the
+    same steps (collocation matrix, end-condition rows, banded LAPACK solve: the same
+    coefficients bit for bit) without its per-call argument handling for finite y (n, m) at
+    strictly increasing t; anything else goes through make_interp_spline itself."""
+    t = np.asarray(t, dtype=float)
+    y = np.asarray(y, dtype=float)
+    if (_quintic_fast is not None and y.ndim == 2 and t.ndim == 1 and t.size == y.shape[0] and t.size >= 6
+            and np.isfinite(y).all() and np.isfinite(t).all() and np.all(t[1:] > t[:-1])):
+        return _quintic_fast(t, y)
     z = np.zeros(np.shape(y)[1:])
     bc = ([(3, z), (4, z)], [(3, z), (4, z)])
     return make_interp_spline(t, y, k=5, bc_type=bc, axis=0)
+
+
+def _make_quintic_fast():
+    """make_interp_spline's natural quintic path (scipy 1.1x ``_bsplines.py``), from scipy's
+    own pieces; None when this scipy lacks them or builds a different spline (checked once,
+    here, bit for bit), and natural_quintic then calls make_interp_spline."""
+    try:
+        from scipy.interpolate import BSpline, _dierckx
+        from scipy.interpolate._bsplines import _handle_lhs_derivatives
+        from scipy.linalg.lapack import dgbsv
+        coloc = _dierckx._coloc
+    except (ImportError, AttributeError):  # pragma: no cover - other scipy versions
+        return None
+    k = kl = ku = 5
+    ends = np.array([3, 4])
+
+    def build(x, y):
+        n, m = y.shape
+        knots = np.concatenate([np.full(k, x[0]), x, np.full(k, x[-1])])  # scipy's _augknt
+        nt = n + 4
+        ab = np.zeros((2 * kl + ku + 1, nt), order="F")
+        coloc(x, knots, k, ab.T, 2)
+        _handle_lhs_derivatives(knots, k, x[0], ab, kl, ku, ends)
+        _handle_lhs_derivatives(knots, k, x[-1], ab, kl, ku, ends, offset=nt - 2)
+        rhs = np.zeros((nt, m))
+        rhs[2:nt - 2] = y
+        _, _, c, info = dgbsv(kl, ku, ab, rhs, overwrite_ab=True, overwrite_b=True)
+        if info != 0:
+            raise DataError(f"natural quintic spline: singular collocation matrix (LAPACK info {info})")
+        return BSpline.construct_fast(knots, np.ascontiguousarray(c), k, axis=0)
+
+    x = np.array([0.0, 0.1, 0.25, 0.3, 0.5, 0.55, 0.7, 0.9, 1.0])
+    y = np.column_stack([np.sin(3 * x), x ** 2 - x, np.exp(x)])
+    z = np.zeros(3)
+    try:
+        ref = make_interp_spline(x, y, k=5, bc_type=([(3, z), (4, z)], [(3, z), (4, z)]), axis=0)
+        got = build(x, y)
+        same = (np.array_equal(got.t, ref.t) and np.array_equal(got.c, ref.c) and got.k == ref.k
+                and got.extrapolate == ref.extrapolate and got.axis == ref.axis)
+    except Exception:  # pragma: no cover - other scipy versions
+        return None
+    return build if same else None
+
+
+_quintic_fast = _make_quintic_fast()
 
 
 def differentiate(t: np.ndarray, y: np.ndarray, at: np.ndarray, differentiator: str = "quintic"):
@@ -146,16 +201,16 @@ def coordinate_values(model, table, missing: str = "error") -> np.ndarray:
             continue
         by_name.setdefault(coordinate_label(lab), i)
     n = table.data.shape[0]
-    q = np.empty((n, model.nq))
-    absent = []
-    for c, name in enumerate(model.coord_names):
-        if name in by_name:
-            q[:, c] = table.data[:, by_name[name]]
-            if table.in_degrees and model.coord_motion[c] == "rotational":
-                q[:, c] = np.deg2rad(q[:, c])
-        else:
-            absent.append(name)
-            q[:, c] = model.coord_default[c]
+    absent = [name for name in model.coord_names if name not in by_name]
+    # one gather of the file's columns in model order (a missing one takes column 0 for now)
+    q = (table.data[:, [by_name.get(name, 0) for name in model.coord_names]] if table.data.shape[1]
+         else np.empty((n, model.nq)))
+    if table.in_degrees:
+        rot = [c for c, m in enumerate(model.coord_motion) if m == "rotational" and model.coord_names[c] in by_name]
+        q[:, rot] = np.deg2rad(q[:, rot])
+    for name in absent:
+        c = model.coord_index(name)
+        q[:, c] = model.coord_default[c]
     dependents = {c.dependent: c for c in model.couplers}
     for name in [a for a in absent if a in dependents]:
         c = dependents[name]
@@ -175,6 +230,10 @@ def coordinate_values(model, table, missing: str = "error") -> np.ndarray:
     return q
 
 
+#: Samples beyond each end of the time window that the differentiating spline is fitted to.
+SPLINE_MARGIN = 64
+
+
 def prepare_coordinates(model, table, t0: float | None = None, t1: float | None = None,
                         lowpass: float | None = None, differentiator: str = "quintic",
                         missing: str = "error", return_samples: bool = False):
@@ -183,7 +242,8 @@ def prepare_coordinates(model, table, t0: float | None = None, t1: float | None 
     ``lowpass`` is the cut-off in Hz (None or negative: no filtering). A dependent coordinate
     of a CoordinateCouplerConstraint that the file lacks is computed from its independent one.
     Returns a :class:`CoordinateSeries`; with ``return_samples`` also the (padded, resampled,
-    filtered) samples ``(t, q)`` the splines were fitted to.
+    filtered) samples ``(t, q)`` (the differentiating spline is fitted to those within
+    :data:`SPLINE_MARGIN` samples of the window).
     """
     where = getattr(table, "path", None) or getattr(table, "name", "coordinates")
     t = np.asarray(table.time, dtype=float)
@@ -205,7 +265,13 @@ def prepare_coordinates(model, table, t0: float | None = None, t1: float | None 
     at = ts[first:last + 1]
     if at.size == 0:
         raise DataError(f"{where}: no sample lies in the time window [{lo}, {hi}] s")
-    qv, vv, av = differentiate(ts, qs, at, differentiator)
+    # The splines are fitted to the samples within SPLINE_MARGIN of the window only: their end
+    # conditions reach into the data by 0.43 (quintic) or 0.27 (cubic) per sample, so 64
+    # samples away they change nothing at the window (< 1e-23 relative).
+    lo_i, hi_i = 0, ts.size
+    if differentiator in ("quintic", "cubic"):
+        lo_i, hi_i = max(first - SPLINE_MARGIN, 0), min(last + 1 + SPLINE_MARGIN, ts.size)
+    qv, vv, av = differentiate(ts[lo_i:hi_i], qs[lo_i:hi_i], at, differentiator)
     series = CoordinateSeries(at, qv, vv, av, model.coord_names, str(where))
     return (series, (ts, qs)) if return_samples else series
 

@@ -209,9 +209,13 @@ def inverse_dynamics(model, coordinates, external_loads=None, *, t0: float | Non
     kin = prepare_coordinates(model, table, t0, t1, lowpass, differentiator)
     loads = None
     if external_loads is not None:
-        loads = sample_external_loads(model, _read(external_loads, read_external_loads), kin.time)
+        if isinstance(external_loads, (str, os.PathLike)):
+            # only the rows the frames need (the spline's end effects do not reach them)
+            external_loads = read_external_loads(external_loads, window=(kin.time[0], kin.time[-1]))
+        loads = sample_external_loads(model, external_loads, kin.time)
     toc = _time.perf_counter()
-    tau, rf, rm, root_b, com = _solve(model, kin.q, kin.v, kin.a, loads, model.data(), True, simbody_compat,
+    # a fresh work buffer (pin.Data(model) costs a third of model.createData(), same content)
+    tau, rf, rm, root_b, com = _solve(model, kin.q, kin.v, kin.a, loads, pin.Data(model.pin), True, simbody_compat,
                                       com_frames=_com_frames(kin.q.shape[0]))
     done = _time.perf_counter()
     g = float(np.linalg.norm(model.gravity))

@@ -128,13 +128,27 @@ def _parse_xml(xml_path: Path) -> ET.Element:
     if xml_path.is_dir():
         raise DataError(f"{xml_path}: is a directory, expected an ExternalLoads .xml")
     try:
-        return ET.parse(xml_path).getroot()
+        raw = xml_path.read_bytes()
+    except OSError as exc:
+        raise DataError(f"{xml_path}: cannot be read ({exc.strerror or exc})") from None
+    # An OpenSim document's <defaults> block (a template of every object type, most of a
+    # setup file) is never read: when there is exactly one, it is cut out before parsing. The
+    # rest must parse on its own; otherwise the whole file is parsed, so that an error names
+    # the right line.
+    a = raw.find(b"<defaults")
+    if a >= 0 and raw[a + 9:a + 10] in (b">", b" ", b"\t", b"\n", b"\r") and raw.find(b"<defaults", a + 1) < 0:
+        b = raw.find(b"</defaults>", a)
+        if b > 0 and raw.find(b"</defaults>", b + 1) < 0:
+            try:
+                return ET.fromstring(raw[:a] + raw[b + 11:])
+            except ET.ParseError:
+                pass
+    try:
+        return ET.fromstring(raw)
     except ET.ParseError as exc:
         line, column = getattr(exc, "position", (None, None))
         raise DataError(f"{xml_path}, line {line}, column {column}: not well-formed XML "
                         f"({str(exc).split(':')[0]})") from None
-    except OSError as exc:
-        raise DataError(f"{xml_path}: cannot be read ({exc.strerror or exc})") from None
 
 
 def _length_scale(table: Table) -> float:
@@ -186,7 +200,14 @@ def _resolve_datafile(loads: ET.Element, xml_path: Path,
     return Path(os.path.normpath(xml_path.parent / candidate))
 
 
-def read_external_loads(xml_path: PathLike, datafile: PathLike | None = None) -> ExternalLoads:
+#: Data rows read beyond each end of a ``window``: the natural cubic spline's end conditions
+#: reach into the data by a factor 2 - sqrt(3) ~ 0.27 per sample, so 32 samples away they
+#: move the values by ~5e-19 relative, far below rounding.
+WINDOW_MARGIN = 32
+
+
+def read_external_loads(xml_path: PathLike, datafile: PathLike | None = None, *,
+                        window: tuple[float, float] | None = None) -> ExternalLoads:
     """Read an OpenSim ExternalLoads .xml and the data file it refers to.
 
     Args:
@@ -194,6 +215,10 @@ def read_external_loads(xml_path: PathLike, datafile: PathLike | None = None) ->
             ``<OpenSimDocument>``).
         datafile: data file to use instead of the XML's ``<datafile>`` (which is resolved
             relative to the XML's folder).
+        window: (lo, hi) s: only the data rows needed to interpolate the loads within it
+            are read (those inside and :data:`WINDOW_MARGIN` more on each side, see
+            :func:`~biomech.io.storage.read_storage`); the whole file when the window
+            reaches its ends.
 
     Returns:
         An :class:`ExternalLoads` with one :class:`ExternalForce` per enabled
@@ -241,7 +266,7 @@ def read_external_loads(xml_path: PathLike, datafile: PathLike | None = None) ->
     if not data_path.exists():
         raise DataError(f"{xml_path}: data file {data_path} not found")
     try:
-        table = read_storage(data_path)
+        table = read_storage(data_path, window=window, margin=WINDOW_MARGIN)
     except DataError as exc:
         raise DataError(f"{xml_path}: its data file cannot be read: {exc}") from None
     scale = _length_scale(table)

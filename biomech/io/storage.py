@@ -202,15 +202,19 @@ def _fast_block(data_lines: list[str], n_all: int) -> np.ndarray | None:
     skips blank lines and rejects ragged rows), when every non-blank row holds n_all
     whitespace-separated numbers; None otherwise, so the careful parser can say what is
     wrong and where."""
-    if not any(ln.strip() for ln in data_lines):
+    first = next((ln for ln in data_lines if ln.strip()), None)
+    if first is None:
         return None
-    try:
-        out = np.loadtxt(data_lines, dtype=float, ndmin=2, comments=None)
-    except ValueError:
-        return None
-    if out.shape[1] != n_all or out.shape[0] == 0:
-        return None
-    return out
+    # tab-separated cells parse a little faster with the tab as the delimiter; anything it
+    # rejects (a trailing tab, say) is tried again as white space
+    for delimiter in (("\t", None) if "\t" in first else (None,)):
+        try:
+            out = np.loadtxt(data_lines, dtype=float, ndmin=2, comments=None, delimiter=delimiter)
+        except ValueError:
+            continue
+        if out.shape[1] == n_all and out.shape[0] > 0:
+            return out
+    return None
 
 
 def _careful_block(path_str: str, lines: list[str], label_at: int, all_labels: list[str]) -> np.ndarray:
@@ -233,11 +237,60 @@ def _careful_block(path_str: str, lines: list[str], label_at: int, all_labels: l
     return _numeric_rows(path_str, rows, linenos, all_labels)
 
 
-def read_storage(path: PathLike) -> Table:
+def _window_rows(data_lines: list[str], time_col: int, window, margin: int) -> tuple[int, int] | None:
+    """(first, stop) data-line indices covering the times ``window`` = (lo, hi) s plus
+    ``margin`` rows on each side, found by bisection on the time column; None (read every
+    row) when the window is not strictly inside the data's time range, or a probed line is
+    blank or not a number (the full parser then reports what is wrong)."""
+    lo, hi = float(window[0]), float(window[1])
+    n = len(data_lines)
+    if n < 2 or not (lo <= hi) or 2 * margin + 2 > n:
+        return None
+
+    def time_at(i: int) -> float:
+        line = data_lines[i]
+        if time_col == 0:  # the first cell, without splitting the whole line
+            tab = line.find("\t")
+            cell = line[:tab].strip() if tab >= 0 else (line.split(None, 1) or [""])[0]
+        else:
+            cell = _split_cells(line)[time_col]
+        return float(cell)  # ValueError/IndexError -> caller falls back
+
+    try:
+        if not (time_at(0) < lo and hi < time_at(n - 1)):
+            return None
+        a, b = 0, n - 1  # time_at(a) < lo <= time_at(b): b = first row at or after lo
+        while b - a > 1:
+            m = (a + b) // 2
+            if time_at(m) < lo:
+                a = m
+            else:
+                b = m
+        first = b
+        a, b = first, n - 1  # time_at(a) <= hi < time_at(b): a = last row at or before hi
+        while b - a > 1:
+            m = (a + b) // 2
+            if time_at(m) <= hi:
+                a = m
+            else:
+                b = m
+        last = a
+    except (ValueError, IndexError):
+        return None
+    return max(first - margin, 0), min(last + margin + 1, n)
+
+
+def read_storage(path: PathLike, *, window: tuple[float, float] | None = None, margin: int = 0) -> Table:
     """Read an OpenSim .mot or .sto file.
 
     Args:
         path: the file.
+        window: (lo, hi) s: read only the data rows with times in [lo, hi] and ``margin``
+            rows more on each side (rows found by bisection on the time column, which must
+            not decrease: only the rows read are checked). When the window is not strictly
+            inside the file's time range, or the file has blank data lines or a declared
+            row count that disagrees with its lines, every row is read, as without a window.
+        margin: rows read beyond each end of ``window``.
 
     Returns:
         A :class:`Table` with ``time`` (n,) in s and ``data`` (n, ncol) as stored in
@@ -319,12 +372,27 @@ def read_storage(path: PathLike) -> Table:
     time_col = lower_labels.index("time")
 
     n_all = len(all_labels)
-    values = _fast_block(lines[label_at + 1:], n_all)
+    rows = None
+    if window is not None:
+        data_lines = lines[label_at + 1:]
+        declared = next((lower[k] for k in ("nrows", "datarows") if k in lower), None)
+        if declared is None or declared.strip() == str(len(data_lines)):
+            rows = _window_rows(data_lines, time_col, window, margin)
+    values = None
+    if rows is not None:
+        values = _fast_block(lines[label_at + 1 + rows[0]:label_at + 1 + rows[1]], n_all)
+        if values is None or values.shape[0] != rows[1] - rows[0]:  # blank or bad lines: read all
+            rows, values = None, None
+    if values is None:
+        values = _fast_block(lines[label_at + 1:], n_all)
     if values is None:  # irregular or bad block: the careful path reports where
         values = _careful_block(path_str, lines, label_at, all_labels)
+    skipped = 0 if rows is None else rows[0]
 
     def lineno(row: int) -> int:
         """File line (1-based) of data row ``row``; only needed for error messages."""
+        if rows is not None:  # the windowed read holds no blank lines
+            return label_at + 2 + skipped + row
         return [i + 1 for i in range(label_at + 1, len(lines)) if lines[i].strip()][row]
 
     time = values[:, time_col].copy()
@@ -338,10 +406,12 @@ def read_storage(path: PathLike) -> Table:
         raise DataError(f"{path_str}, line {lineno(k)}: time {time[k]:.10g} s comes after "
                         f"{time[k - 1]:.10g} s; time must not decrease")
     labels = all_labels[:time_col] + all_labels[time_col + 1:]
-    data = np.delete(values, time_col, axis=1)
+    # time first (the usual layout): the rest of the block as it is, without a copy
+    data = values[:, 1:] if time_col == 0 else np.delete(values, time_col, axis=1)
 
     # Declared sizes: reported, not trusted.
-    for keys, actual, what in ((("nrows", "datarows"), values.shape[0], "rows"),
+    n_rows_file = values.shape[0] if rows is None else len(lines) - label_at - 1
+    for keys, actual, what in ((("nrows", "datarows"), n_rows_file, "rows"),
                                (("ncolumns", "datacolumns"), n_all, "columns (with time)")):
         for key in keys:
             if key in lower:
