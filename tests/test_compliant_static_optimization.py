@@ -8,7 +8,6 @@ from scipy.integrate import solve_ivp
 from scipy.interpolate import CubicHermiteSpline
 
 import biomech as bm
-from biomech.errors import SolverError
 from biomech.inverse.actuators import reserve_actuators
 from biomech.inverse.compliant_static_optimization import (ThelenActivation, activation_reach, compliant_rate,
                                                            compliant_static_optimization, discretization,
@@ -48,20 +47,14 @@ def running():
 def _replay(model, r):
     """Integrate the MTUs forward with the solved excitations (held over each sub-interval) from
     the first frame's activation and tendon force, by the MTU layer's integrator (simulate_mtu,
-    BDF). A few fibers slide along their minimum-length clamp (a switching surface of the muscle
-    model), where BDF at rtol 1e-6 can stall; it is then rerun at 1e-5."""
+    BDF, rtol 1e-6; it switches modes where a fiber reaches or leaves its minimum-length clamp)."""
     p = model.muscles.params
     t = r.time
     path = CubicHermiteSpline(t, r.extras["mtu_length"], r.extras["mtu_speed"], axis=0)
     f0 = np.asarray(p.max_isometric_force)
-    for rtol, atol in ((1e-6, 1e-8), (1e-5, 1e-7)):
-        try:
-            return simulate_mtu(p, path, r.extras["held_excitation"], t, v_mt=path.derivative(),
-                                initial_activation=r.activation[0], initial_state=r.muscle_force[0] / f0,
-                                rtol=rtol, atol=atol)
-        except SolverError:
-            continue
-    pytest.fail("simulate_mtu could not replay the solved excitations")
+    return simulate_mtu(p, path, r.extras["held_excitation"], t, v_mt=path.derivative(),
+                        initial_activation=r.activation[0], initial_state=r.muscle_force[0] / f0,
+                        rtol=1e-6, atol=1e-8)
 
 
 def _check_consistency(model, r, label):

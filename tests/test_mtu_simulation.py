@@ -349,3 +349,102 @@ def test_mtu_simulate_command_names_a_missing_column(tmp_path, capsys):
                "--excitation", str(tmp_path / "U.sto"), "--out", str(tmp_path)])
     assert rc == 2
     assert "no length column for muscle 'soleus_r'" in capsys.readouterr().err
+
+
+# ------------------------------------------------------------------------------------------
+# robustness: rigid-tendon muscles in the fully-activated state, fibers on their clamp
+# ------------------------------------------------------------------------------------------
+def test_fully_activated_with_a_rigid_muscle_over_many_jacobians(gait2392):
+    """glut_med2_r (l_s/l_opt = 0.63) is rigid in the fully-activated formulation: its state is
+    unused. Kept in the ODE with a zero rate, scipy's finite-difference Jacobian grew its step
+    tenfold per evaluation until the perturbed state overflowed ("Factor is exactly singular"
+    on this trial, some 320 Jacobians in). The elastic muscle's state must equal the independent
+    integrator of the compliant static optimization (biomech.inverse)."""
+    from scipy.interpolate import CubicHermiteSpline
+
+    from biomech.inverse.compliant_static_optimization import integrate_fully_activated
+    q = gait2392.select(["vas_int_r", "glut_med2_r"])
+    assert (q.tendon_slack_length / q.optimal_fiber_length)[1] <= 1.0
+    t = np.linspace(0.0, 3.5, 351)
+    w = 2 * math.pi * 4.0
+    L = _rest_length(q) + 0.4 * q.optimal_fiber_length * np.sin(w * t)[:, None]
+    V = 0.4 * q.optimal_fiber_length * w * np.cos(w * t)[:, None]
+    path = CubicHermiteSpline(t, L, V, axis=0)
+    u = lambda x: np.full(2, 0.5 + 0.4 * math.sin(2 * math.pi * 3.1 * x))  # noqa: E731
+    r = simulate_mtu(q, path, u, t, v_mt=path.derivative(), tendon="fully-activated")
+    assert r.njev > 330                      # enough Jacobians for the old failure
+    ref = integrate_fully_activated(q.select([0]), t, L[:, :1], V[:, :1])
+    assert np.abs(r.tendon_state[:, 0] - ref[:, 0]).max() < 1e-4
+    assert np.all(r.tendon_state[:, 1] == r.tendon_state[0, 1])  # the rigid muscle's is unused
+    np.testing.assert_allclose(r.tendon_force, r.activation * r.details.active_force_at_full_activation
+                               + r.details.passive_force, rtol=1e-12)
+
+
+@pytest.fixture(scope="module")
+def semimembranosus_running():
+    """semimem_r on the Hamner running trial, 0.6-0.9 s: its fiber shortens onto its minimum
+    length (Thelen's clamp) with a slack tendon, is held there, and is released."""
+    import biomech as bm
+    from biomech.inverse.coordinates import prepare_coordinates
+    from scipy.interpolate import CubicHermiteSpline
+    model = load("hamner")
+    kin = prepare_coordinates(model, read_storage(DATA / "hamner/subject02_running_ik.mot"), 0.6, 0.9, 6.0)
+    k = [model.muscles.index("semimem_r")]
+    geo = bm.muscle_geometry(model, kin.q, kin.v)
+    path = CubicHermiteSpline(kin.time, geo.lengths[:, k], geo.speeds[:, k], axis=0)
+    return model.muscles.params.select(k), path, np.linspace(kin.time[0], kin.time[-1], 301)
+
+
+@pytest.mark.parametrize("tendon", ["compliant", "fully-activated"])
+def test_a_fiber_held_on_its_minimum_length_clamp(semimembranosus_running, tendon):
+    """BDF at rtol 1e-6 stalled here ("Required step size is less than spacing between
+    numbers") where the fiber reaches the clamp: OpenSim's rule (a clamped fiber does not
+    shorten) makes dF/dt jump there. The clamp is now a mode switch; the physics is OpenSim's:
+    held, the fiber sits at its minimum length with zero velocity and the tendon takes the MTU
+    velocity; free, it never goes below its minimum length. Against an independent explicit
+    integration (fixed-step RK4 of the plain OpenSim-rule derivative, which steps through the
+    jump at first order)."""
+    from biomech.muscle.geometry import minimum_fiber_length
+    q, path, t = semimembranosus_running
+    a = 0.3
+    kw = dict(v_mt=path.derivative(), tendon=tendon, activation_dynamics=False)
+    r = simulate_mtu(q, path, np.full(t.size, a), t, **kw)
+    assert r.segments >= 3                                # held, and released
+    held = r.details.fiber_clamped if tendon == "compliant" else r.details.at_full_activation.fiber_clamped
+    held = held[:, 0]
+    assert 10 < held.sum() < t.size - 10
+    lmin = minimum_fiber_length(q)[0]
+    fiber = r.fiber_length[:, 0]
+    assert np.all(fiber >= lmin * (1 - 1e-9))
+    # (a held state moves off the clamp by ~1e-5 l_s where 0 < F < STIFFNESS_FLOOR_FORCE: the
+    # rate takes the floor stiffness there, not the curve's)
+    np.testing.assert_allclose(fiber[held], lmin, rtol=1e-4)
+    assert np.all(r.fiber_velocity[held, 0] == 0.0)
+    res = r.details if tendon == "compliant" else r.details.at_full_activation
+    along = r.mtu_length[:, 0] - res.tendon_length[:, 0]
+    assert np.ptp(along[held]) < 2e-5 * q.tendon_slack_length[0]   # the tendon takes the MTU velocity
+    # tighter tolerance: the same solution
+    fine = simulate_mtu(q, path, np.full(t.size, a), t, rtol=1e-9, atol=1e-11, **kw)
+    assert np.abs(fine.tendon_state - r.tendon_state).max() < 1e-5
+    # an explicit fixed-step integration of OpenSim's rule
+    fast = CompliantDerivative(q)
+    act = np.array([a if tendon == "compliant" else 1.0])
+    dpath = path.derivative()
+    f = lambda s, F: fast(path(s), dpath(s), act, F)  # noqa: E731
+    h = 1e-4
+    n = int(round((t[-1] - t[0]) / h))
+    F = fine.tendon_state[0].copy()
+    ts, Fs = [t[0]], [F[0]]
+    for i in range(n):
+        s = t[0] + i * (t[-1] - t[0]) / n
+        hh = (t[-1] - t[0]) / n
+        k1 = f(s, F)
+        k2 = f(s + hh / 2, F + hh / 2 * k1)
+        k3 = f(s + hh / 2, F + hh / 2 * k2)
+        k4 = f(s + hh, F + hh * k3)
+        F = F + hh / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        ts.append(s + hh)
+        Fs.append(F[0])
+    rk4 = np.interp(t, ts, Fs)
+    assert np.ptp(rk4) > 0.1
+    assert np.abs(rk4 - fine.tendon_state[:, 0]).max() < 2e-3

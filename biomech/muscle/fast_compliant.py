@@ -73,6 +73,12 @@ class CompliantDerivative:
     otherwise :class:`~biomech.errors.ModelError`. A call raises
     :class:`~biomech.errors.SolverError` naming the muscles when the derivative is not finite
     (f_V^-1 is singular where a f_L = 0).
+
+    Attributes set by :func:`~biomech.muscle.simulate.simulate_mtu`: ``hold``, None (default,
+    OpenSim: a fiber at its minimum length does not shorten) or a boolean mask (nm,) of the
+    muscles to which that rule applies (the ``hold`` argument of ``compliant_tendon``);
+    ``stop``, None or a boolean mask (nm,) of fibers whose velocity is set to 0 whatever
+    their state (the tendon takes the MTU velocity).
     """
 
     family = ""
@@ -93,6 +99,7 @@ class CompliantDerivative:
 
     def __init__(self, p, curves: str = "native", tendon: str = "compliant", damping=None, fit=None):
         self.tendon = tendon
+        self.hold = self.stop = None
         self.damped = tendon == "damped"
         self.names = np.asarray(p.names)
         self.n_muscles = nm = p.n_muscles
@@ -232,10 +239,14 @@ class _ThelenCompliant(CompliantDerivative):
             self._thelen_velocity(fv, fl, ac, fpe, D, d_con, d_ecc, m)
             v = fl
         np.less_equal(lm, lmin_tol, m2)
+        if self.hold is not None:
+            np.logical_and(m2, self.hold, m2)
         if np.count_nonzero(m2):                            # held at the minimum length
             np.less_equal(v, zero, m)
             np.logical_and(m, m2, m)
             cpy(v, zero, where=m)
+        if self.stop is not None:
+            cpy(v, zero, where=self.stop)
         div(v, cos, v)
         sub(v_mt, v, v)
         out = mul(ks, v)
@@ -356,10 +367,14 @@ class _DeGrooteCompliant(CompliantDerivative):
         mul(fv, self.vmax, out=fv)
         if self.any_clamp:
             np.less_equal(lm, self.lmin_tol, out=m2)
+            if self.hold is not None:
+                np.logical_and(m2, self.hold, out=m2)
             if np.count_nonzero(m2):
                 np.less_equal(fv, self.zero, out=m)
                 np.logical_and(m, m2, out=m)
                 np.copyto(fv, self.zero, where=m)
+        if self.stop is not None:
+            np.copyto(fv, self.zero, where=self.stop)
         div(fv, cos, out=fv)
         sub(v_mt, fv, out=fv)
         out = mul(ks, fv)

@@ -6,16 +6,22 @@ activation, tendon force, fiber length, fiber velocity and pennation angle at th
 times (an :class:`MTUSimulation`).
 
 States, for nm muscles: the activation a (nm,) when activation dynamics are on, followed by
-the tendon-force state (nm,) of the tendon formulation (normalized tendon force F~ for
-'compliant' and 'damped', the fully-activated force F~max for 'fully-activated', none for
-'rigid'). Each muscle's states depend only on themselves, so the Jacobian is a 2 x 2 block
-pattern of diagonals; it is handed to the solver as ``jac_sparsity``, which finite-differences
+the tendon-force state of the tendon formulation (normalized tendon force F~ for
+'compliant' and 'damped', (nm,); the fully-activated force F~max for 'fully-activated', of
+the elastic muscles only: the rigid ones, l_s/l_opt <= 1, ignore it; none for 'rigid').
+Each muscle's states depend only on themselves, so the Jacobian is a 2 x 2 block pattern of
+diagonals; it is handed to the solver as ``jac_sparsity``, which finite-differences
 the whole Jacobian in two extra evaluations whatever nm is. The default method is BDF (about
 half the evaluations of Radau on these problems). Where the muscles allow it (all Thelen2003
 or all DeGroote2016, see :class:`~biomech.muscle.fast_compliant.CompliantDerivative`) the
 tendon-state derivative of 'compliant', 'damped' and 'fully-activated' comes from the fused
 path, equal to the generic formulation to round-off; the outputs are always computed by the
 generic formulation at the output times.
+
+A fiber at its minimum length (Thelen's and Millard's clamp) is held there while it would
+shorten, as in OpenSim; that makes dF/dt jump where the fiber reaches the clamp, which an
+implicit step cannot cross. The clamp is handled as a mode switch with terminal events
+(:class:`_ClampModes`): the integration runs segment-wise between the switches.
 
 Initial state: a(t0) = ``initial_activation`` (default u(t0)); the tendon state at the static
 equilibrium of its formulation at l_MT(t0) and a(t0) (zero fiber velocity,
@@ -35,15 +41,17 @@ from typing import Callable
 import numpy as np
 from scipy.integrate import solve_ivp
 from scipy.interpolate import CubicSpline
-from scipy.sparse import bmat, diags
+from scipy.sparse import bmat, csr_matrix, diags
 
 from biomech.errors import DataError, SolverError
 from biomech.muscle import activation as _activation
 from biomech.muscle.curves import get_curves
 from biomech.muscle.fast_compliant import CompliantDerivative
+from biomech.muscle.geometry import minimum_fiber_length
 from biomech.muscle.parameters import MuscleParameters, with_curve_family
-from biomech.muscle.tendon import (clamp_activation, compliant_tendon, damped_tendon,
-                                   fully_activated_tendon, linear_force_velocity_fit, rigid_tendon,
+from biomech.muscle.tendon import (_slack_extension, _tendon_from_state, clamp_activation,
+                                   compliant_tendon, damped_tendon, fully_activated_tendon,
+                                   linear_force_velocity_fit, rigid_tendon,
                                    static_equilibrium_tendon_force)
 
 __all__ = ["MTUSimulation", "simulate_mtu", "TENDON_FORMULATIONS", "PiecewiseLinear",
@@ -71,7 +79,9 @@ class MTUSimulation:
     :class:`~biomech.muscle.tendon.MuscleTendonResult` (or
     :class:`~biomech.muscle.tendon.FullyActivatedResult`) at the output times.
     Solver statistics: ``nfev`` (right-hand-side evaluations, including those of the
-    finite-difference Jacobians), ``njev``, ``nlu``, ``message``.
+    finite-difference Jacobians), ``njev``, ``nlu``, ``message``, and ``segments``: the number
+    of integration segments (1 + the mode switches at the fibers' minimum-length clamps, see
+    :class:`_ClampModes`).
     """
 
     time: np.ndarray
@@ -93,6 +103,7 @@ class MTUSimulation:
     njev: int = 0
     nlu: int = 0
     message: str = ""
+    segments: int = 1
 
     def muscle_columns(self, muscle: str | int) -> tuple[list[str], np.ndarray]:
         """Labels :data:`MTU_OUTPUTS` and the (nt, 9) data of one muscle (name or position),
@@ -195,12 +206,176 @@ class _ActivationRate:
         return out
 
 
-def _pattern(n_act: int, n_ten: int, nm: int):
-    """Sparsity of d(rates)/d(states): da/da diagonal; dF/da and dF/dF diagonal."""
-    eye = diags(np.ones(nm))
-    if n_act and n_ten:
-        return bmat([[eye, None], [eye, eye]], format="csc")
-    return eye.tocsc()
+def _pattern(n_act: int, ten: np.ndarray, nm: int):
+    """Sparsity of d(rates)/d(states), states [a (n_act = nm or 0), F of the muscles ten]:
+    da/da diagonal; dF/da (each F on its muscle's a) and dF/dF diagonal."""
+    if n_act and ten.size:
+        pick = csr_matrix((np.ones(ten.size), (np.arange(ten.size), ten)), shape=(ten.size, nm))
+        return bmat([[diags(np.ones(nm)), None], [pick, diags(np.ones(ten.size))]], format="csc")
+    return diags(np.ones(n_act or ten.size)).tocsc()
+
+
+class _ClampModes:
+    """The minimum-length clamp as a mode switch of each muscle that has one.
+
+    OpenSim (Thelen, Millard) holds a fiber at its minimum length while it would shorten: the
+    fiber velocity is set to 0 there, so dF/dt jumps from k_T (v_MT - v_M/cos) / l_s to
+    k_T v_MT / l_s where the fiber reaches the clamp shortening. The solution then slides along
+    the clamp, which an implicit step cannot land on (no state solves the step equation across
+    the jump: BDF shrinks its step until it stalls). Here each clampable muscle is either
+    *free* (the hold rule off: the fiber may shorten past the clamp, its force-length
+    quantities taken at the minimum length) or *held* (fiber velocity 0, dF/dt =
+    k_T v_MT / l_s, whatever the state: the along-tendon fiber length stays where it was, as
+    in OpenSim, and the integration error cannot carry the state back across the clamp, where
+    the tendon is slack and a tiny force error is a large length error). Within a mode the
+    right-hand side is continuous; terminal events switch the mode and the integration
+    restarts from the event state: free -> held where the along-tendon fiber length reaches
+    the clamp (1e-9 of it inside, so that OpenSim's rule applies at the switch) while
+    shortening, or where a free fiber inside the clamp starts to shorten; held -> free where
+    the (unheld) fiber velocity turns positive, the point at which OpenSim's rule releases the
+    fiber and both modes agree. The outputs are evaluated with OpenSim's rule, and as held
+    where the integration held the fiber: a held state need not stay exactly on the clamp
+    (where 0 < F~ < STIFFNESS_FLOOR_FORCE the rate takes the floor stiffness, not the curve's,
+    which moves it by up to ~1e-5 l_s for Thelen's tendon; and the integration error).
+    """
+
+    MARGIN = 1e-9
+
+    def __init__(self, p, idx, pos, length, speed, exc, n_act, formulation, curves):
+        # idx: the clampable muscles; pos: their tendon states' positions after the activations
+        self.idx, self.pos, self.n_act, self.nm = idx, pos, n_act, p.n_muscles
+        self.q = p.select(idx)
+        self.length, self.speed, self.exc, self.formulation = length, speed, exc, formulation
+        self.c = curves
+        w = np.asarray(self.q.fiber_width, float)
+        lmin = minimum_fiber_length(self.q)
+        self.lopt = np.asarray(self.q.optimal_fiber_length, float)
+        self.lts = np.asarray(self.q.tendon_slack_length, float)
+        self.lat_clamp = np.sqrt(np.maximum(lmin * lmin - w * w, 0.0)) * (1.0 - self.MARGIN)
+        self.slack = _slack_extension(curves, self.q)
+        self.held = np.zeros(idx.size, dtype=bool)
+        self._rates = {}
+        self._key = None
+
+    def _rate(self, need):
+        """The formulation on the clampable muscles ``need`` (boolean mask), cached."""
+        key = need.tobytes()
+        if key not in self._rates:
+            self._rates[key] = self.formulation(self.idx[need])
+        return self._rates[key]
+
+    def values(self, t, y):
+        """Of the clampable muscles at (t, y): the along-tendon fiber length minus that at
+        the clamp [m] (the tendon length as in biomech.muscle.tendon._fiber_state), and the
+        normalized fiber velocity without the hold rule where the events need it (held
+        muscles, free ones inside the clamp; NaN elsewhere); cached."""
+        key = (t, y.tobytes())
+        if key != self._key:
+            k, n = self.idx, self.n_act
+            f = y[n:][self.pos]
+            l_mt = np.asarray(self.length(t), float)[k]
+            slack = self.slack & (f < 0)
+            if np.any(slack):
+                l_t, k_t = _tendon_from_state(self.c, self.q, np.where(slack, 0.0, f))
+                l_t = np.where(slack, l_t + self.lts * f / k_t, l_t)
+            else:
+                l_t = self.lts * self.c.tendon_force_length_inverse(f, self.q)[0]
+            d = l_mt - l_t - self.lat_clamp
+            vn = np.full(k.size, np.nan)
+            need = self.held | (d <= 0)
+            if np.any(need):
+                a = y[:self.nm][k] if n else np.asarray(self.exc(t), float)[k]
+                with np.errstate(all="ignore"):
+                    _, res = self._rate(need)(
+                        l_mt[need], np.asarray(self.speed(t), float)[k][need], a[need], f[need],
+                        hold=np.zeros(int(need.sum()), dtype=bool))
+                vn[need] = getattr(res, "at_full_activation", res).normalized_fiber_velocity
+            self._vals = (d, vn)
+            self._key = key
+        return self._vals
+
+    def initial_modes(self, t, y):
+        """Held where OpenSim's rule holds the fiber at (t, y)."""
+        d, vn = self.values(t, y)
+        return (d <= 0) & (vn <= 0)
+
+    def events(self, held):
+        """Terminal events of the mode switches, one per clampable muscle."""
+        self.held = held.copy()
+        self._key = None
+        out = []
+        for j in range(self.idx.size):
+            if held[j]:
+                def ev(t, y, j=j):
+                    return self.values(t, y)[1][j]
+                ev.direction = 1.0
+            else:
+                def ev(t, y, j=j):
+                    d, vn = self.values(t, y)
+                    return d[j] if d[j] > 0 else max(d[j], self.lopt[j] * vn[j])
+                ev.direction = -1.0
+            ev.terminal = True
+            out.append(ev)
+        return out
+
+
+#: most integration segments (mode switches at the fiber clamps + 1) simulate_mtu accepts
+MAX_SEGMENTS = 10000
+
+
+def _integrate(rhs, set_held, modes, times, y0, method, tendon, kw):
+    """solve_ivp segment-wise across the clamp mode switches (:class:`_ClampModes`);
+    returns the states at ``times`` (nt, ny), the held mask of the clampable muscles there
+    (nt, n_clampable), and the solver statistics."""
+    t_end = float(times[-1])
+    t_cur, y_cur = float(times[0]), y0
+    held = modes.initial_modes(t_cur, y_cur) if modes is not None else np.zeros(0, bool)
+    out = np.empty((times.size, y0.size))
+    held_out = np.zeros((times.size, held.size), dtype=bool)
+    done = 0
+    stats = dict(nfev=0, njev=0, nlu=0, message="")
+    short = 0
+    for segment in range(MAX_SEGMENTS):
+        set_held(modes.pos[held] if modes is not None else np.zeros(0, int))
+        events = modes.events(held) if modes is not None else None
+        try:
+            sol = solve_ivp(rhs, (t_cur, t_end), y_cur, method=method, dense_output=True,
+                            events=events, **kw)
+        except (RuntimeError, np.linalg.LinAlgError) as e:  # e.g. a singular Newton matrix
+            raise SolverError(f"simulate_mtu ({tendon}, {method}): integration failed: {e}",
+                              time=t_cur) from e
+        for k in ("nfev", "njev", "nlu"):
+            stats[k] += int(getattr(sol, k))
+        stats["message"] = str(sol.message)
+        if sol.status < 0:
+            t_fail = float(sol.t[-1]) if sol.t.size else t_cur
+            raise SolverError(f"simulate_mtu ({tendon}, {method}): integration failed: "
+                              f"{sol.message}", time=t_fail)
+        t_seg = float(sol.t[-1])
+        stop = int(np.searchsorted(times, t_seg, side="right")) if sol.status == 1 else times.size
+        if stop > done:
+            out[done:stop] = sol.sol(times[done:stop]).T
+            held_out[done:stop] = held
+            if done == 0:
+                out[0] = y0
+            done = stop
+        if sol.status == 0:
+            break
+        fired = [j for j, te in enumerate(sol.t_events) if te.size]
+        y_cur = np.asarray(sol.y_events[fired[0]][-1], float)
+        short = short + 1 if t_seg - t_cur <= 1e-12 * max(1.0, abs(t_seg)) else 0
+        if short > 50:
+            names = [str(modes.q.names[j]) for j in fired]
+            raise SolverError(f"simulate_mtu ({tendon}, {method}): the fiber of {names} keeps "
+                              "switching at its minimum-length clamp without progress", time=t_seg)
+        held = held.copy()
+        held[fired] = ~held[fired]
+        t_cur = t_seg
+    else:
+        raise SolverError(f"simulate_mtu ({tendon}, {method}): more than {MAX_SEGMENTS} "
+                          "switches at the fibers' minimum-length clamps", time=t_cur)
+    stats["segments"] = segment + 1
+    return out, held_out, stats
 
 
 def simulate_mtu(p: MuscleParameters, l_mt, excitation, times, *, v_mt=None,
@@ -271,46 +446,76 @@ def simulate_mtu(p: MuscleParameters, l_mt, excitation, times, *, v_mt=None,
     length, speed, exc = _inputs(p, l_mt, v_mt, excitation, times)
     fit = linear_force_velocity_fit(p, c) if tendon == "damped" else None
 
+    def formulation(k=None):
+        """The tendon formulation's (dF/dt, result) for all muscles or the subset k."""
+        q, fit_k, damping_k = p, fit, damping
+        if k is not None:
+            q = p.select(k)
+            if fit is not None:
+                fit_k = tuple(np.broadcast_to(np.asarray(x, float), (nm,))[k] for x in fit)
+            if damping is not None and np.ndim(damping):
+                damping_k = np.broadcast_to(np.asarray(damping, float), (nm,))[k]
+
+        def rate(l, v, a, f, hold=None, stop=None):
+            kw = dict(hold=hold, stop=stop)
+            if tendon == "compliant":
+                return compliant_tendon(q, l, v, a, f, c, **kw)
+            if tendon == "damped":
+                return damped_tendon(q, l, v, a, f, c, damping=damping_k, fit=fit_k, **kw)
+            return fully_activated_tendon(q, l, v, a, f, c, **kw)
+        return rate
+
+    tendon_rate = formulation()
+
+    # the muscles with an integrated tendon state: all of them, but none for 'rigid' and only
+    # the elastic ones (l_s/l_opt > 1) for 'fully-activated', whose rigid muscles ignore the
+    # state. (A state whose rate is identically 0 makes scipy's finite-difference Jacobian grow
+    # its step tenfold at every evaluation, without bound: the perturbed state overflowed, the
+    # rate came back non-finite, and the Newton matrix was "exactly singular".)
+    if tendon == "rigid":
+        ten = np.zeros(0, dtype=int)
+    elif tendon == "fully-activated":
+        ten = np.flatnonzero(np.asarray(p.tendon_slack_length, float)
+                             / np.asarray(p.optimal_fiber_length, float) > 1.0)
+    else:
+        ten = np.arange(nm)
+    ne, all_ten = ten.size, ten.size == nm
+    q_ten = p if all_ten else p.select(ten)
+    ten_rate = tendon_rate if all_ten else formulation(ten)
     # fused derivatives (biomech.muscle.fast_compliant) where the muscles allow; the
-    # fully-activated state is the compliant one at a = 1 (0 for its rigid muscles)
+    # fully-activated state is the compliant one at a = 1
     fast = None
-    if tendon in ("compliant", "damped") and CompliantDerivative.supports(p, curves, tendon):
+    if ne and tendon in ("compliant", "damped") and CompliantDerivative.supports(p, curves, tendon):
         fast = CompliantDerivative(p, curves, tendon, damping=damping, fit=fit)
-    elif tendon == "fully-activated" and CompliantDerivative.supports(p, curves):
-        full = CompliantDerivative(p, curves)
-        ones = np.ones(nm)
-        rigid = (np.asarray(p.tendon_slack_length, float)
-                 / np.asarray(p.optimal_fiber_length, float) <= 1.0)
-
-        def fast(l, v, a, f):
-            out = full(l, v, ones, f)
-            out[rigid] = 0.0
-            return out
-
-    def tendon_rate(l, v, a, f):
-        if tendon == "compliant":
-            return compliant_tendon(p, l, v, a, f, c)
-        if tendon == "damped":
-            return damped_tendon(p, l, v, a, f, c, damping=damping, fit=fit)
-        return fully_activated_tendon(p, l, v, a, f, c)
+    elif ne and tendon == "fully-activated" and CompliantDerivative.supports(q_ten, curves):
+        fast = CompliantDerivative(q_ten, curves)
+    ones_ten = np.ones(ne)
 
     t0 = float(times[0])
     u0 = exc(t0)
     a0 = (np.broadcast_to(np.asarray(u0 if initial_activation is None else initial_activation,
                                      dtype=float), (nm,)).copy())
     n_act = nm if activation_dynamics else 0
-    n_ten = 0 if tendon == "rigid" else nm
     y0 = [a0] if n_act else []
-    if n_ten:
+    f0 = None
+    if tendon != "rigid":
         if initial_state is None:
             f0 = static_equilibrium_tendon_force(
                 p, length(t0), a0 if activation_dynamics else u0,
                 formulation=tendon, curves=c, damping=damping)
         else:
             f0 = np.broadcast_to(np.asarray(initial_state, dtype=float), (nm,))
-        y0.append(np.asarray(f0, dtype=float))
+        f0 = np.asarray(f0, dtype=float)
+        y0.append(f0[ten])
 
     activation_rate = _ActivationRate(p, activation_model) if n_act else None
+    # the muscles whose fiber can reach a minimum-length clamp: their hold rule is replaced
+    # by the mode switch of _ClampModes (free: no hold; held: fiber velocity 0)
+    clampable = minimum_fiber_length(q_ten) > 0            # (ne,), positions in ten
+    no_hold = ~clampable
+    if fast is not None:
+        fast.hold = no_hold.copy()
+    held = dict(stop=None)
 
     def rhs(t, y):
         u = exc(t)
@@ -318,40 +523,53 @@ def simulate_mtu(p: MuscleParameters, l_mt, excitation, times, *, v_mt=None,
         out = []
         if n_act:
             out.append(activation_rate(a, u))
-        if n_ten:
+        if ne:
+            f = y[n_act:]
             try:
                 with np.errstate(all="ignore"):
+                    l_mt, v_mt = np.asarray(length(t), float), np.asarray(speed(t), float)
+                    if not all_ten:
+                        l_mt, v_mt = l_mt[ten], v_mt[ten]
+                    a_ten = ones_ten if tendon == "fully-activated" else a
                     if fast is not None:
-                        dft = fast(np.asarray(length(t), float), np.asarray(speed(t), float),
-                                   a, y[n_act:])
+                        dft = fast(l_mt, v_mt, a_ten, f)
                     else:
-                        dft, _ = tendon_rate(length(t), speed(t), a, y[n_act:])
+                        dft, _ = ten_rate(l_mt, v_mt, a_ten, f, hold=no_hold, stop=held["stop"])
             except SolverError:
                 # a trial state the fiber cannot balance: NaN makes the solver shrink the step
-                dft = np.full(nm, np.nan)
+                dft = np.full(ne, np.nan)
             out.append(dft)
         return np.concatenate(out)
 
+    def set_held(pos):
+        # a held fiber does not move: the tendon takes the MTU velocity
+        stop = np.zeros(ne, dtype=bool)
+        stop[pos] = True
+        held["stop"] = stop if pos.size else None
+        if fast is not None:
+            fast.stop = held["stop"]
+
     stats = dict(nfev=0, njev=0, nlu=0, message="no states: evaluated at the output times")
-    if n_act or n_ten:
+    stop_out = None
+    if n_act or ne:
         y0v = np.concatenate(y0)
         r0 = rhs(t0, y0v)
         if not np.all(np.isfinite(r0)):
-            bad = [str(p.names[k % nm]) for k in np.flatnonzero(~np.isfinite(r0))]
+            owner = np.concatenate([np.arange(n_act), ten]).astype(int)
+            bad = [str(p.names[owner[k]]) for k in np.flatnonzero(~np.isfinite(r0))]
             raise SolverError(f"simulate_mtu: the state derivative is not finite at the initial "
                               f"state for muscle(s) {sorted(set(bad))}", time=t0)
         kw = {}
         if method in ("Radau", "BDF"):
-            kw["jac_sparsity"] = _pattern(n_act, n_ten, nm)
-        sol = solve_ivp(rhs, (t0, float(times[-1])), y0v, method=method, t_eval=times,
-                        rtol=rtol, atol=atol, max_step=max_step, **kw)
-        if sol.status != 0 or sol.y.shape[1] != times.size:
-            t_fail = float(sol.t[-1]) if sol.t.size else t0
-            raise SolverError(f"simulate_mtu ({tendon}, {method}): integration failed: "
-                              f"{sol.message}", time=t_fail)
-        y = sol.y.T
-        stats = dict(nfev=int(sol.nfev), njev=int(sol.njev), nlu=int(sol.nlu),
-                     message=str(sol.message))
+            kw["jac_sparsity"] = _pattern(n_act, ten, nm)
+        pos = np.flatnonzero(clampable)
+        modes = (_ClampModes(p, ten[pos], pos, length, speed, exc, n_act, formulation, c)
+                 if pos.size else None)
+        y, held_out, stats = _integrate(rhs, set_held, modes, times, y0v, method, tendon,
+                                        dict(rtol=rtol, atol=atol, max_step=max_step, **kw))
+        if modes is not None:
+            stop_out = np.zeros((times.size, nm), dtype=bool)
+            stop_out[:, modes.idx] = held_out
     else:
         y = np.zeros((times.size, 0))
 
@@ -359,12 +577,16 @@ def simulate_mtu(p: MuscleParameters, l_mt, excitation, times, *, v_mt=None,
     a_raw = y[:, :nm] if n_act else u
     l = np.stack([np.asarray(length(t), float) for t in times])
     v = np.stack([np.asarray(speed(t), float) for t in times])
-    state = y[:, n_act:] if n_ten else None
+    state = None
+    if f0 is not None:
+        state = np.tile(f0, (times.size, 1))
+        state[:, ten] = y[:, n_act:]
     if tendon == "rigid":
         res = rigid_tendon(p, l, v, a_raw, c)
         detail, force, mtu = res, res.tendon_force, res
     else:
-        _, res = tendon_rate(l, v, a_raw, state)
+        # OpenSim's hold rule, and held where the integration held the fiber
+        _, res = tendon_rate(l, v, a_raw, state, stop=stop_out)
         if tendon == "fully-activated":
             detail, force, mtu = res, res.tendon_force, res.at_full_activation
         else:

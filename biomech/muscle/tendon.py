@@ -252,8 +252,15 @@ def _slack_extension(c, p):
     return name != "degroote2016"
 
 
-def _fiber_state(c, p, l_mt, v_mt, a, ft_norm, velocity_law, fl_floor):
+def _fiber_state(c, p, l_mt, v_mt, a, ft_norm, velocity_law, fl_floor, hold=None, stop=None):
     """Shared core of the tendon-force-state formulations.
+
+    ``hold``: None (OpenSim: a fiber at its minimum length does not shorten) or a boolean mask
+    (nm,) of the muscles to which that rule applies; the others shorten past the clamp with
+    their fiber quantities taken at the minimum length. ``stop``: None or a boolean mask,
+    broadcastable to (..., nm), of fibers held (v_M = 0, f_V = 1) whatever their state. Both
+    are used by :func:`biomech.muscle.simulate.simulate_mtu`, which treats the clamp as a mode
+    switch.
 
     A state F~ < 0 of a family whose tendon carries no force when slack stands for a slack
     tendon of length l_s (1 + F~/k~0), k~0 the stiffness at ``STIFFNESS_FLOOR_FORCE`` (the one
@@ -281,6 +288,10 @@ def _fiber_state(c, p, l_mt, v_mt, a, ft_norm, velocity_law, fl_floor):
     fl_v = np.maximum(fl, fl_floor)
     vn, fv, passive_n = velocity_law(fl_v, fpe, ft_norm / cos)
     held = clamped_len & (vn <= 0.0)
+    if hold is not None:
+        held = held & np.asarray(hold, dtype=bool)
+    if stop is not None:
+        held = held | np.asarray(stop, dtype=bool)
     vn = np.where(held, 0.0, vn)
     fv = np.where(held, 1.0, fv)
     v_m = vn * vmax
@@ -292,8 +303,13 @@ def _fiber_state(c, p, l_mt, v_mt, a, ft_norm, velocity_law, fl_floor):
     return dft, res
 
 
-def compliant_tendon(p, l_mt, v_mt, activation, normalized_tendon_force, curves="native"):
+def compliant_tendon(p, l_mt, v_mt, activation, normalized_tendon_force, curves="native", *,
+                     hold=None, stop=None):
     """Compliant tendon with the normalized tendon force as state.
+
+    ``hold``: None, or a boolean mask (nm,) of the muscles to which the minimum-length rule
+    (a clamped fiber does not shorten) applies; ``stop``: None or a mask of fibers held
+    whatever their state; see :func:`_fiber_state`.
 
     Returns ``(dF/dt, result)``: the state derivative [1/s], shape (..., nm), and a
     :class:`MuscleTendonResult`.
@@ -325,7 +341,7 @@ def compliant_tendon(p, l_mt, v_mt, activation, normalized_tendon_force, curves=
         # DeGroote keeps beta out of the velocity solve but in the fiber force (OpenSim)
         return vn, fv, fpe + beta * vn
 
-    dft, res = _fiber_state(c, p, l_mt, v_mt, a, ft, law, _fl_floor(c, p))
+    dft, res = _fiber_state(c, p, l_mt, v_mt, a, ft, law, _fl_floor(c, p), hold, stop)
     _check_finite("compliant_tendon", p, fiber_velocity=res.fiber_velocity, state_derivative=dft)
     return dft, res
 
@@ -334,13 +350,13 @@ def compliant_tendon(p, l_mt, v_mt, activation, normalized_tendon_force, curves=
 # fully activated (thesis)
 # =========================================================================================
 def fully_activated_tendon(p, l_mt, v_mt, activation, max_normalized_tendon_force,
-                           curves="native"):
+                           curves="native", *, hold=None, stop=None):
     """The thesis' fully-activated tendon-force state.
 
     ``activation`` only scales the reported tendon force (a A + P); pass None to get A and P
     alone. Returns ``(dFmax/dt, FullyActivatedResult)``. The state derivative is the compliant
     one at a = 1 without damping (0 for muscles with l_s/l_opt <= 1, which are rigid and ignore
-    the state).
+    the state). ``hold`` and ``stop`` as in :func:`compliant_tendon`.
     """
     c = get_curves(curves)
     if activation is None:
@@ -356,7 +372,7 @@ def fully_activated_tendon(p, l_mt, v_mt, activation, max_normalized_tendon_forc
         vn, _ = c.force_velocity_inverse(fv_req, p, one)
         return vn, fv_req, fpe
 
-    dft, full = _fiber_state(c, p, l_mt, v_mt, one, fmax, law, _fl_floor(c, p))
+    dft, full = _fiber_state(c, p, l_mt, v_mt, one, fmax, law, _fl_floor(c, p), hold, stop)
     rigid = (np.asarray(p.tendon_slack_length, float) / np.asarray(p.optimal_fiber_length, float)
              <= 1.0) & np.ones(np.shape(fmax), dtype=bool)
     if np.any(rigid):
@@ -398,12 +414,13 @@ def _damped_beta(p, damping):
 
 
 def damped_tendon(p, l_mt, v_mt, activation, normalized_tendon_force, curves="native",
-                  damping=None, fit=None):
+                  damping=None, fit=None, *, hold=None, stop=None):
     """Closed-form MTU (linearized f_V plus parallel damper); returns ``(dF/dt, result)``.
 
     ``damping`` is beta (normalized by F0 and v_max l_opt), default the muscle's
     ``fiber_damping`` where positive, else 0.1. ``fit`` = (c1, c0) from
-    :func:`linear_force_velocity_fit` (computed if omitted).
+    :func:`linear_force_velocity_fit` (computed if omitted). ``hold`` and ``stop`` as in
+    :func:`compliant_tendon`.
     """
     c = get_curves(curves)
     l_mt, v_mt, activation, ft = _broadcast(p, l_mt, v_mt, activation, normalized_tendon_force)
@@ -415,7 +432,7 @@ def damped_tendon(p, l_mt, v_mt, activation, normalized_tendon_force, curves="na
         vn = (fiber_force_n - fpe - a * fl * c0) / (a * fl * c1 + beta)
         return vn, c1 * vn + c0, fpe + beta * vn
 
-    dft, res = _fiber_state(c, p, l_mt, v_mt, a, ft, law, _fl_floor(c, p))
+    dft, res = _fiber_state(c, p, l_mt, v_mt, a, ft, law, _fl_floor(c, p), hold, stop)
     _check_finite("damped_tendon", p, fiber_velocity=res.fiber_velocity, state_derivative=dft)
     return dft, res
 
