@@ -161,28 +161,34 @@ def integrate_fully_activated(p, time, lengths, speeds, curves="native", rtol=1e
 
     from biomech.muscle.fast_compliant import CompliantDerivative
 
+    # rigid-tendon muscles (l_s <= l_opt) have no tendon dynamics: their state keeps its
+    # first value and stays out of the ODE (a zero Jacobian column would let scipy's
+    # finite-difference step grow without bound)
     elastic = np.asarray(p.tendon_slack_length, float) / np.asarray(p.optimal_fiber_length, float) > 1.0
+    out = np.tile(np.asarray(f0, dtype=float), (np.size(time), 1))
+    if not np.any(elastic):
+        return out
     sub = p.select(elastic)
-    if np.any(elastic) and CompliantDerivative.supports(sub, curves):
+    if CompliantDerivative.supports(sub, curves):
         fast = CompliantDerivative(sub, curves)  # the fully activated state is the compliant one at a = 1
         ones = np.ones(int(elastic.sum()))
 
         def rhs(t, y):
-            out = np.zeros_like(y)
             try:
-                out[elastic] = fast(path(t)[elastic], dpath(t)[elastic], ones, y[elastic])
+                return fast(path(t)[elastic], dpath(t)[elastic], ones, y)
             except SolverError:  # a trial state the fiber cannot balance: the solver shrinks its step
-                out[:] = np.nan
-            return out
+                return np.full_like(y, np.nan)
     else:
         def rhs(t, y):
-            return fully_activated_rate(p, path(t), dpath(t), y, curves)
+            return fully_activated_rate(sub, path(t)[elastic], dpath(t)[elastic], y, curves)
 
-    sol = solve_ivp(rhs, (time[0], time[-1]), f0, method="BDF", t_eval=time, rtol=rtol, atol=atol,
-                    jac_sparsity=sparse.eye(p.n_muscles, format="csc"))
+    n_el = int(elastic.sum())
+    sol = solve_ivp(rhs, (time[0], time[-1]), out[0, elastic], method="BDF", t_eval=time, rtol=rtol, atol=atol,
+                    jac_sparsity=sparse.eye(n_el, format="csc"))
     if not sol.success:
         raise SolverError(f"fully-activated tendon integration failed: {sol.message}", time=float(sol.t[-1]))
-    return sol.y.T
+    out[:, elastic] = sol.y.T
+    return out
 
 
 # ------------------------------------------------------------------------ compliant
