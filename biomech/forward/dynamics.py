@@ -261,14 +261,8 @@ class ForwardModel:
         G = self.coords.G(cs)
         exc, ctrl = self.control_map(t)
         if self.has_muscles:
-            if self.paths.supported:
-                lengths, R, R_kin = self.paths.evaluate(cs.q, X, J, H, self.coords.user_free, cs.g1,
-                                                        with_kinematic=True)
-            else:
-                geo = self.model.muscles.paths.evaluate(self.model, cs.q, None, self.data)
-                lengths, R = geo.lengths, geo.moment_arms @ G
-                R_kin = R
-                pin.computeJointJacobians(self.pm, self.data, cs.q_pin)
+            lengths, R, R_kin = self.paths.evaluate(cs.q, X, J, H, self.coords.user_free, cs.g1,
+                                                    with_kinematic=True)
             # the tendon-force states follow the true rate of change of the MTU length (OpenSim's
             # fiber-length states do: l_T = l_MT(q) - l_M cos(alpha)); the rigid tendons take
             # OpenSim's lengthening speed, and the generalized force OpenSim's moment arms
@@ -465,11 +459,7 @@ class ForwardModel:
         pin.updateFramePlacements(self.pm, self.data)
         X = self.frames.placements(self.data)
         H = self.coords.H(cs)
-        if self.paths.supported:
-            l_mt, _ = self.paths.evaluate(cs.q, X, self.data.J, H, self.coords.user_free, cs.g1)
-        else:
-            l_mt = model.muscles.paths.evaluate(model, cs.q).lengths
-        st = self.muscles.stateful
+        l_mt, _ = self.paths.evaluate(cs.q, X, self.data.J, H, self.coords.user_free, cs.g1)
         s = np.full(L.ns, np.nan)
         if tendon_state is not None:
             s = np.asarray(tendon_state, dtype=float).copy()
@@ -493,7 +483,7 @@ class ForwardModel:
         coordinates that move. There the MTU length jumps; OpenSim's fiber-length state is
         continuous across the jump and the tendon force jumps with it, so the integrator stops
         there and :meth:`remap_tendon_states` carries the fiber lengths across."""
-        if not self.has_muscles or not self.paths.supported or self.muscles.ns == 0:
+        if not self.has_muscles or self.muscles.ns == 0:
             return []
         bounds = self.paths.switch_bounds()
         moving = self.coords.user_free >= 0

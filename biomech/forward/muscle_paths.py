@@ -17,9 +17,6 @@ class PathEvaluator:
     Body slot 0 is ground, slot ``1 + b`` model body ``b`` (``model.body_names`` order).
     """
 
-    #: every path is handled (kept for callers that ask)
-    supported = True
-
     def __init__(self, model):
         self.model = model
         self.paths = model.muscles.paths
