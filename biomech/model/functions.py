@@ -13,6 +13,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 import xml.etree.ElementTree as ET
 
+import bisect
+
 import numpy as np
 
 from biomech.errors import ModelError
@@ -128,6 +130,33 @@ class _PiecewiseCubic(Function):
 
     def _setup(self, x, y, b, c, d):
         self.x, self.y, self.b, self.c, self.d = (np.asarray(a, dtype=float) for a in (x, y, b, c, d))
+        self._lists = tuple(a.tolist() for a in (self.x, self.y, self.b, self.c, self.d))
+
+    def _one(self, xq: float):
+        """value, d1, d2 at one abscissa in Python floats: the arithmetic of the array path,
+        operation for operation (so the same bits), without numpy's per-call overhead."""
+        x, y, b, c, d = self._lists
+        n = len(x)
+        k = min(max(bisect.bisect_right(x, xq) - 1, 0), max(n - 2, 0))
+        dx = xq - x[k]
+        if xq < x[0]:
+            return y[0] + (xq - x[0]) * b[0], b[0], 0.0
+        if xq > x[-1]:
+            return y[-1] + (xq - x[-1]) * b[-1], b[-1], 0.0
+        if abs(xq - x[-1]) <= _SIMM_ROUNDOFF:
+            return y[-1], b[-1], 2.0 * c[-1]
+        return (y[k] + dx * (b[k] + dx * (c[k] + dx * d[k])), b[k] + dx * (2.0 * c[k] + 3.0 * dx * d[k]),
+                2.0 * c[k] + 6.0 * dx * d[k])
+
+    def _single(self, xq, which):
+        """The array path's result for a single abscissa (any shape of size 1), or None."""
+        a = np.asarray(xq, dtype=float)
+        if a.size != 1:
+            return None
+        v = self._one(float(a.reshape(-1)[0]))
+        if which is None:
+            return tuple(np.full(a.shape, u) for u in v)
+        return np.full(a.shape, v[which])
 
     def _locate(self, xq):
         xq = np.asarray(xq, dtype=float)
@@ -139,6 +168,9 @@ class _PiecewiseCubic(Function):
         return xq, k, below, above, at_end
 
     def value(self, xq):
+        one = self._single(xq, 0)
+        if one is not None:
+            return one
         xq, k, below, above, at_end = self._locate(xq)
         dx = xq - self.x[k]
         v = self.y[k] + dx * (self.b[k] + dx * (self.c[k] + dx * self.d[k]))
@@ -148,6 +180,9 @@ class _PiecewiseCubic(Function):
         return v
 
     def d1(self, xq):
+        one = self._single(xq, 1)
+        if one is not None:
+            return one
         xq, k, below, above, at_end = self._locate(xq)
         dx = xq - self.x[k]
         v = self.b[k] + dx * (2.0 * self.c[k] + 3.0 * dx * self.d[k])
@@ -157,6 +192,9 @@ class _PiecewiseCubic(Function):
         return v
 
     def d2(self, xq):
+        one = self._single(xq, 2)
+        if one is not None:
+            return one
         xq, k, below, above, at_end = self._locate(xq)
         dx = xq - self.x[k]
         v = 2.0 * self.c[k] + 6.0 * dx * self.d[k]
@@ -165,6 +203,9 @@ class _PiecewiseCubic(Function):
 
     def value_d1_d2(self, xq):
         """value, d1 and d2 (the same arithmetic) from one location of the knots."""
+        one = self._single(xq, None)
+        if one is not None:
+            return one
         xq, k, below, above, at_end = self._locate(xq)
         dx = xq - self.x[k]
         y, b, c, d = self.y[k], self.b[k], self.c[k], self.d[k]
