@@ -7,7 +7,7 @@ import pytest
 import biomech as bm
 from biomech.forward.coordinates import FreeCoordinates
 from biomech.forward.dynamics import ForwardModel
-from biomech.forward.function_bank import FunctionBank
+from biomech.path.function_bank import FunctionBank
 from biomech.forward.integrate import integrate
 from biomech.forward.linear_solve import BlockLU
 from biomech.forward.muscle_paths import PathEvaluator

@@ -1,7 +1,6 @@
 """Inverse dynamics reads and fits only what its time window needs: the GRF rows within the
 window plus a margin (read_storage / read_external_loads ``window=``), the differentiating spline
-on the filtered samples near the window (prepare_coordinates), an ExternalLoads file without its
-unused <defaults> block. Each is compared with the whole-data computation it replaces (the
+on the filtered samples near the window (prepare_coordinates). Each is compared with the whole-data computation it replaces (the
 references: full read, full fit; the shortcuts' end effects are below rounding)."""
 from __future__ import annotations
 
@@ -13,7 +12,7 @@ import pytest
 import biomech as bm
 from biomech.errors import DataError
 from biomech.inverse.coordinates import SPLINE_MARGIN, natural_quintic, prepare_coordinates
-from biomech.io.external_loads import WINDOW_MARGIN, _parse_xml, read_external_loads
+from biomech.io.external_loads import WINDOW_MARGIN, read_external_loads
 from biomech.io.storage import read_storage
 from biomech.model.loads import sample_external_loads
 from conftest import DATA, load
@@ -119,16 +118,7 @@ def test_inverse_dynamics_with_paths_equals_with_full_tables():
     np.testing.assert_allclose(a.residual_force, b.residual_force, rtol=0, atol=1e-10)
 
 
-def test_xml_without_defaults_block_parses_the_same(tmp_path):
-    import xml.etree.ElementTree as ET
-    root = _parse_xml(GRF_XML)
-    full = ET.parse(GRF_XML).getroot()
-    kept = [e for e in full.find("ExternalLoads") if e.tag != "defaults"]
-    got = list(root.find("ExternalLoads"))
-    for e in kept + got:
-        e.tail = None  # the white space after the last kept element differs
-    assert [ET.tostring(e) for e in got] == [ET.tostring(e) for e in kept]
-    # an error outside the block still names its line in the file
+def test_broken_loads_xml_names_its_line(tmp_path):
     text = GRF_XML.read_text().replace("<datafile>", "<datafile", 1)
     p = tmp_path / "broken.xml"
     p.write_text(text)

@@ -27,7 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from biomech.errors import ModelError
-from biomech.forward.function_bank import FunctionBank
+from biomech.path.function_bank import FunctionBank
 
 
 @dataclass

@@ -95,65 +95,10 @@ def _initial_state(b: np.ndarray, a: np.ndarray, x_past: np.ndarray, y_past: np.
 
 def natural_quintic(t: np.ndarray, y: np.ndarray):
     """The natural quintic spline interpolating y (n, ...) at t (n,): third and fourth
-    derivatives zero at both ends (GCVSPL of half-order 3 with zero error variance).
-
-    A scipy BSpline: ``make_interp_spline(t, y, k=5, bc_type=natural, axis=0)``, built by the
-    same steps (collocation matrix, end-condition rows, banded LAPACK solve: the same
-    coefficients bit for bit) without its per-call argument handling for finite y (n, m) at
-    strictly increasing t; anything else goes through make_interp_spline itself."""
-    t = np.asarray(t, dtype=float)
-    y = np.asarray(y, dtype=float)
-    if (_quintic_fast is not None and y.ndim == 2 and t.ndim == 1 and t.size == y.shape[0] and t.size >= 6
-            and np.isfinite(y).all() and np.isfinite(t).all() and np.all(t[1:] > t[:-1])):
-        return _quintic_fast(t, y)
+    derivatives zero at both ends (GCVSPL of half-order 3 with zero error variance)."""
     z = np.zeros(np.shape(y)[1:])
     bc = ([(3, z), (4, z)], [(3, z), (4, z)])
     return make_interp_spline(t, y, k=5, bc_type=bc, axis=0)
-
-
-def _make_quintic_fast():
-    """make_interp_spline's natural quintic path (scipy 1.1x ``_bsplines.py``), from scipy's
-    own pieces; None when this scipy lacks them or builds a different spline (checked once,
-    here, bit for bit), and natural_quintic then calls make_interp_spline."""
-    try:
-        from scipy.interpolate import BSpline, _dierckx
-        from scipy.interpolate._bsplines import _handle_lhs_derivatives
-        from scipy.linalg.lapack import dgbsv
-        coloc = _dierckx._coloc
-    except (ImportError, AttributeError):  # pragma: no cover - other scipy versions
-        return None
-    k = kl = ku = 5
-    ends = np.array([3, 4])
-
-    def build(x, y):
-        n, m = y.shape
-        knots = np.concatenate([np.full(k, x[0]), x, np.full(k, x[-1])])  # scipy's _augknt
-        nt = n + 4
-        ab = np.zeros((2 * kl + ku + 1, nt), order="F")
-        coloc(x, knots, k, ab.T, 2)
-        _handle_lhs_derivatives(knots, k, x[0], ab, kl, ku, ends)
-        _handle_lhs_derivatives(knots, k, x[-1], ab, kl, ku, ends, offset=nt - 2)
-        rhs = np.zeros((nt, m))
-        rhs[2:nt - 2] = y
-        _, _, c, info = dgbsv(kl, ku, ab, rhs, overwrite_ab=True, overwrite_b=True)
-        if info != 0:
-            raise DataError(f"natural quintic spline: singular collocation matrix (LAPACK info {info})")
-        return BSpline.construct_fast(knots, np.ascontiguousarray(c), k, axis=0)
-
-    x = np.array([0.0, 0.1, 0.25, 0.3, 0.5, 0.55, 0.7, 0.9, 1.0])
-    y = np.column_stack([np.sin(3 * x), x ** 2 - x, np.exp(x)])
-    z = np.zeros(3)
-    try:
-        ref = make_interp_spline(x, y, k=5, bc_type=([(3, z), (4, z)], [(3, z), (4, z)]), axis=0)
-        got = build(x, y)
-        same = (np.array_equal(got.t, ref.t) and np.array_equal(got.c, ref.c) and got.k == ref.k
-                and got.extrapolate == ref.extrapolate and got.axis == ref.axis)
-    except Exception:  # pragma: no cover - other scipy versions
-        return None
-    return build if same else None
-
-
-_quintic_fast = _make_quintic_fast()
 
 
 def differentiate(t: np.ndarray, y: np.ndarray, at: np.ndarray, differentiator: str = "quintic"):

@@ -128,27 +128,13 @@ def _parse_xml(xml_path: Path) -> ET.Element:
     if xml_path.is_dir():
         raise DataError(f"{xml_path}: is a directory, expected an ExternalLoads .xml")
     try:
-        raw = xml_path.read_bytes()
-    except OSError as exc:
-        raise DataError(f"{xml_path}: cannot be read ({exc.strerror or exc})") from None
-    # An OpenSim document's <defaults> block (a template of every object type, most of a
-    # setup file) is never read: when there is exactly one, it is cut out before parsing. The
-    # rest must parse on its own; otherwise the whole file is parsed, so that an error names
-    # the right line.
-    a = raw.find(b"<defaults")
-    if a >= 0 and raw[a + 9:a + 10] in (b">", b" ", b"\t", b"\n", b"\r") and raw.find(b"<defaults", a + 1) < 0:
-        b = raw.find(b"</defaults>", a)
-        if b > 0 and raw.find(b"</defaults>", b + 1) < 0:
-            try:
-                return ET.fromstring(raw[:a] + raw[b + 11:])
-            except ET.ParseError:
-                pass
-    try:
-        return ET.fromstring(raw)
+        return ET.parse(xml_path).getroot()
     except ET.ParseError as exc:
         line, column = getattr(exc, "position", (None, None))
         raise DataError(f"{xml_path}, line {line}, column {column}: not well-formed XML "
                         f"({str(exc).split(':')[0]})") from None
+    except OSError as exc:
+        raise DataError(f"{xml_path}: cannot be read ({exc.strerror or exc})") from None
 
 
 def _length_scale(table: Table) -> float:

@@ -537,19 +537,10 @@ def write_storage(path: PathLike, time: np.ndarray, labels: list[str], data: np.
 
 
 def _write_text(p: Path, text: str) -> None:
-    """Write ``text`` (UTF-8, newlines as given) to ``p``, replacing its content.
-
-    An existing file is overwritten in place and then cut to the new length, rather than
-    opened with truncation: on ext4 (``auto_da_alloc``) truncating a file to zero and
-    rewriting it makes close() start writeback of the data, which costs milliseconds of
-    I/O wait each time an analysis rewrites its output; the in-place write has the same
-    result (same inode, permissions and links) without it."""
+    """Write ``text`` (UTF-8, newlines as given) to ``p``, replacing its content."""
     try:
-        fd = os.open(p, os.O_WRONLY | os.O_CREAT | getattr(os, "O_BINARY", 0), 0o666)
-        with open(fd, "w", encoding="utf-8", newline="\n", closefd=True) as fh:
+        with open(p, "w", encoding="utf-8", newline="\n") as fh:
             fh.write(text)
-            if fh.seekable():  # a regular file: cut what is left of a longer old content
-                fh.truncate()
     except OSError as exc:
         raise DataError(f"{p}: cannot be written ({exc.strerror or exc})") from None
 
