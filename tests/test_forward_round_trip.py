@@ -26,7 +26,7 @@ from conftest import DATA, load
 IK = DATA / "gait2392/subject01_walk1_ik.mot"
 GRF = DATA / "gait2392/subject01_walk1_grf.xml"
 HELD_BY_IK = ["subtalar_angle_r", "subtalar_angle_l", "mtp_angle_r", "mtp_angle_l"]
-T0, HORIZON, REPORT = 0.6, 0.3, 0.45
+T0, HORIZON, REPORT = 0.6, 0.3, 0.5
 
 
 @pytest.fixture(scope="module")

@@ -184,37 +184,23 @@ def excitations_from_activations(params, time, activation, *, model: str = "nati
     return Controls(names, time, u, source="excitations from activations")
 
 
-def controls_from_static_optimization(result, params, excitations: str = "tracking") -> Controls:
-    """Controls that replay a static-optimization result forward: the muscles' excitations,
-    within each muscle's [min_control, max_control], followed by the reserve and residual
-    actuators' controls (``result.controls``, (n, na)), linear between the result's frames
-    (``result.time``, (n,) s). ``params``: the model's MuscleParameters.
+def controls_from_static_optimization(result, params) -> Controls:
+    """Controls that replay a static-optimization result forward: the muscles' excitations
+    whose activation dynamics reach the solved activations at every frame, replayed linearly
+    between frames as a controls file is (:func:`biomech.muscle.activation.
+    excitations_tracking_activations`, within each muscle's [min_control, max_control]),
+    followed by the reserve and residual actuators' controls (``result.controls``, (n, na)),
+    linear between the result's frames (``result.time``, (n,) s). ``params``: the model's
+    MuscleParameters."""
+    from biomech.muscle.activation import excitations_tracking_activations
 
-    ``excitations``: 'tracking' (default): those whose activation dynamics reach the solved
-    activations at every frame, replayed linearly between frames
-    (:func:`biomech.muscle.activation.excitations_tracking_activations`); 'solved': the
-    result's own excitations (``result.extras['excitation']``, where the formulation reports
-    them; otherwise :func:`excitations_from_activations`), clipped to the bounds and replayed
-    linearly. The compliant formulation reports excitations held over (t_{k-1}, t_k] (its
-    ``extras['held_excitation']`` replays them exactly), so their linear replay lags by about
-    half a frame; 'tracking' has no such offset."""
     time = np.asarray(result.time, dtype=float)
     act = np.asarray(result.activation, dtype=float)
     if not np.all(np.isfinite(act)):
         bad = np.flatnonzero(~np.isfinite(act).all(axis=1))
         raise DataError(f"static-optimization result: activations are NaN at {bad.size} frame(s) "
                         f"(first at t = {time[bad[0]]:.4f} s); failed frames cannot be replayed")
-    if excitations not in ("tracking", "solved"):
-        raise DataError(f"excitations must be 'tracking' or 'solved', got {excitations!r}")
-    if excitations == "tracking":
-        from biomech.muscle.activation import excitations_tracking_activations
-        exc, _ = excitations_tracking_activations(params, time, act)
-    else:
-        exc = (getattr(result, "extras", None) or {}).get("excitation")
-        if exc is None:
-            exc = excitations_from_activations(params, time, act).values
-    lo, hi = np.asarray(params.min_control, dtype=float), np.asarray(params.max_control, dtype=float)
-    exc = np.clip(np.asarray(exc, dtype=float), lo, hi)
+    exc, _ = excitations_tracking_activations(params, time, act)  # within the control bounds
     names = tuple(str(n) for n in result.muscle_names) + tuple(str(n) for n in result.actuator_names)
     values = np.column_stack([exc, np.asarray(result.controls, dtype=float).reshape(time.size, -1)])
     return Controls(names, time, values, source="static-optimization solution")

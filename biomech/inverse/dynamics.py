@@ -234,10 +234,3 @@ def _mean_height(model, com: np.ndarray) -> float:
     up = -model.gravity / np.linalg.norm(model.gravity)
     h = [float(up @ c) for c in com]
     return float(np.mean(h)) if h else 1.0
-
-
-def _com_height(model, q, data=None) -> float:
-    """Mean height of the whole-body centre of mass along -gravity over the frames (m)."""
-    d = data if data is not None else model.data()
-    qp = model.cmap.q_pin(q)
-    return _mean_height(model, np.array([pin.centerOfMass(model.pin, d, qp[k]) for k in _com_frames(qp.shape[0])]))

@@ -19,7 +19,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import pinocchio as pin
 from scipy.interpolate import PPoly, interp1d
 from scipy.linalg.lapack import dgtsv
 
@@ -273,13 +272,6 @@ def sample_external_loads(model, loads, times: np.ndarray) -> list[SampledLoad]:
             parts[0] = np.zeros((times.size, 3))
         out.append(SampledLoad(lc.names[k], int(lc.body[k]), int(lc.force_frame[k]), int(lc.point_frame[k]), *parts))
     return out
-
-
-def frame_placement(model, data: pin.Data, body: int) -> pin.SE3:
-    """Placement of a model body (index, -1 for ground) in ground after framesForwardKinematics."""
-    if body < 0:
-        return pin.SE3.Identity()
-    return data.oMf[int(model.body_frame_ids[body])]
 
 
 def world_wrench(load: SampledLoad, placements: dict | None = None) -> np.ndarray:

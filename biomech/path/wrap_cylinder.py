@@ -55,11 +55,6 @@ def _contiguous(x):
     return np.ascontiguousarray(x)
 
 
-def _wrap_pi(a):
-    """Angle into (-pi, pi]."""
-    return a - _TWO_PI * np.ceil((a - np.pi) / _TWO_PI)
-
-
 def cylinder_code(p1v, p2v, r, ax, sg):
     """The code of segments p1v -> p2v (N, 3) (cylinder frame) before their tangent points are
     placed: NO_WRAP, INSIDE, WRAPPED or MANDATORY; a segment coded WRAPPED or MANDATORY here
