@@ -854,17 +854,11 @@ class HeldExcitation:
         return self.values[min(k, self.time.size - 1)]
 
 
-_FIRST_ORDER: dict = {}
-
-
 def _first_order_mask(p):
-    """Muscles with OpenSim's first-order activation dynamics (cached per parameter set)."""
-    key = id(p)
-    hit = _FIRST_ORDER.get(key)
-    if hit is None or hit[0] is not p:
-        from biomech.muscle.activation import _models
-        hit = _FIRST_ORDER[key] = (p, _models(p, "native") == "first_order")
-    return hit[1]
+    """Muscles with OpenSim's first-order activation dynamics (nm,) bool. (Not cached: a
+    module-level cache of parameter sets would keep every model of a batch alive.)"""
+    from biomech.muscle.activation import _models
+    return _models(p, "native") == "first_order"
 
 
 def activation_reach(p, a_prev, dt):
