@@ -36,25 +36,27 @@ SLACK_WEIGHT = 1e6
 
 
 def build_frame_qp(A: np.ndarray, b: np.ndarray, lb: np.ndarray, ub: np.ndarray, weights: np.ndarray,
-                   slack: bool = False):
+                   slack: bool = False, linear: np.ndarray | None = None):
     """The QP of one frame as a ``qpsolvers.Problem``.
 
     A (m, nx): generalized force per unit of each unknown on the m free coordinates; b (m,):
-    the generalized forces to produce; lb, ub (nx,) bounds; weights (nx,) quadratic costs.
+    the generalized forces to produce; lb, ub (nx,) bounds; weights (nx,) quadratic costs;
+    ``linear`` (nx,) optional linear costs (cost ``sum weights x^2 + linear @ x``).
     With ``slack`` the equalities are softened: m extra unknowns s, ``A x + s = b``, cost
     ``SLACK_WEIGHT |s|^2`` (always feasible; used for frames the hard problem cannot meet).
     """
     nx = A.shape[1]
+    qv = np.zeros(nx) if linear is None else np.asarray(linear, float)
     if slack:
         m = A.shape[0]
         P = np.diag(np.concatenate([2.0 * weights, np.full(m, 2.0 * SLACK_WEIGHT)]))
         A = np.hstack([A, np.eye(m)])
         lb = np.concatenate([lb, np.full(m, -np.inf)])
         ub = np.concatenate([ub, np.full(m, np.inf)])
-        nx += m
+        qv = np.concatenate([qv, np.zeros(m)])
     else:
         P = np.diag(2.0 * weights)
-    return qpsolvers.Problem(P=P, q=np.zeros(nx), A=A, b=b, lb=lb, ub=ub)
+    return qpsolvers.Problem(P=P, q=qv, A=A, b=b, lb=lb, ub=ub)
 
 
 def solve_frame_qp(problem, solver: str):
@@ -210,7 +212,7 @@ def static_optimization(model, coordinates, external_loads=None, *, actuators=No
                         lowpass=None, tendon: str = "rigid", passive: str = "exclude", solver: str = "daqp",
                         weights=None, reserves: float | None = None, simbody_compat: bool = False,
                         accelerations: str = "opensim", model_actuators: bool = True,
-                        clamp: bool = True) -> StaticOptimizationResult:
+                        clamp: bool = True, tracking=None, tracking_weight: float = 1.0) -> StaticOptimizationResult:
     """Static optimization of a trial.
 
     ``actuators``: an OpenSim force-set XML path or an :class:`ActuatorSet` (reserves and
@@ -227,6 +229,9 @@ def static_optimization(model, coordinates, external_loads=None, *, actuators=No
     every frame and so clamps them; speeds and accelerations are not changed).
     Coordinates driven by a CoordinateCouplerConstraint get no equation of their own: their
     generalized forces act on the independent coordinate through the coupling's derivative.
+    ``tracking`` (EMG-informed, CEINMS's "hybrid" mode): a function of the frame times (n,) s
+    returning target activations (n, nm), NaN for muscles left free; each frame's cost gains
+    ``tracking_weight * sum (a_i - e_i)^2`` over the targeted muscles, the joint equations stay.
     """
     from biomech.muscle.rigid_tendon_forces import (rigid_tendon_active_force_at_full_activation,
                                                     rigid_tendon_passive_force)
@@ -260,6 +265,7 @@ def static_optimization(model, coordinates, external_loads=None, *, actuators=No
     ub = np.concatenate([np.asarray(p.max_control, float), acts.bounds[1]])
 
     n = kin.time.size
+    targets, w_track = tracking_terms(tracking, tracking_weight, kin.time, nm, na)
     x = np.zeros((n, nm + na))
     status = np.empty(n, dtype=object)
     viol = np.zeros(n)
@@ -275,11 +281,12 @@ def static_optimization(model, coordinates, external_loads=None, *, actuators=No
             A = np.hstack([R.T * fmax[k][None, :], phi[k].T @ T[k]])
             b = phi[k].T @ tau[k] - (R.T @ fpass[k] if fpass is not None else 0.0)
         tic = _time.perf_counter()
-        sol = solve_frame_qp(build_frame_qp(A, b, lb, ub, wts), solver)
+        wk, lin = (wts, None) if targets is None else (wts + w_track[k], -2.0 * w_track[k] * targets[k])
+        sol = solve_frame_qp(build_frame_qp(A, b, lb, ub, wk, linear=lin), solver)
         st = "optimal"
         if not sol.found or sol.x is None or not np.all(np.isfinite(sol.x)) or \
                 np.abs(A @ sol.x - b).max() > 1e-6 * (1 + np.abs(b).max()):
-            sol = solve_frame_qp(build_frame_qp(A, b, lb, ub, wts, slack=True), solver)
+            sol = solve_frame_qp(build_frame_qp(A, b, lb, ub, wk, slack=True, linear=lin), solver)
             st = "least-squares"
             if not sol.found or sol.x is None:
                 dt[k] = _time.perf_counter() - tic
@@ -293,7 +300,7 @@ def static_optimization(model, coordinates, external_loads=None, *, actuators=No
         x[k] = xk
         status[k] = st
         viol[k] = float(np.abs(A @ xk - b).max())
-        cost[k] = float(wts @ xk ** 2)
+        cost[k] = float(wts @ xk ** 2) + (0.0 if targets is None else float(w_track[k] @ (xk - targets[k]) ** 2))
     a, u = x[:, :nm], x[:, nm:]
     if np.any(status == "failed"):
         warnings.warn(f"static optimization: the QP solver failed on {int(np.sum(status == 'failed'))} frame(s); "
@@ -305,8 +312,30 @@ def static_optimization(model, coordinates, external_loads=None, *, actuators=No
         status=status.astype(str), violation=viol, cost=cost, solve_time=dt, solver=solver, tendon=tendon,
         passive=passive, passive_force=fpass,
         extras={"tau_id": tau, "coord_names": model.coord_names, "free": free, "max_force": fmax,
-                "kinematics": kin})
+                "kinematics": kin, "tracking_targets": None if targets is None else
+                np.where(w_track[:, :nm] > 0, targets[:, :nm], np.nan)})
     return res
+
+
+def tracking_terms(tracking, weight: float, time: np.ndarray, nm: int, na: int):
+    """Per-frame tracking weights and targets of the unknowns ``[a, u]`` for an EMG-informed
+    cost ``weight * sum (a_i - e_i)^2``: (targets (n, nm + na) with 0 where untracked,
+    weights (n, nm + na)), or (None, None) without ``tracking``."""
+    if tracking is None:
+        return None, None
+    if not (np.isfinite(weight) and weight > 0):
+        raise DataError(f"tracking_weight must be a positive number, got {weight!r}")
+    e = np.asarray(tracking(time), float)
+    if e.shape != (time.size, nm):
+        raise DataError(f"tracking targets must have shape (n_frames, n_muscles) = ({time.size}, {nm}), got {e.shape}")
+    tracked = np.isfinite(e)
+    if np.any((e[tracked] < 0) | (e[tracked] > 1)):
+        raise DataError("tracking targets must be activations in [0, 1] (NaN for free muscles)")
+    targets = np.zeros((time.size, nm + na))
+    targets[:, :nm] = np.where(tracked, e, 0.0)
+    w = np.zeros((time.size, nm + na))
+    w[:, :nm] = np.where(tracked, float(weight), 0.0)
+    return targets, w
 
 
 def _weights(model, weights) -> np.ndarray:

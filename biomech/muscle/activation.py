@@ -20,7 +20,7 @@ from __future__ import annotations
 import numpy as np
 
 __all__ = ["activation_derivative", "excitation_from_activation", "excitations_tracking_activations",
-           "ACTIVATION_MODELS"]
+           "integrate_activation", "ACTIVATION_MODELS"]
 
 ACTIVATION_MODELS = ("first_order", "degroote2016", "thelen2003_deprecated", "native")
 
@@ -145,27 +145,10 @@ def excitations_tracking_activations(p, time, activation, *, model: str = "nativ
     rate0 = (target[1] - target[0]) / (t[1] - t[0])
     u[0] = np.clip(excitation_from_activation(p, target[0], rate0, model=model), lo_b, hi_b)
 
-    which = _models(p, model)
-    groups = [(which == name, p.select(which == name), _RATE[str(name)]) for name in np.unique(which)]
-
-    def rate(a, uu):  # activation_derivative with the per-model selections made once
-        out = np.empty(a.shape)
-        for mask, q, f in groups:
-            out[mask] = f(q, a[mask], uu[mask])
-        return out
+    rate = _grouped_rate(p, model)
 
     def end_activation(a0, u0, u1, h):
-        a = a0.copy()
-        dt = h / substeps
-        for j in range(substeps):
-            s0, s1 = j / substeps, (j + 0.5) / substeps
-            ua, ub, uc = u0 + s0 * (u1 - u0), u0 + s1 * (u1 - u0), u0 + (s0 + 1.0 / substeps) * (u1 - u0)
-            k1 = rate(a, ua)
-            k2 = rate(a + 0.5 * dt * k1, ub)
-            k3 = rate(a + 0.5 * dt * k2, ub)
-            k4 = rate(a + dt * k3, uc)
-            a = a + dt / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
-        return a
+        return _rk4_interval(rate, a0, u0, u1, h, substeps)
 
     for k in range(1, n):
         h = t[k] - t[k - 1]
@@ -182,3 +165,70 @@ def excitations_tracking_activations(p, time, activation, *, model: str = "nativ
         u[k] = uk
         reached[k] = end_activation(reached[k - 1], u[k - 1], uk, h)
     return u, reached
+
+
+def _first_order_kernel(q):
+    """:func:`_first_order` with the muscles' constants read once (the same arithmetic)."""
+    amin = np.nan_to_num(np.asarray(q.minimum_activation, float), nan=0.0)
+    ta = np.asarray(q.activation_time_constant, float)
+    td = np.asarray(q.deactivation_time_constant, float)
+
+    def rate(a, u):
+        ac = np.clip(a, amin, 1.0)
+        z = 0.5 + 1.5 * ac
+        return (u - ac) / np.where(u > ac, ta * z, td / z)
+    return rate
+
+
+def _grouped_rate(p, model: str):
+    """da/dt as a function of (a, u) (..., nm), with the per-model muscle selections made once."""
+    which = _models(p, model)
+    groups = []
+    for name in np.unique(which):
+        mask = which == name
+        q = p.select(mask)
+        f = _first_order_kernel(q) if name == "first_order" else (lambda a, u, q=q, g=_RATE[str(name)]: g(q, a, u))
+        groups.append((mask, q, lambda a, u, f=f: f(a, u)))
+    if len(groups) == 1:
+        return lambda a, uu: groups[0][2](a, uu)
+
+    def rate(a, uu):
+        out = np.empty(np.broadcast(a, uu).shape)
+        for mask, _, f in groups:
+            out[..., mask] = f(a[..., mask], uu[..., mask])
+        return out
+    return rate
+
+
+def _rk4_interval(rate, a0, u0, u1, h, substeps: int):
+    """Activation at the end of an interval of length h s over which the excitation goes linearly
+    from u0 to u1, by classical Runge-Kutta in ``substeps`` steps (a0, u0, u1 (..., nm))."""
+    a = np.array(a0, dtype=float, copy=True)
+    dt = h / substeps
+    for j in range(substeps):
+        s0, s1 = j / substeps, (j + 0.5) / substeps
+        ua, ub, uc = u0 + s0 * (u1 - u0), u0 + s1 * (u1 - u0), u0 + (s0 + 1.0 / substeps) * (u1 - u0)
+        k1 = rate(a, ua)
+        k2 = rate(a + 0.5 * dt * k1, ub)
+        k3 = rate(a + 0.5 * dt * k2, ub)
+        k4 = rate(a + dt * k3, uc)
+        a = a + dt / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
+    return a
+
+
+def integrate_activation(p, time, excitation, initial_activation=None, *, model: str = "native",
+                         substeps: int = 8):
+    """Activations (n, nm) at ``time`` (n,) s under excitations (n, nm) linear between samples (as
+    a controls file is replayed), from ``initial_activation`` (default the first excitation),
+    integrated by classical Runge-Kutta in ``substeps`` steps per interval. The activation the
+    muscle uses is the returned value clamped to [minimum_activation, 1] (first-order model)."""
+    t = np.asarray(time, dtype=float)
+    u = np.asarray(excitation, dtype=float)
+    if u.ndim != 2 or u.shape[0] != t.size:
+        raise ValueError(f"excitation must be (n, nm) with n = {t.size} samples, got {u.shape}")
+    rate = _grouped_rate(p, model)
+    a = np.empty_like(u)
+    a[0] = u[0] if initial_activation is None else initial_activation
+    for k in range(1, t.size):
+        a[k] = _rk4_interval(rate, a[k - 1], u[k - 1], u[k], t[k] - t[k - 1], substeps)
+    return a
