@@ -33,9 +33,9 @@ from biomech.muscle.rigid_tendon_forces import (rigid_tendon_active_force_at_ful
 from biomech.muscle.simulate import simulate_mtu
 from biomech.muscle.tendon import clamp_activation
 
-#: Runge-Kutta steps per frame interval for the activation dynamics of the rigid-tendon pass (at
-#: 250 Hz frames a 2 ms step against time constants of 10-40 ms: below 1e-6 of the activation)
-ACTIVATION_SUBSTEPS = 2
+#: longest Runge-Kutta step (s) of the rigid-tendon pass's activation dynamics: the fastest
+#: activation time constant is 10 ms x (0.5 + 1.5 a), 5 ms at rest
+ACTIVATION_STEP = 1e-3
 
 __all__ = ["EMGDrivenResult", "MomentAgreement", "emg_driven", "calibrate_gains", "moment_agreement"]
 
@@ -145,7 +145,8 @@ def _run(d: _Driven, gains: np.ndarray, tendon: str):
     """(activation, muscle force (n, k) N, excitation, generalized forces (n, nfree) N m)."""
     u = np.clip(d.envelopes[:, d.channel_of] * gains[d.channel_of][None, :], 0.0, 1.0)
     if tendon == "rigid":  # force linear in activation: no tendon state to integrate
-        a = clamp_activation(d.params, integrate_activation(d.params, d.time, u, substeps=ACTIVATION_SUBSTEPS))
+        sub = max(int(np.ceil(np.diff(d.time).max() / ACTIVATION_STEP - 1e-9)), 1)
+        a = clamp_activation(d.params, integrate_activation(d.params, d.time, u, substeps=sub))
         force = a * d.active + d.passive
     else:
         sim = simulate_mtu(d.params, d.lengths, u, d.time, tendon=tendon,
