@@ -279,3 +279,26 @@ def test_emg_informed_so_keeps_the_joint_equations(walk):
     assert dist[0] == pytest.approx(plain, abs=2e-3)
     assert plain > dist[1] > dist[2] and dist[2] < 0.5 * plain
     assert bm  # the facade imported
+
+
+@pytest.mark.parametrize("tendon", ["fully-activated", "compliant"])
+def test_emg_informed_tendon_formulations(walk, tendon):
+    from biomech.inverse.compliant_static_optimization import compliant_static_optimization
+    model, _, _ = walk
+    g = DATA / "gait2392"
+    k = [model.muscles.names.index(n) for n in ("tib_ant_r", "soleus_r", "rect_fem_r")]
+
+    def tracking(t):
+        e = np.full((t.size, model.nm), np.nan)
+        e[:, k] = 0.25
+        return e
+
+    kw = dict(actuators=g / "gait2392_SO_Residual_Actuators.xml", reserves=10.0, t0=0.6, t1=0.9, lowpass=6.0,
+              tendon=tendon)
+    args = (model, g / "subject01_walk1_ik.mot", g / "subject01_walk1_grf.xml")
+    plain = compliant_static_optimization(*args, **kw)
+    informed = compliant_static_optimization(*args, **kw, tracking=tracking, tracking_weight=10.0)
+    assert not informed.flagged.any() and informed.violation.max() < 1e-6
+    d_plain = np.sqrt(np.mean((plain.activation[:, k] - 0.25) ** 2))
+    d_inf = np.sqrt(np.mean((informed.activation[:, k] - 0.25) ** 2))
+    assert d_inf < 0.6 * d_plain

@@ -42,7 +42,7 @@ from scipy.integrate import solve_ivp
 from scipy.interpolate import CubicHermiteSpline, CubicSpline
 
 from biomech.errors import DataError, SolverError
-from biomech.inverse.static_optimization import (StaticOptimizationResult, _weights, build_frame_qp,
+from biomech.inverse.static_optimization import (StaticOptimizationResult, _weights, build_frame_qp, tracking_terms,
                                                  free_coordinates, prepare_frames, solve_frame_qp)
 from biomech.muscle.activation import excitation_from_activation
 from biomech.muscle.curves import get_curves
@@ -383,7 +383,7 @@ def _compliant_frame(act_fn, box, A, tau_free, f_start, w_act, lb_a, ub_a, lb_u,
 
     def cost(a_, u_):
         out = float(np.maximum(a_ - ub_a, 0).sum() + np.maximum(lb_a - a_, 0).sum())
-        return float(w_act @ a_ ** 2 + wr * np.sum((a_ - ref) ** 2) + u_ @ u_) + 1e3 * out
+        return float(w_act @ a_ ** 2 + np.sum(wr * (a_ - ref) ** 2) + u_ @ u_) + 1e3 * out
 
     f = np.clip(f_start, f_lo, f_hi)
     u = np.zeros(na) if u_start is None else np.asarray(u_start, float).copy()
@@ -460,7 +460,8 @@ def compliant_static_optimization(model, coordinates, external_loads=None, *, ac
                                   lowpass=None, tendon: str = "compliant", solver: str = "daqp", weights=None,
                                   reserves: float | None = None, curves: str = "native", lead_in: float = 0.05,
                                   simbody_compat: bool = False, activation_rate_weight: float = 0.0,
-                                  substeps: int = 1) -> StaticOptimizationResult:
+                                  substeps: int = 1, tracking=None, tracking_weight: float = 1.0
+                                  ) -> StaticOptimizationResult:
     """Static optimization with tendon dynamics (``tendon='compliant'`` or ``'fully-activated'``).
 
     Arguments as :func:`biomech.inverse.static_optimization.static_optimization`; ``lead_in``
@@ -476,7 +477,10 @@ def compliant_static_optimization(model, coordinates, external_loads=None, *, ac
     active and passive fiber force along the tendon (N), the excitations (compliant: the value
     held over the frame's last sub-interval), ``excitation_out_of_range`` (n, nm) and, for
     compliant, ``held_excitation`` (a :class:`HeldExcitation` over every sub-interval, to drive
-    :func:`biomech.muscle.simulate.simulate_mtu`) and ``substeps``.
+    :func:`biomech.muscle.simulate.simulate_mtu`) and ``substeps``. ``tracking``,
+    ``tracking_weight``: EMG-informed cost, as in
+    :func:`biomech.inverse.static_optimization.static_optimization` (compliant: the targets at
+    every sub-frame, added to the activation-rate term).
     """
     if model.muscles is None:
         raise DataError(f"model {model.name!r} has no muscles to optimize")
@@ -515,6 +519,7 @@ def compliant_static_optimization(model, coordinates, external_loads=None, *, ac
         integ = _time.perf_counter() - tic
         _, fa = fully_activated_tendon(p, geo.lengths, geo.speeds, None, fmax, curves=curves)
         A_all, P_all = fa.active_force_at_full_activation, fa.passive_force
+        targets, w_track = tracking_terms(tracking, tracking_weight, kin.time, nm, na)
         for k in range(n):
             tic = _time.perf_counter()
             R = geo.moment_arms[k][:, free]
@@ -522,10 +527,11 @@ def compliant_static_optimization(model, coordinates, external_loads=None, *, ac
             b = tau[k, free] - R.T @ P_all[k]
             lb = np.concatenate([lb_a, lb_u])
             ub = np.concatenate([ub_a, ub_u])
-            x = _solve(build_frame_qp(A, b, lb, ub, wts), solver)
+            wk, lin = (wts, None) if targets is None else (wts + w_track[k], -2.0 * w_track[k] * targets[k])
+            x = _solve(build_frame_qp(A, b, lb, ub, wk, linear=lin), solver)
             st = "optimal"
             if x is None or np.abs(A @ x - b).max() > 1e-6 * (1 + np.abs(b).max()):
-                x = _solve(build_frame_qp(A, b, lb, ub, wts, slack=True), solver)
+                x = _solve(build_frame_qp(A, b, lb, ub, wk, slack=True, linear=lin), solver)
                 st = "least-squares"
             dts[k] = _time.perf_counter() - tic + integ / n
             if x is None:
@@ -562,8 +568,9 @@ def compliant_static_optimization(model, coordinates, external_loads=None, *, ac
         else:
             m, ts, L, V = 1, kin.time, geo.lengths, geo.speeds
             MA, TAU, TT = geo.moment_arms[:, :, free], tau[:, free], T[:, free, :]
+        track = tracking_terms(tracking, tracking_weight, ts, nm, 0) if tracking is not None else None
         sub = _compliant_trial(p, ts, L, V, MA, TAU, TT, f_prev, w_act, lb_a, ub_a, lb_u, ub_u, solver, curves,
-                               activation_rate_weight)
+                               activation_rate_weight, track)
         pick = slice(0, None, m)
         act, ctl, force_n, status, viol, iters, cost, fiber_len, fiber_vel, passive_f, exc_sub = (
             x[pick] for x in sub[:11])
@@ -618,13 +625,14 @@ def compliant_static_optimization(model, coordinates, external_loads=None, *, ac
     return res
 
 
-def _compliant_trial(p, ts, L, V, MA, TAU, TT, f_prev, w_act, lb_a, ub_a, lb_u, ub_u, solver, curves, w_rate):
+def _compliant_trial(p, ts, L, V, MA, TAU, TT, f_prev, w_act, lb_a, ub_a, lb_u, ub_u, solver, curves, w_rate,
+                     track=None):
     """The compliant per-frame problems along (sub-)frames ``ts`` (N,): MTU lengths L and speeds
     V (N, nm), moment arms MA (N, nm, m) and actuator columns TT (N, m, na) on the free
     coordinates, moments TAU (N, m); ``f_prev``: the tendon state at the first frame. Returns
     per-frame arrays (activation, controls, normalized tendon force, status, violation,
     iterations, cost, fiber length, fiber velocity, passive force along the tendon, held
-    excitation, time)."""
+    excitation, time). ``track``: (targets, weights), each (N, nm), of an EMG-informed cost."""
     N, nm = L.shape
     na = TT.shape[2]
     f0 = np.asarray(p.max_isometric_force, float)
@@ -663,8 +671,14 @@ def _compliant_trial(p, ts, L, V, MA, TAU, TT, f_prev, w_act, lb_a, ub_a, lb_u, 
                 return activation_for_tendon_force(p, l_k, v_k, F, c0, c1, curves)[0]
         # start from the forces extrapolated linearly from the last two frames
         f_start = 2.0 * history[-1] - history[-2] if len(history) > 1 else f_prev
+        ref, w_ref = (act[k - 1], w_rate) if k else (None, 0.0)
+        if track is not None:  # w_rate (a - a_prev)^2 + w_e (a - e)^2 = (w_rate + w_e) (a - ref)^2 + const
+            w_sum = w_ref + track[1][k]
+            ref = np.where(w_sum > 0, (w_ref * (ref if k else 0.0) + track[1][k] * track[0][k])
+                           / np.where(w_sum > 0, w_sum, 1.0), 0.0)
+            w_ref = w_sum
         a, f, u, ok, it = _compliant_frame(act_fn, box, A_k, TAU[k], f_start, w_act, lb_k, ub_k, lb_u, ub_u,
-                                           solver, a_prev=act[k - 1] if k else None, w_rate=w_rate, u_start=u_prev)
+                                           solver, a_prev=ref, w_rate=w_ref, u_start=u_prev)
         if fused is not None:
             l_m, cos, _, fpe, vn = fused.fiber(f)
             v_m = vn * fused.vmax
