@@ -302,3 +302,33 @@ def test_emg_informed_tendon_formulations(walk, tendon):
     d_plain = np.sqrt(np.mean((plain.activation[:, k] - 0.25) ** 2))
     d_inf = np.sqrt(np.mean((informed.activation[:, k] - 0.25) ** 2))
     assert d_inf < 0.6 * d_plain
+
+
+def test_ja1_sprint_emg_against_rigid_and_informed(tmp_path):
+    """The shipped sprint: 11 mapped channels on JA1_optimized (80 Millard muscles), the right
+    stance phase (right foot strike 0.352 s to foot off 0.476 s, C3D events on the IK's clock)."""
+    import json
+
+    import biomech as bm
+    from biomech.tools.emg import emg_analysis
+    model = bm.load_model(SPRINT / "JA1_optimized.osim")
+    r = emg_analysis(model, SPRINT / "JA1Gait35_ik.mot", SPRINT / "JA1Gait35_external_forces.xml",
+                     SPRINT / "JA1Gait35.c3d", SPRINT / "JA1Gait35_emg_map.toml", tmp_path, "JA1Gait35",
+                     t0=0.34, t1=0.49, reserves=10.0, formulations=("rigid",), informed=True, informed_weight=1.0)
+    names = {p.name for p in r.paths}
+    assert {"JA1Gait35_emg_envelopes.sto", "JA1Gait35_emg_onoff.sto", "JA1Gait35_emg_map.json",
+            "JA1Gait35_emg_comparison.csv", "JA1Gait35_emg_driven_moments.sto", "JA1Gait35_emg_driven.json",
+            "JA1Gait35_rigid_emg_informed_activation.sto"} <= names
+    mapped = json.loads((tmp_path / "JA1Gait35_emg_map.json").read_text())
+    assert mapped["MHAMS"] == ["semimem_r", "semiten_r"] and "AddMagnus" not in mapped
+    rows = (tmp_path / "JA1Gait35_emg_comparison.csv").read_text().splitlines()
+    assert len(rows) == 1 + 2 * 16                     # header, 16 mapped muscles, plain and informed
+    plain, informed = r.solutions["rigid"], r.solutions["rigid+emg"]
+    assert not informed.flagged.any() and informed.violation.max() < 1e-6      # the joint equations stay
+    k = [i for idx in r.emg_map.resolve(model.muscles.names).values() for i in idx]
+    targets = informed.extras["tracking_targets"][:, k]
+    assert np.sqrt(np.mean((informed.activation[:, k] - targets) ** 2)) < \
+        np.sqrt(np.mean((plain.activation[:, k] - targets) ** 2))
+    d = json.loads((tmp_path / "JA1Gait35_emg_driven.json").read_text())
+    assert {c["coordinate"] for c in d["coordinates"]} >= {"hip_flexion_r", "knee_angle_r", "ankle_angle_r"}
+    assert all(np.isfinite(c["rms_Nm"]) for c in d["coordinates"])

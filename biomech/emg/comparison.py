@@ -13,8 +13,6 @@ Per mapped (channel, muscle) pair, over the frames compared (e.g. one gait cycle
 from __future__ import annotations
 
 from dataclasses import dataclass
-from pathlib import Path
-
 import numpy as np
 
 from biomech.emg.processing import onsets
@@ -51,16 +49,17 @@ class EMGComparison:
         vals = np.array([getattr(r, field) for r in self.rows], float)
         return float(np.nanmean(vals)) if vals.size and np.isfinite(vals).any() else float("nan")
 
-    def write_csv(self, path) -> Path:
-        """One row per pair: label, channel, muscle, correlation, rms, timing_agreement, emg_on,
-        activation_on."""
-        p = Path(path)
-        lines = ["formulation,channel,muscle,correlation,rms,timing_agreement,emg_on,activation_on"]
+    def csv_lines(self, header: bool = True) -> list:
+        """One line per pair: formulation, channel, muscle, correlation, rms, timing_agreement, emg_on,
+        activation_on (after a header line when ``header``)."""
+        lines = [CSV_HEADER] if header else []
         for r in self.rows:
             lines.append(f"{self.label},{r.channel},{r.muscle},{r.correlation:.6g},{r.rms:.6g},"
                          f"{r.timing_agreement:.6g},{r.emg_on:.6g},{r.activation_on:.6g}")
-        p.write_text("\n".join(lines) + "\n")
-        return p
+        return lines
+
+
+CSV_HEADER = "formulation,channel,muscle,correlation,rms,timing_agreement,emg_on,activation_on"
 
 
 def _pearson(x: np.ndarray, y: np.ndarray) -> float:

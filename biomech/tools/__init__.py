@@ -1,0 +1,1 @@
+"""Tools: paths in, objects and OpenSim-named files out."""
