@@ -25,7 +25,7 @@ __all__ = ["EMGAgreement", "EMGComparison", "compare_emg", "excitation_targets"]
 class EMGAgreement:
     """One (channel, muscle) pair: ``correlation`` (Pearson r, NaN when either signal is constant),
     ``rms`` (RMS difference, dimensionless), ``timing_agreement`` (fraction of frames, 0-1),
-    ``emg_on`` and ``activation_on`` (fraction of frames on)."""
+    ``emg_on`` and ``activation_on`` (fraction of frames on), ``n_frames`` compared."""
 
     channel: str
     muscle: str
@@ -34,6 +34,7 @@ class EMGAgreement:
     timing_agreement: float
     emg_on: float
     activation_on: float
+    n_frames: int
 
 
 @dataclass(frozen=True)
@@ -55,11 +56,11 @@ class EMGComparison:
         lines = [CSV_HEADER] if header else []
         for r in self.rows:
             lines.append(f"{self.label},{r.channel},{r.muscle},{r.correlation:.6g},{r.rms:.6g},"
-                         f"{r.timing_agreement:.6g},{r.emg_on:.6g},{r.activation_on:.6g}")
+                         f"{r.timing_agreement:.6g},{r.emg_on:.6g},{r.activation_on:.6g},{r.n_frames}")
         return lines
 
 
-CSV_HEADER = "formulation,channel,muscle,correlation,rms,timing_agreement,emg_on,activation_on"
+CSV_HEADER = "formulation,channel,muscle,correlation,rms,timing_agreement,emg_on,activation_on,n_frames"
 
 
 def _pearson(x: np.ndarray, y: np.ndarray) -> float:
@@ -70,7 +71,7 @@ def _pearson(x: np.ndarray, y: np.ndarray) -> float:
 
 
 def compare_emg(label: str, time, envelopes, channels, resolved: dict, activation, muscle_names, *,
-                threshold: float = 0.1, min_duration: float = 0.03) -> EMGComparison:
+                threshold: float = 0.1, min_duration: float = 0.03, valid=None) -> EMGComparison:
     """Agreement of normalised EMG envelopes with activations at the same frames.
 
     Args:
@@ -83,6 +84,8 @@ def compare_emg(label: str, time, envelopes, channels, resolved: dict, activatio
         activation: (n, nm) activations at the frames.
         muscle_names: the nm muscle names.
         threshold, min_duration: the on/off rule (module docstring).
+        valid: (n,) bool, the frames to compare (e.g. the frames a solver did not flag); the on/off
+            rule is applied over all frames first, so a gap does not create on/off transitions.
     """
     time = np.asarray(time, float)
     env = np.asarray(envelopes, float)
@@ -90,20 +93,28 @@ def compare_emg(label: str, time, envelopes, channels, resolved: dict, activatio
     if env.shape[0] != time.size or act.shape[0] != time.size:
         raise DataError(f"compare_emg: {time.size} frames, but envelopes have {env.shape[0]} rows and "
                         f"activations {act.shape[0]}")
-    if not np.all(np.isfinite(act)):
+    keep = np.ones(time.size, bool) if valid is None else np.asarray(valid, bool)
+    if not np.all(np.isfinite(act[keep])):
         raise DataError(f"compare_emg ({label}): the activations have non-finite values (failed frames); "
-                        "compare only frames that were solved")
+                        "compare only frames that were solved (valid=)")
+    if keep.sum() < 2:
+        raise DataError(f"compare_emg ({label}): fewer than 2 frames to compare")
+    act = np.where(keep[:, None], act, 0.0)
     rows = []
     for ch, idx in resolved.items():
         if ch not in channels:
             raise DataError(f"compare_emg: channel {ch!r} is mapped but not in the EMG ({', '.join(channels)})")
         e = env[:, list(channels).index(ch)]
-        on_e = onsets(e, time, threshold, min_duration)[:, 0]
+        on_e = onsets(e, time, threshold, min_duration, reference=e[keep].max())[:, 0][keep]
         for i in idx:
             a = act[:, i]
-            on_a = onsets(a, time, threshold, min_duration)[:, 0] if a.max() > 0 else np.zeros(time.size, bool)
-            rows.append(EMGAgreement(ch, muscle_names[i], _pearson(e, a), float(np.sqrt(np.mean((a - e) ** 2))),
-                                     float(np.mean(on_e == on_a)), float(on_e.mean()), float(on_a.mean())))
+            peak = a[keep].max()
+            on_a = onsets(a, time, threshold, min_duration, reference=peak)[:, 0][keep] if peak > 0 \
+                else np.zeros(int(keep.sum()), bool)
+            ek, ak = e[keep], a[keep]
+            rows.append(EMGAgreement(ch, muscle_names[i], _pearson(ek, ak), float(np.sqrt(np.mean((ak - ek) ** 2))),
+                                     float(np.mean(on_e == on_a)), float(on_e.mean()), float(on_a.mean()),
+                                     int(keep.sum())))
     return EMGComparison(label, time, tuple(rows))
 
 

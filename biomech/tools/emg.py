@@ -7,7 +7,8 @@ formulation's activations, used to inform static optimization and to drive the m
   per channel), ``<name>_emg_onoff.sto`` (1 on, 0 off, per channel) and ``<name>_emg_map.json``
   (channel -> the model muscles it stands for);
 - ``<name>_emg_comparison.csv``: per formulation and mapped muscle the correlation, RMS difference
-  and on/off timing agreement (:mod:`biomech.emg.comparison`);
+  and on/off timing agreement (:mod:`biomech.emg.comparison`) over the frames the formulation did
+  not flag (their number in the last column);
 - with ``informed=True``, per formulation the EMG-informed solution's comparison rows
   (formulation ``<tendon>+emg``) and its activations ``<name>_<tendon>_emg_informed_activation.sto``;
 - with ``driven=True``, ``<name>_emg_driven_moments.sto`` (EMG-driven and inverse-dynamics moments
@@ -114,7 +115,7 @@ def emg_analysis(model, coordinates, external_loads, emg, emg_map, out_dir, name
             result.envelopes = pe.at(so.time)
         result.comparisons[f] = compare_emg(f, so.time, result.envelopes, pe.labels, resolved, so.activation,
                                             model.muscles.names, threshold=s.onset_threshold,
-                                            min_duration=s.onset_min_duration)
+                                            min_duration=s.onset_min_duration, valid=~so.flagged)
         if informed:
             def tracking(t):
                 return excitation_targets(pe.at(t), pe.labels, resolved, model.nm)
@@ -122,7 +123,7 @@ def emg_analysis(model, coordinates, external_loads, emg, emg_map, out_dir, name
             result.solutions[f + "+emg"] = inf
             result.comparisons[f + "+emg"] = compare_emg(
                 f + "+emg", inf.time, result.envelopes, pe.labels, resolved, inf.activation, model.muscles.names,
-                threshold=s.onset_threshold, min_duration=s.onset_min_duration)
+                threshold=s.onset_threshold, min_duration=s.onset_min_duration, valid=~inf.flagged)
             p = out / f"{name}_{f}_emg_informed_activation.sto"
             write_storage(p, inf.time, list(model.muscles.names), inf.activation, name="EMG-informed activation")
             result.paths.append(p)
