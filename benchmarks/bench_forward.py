@@ -76,7 +76,7 @@ def _states_file(model, out: Path, osim) -> Path:
     its first row is the initial state), with the initial activations and, from OpenSim when
     it is installed, the equilibrium fiber lengths."""
     from biomech.forward.state import coordinate_state_labels
-    from biomech.inverse.coordinates import coordinate_values, natural_quintic
+    from biomech.numerics.coordinates import coordinate_values, natural_quintic
     from biomech.io.storage import read_storage, write_storage
 
     ik = read_storage(require_file(WALK_IK))

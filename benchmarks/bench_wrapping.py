@@ -25,7 +25,7 @@ def _model():
 
 @lru_cache(maxsize=None)
 def _trial_q() -> np.ndarray:
-    from biomech.inverse.coordinates import coordinate_values
+    from biomech.numerics.coordinates import coordinate_values
     from biomech.io.storage import read_storage
     model = _model()
     return model.apply_couplers(coordinate_values(model, read_storage(require_file(DJ1_IK))))

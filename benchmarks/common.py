@@ -24,7 +24,7 @@ def our_model():
 def walk_q() -> np.ndarray:
     """(n_frames, nq) walking-trial coordinates in SI (degrees -> radians for rotational
     coordinates), in our model's coordinate order."""
-    from biomech.inverse.coordinates import coordinate_values
+    from biomech.numerics.coordinates import coordinate_values
     from biomech.io.storage import read_storage
     return coordinate_values(our_model(), read_storage(require_file(WALK_IK)))
 

@@ -34,7 +34,7 @@ def _muscle_analysis(a):
 
 
 def _check_paths(a):
-    from biomech.model.load import load_model
+    from biomech.tools.load import load_model
     from biomech.path.continuity import check_paths, format_jumps
     model = load_model(a.model)
     jumps = check_paths(model, n_samples=a.samples, coordinates=a.coordinate or None)

@@ -102,7 +102,7 @@ def walking_case(model, muscle=MUSCLE, t0=WALK[0], t1=WALK[1]):
     compliant static-optimization solution of the same trial. Returns
     ``(trajectory, params, so_result)``."""
     from biomech.inverse.compliant_static_optimization import compliant_static_optimization
-    from biomech.inverse.coordinates import prepare_coordinates
+    from biomech.numerics.coordinates import prepare_coordinates
     from biomech.io.storage import read_storage
     i = model.muscles.index(muscle)
     ik = DATA / "subject01_walk1_ik.mot"

@@ -8,7 +8,7 @@ from scipy.integrate import solve_ivp
 from scipy.interpolate import CubicHermiteSpline
 
 import biomech as bm
-from biomech.inverse.actuators import reserve_actuators
+from biomech.model.actuators import reserve_actuators
 from biomech.inverse.compliant_static_optimization import (ThelenActivation, activation_reach, compliant_rate,
                                                            compliant_static_optimization, discretization,
                                                            fully_activated_rate, held_excitation)

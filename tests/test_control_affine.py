@@ -9,7 +9,7 @@ import pytest
 from biomech.control import (ActivationDynamics, ClosedFormMTU, activation_linearization,
                              closed_form_affine, compliant_linearization, linearize_mtu)
 from biomech.muscle.activation import activation_derivative, excitation_from_activation
-from biomech.muscle.parameters import with_curve_family
+from biomech.io.osim_muscle_properties import with_curve_family
 from biomech.muscle.tendon import compliant_tendon, damped_tendon
 
 from conftest import load

@@ -11,8 +11,8 @@ from biomech.forward.dynamics import ForwardModel
 from biomech.forward.events import body_height, contact_force
 from biomech.forward.forces import CoordinateForces
 from biomech.forward.integrate import integrate
-from biomech.io.osim_forces import (ContactGeometrySpec, ForceSpecs, SmoothSphereHalfSpaceForceSpec,
-                                    model_forces)
+from biomech.spec.forces import (ContactGeometrySpec, ForceSpecs, SmoothSphereHalfSpaceForceSpec,
+                                 checked_forces)
 from conftest import DATA
 
 JUMPER = DATA / "jumper" / "DynamicJumperModel.osim"
@@ -29,7 +29,7 @@ def jumper():
 def test_hunt_crossley_sphere_on_ground(jumper):
     """One sphere pressed into the platform by d at normal and tangential speeds: Simbody's
     Hertz-Hunt-Crossley law with the stiffness/dissipation blend of two equal surfaces."""
-    specs = model_forces(jumper)
+    specs = checked_forces(jumper.spec)
     cm = ContactModel(jumper, specs)
     k = cm.names.index("foot_r.r_heel_lat.platform")
     slot = cm.sphere_slot[k]
@@ -81,7 +81,7 @@ def test_smooth_sphere_half_space(jumper):
 def test_coordinate_limit_force_is_opensims(jumper):
     """CoordinateLimitForce: quintic step stiffnesses past the limits, damping scaled by them;
     derivatives against finite differences."""
-    spec = [s for s in model_forces(jumper).limit_forces if s.name == "KneeLimit_r"][0]
+    spec = [s for s in checked_forces(jumper.spec).limit_forces if s.name == "KneeLimit_r"][0]
     cf = CoordinateForces(jumper, [spec])
     c = jumper.coord_index("knee_angle_r")
     w = np.pi / 180

@@ -12,7 +12,7 @@ from biomech.forward.integrate import integrate
 from biomech.forward.linear_solve import BlockLU
 from biomech.forward.muscle_paths import PathEvaluator
 from biomech.forward.muscles import MuscleDynamics
-from biomech.inverse.actuators import reserve_actuators
+from biomech.model.actuators import reserve_actuators
 from biomech.inverse.dynamics import generalized_forces
 from biomech.muscle import tendon as mtu
 from biomech.muscle.curves_thelen2003 import passive_force_length
@@ -328,8 +328,9 @@ def test_free_coordinates_map():
 
 def test_actuator_forces_equal_the_inverse_layer():
     """Point, torque and coordinate actuators (the SO residuals and reserves) give the generalized
-    forces of :func:`biomech.inverse.actuators.actuator_generalized_forces`."""
-    from biomech.inverse.actuators import actuator_generalized_forces, read_actuators
+    forces of :func:`biomech.model.actuators.actuator_generalized_forces`."""
+    from biomech.model.actuators import actuator_generalized_forces
+    from biomech.tools.load import read_actuators
     model = load("gait2392", muscles=False)
     acts = read_actuators(MODELS["gait2392"].parent / "gait2392_SO_Residual_Actuators.xml", model)
     acts = acts + reserve_actuators(model, optimal_force=7.0, coordinates=["knee_angle_r", "lumbar_bending"])

@@ -17,9 +17,10 @@ import pytest
 
 from biomech.forward.controls import controls_from_static_optimization
 from biomech.forward.simulation import coordinates_at, simulate
-from biomech.inverse.actuators import read_actuators, reserve_actuators
+from biomech.model.actuators import reserve_actuators
+from biomech.tools.load import read_actuators
 from biomech.inverse.compliant_static_optimization import compliant_static_optimization
-from biomech.inverse.coordinates import prepare_coordinates
+from biomech.numerics.coordinates import prepare_coordinates
 from biomech.io.storage import read_storage
 from conftest import DATA, load
 

@@ -3,7 +3,7 @@ same bits as the array path: inside, at and just beyond the knots, and outside (
 import numpy as np
 import pytest
 
-from biomech.model.functions import NaturalCubicSpline, SimmSpline
+from biomech.spec.functions import NaturalCubicSpline, SimmSpline
 
 
 @pytest.mark.parametrize("cls", [SimmSpline, NaturalCubicSpline])

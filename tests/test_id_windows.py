@@ -11,7 +11,7 @@ import pytest
 
 import biomech as bm
 from biomech.errors import DataError
-from biomech.inverse.coordinates import SPLINE_MARGIN, natural_quintic, prepare_coordinates
+from biomech.numerics.coordinates import SPLINE_MARGIN, natural_quintic, prepare_coordinates
 from biomech.io.external_loads import WINDOW_MARGIN, read_external_loads
 from biomech.io.storage import read_storage
 from biomech.model.loads import sample_external_loads

@@ -14,7 +14,7 @@ import pytest
 
 from biomech.errors import DataError
 from biomech.inverse import kinematics as ik
-from biomech.inverse.coordinates import coordinate_values
+from biomech.numerics.coordinates import coordinate_values
 from biomech.inverse.kinematics import inverse_kinematics, marker_jacobians
 from biomech.io.ik_setup import (CoordinateTask, IKTaskSet, read_ik_setup, read_ik_task_set)
 from biomech.io.storage import read_storage, write_storage

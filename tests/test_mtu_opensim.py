@@ -15,7 +15,7 @@ import functools
 import numpy as np
 import pytest
 
-from biomech.model.functions import SimmSpline
+from biomech.spec.functions import SimmSpline
 from biomech.muscle import MuscleParameters, default_parameters
 from biomech.muscle.simulate import PiecewiseLinear, simulate_mtu
 from conftest import DATA, load, reference

@@ -385,7 +385,7 @@ def semimembranosus_running():
     """semimem_r on the Hamner running trial, 0.6-0.9 s: its fiber shortens onto its minimum
     length (Thelen's clamp) with a slack tendon, is held there, and is released."""
     import biomech as bm
-    from biomech.inverse.coordinates import prepare_coordinates
+    from biomech.numerics.coordinates import prepare_coordinates
     from scipy.interpolate import CubicHermiteSpline
     model = load("hamner")
     kin = prepare_coordinates(model, read_storage(DATA / "hamner/subject02_running_ik.mot"), 0.6, 0.9, 6.0)

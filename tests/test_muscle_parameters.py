@@ -12,7 +12,7 @@ import pytest
 
 from biomech.errors import ModelError
 from biomech.muscle import MuscleParameters, default_parameters, parse_muscle_properties
-from biomech.muscle.parameters import _MILLARD_CURVES
+from biomech.io.osim_muscle_properties import _MILLARD_CURVES
 
 DATA = Path(__file__).parents[1] / "data"
 REF = Path(__file__).parent / "reference" / "data"

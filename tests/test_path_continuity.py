@@ -2,7 +2,7 @@
 import numpy as np
 
 from biomech.path.continuity import check_paths
-from biomech.path.points import CONDITIONAL_TOLERANCE
+from biomech.spec.paths import CONDITIONAL_TOLERANCE
 from conftest import load
 
 

@@ -140,7 +140,7 @@ def test_report_rebuilds_from_saved_results_without_computing(walk_results, tmp_
     import shutil
 
     import biomech.inverse.dynamics
-    import biomech.model.load
+    import biomech.tools.load
     from biomech.report import build_report
 
     out, s = walk_results
@@ -151,7 +151,7 @@ def test_report_rebuilds_from_saved_results_without_computing(walk_results, tmp_
     def forbidden(*a, **k):
         raise AssertionError("the report must not load a model or compute")
 
-    monkeypatch.setattr(biomech.model.load, "load_model", forbidden)
+    monkeypatch.setattr(biomech.tools.load, "load_model", forbidden)
     monkeypatch.setattr(biomech.inverse.dynamics, "inverse_dynamics", forbidden)
     path = build_report(copy, tmp_path / "rebuilt.html")
     original = (out / "report.html").read_text()

@@ -193,7 +193,7 @@ def test_multiplier_functions_wrap_once_and_then_multiply():
     assert fn is mf
     OsimDocument.multiply_function(container, fn, 2.0)
     assert float(mf.findtext("scale")) == 3.0 and len(holder.findall("MultiplierFunction")) == 1
-    f = bm.model.functions.parse_function(mf, "test")
+    f = bm.io.osim_functions.parse_function(mf, "test")
     assert f.value(np.array([0.5]))[0] == pytest.approx(3.0 * 1.0)
 
 

@@ -4,7 +4,8 @@ import numpy as np
 import pytest
 import qpsolvers
 
-from biomech.inverse.actuators import ActuatorSet, read_actuators
+from biomech.model.actuators import ActuatorSet
+from biomech.tools.load import read_actuators
 from biomech.inverse.static_optimization import build_frame_qp, static_optimization
 from biomech.io.storage import read_storage
 from conftest import DATA, REF, load
@@ -73,7 +74,7 @@ def test_actuator_file_errors(tmp_path):
 
 def test_residual_actuators_generalized_forces():
     """FX pushes along -x of ground at a pelvis point: its generalized force on pelvis_tx is -100 N."""
-    from biomech.inverse.actuators import actuator_generalized_forces
+    from biomech.model.actuators import actuator_generalized_forces
     model = load("gait2392")
     acts = read_actuators(RESIDUALS, model)
     q = model.default_q()

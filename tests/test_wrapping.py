@@ -364,10 +364,11 @@ def test_continuity_reports_wrap_transitions_with_their_jumps_and_ranges():
     gives the range over which the wrap is active; the numbers agree with evaluating both sides."""
     import dataclasses
 
-    from biomech.model.load import make_muscle_set
+    from biomech.tools.load import make_muscle_set
     full = load("arm26")
     spec = [s for s in full.muscles.specs if s.name == "BIClong"]
-    model = dataclasses.replace(full, muscles=make_muscle_set(full, spec, "arm26.osim"))  # BIClong alone
+    params = full.muscles.params.select([full.muscles.names.index("BIClong")])
+    model = dataclasses.replace(full, muscles=make_muscle_set(full, spec, params))  # BIClong alone
     jumps = check_paths(model, coordinates=["r_shoulder_elev"], n_samples=91)
     bic = sorted((j for j in jumps if j.muscle == "BIClong" and j.wrap_object == "BIClonghh"), key=lambda j: j.at)
     assert [j.cause for j in bic] == ["stops wrapping", "starts wrapping"]

@@ -25,7 +25,7 @@ def _name(args) -> str:
 def run(args) -> int:
     from biomech.forward.controllers import CorrectionController
     from biomech.forward.simulation import simulate
-    from biomech.model.load import load_model
+    from biomech.tools.load import load_model
 
     model = load_model(args.model)
     init_coords = args.initial_coordinates

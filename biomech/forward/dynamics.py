@@ -41,6 +41,10 @@ import numpy as np
 import pinocchio as pin
 
 from biomech.errors import DataError, SolverError
+from biomech.io.external_loads import read_external_loads
+from biomech.io.force_set import read_force_set
+from biomech.model.actuators import ActuatorSet, actuator_from_spec, actuators_from_specs
+from biomech.spec.forces import ForceSpecs, checked_forces
 from biomech.forward.bodies import BodyFrames, cross
 from biomech.forward.contact import ContactModel
 from biomech.forward.controls import ControlMap, read_controls
@@ -80,18 +84,16 @@ class Evaluation:
 
 def _actuator_list(model, actuators):
     """Model actuators (osim ForceSet) + an ActuatorSet / file, as inverse.actuators.Actuator."""
-    from biomech.inverse.actuators import ActuatorSet, read_actuators
     if actuators is None:
         return ()
     if isinstance(actuators, (str, os.PathLike)):
-        actuators = read_actuators(actuators, model)
+        actuators = actuators_from_specs(model, read_force_set(actuators), os.path.basename(str(actuators)))
     if isinstance(actuators, ActuatorSet):
         return actuators.actuators
     return tuple(actuators)
 
 
 def _model_actuators(model, specs):
-    from biomech.inverse.actuators import actuator_from_spec
     return tuple(actuator_from_spec(model, s) for s in specs)
 
 
@@ -118,8 +120,6 @@ class ForwardModel:
     def __init__(self, model, controls=None, *, q_fixed=None, locked=None, tendon="native",
                  activation_model: str = "native", external_loads=None, actuators=None,
                  model_forces: bool = True, muscles: bool = True, gravity: bool = True, correction=None):
-        from biomech.io.osim_forces import ForceSpecs, model_forces as read_model_forces
-
         self.model = model
         q_fixed = model.default_q() if q_fixed is None else model.apply_couplers(np.asarray(q_fixed, float))
         self.coords = FreeCoordinates(model, q_fixed, locked)
@@ -130,7 +130,7 @@ class ForwardModel:
             self.pm.gravity = pin.Motion.Zero()
         self.data = self.pm.createData()
         self.frames = BodyFrames(model)
-        specs = read_model_forces(model) if model_forces else ForceSpecs()
+        specs = checked_forces(model.spec) if model_forces else ForceSpecs()
         self.force_specs = specs
         self.coord_forces = CoordinateForces(model, specs.limit_forces, specs.springs)
         self.point_springs = PointSprings(model, specs.point_springs)
@@ -154,7 +154,6 @@ class ForwardModel:
         # loads and controls
         self.loads = None
         if external_loads is not None:
-            from biomech.io.external_loads import read_external_loads
             el = read_external_loads(external_loads) if isinstance(external_loads, (str, os.PathLike)) else external_loads
             self.loads = PrescribedLoads(model, el)
             self._load_slots = 1 + self.loads.body

@@ -10,7 +10,7 @@ actuators, at one state.
 - ``PointToPointSpring``: a linear spring between two body points, force
   ``stiffness (L - rest_length)`` along the line.
 - Actuators (``CoordinateActuator``, ``PointActuator``, ``TorqueActuator``, from the model or an
-  actuator file): force = control x optimal_force (:mod:`biomech.inverse.actuators` semantics).
+  actuator file): force = control x optimal_force (:mod:`biomech.model.actuators` semantics).
 
 Coordinate forces act on user coordinates (``tau_user`` (nq,)); body forces return ``tau_pin``
 (npin,) through :class:`~biomech.forward.bodies.BodyFrames`.
@@ -109,7 +109,7 @@ class PointSprings:
 class ActuatorForces:
     """Non-muscle actuators: generalized forces per unit control.
 
-    ``actuators``: sequence of :class:`biomech.inverse.actuators.Actuator` (coordinate index,
+    ``actuators``: sequence of :class:`biomech.model.actuators.Actuator` (coordinate index,
     body indices). :meth:`evaluate` gives tau_user (nq,) of the coordinate actuators and the
     body wrenches of point and torque actuators for controls c (na,)."""
 

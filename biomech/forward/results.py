@@ -22,6 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from biomech.forward.state import coordinate_state_labels, tendon_state_name
+from biomech.path.muscle_set import muscle_geometry
 
 
 @dataclass
@@ -97,8 +98,7 @@ class SimulationResult:
         lm = np.zeros((n, nm))
         lmn = np.zeros((n, nm))
         if fm.has_muscles and n:
-            import biomech as bm
-            geo = bm.muscle_geometry(model, q, u)
+            geo = muscle_geometry(model, q, u)
             d = fm.muscles.details(np.atleast_2d(geo.lengths), np.atleast_2d(geo.speeds), act, x[:, L.s])
             ft, lm, lmn = d["tendon_force"], d["fiber_length"], d["normalized_fiber_length"]
         classes = tuple(str(c) for c in model.muscles.params.osim_class) if fm.has_muscles else ()

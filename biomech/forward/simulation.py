@@ -21,7 +21,7 @@ from biomech.forward.state import initial_values_from_table
 
 def coordinates_at(model, coordinates, t: float):
     """q, v (nq,) at time t from a motion file or Table (quintic spline and its derivative)."""
-    from biomech.inverse.coordinates import coordinate_values, natural_quintic
+    from biomech.numerics.coordinates import coordinate_values, natural_quintic
     from biomech.io.storage import read_storage
 
     table = read_storage(coordinates) if isinstance(coordinates, (str, os.PathLike)) else coordinates

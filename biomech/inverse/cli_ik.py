@@ -10,7 +10,7 @@ def _run(a):
     from biomech.inverse.kinematics import inverse_kinematics
     from biomech.io.ik_setup import read_ik_setup
     from biomech.io.trc import read_trc
-    from biomech.model.load import load_model
+    from biomech.tools.load import load_model
 
     setup = read_ik_setup(a.setup) if a.setup else None
     model_path = a.model or (setup.model_file if setup is not None else None)

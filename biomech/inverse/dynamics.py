@@ -15,7 +15,7 @@ import numpy as np
 import pinocchio as pin
 
 from biomech.errors import DataError
-from biomech.inverse.coordinates import CoordinateSeries, prepare_coordinates
+from biomech.numerics.coordinates import CoordinateSeries, prepare_coordinates
 from biomech.model.loads import SampledLoad, _cross, body_support, sample_external_loads, world_wrench
 
 #: Residual thresholds of Hicks, Uchida, Seth, Rajagopal & Delp (2015) "Is my model good

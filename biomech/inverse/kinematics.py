@@ -52,7 +52,7 @@ import pinocchio as pin
 from scipy.linalg import lapack as _lapack
 
 from biomech.errors import DataError
-from biomech.model import functions as _fn
+from biomech.spec import functions as _fn
 
 __all__ = ["IKResult", "inverse_kinematics", "marker_jacobians"]
 
@@ -159,7 +159,7 @@ def _scalar_function(f):
     """``g(x) -> (f(x), f'(x), f''(x))`` for a Python float x. The coordinate map and the
     couplers are evaluated once per iteration at single points, where numpy's per-call
     overhead dominates; known OpenSim functions are evaluated in plain float arithmetic with
-    the same formulas (and the same extrapolation) as :mod:`biomech.model.functions`."""
+    the same formulas (and the same extrapolation) as :mod:`biomech.spec.functions`."""
     if isinstance(f, _fn.Multiplier):
         inner, s = _scalar_function(f.inner), float(f.scale)
 
@@ -173,7 +173,7 @@ def _scalar_function(f):
     if isinstance(f, _fn.Constant):
         c = float(f.c)
         return lambda x: (c, 0.0, 0.0)
-    if isinstance(f, _fn._PiecewiseCubic):
+    if isinstance(f, _fn.PiecewiseCubic):
         xs, ys, bs, cs, ds = (np.asarray(a, dtype=float).tolist() for a in (f.x, f.y, f.b, f.c, f.d))
         x0, xn, kmax = xs[0], xs[-1], max(len(xs) - 2, 0)
         roundoff = _fn._SIMM_ROUNDOFF
@@ -536,7 +536,7 @@ def _load_coordinates(model, source):
 def _interpolate_column(model, table, name, times):
     """Coordinate ``name`` of a motion table at ``times`` (rad or m): the natural quintic
     spline through the samples (OpenSim's GCVSplineSet of degree 5, zero error variance)."""
-    from biomech.inverse.coordinates import coordinate_label, natural_quintic
+    from biomech.numerics.coordinates import coordinate_label, natural_quintic
 
     labels = [coordinate_label(lab) for lab in table.labels]
     if name not in labels:

@@ -18,6 +18,7 @@ another frame's answer.
 """
 from __future__ import annotations
 
+import os
 import time as _time
 import warnings
 from dataclasses import dataclass, field
@@ -26,10 +27,16 @@ import numpy as np
 import qpsolvers
 
 from biomech.errors import DataError
-from biomech.inverse.actuators import (ActuatorSet, actuator_generalized_forces, read_actuators,
+from biomech.io.force_set import read_force_set
+from biomech.model.actuators import (ActuatorSet, actuator_generalized_forces, actuators_from_specs,
                                       reserve_actuators)
-from biomech.inverse.actuators import model_actuators as _model_actuators
-from biomech.inverse.coordinates import natural_quintic
+from biomech.model.actuators import model_actuators as _model_actuators
+from biomech.numerics.coordinates import natural_quintic
+
+def _read_actuators(path, model) -> ActuatorSet:
+    """The actuators of a force-set file, on ``model``."""
+    return actuators_from_specs(model, read_force_set(path), os.path.basename(str(path)))
+
 
 #: weight of the equality slacks when a frame is infeasible (relative to unit activation cost)
 SLACK_WEIGHT = 1e6
@@ -175,8 +182,8 @@ def prepare_frames(model, coordinates, external_loads, actuators, reserves, t0, 
     muscle geometry. ``clamp``: values of clamped coordinates outside their range are set to
     the range's end (speeds and accelerations kept), as OpenSim's AnalyzeTool does when it
     assembles each frame."""
-    from biomech.api import muscle_geometry
-    from biomech.inverse.coordinates import prepare_coordinates
+    from biomech.path.muscle_set import muscle_geometry
+    from biomech.numerics.coordinates import prepare_coordinates
     from biomech.inverse.dynamics import generalized_forces
     from biomech.io.storage import read_storage
     from biomech.model.loads import sample_external_loads
@@ -198,7 +205,7 @@ def prepare_frames(model, coordinates, external_loads, actuators, reserves, t0, 
     tau = np.atleast_2d(generalized_forces(model, kin.q, kin.v, qdd, loads, simbody_compat=simbody_compat))
     acts = ActuatorSet(())
     if actuators is not None:
-        acts = read_actuators(actuators, model) if not isinstance(actuators, ActuatorSet) else actuators
+        acts = _read_actuators(actuators, model) if not isinstance(actuators, ActuatorSet) else actuators
     if reserves is not None:
         acts = acts + reserve_actuators(model, reserves)
     geo = muscle_geometry(model, kin.q, kin.v)
@@ -243,7 +250,7 @@ def static_optimization(model, coordinates, external_loads=None, *, actuators=No
         own = _model_actuators(model)
         if own.n:
             if actuators is not None and not isinstance(actuators, ActuatorSet):
-                actuators = read_actuators(actuators, model)
+                actuators = _read_actuators(actuators, model)
             actuators = own + actuators if actuators is not None else own
     frames = prepare_frames(model, coordinates, external_loads, actuators, reserves, t0, t1, lowpass,
                             accelerations=accelerations, simbody_compat=simbody_compat, clamp=clamp)

@@ -1,4 +1,4 @@
-"""Read an OpenSim 4.x ``.osim`` file into a :class:`~biomech.model.spec.ModelSpec`.
+"""Read an OpenSim 4.x ``.osim`` file into a :class:`~biomech.spec.model.ModelSpec`.
 
 The XML is parsed with the standard library; OpenSim is never imported. What affects
 kinematics or dynamics and is not supported is a :class:`~biomech.errors.ModelError`
@@ -18,33 +18,16 @@ import xml.etree.ElementTree as ET
 import numpy as np
 
 from biomech.errors import ModelError
-from biomech.model.functions import Constant, Linear, find_function_element, parse_function
-from biomech.model.spec import (GROUND, AxisSpec, BodySpec, CoordinateSpec, CouplerSpec,
+from biomech.io.osim_functions import find_function_element, parse_function
+from biomech.spec.transforms import rotation_body_fixed_xyz, transform
+from biomech.spec.functions import Constant, Linear
+from biomech.spec.model import (GROUND, AxisSpec, BodySpec, CoordinateSpec, CouplerSpec,
                                 JointSpec, MarkerSpec, ModelSpec)
 
 _SCOPED_TAG = re.compile(rb"<(/?)([A-Za-z_][\w.]*)::([\w.:]+)")
 
 SUPPORTED_JOINTS = ("CustomJoint", "PinJoint", "WeldJoint", "SliderJoint", "BallJoint",
                     "FreeJoint", "UniversalJoint", "GimbalJoint", "PlanarJoint")
-
-
-
-def rotation_body_fixed_xyz(angles) -> np.ndarray:
-    """R = Rx(a1) Ry(a2) Rz(a3) (OpenSim's setRotationToBodyFixedXYZ); angles in rad."""
-    a, b, c = angles
-    ca, sa, cb, sb, cc, sc = np.cos(a), np.sin(a), np.cos(b), np.sin(b), np.cos(c), np.sin(c)
-    rx = np.array([[1, 0, 0], [0, ca, -sa], [0, sa, ca]])
-    ry = np.array([[cb, 0, sb], [0, 1, 0], [-sb, 0, cb]])
-    rz = np.array([[cc, -sc, 0], [sc, cc, 0], [0, 0, 1]])
-    return rx @ ry @ rz
-
-
-def transform(rotation: np.ndarray, translation) -> np.ndarray:
-    """4x4 homogeneous transform from a (3, 3) rotation and a (3,) translation."""
-    X = np.eye(4)
-    X[:3, :3] = rotation
-    X[:3, 3] = translation
-    return X
 
 
 class OsimReader:
@@ -423,13 +406,16 @@ class OsimReader:
 
 
 def read_osim(path) -> ModelSpec:
-    """Parse an OpenSim 4.x model file into a :class:`ModelSpec` (skeleton, coordinates,
-    constraints, markers; muscles are added by :mod:`biomech.io.osim_muscles`)."""
-    r = OsimReader(path)
+    """Parse an OpenSim 4.x model file's skeleton into a :class:`ModelSpec` (bodies, joints,
+    coordinates, constraints, markers). :func:`biomech.io.osim_model.read_osim_model` adds the
+    muscles and the other forces."""
+    return skeleton_spec(OsimReader(path))
+
+
+def skeleton_spec(r: OsimReader) -> ModelSpec:
+    """The skeleton of the file ``r`` reads, as a :class:`ModelSpec` (no muscles, no forces)."""
     joints, coords = r.joints_and_coordinates()
-    spec = ModelSpec(name=r.name, source=r.path, gravity=r.gravity(), bodies=r.bodies(),
+    return ModelSpec(name=r.name, source=r.path, gravity=r.gravity(), bodies=r.bodies(),
                      joints=joints, coordinates=coords,
                      couplers=r.couplers({c.name for c in coords}), markers=r.markers(),
                      credits=(r.model.findtext("credits") or "").strip())
-    spec._reader = r  # kept for the muscle and force importers
-    return spec

@@ -3,140 +3,28 @@
 Read from the model's ``ForceSet`` (muscles excluded: :mod:`biomech.io.osim_muscles` reads
 them) and ``ContactGeometrySet``. Forces that are disabled (``appliesForce`` false, or the
 OpenSim 3 ``isDisabled`` true) are skipped. A force type not listed in :data:`SUPPORTED_FORCES`
-is a :class:`~biomech.errors.ModelError` naming the file, the force, its type and the supported
-ones, so that no force that would move the model is silently dropped.
+is recorded with a :class:`~biomech.errors.ModelError` message naming the file, the force, its type
+and the supported ones; forward dynamics raises it, so that no force that would move the model is
+silently dropped.
 
 Units are OpenSim's file units; the forward layer converts (e.g. CoordinateLimitForce limits and
 stiffnesses are per degree for rotational coordinates).
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-
 import numpy as np
 
-from biomech.io.osim import OsimReader, rotation_body_fixed_xyz, transform
-from biomech.io.osim_muscles import _is_muscle
+from biomech.errors import ModelError
+from biomech.io.osim import OsimReader
+from biomech.spec.transforms import rotation_body_fixed_xyz, transform
+from biomech.io.osim_muscles import is_muscle
+from biomech.spec.forces import (ActuatorSpec, ContactGeometrySpec, CoordinateLimitForceSpec, ForceSpecs,
+                                 HuntCrossleyForceSpec, HuntCrossleyParameters, PointToPointSpringSpec,
+                                 SmoothSphereHalfSpaceForceSpec, SpringGeneralizedForceSpec)
 
 SUPPORTED_FORCES = ("CoordinateLimitForce", "SpringGeneralizedForce", "PointToPointSpring", "HuntCrossleyForce",
                     "SmoothSphereHalfSpaceForce", "CoordinateActuator", "PointActuator", "TorqueActuator")
 SUPPORTED_GEOMETRY = ("ContactSphere", "ContactHalfSpace")
-
-
-@dataclass(frozen=True)
-class CoordinateLimitForceSpec:
-    """OpenSim CoordinateLimitForce; limits and transition in degrees (rotational) or m,
-    stiffnesses per degree or per m, damping per degree/s or m/s."""
-
-    name: str
-    coordinate: str
-    upper_stiffness: float
-    upper_limit: float
-    lower_stiffness: float
-    lower_limit: float
-    damping: float
-    transition: float
-
-
-@dataclass(frozen=True)
-class SpringGeneralizedForceSpec:
-    """OpenSim SpringGeneralizedForce: tau = -stiffness (q - rest_length) - viscosity qdot (SI)."""
-
-    name: str
-    coordinate: str
-    stiffness: float
-    rest_length: float
-    viscosity: float
-
-
-@dataclass(frozen=True)
-class PointToPointSpringSpec:
-    """OpenSim PointToPointSpring between a point of body1 and one of body2 (body frames, m)."""
-
-    name: str
-    body1: str
-    body2: str
-    point1: np.ndarray
-    point2: np.ndarray
-    stiffness: float
-    rest_length: float
-
-
-@dataclass(frozen=True)
-class ContactGeometrySpec:
-    """A ContactSphere (``radius`` m) or ContactHalfSpace (the solid occupies x > 0 of its
-    frame), placed by ``X_body_geometry`` (4, 4) in ``body`` ('ground' for ground)."""
-
-    name: str
-    kind: str
-    body: str
-    X_body_geometry: np.ndarray
-    radius: float = 0.0
-
-
-@dataclass(frozen=True)
-class HuntCrossleyParameters:
-    geometry: tuple
-    stiffness: float
-    dissipation: float
-    static_friction: float
-    dynamic_friction: float
-    viscous_friction: float
-
-
-@dataclass(frozen=True)
-class HuntCrossleyForceSpec:
-    name: str
-    parameters: tuple  # of HuntCrossleyParameters
-    transition_velocity: float
-
-
-@dataclass(frozen=True)
-class SmoothSphereHalfSpaceForceSpec:
-    name: str
-    sphere: str
-    half_space: str
-    stiffness: float
-    dissipation: float
-    static_friction: float
-    dynamic_friction: float
-    viscous_friction: float
-    transition_velocity: float
-    constant_contact_force: float
-    hertz_smoothing: float
-    hunt_crossley_smoothing: float
-
-
-@dataclass(frozen=True)
-class ActuatorSpec:
-    """CoordinateActuator, PointActuator or TorqueActuator of the model (force = control x
-    optimal_force); fields as :class:`biomech.inverse.actuators.Actuator`, bodies by name."""
-
-    name: str
-    kind: str
-    optimal_force: float
-    min_control: float
-    max_control: float
-    coordinate: str = ""
-    body: str = ""
-    body_b: str = ""
-    point: np.ndarray | None = None
-    point_is_global: bool = False
-    direction: np.ndarray | None = None
-    direction_is_global: bool = True
-
-
-@dataclass(frozen=True)
-class ForceSpecs:
-    """Everything :func:`read_forces` found."""
-
-    limit_forces: tuple = ()
-    springs: tuple = ()
-    point_springs: tuple = ()
-    hunt_crossley: tuple = ()
-    smooth_contacts: tuple = ()
-    actuators: tuple = ()
-    geometry: dict = field(default_factory=dict)
 
 
 def _num(r: OsimReader, e, tag, default, who):
@@ -201,8 +89,14 @@ def read_contact_geometry(r: OsimReader) -> dict:
 
 
 def read_forces(r: OsimReader) -> ForceSpecs:
-    """Every enabled non-muscle force of the model; ModelError for unsupported types."""
-    geometry = read_contact_geometry(r)
+    """Every enabled non-muscle force of the model. A force that cannot be described (an
+    unsupported type, a missing coordinate ...) is listed in ``errors`` with the
+    :class:`~biomech.errors.ModelError` message it raises where it is used
+    (:func:`biomech.spec.forces.checked_forces`)."""
+    try:
+        geometry, geometry_errors = read_contact_geometry(r), ()
+    except ModelError as exc:
+        geometry, geometry_errors = {}, (("ContactGeometrySet", str(exc)),)
     limit, springs, p2p, hc, smooth, acts = [], [], [], [], [], []
     coords = {c.get("name") for c in r.model.findall("JointSet/objects/*/coordinates/Coordinate")}
 
@@ -221,16 +115,12 @@ def read_forces(r: OsimReader) -> ForceSpecs:
             raise r.err(f"{who}: {name!r} is a {g.kind}, expected a {kind}")
         return name
 
-    for e in r.model.findall("ForceSet/objects/*"):
-        if _is_muscle(e):
-            continue
-        name = e.get("name", "")
-        who = f"{e.tag} {name!r}"
+    def one(e, name, who):
         if e.tag not in SUPPORTED_FORCES:
             raise r.err(f"{who}: force type {e.tag} is not supported by forward dynamics "
                         f"(supported: {', '.join(SUPPORTED_FORCES)}); remove it or set appliesForce false")
         if not _enabled(e):
-            continue
+            return
         n = lambda tag, default: _num(r, e, tag, default, who)  # noqa: E731
         if e.tag == "CoordinateLimitForce":
             limit.append(CoordinateLimitForceSpec(name, coord_of(e, who), n("upper_stiffness", 1.0),
@@ -270,7 +160,20 @@ def read_forces(r: OsimReader) -> ForceSpecs:
                 n("hertz_smoothing", 300.0), n("hunt_crossley_smoothing", 50.0)))
         else:
             acts.append(_actuator(r, e, name, who, coord_of))
-    return ForceSpecs(tuple(limit), tuple(springs), tuple(p2p), tuple(hc), tuple(smooth), tuple(acts), geometry)
+
+    errors = list(geometry_errors)
+    for e in r.model.findall("ForceSet/objects/*"):
+        if is_muscle(e):
+            continue
+        name = e.get("name", "")
+        try:
+            one(e, name, f"{e.tag} {name!r}")
+        except ModelError as exc:  # kept with the spec: raised by the layer that needs this force
+            errors.append((e.tag, str(exc)))
+    controllers = tuple((c.tag, c.get("name", "")) for c in r.model.findall("ControllerSet/objects/*")
+                        if _enabled(c) and (c.findtext("enabled") or "").strip().lower() != "false")
+    return ForceSpecs(tuple(limit), tuple(springs), tuple(p2p), tuple(hc), tuple(smooth), tuple(acts), geometry,
+                      tuple(errors), controllers)
 
 
 def _actuator(r: OsimReader, e, name, who, coord_of) -> ActuatorSpec:
@@ -296,17 +199,3 @@ def _actuator(r: OsimReader, e, name, who, coord_of) -> ActuatorSpec:
     return ActuatorSpec(body=_body_name(r, _ref(e, "bodyA", "socket_bodyA"), owner, who),
                         body_b=_body_name(r, _ref(e, "bodyB", "socket_bodyB"), owner, who),
                         direction=d / np.linalg.norm(d), direction_is_global=flag("torque_is_global", True), **common)
-
-
-def model_forces(model) -> ForceSpecs:
-    """The forces of a model loaded from an .osim file (empty for other sources)."""
-    reader = getattr(model.spec, "_reader", None)
-    if reader is None:
-        return ForceSpecs()
-    controllers = [c for c in reader.model.findall("ControllerSet/objects/*")
-                   if _enabled(c) and (c.findtext("enabled") or "").strip().lower() != "false"]
-    if controllers:
-        names = ", ".join(f"{c.tag} {c.get('name')!r}" for c in controllers)
-        raise reader.err(f"the model's ControllerSet holds {names}; controllers inside the model are not "
-                         "supported by forward dynamics: give the controls as a file instead")
-    return read_forces(reader)

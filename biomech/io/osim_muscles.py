@@ -1,6 +1,5 @@
 """Muscles of an .osim file: each Muscle's GeometryPath (path points, its PathWrapSet with
-the wrap objects resolved) and its XML element for the property parser of
-:mod:`biomech.muscle.parameters`."""
+the wrap objects resolved) and its properties (:mod:`biomech.io.osim_muscle_properties`)."""
 from __future__ import annotations
 
 import numpy as np
@@ -8,9 +7,11 @@ import numpy as np
 from biomech.errors import ModelError
 from biomech.io.osim import OsimReader
 from biomech.io.osim_wrap import read_wrap_objects
-from biomech.model.functions import find_function_element, parse_function
-from biomech.path.points import MusclePathSpec, PathPointSpec
-from biomech.path.wrap_surfaces import SURFACE_KINDS, PathWrapSpec
+from biomech.io.osim_functions import find_function_element, parse_function
+from biomech.io.osim_muscle_properties import parse_muscle_properties
+from biomech.spec.muscle_parameters import MuscleParameters
+from biomech.spec.paths import MusclePathSpec, PathPointSpec
+from biomech.spec.wrap_surfaces import SURFACE_KINDS, PathWrapSpec
 
 #: Force classes that are muscles (have a GeometryPath and muscle properties).
 MUSCLE_CLASSES = ("Thelen2003Muscle", "Thelen2003Muscle_Deprecated", "Millard2012EquilibriumMuscle",
@@ -18,7 +19,8 @@ MUSCLE_CLASSES = ("Thelen2003Muscle", "Thelen2003Muscle_Deprecated", "Millard201
                   "Delp1990Muscle_Deprecated", "RigidTendonMuscle", "McKibbenActuator")
 
 
-def _is_muscle(elem) -> bool:
+def is_muscle(elem) -> bool:
+    """True for a ForceSet element that is a muscle (has a GeometryPath and muscle properties)."""
     return elem.tag in MUSCLE_CLASSES or (elem.tag.endswith("Muscle") and elem.find("GeometryPath") is not None)
 
 
@@ -27,7 +29,7 @@ def read_muscle_paths(reader: OsimReader, coord_names: set[str]) -> list[MuscleP
     out = []
     surfaces = None  # read on first use
     for f in reader.model.findall("ForceSet/objects/*"):
-        if not _is_muscle(f):
+        if not is_muscle(f):
             continue
         name = f.get("name", "")
         who = f"{f.tag} {name!r}"
@@ -45,8 +47,18 @@ def read_muscle_paths(reader: OsimReader, coord_names: set[str]) -> list[MuscleP
             if surfaces is None:
                 surfaces = read_wrap_objects(reader)
             wraps.append(_path_wrap(reader, w, who, surfaces))
-        out.append(MusclePathSpec(name, f.tag, tuple(points), tuple(wraps), f))
+        out.append(MusclePathSpec(name, f.tag, tuple(points), tuple(wraps)))
     return out
+
+
+def read_muscles(reader: OsimReader, coord_names: set[str]) -> tuple[tuple, MuscleParameters | None]:
+    """Every muscle's path and parameters, in file order: ``(paths, parameters)``, or
+    ``((), None)`` when the model has no muscles."""
+    paths = read_muscle_paths(reader, coord_names)
+    if not paths:
+        return (), None
+    elements = [f for f in reader.model.findall("ForceSet/objects/*") if is_muscle(f)]
+    return tuple(paths), parse_muscle_properties(elements, reader.fname)
 
 
 _WRAP_METHODS = ("hybrid", "midpoint", "axial")

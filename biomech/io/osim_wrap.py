@@ -12,8 +12,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from biomech.io.osim import OsimReader, rotation_body_fixed_xyz, transform
-from biomech.path.wrap_surfaces import WrapSurface
+from biomech.io.osim import OsimReader
+from biomech.spec.transforms import rotation_body_fixed_xyz, transform
+from biomech.spec.wrap_surfaces import WrapSurface
 
 WRAP_TAGS = {"WrapCylinder": "cylinder", "WrapSphere": "sphere", "WrapEllipsoid": "ellipsoid",
              "WrapTorus": "torus", "WrapCylinderObst": "cylinder obstacle", "WrapSphereObst": "sphere obstacle",

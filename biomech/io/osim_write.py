@@ -21,7 +21,7 @@ import numpy as np
 
 from biomech.errors import ModelError
 from biomech.io.osim import OsimReader
-from biomech.model.functions import _FUNCTION_TAGS
+from biomech.io.osim_functions import FUNCTION_TAGS
 
 __all__ = ["OsimDocument", "format_number", "format_vector"]
 
@@ -203,12 +203,12 @@ class OsimDocument:
         ``<SimmSpline name="prop">`` directly under holder, or ``<prop><SimmSpline>`` (the
         container is then the ``<prop>`` element)."""
         for child in holder:
-            if isinstance(child.tag, str) and child.get("name") == prop and child.tag in _FUNCTION_TAGS:
+            if isinstance(child.tag, str) and child.get("name") == prop and child.tag in FUNCTION_TAGS:
                 return holder, child
         wrapper = holder.find(prop)
         if wrapper is not None:
             for child in wrapper:
-                if isinstance(child.tag, str) and (child.tag in _FUNCTION_TAGS or child.tag[0].isupper()):
+                if isinstance(child.tag, str) and (child.tag in FUNCTION_TAGS or child.tag[0].isupper()):
                     return wrapper, child
         return None
 

@@ -11,9 +11,12 @@ A converted model is a folder with ``<name>.urdf`` (the skeleton, :mod:`biomech.
   (``q_urdf = f(q)``; e.g. the knee's spline translations);
 - ``bodies`` (BodySet order), ``couplers`` (CoordinateCouplerConstraints), ``markers``;
 - ``muscles``: name, OpenSim class, every parameter of
-  :class:`~biomech.muscle.parameters.MuscleParameters` the muscle has (NaN ones left out), its
+  :class:`~biomech.spec.muscle_parameters.MuscleParameters` the muscle has (NaN ones left out), its
   path points (body-frame locations; conditional ranges; moving-point functions) and its
   PathWrap entries (with every field of the resolved wrap surface, where the importer gives one);
+- ``forces``: the model's non-muscle forces, actuators and contact geometry
+  (:class:`~biomech.spec.forces.ForceSpecs`, every field of every element; arrays as lists),
+  with the ``errors`` the importer recorded for forces it could not describe;
 - ``source``, ``credits`` and ``locked_coordinates`` (coordinates a variant removed, with the
   values they were locked at) for provenance.
 
@@ -33,8 +36,15 @@ from pathlib import Path
 import numpy as np
 
 from biomech.errors import ModelError
-from biomech.model.functions import function_from_dict
-from biomech.model.spec import CoordinateSpec, CouplerSpec, MarkerSpec, ModelSpec
+from biomech.io.urdf import read_urdf, spec_from_urdf, write_urdf
+from biomech.spec import forces as force_specs
+from biomech.spec.forces import ForceSpecs
+from biomech.spec.functions import function_from_dict
+from biomech.spec.model import CoordinateSpec, CouplerSpec, MarkerSpec, ModelSpec
+from biomech.spec.muscle_parameters import MuscleParameters
+from biomech.spec.paths import MusclePathSpec, PathPointSpec, WrapRef
+from biomech.spec.wrap_surfaces import PathWrapSpec, WrapSurface
+from biomech.version import __version__
 
 FORMAT = "biomech-model-sidecar"
 SCHEMA_VERSION = 1
@@ -180,9 +190,9 @@ def sidecar_dict(spec: ModelSpec, chains, muscle_paths=None, params=None, *, urd
                  source: dict | None = None, locked_coordinates: dict | None = None) -> dict:
     """The sidecar content for ``spec`` whose URDF (``urdf_file``) was written with ``chains``
     (:func:`biomech.io.urdf.joint_chains`); ``muscle_paths`` (MusclePathSpec list) and
-    ``params`` (MuscleParameters, same order) are optional."""
-    from biomech import __version__
-
+    ``params`` (MuscleParameters, same order) are optional (default: the spec's own)."""
+    if muscle_paths is None and spec.muscle_paths:
+        muscle_paths, params = spec.muscle_paths, spec.muscle_parameters
     joints = []
     for j, chain in chains:
         joints.append({"name": j.name, "osim_type": j.osim_type, "parent": j.parent, "child": j.child,
@@ -214,7 +224,35 @@ def sidecar_dict(spec: ModelSpec, chains, muscle_paths=None, params=None, *, urd
         "markers": [{"name": m.name, "body": m.body, "location": _nums(m.location), "fixed": bool(m.fixed)}
                     for m in spec.markers],
         "muscles": muscles,
+        "forces": _forces_dict(spec.forces),
     }
+
+
+# Force spec classes by the ForceSpecs field that lists them, and the fields that hold arrays.
+_FORCE_CLASSES = {"limit_forces": "CoordinateLimitForceSpec", "springs": "SpringGeneralizedForceSpec",
+                  "point_springs": "PointToPointSpringSpec", "hunt_crossley": "HuntCrossleyForceSpec",
+                  "smooth_contacts": "SmoothSphereHalfSpaceForceSpec", "actuators": "ActuatorSpec"}
+_ARRAY_FIELDS = ("point1", "point2", "X_body_geometry", "point", "direction")
+
+
+def _element_dict(e) -> dict:
+    d = {}
+    for f in fields(e):
+        v = getattr(e, f.name)
+        if f.name == "parameters":  # HuntCrossleyForceSpec: a tuple of HuntCrossleyParameters
+            v = [_element_dict(x) for x in v]
+        elif isinstance(v, tuple):
+            v = list(v)
+        d[f.name] = _jsonable(v)
+    return d
+
+
+def _forces_dict(f: ForceSpecs) -> dict:
+    d = {key: [_element_dict(e) for e in getattr(f, key)] for key in _FORCE_CLASSES}
+    d["geometry"] = [_element_dict(g) for g in f.geometry.values()]
+    d["errors"] = [list(x) for x in f.errors]
+    d["controllers"] = [list(x) for x in f.controllers]
+    return d
 
 
 def file_sha256(path) -> str:
@@ -228,8 +266,6 @@ def file_sha256(path) -> str:
 def write_converted_model(spec: ModelSpec, out_dir, muscle_paths=None, params=None, *, name: str | None = None,
                           source: dict | None = None, locked_coordinates: dict | None = None) -> Path:
     """Write ``<out_dir>/<name>.urdf`` and ``<out_dir>/<name>.sidecar.json``; returns the folder."""
-    from biomech.io.urdf import write_urdf
-
     name = name or spec.name
     if not name or any(ch in name for ch in '/\\:*?"<>|'):
         raise ModelError(f"{name!r} cannot be a model file name")
@@ -296,13 +332,9 @@ def _find_sidecar(path: Path) -> Path:
 def read_converted_model(path, *, muscles: bool = True):
     """Read a converted model (folder, .urdf or sidecar path).
 
-    Returns ``(spec, muscle_paths, params)``: a :class:`ModelSpec` for
-    :func:`biomech.model.build.build_model`, the :class:`~biomech.path.points.MusclePathSpec`
-    list and the :class:`~biomech.muscle.parameters.MuscleParameters` (both None without
-    muscles or with ``muscles=False``).
+    Returns a :class:`ModelSpec` for :func:`biomech.model.build.build_model`, with its muscle
+    paths and parameters (none without muscles or with ``muscles=False``) and its forces.
     """
-    from biomech.io.urdf import read_urdf, spec_from_urdf
-
     side = _find_sidecar(Path(path))
     try:
         d = json.loads(side.read_text(encoding="utf-8"))
@@ -372,16 +404,57 @@ def read_converted_model(path, *, muscles: bool = True):
                           gravity=_unnums(r.get(d, "gravity", "sidecar", list), 3, f"{side}: gravity"),
                           body_order=r.get(d, "bodies", "sidecar", list), joints=joints, coordinates=coords,
                           couplers=couplers, markers=markers, credits=str(d.get("credits", "")))
+    spec.forces = _read_forces(r, d.get("forces") or {})
     spec.provenance = {"source": src, "locked_coordinates": d.get("locked_coordinates", {}),
                        "generated_by": d.get("generated_by", "")}
     if not muscles or not d.get("muscles"):
-        return spec, None, None
+        return spec
     paths, params = _read_muscles(r, d["muscles"], cnames)
-    return spec, paths, params
+    spec.muscle_paths, spec.muscle_parameters = tuple(paths), params
+    return spec
+
+
+def _read_element(r: "_Reader", cls, item, where: str):
+    if not isinstance(item, dict):
+        raise r.err(f"{where}: expected an object, got {item!r}")
+    kw = {}
+    for f in fields(cls):
+        if f.name not in item:
+            if f.default is dataclasses.MISSING:
+                raise r.err(f"{where}: missing {f.name!r}")
+            continue
+        v = item[f.name]
+        w = f"{where} {f.name}"
+        if f.name == "parameters":
+            v = tuple(_read_element(r, force_specs.HuntCrossleyParameters, x, w) for x in v)
+        elif f.name in _ARRAY_FIELDS:
+            v = None if v is None else np.asarray(_nested(v, f"{r.path}: {w}"), dtype=float)
+        elif f.name == "geometry" and isinstance(v, list):
+            v = tuple(str(x) for x in v)
+        elif isinstance(f.default, bool) or f.type == "bool":
+            v = bool(v)
+        elif f.type == "float":
+            v = _unnum(v, f"{r.path}: {w}")
+        kw[f.name] = v
+    try:
+        return cls(**kw)
+    except TypeError as exc:
+        raise r.err(f"{where}: {exc}") from None
+
+
+def _read_forces(r: "_Reader", d: dict) -> ForceSpecs:
+    """The ``forces`` object of a sidecar (absent in older sidecars: no forces)."""
+    out = {key: tuple(_read_element(r, getattr(force_specs, cls), x, f"forces.{key}[{k}]")
+                      for k, x in enumerate(d.get(key, [])))
+           for key, cls in _FORCE_CLASSES.items()}
+    geometry = [_read_element(r, force_specs.ContactGeometrySpec, x, f"forces.geometry[{k}]")
+                for k, x in enumerate(d.get("geometry", []))]
+    return ForceSpecs(**out, geometry={g.name: g for g in geometry},
+                      errors=tuple(tuple(x) for x in d.get("errors", [])),
+                      controllers=tuple(tuple(x) for x in d.get("controllers", [])))
 
 
 def _read_point(r: _Reader, p: dict, where: str, cnames):
-    from biomech.path.points import PathPointSpec
 
     name = r.get(p, "name", where, str)
     kind = r.get(p, "kind", where, str)
@@ -425,9 +498,7 @@ def _read_wrap(r: _Reader, x: dict, where: str):
     method = str(x.get("method", "hybrid"))
     rng = tuple(int(v) for v in x.get("range", (-1, -1)))
     if "surface" not in x:
-        from biomech.path.points import WrapRef
         return WrapRef(name, method, rng)
-    from biomech.path.wrap_surfaces import PathWrapSpec, WrapSurface
 
     w = f"{where} wrap {name!r}"
     given = r.get(x, "surface", w, dict)
@@ -467,16 +538,11 @@ def _parameter_kinds() -> dict:
     """numpy dtype kind of every MuscleParameters field ('f', 'b', 'U', 'O')."""
     from dataclasses import MISSING
 
-    from biomech.muscle.parameters import MuscleParameters
-
     empty = MuscleParameters(**{f.name: [] for f in fields(MuscleParameters) if f.default is MISSING})
     return {f.name: getattr(empty, f.name).dtype.kind for f in fields(MuscleParameters)}
 
 
 def _read_muscles(r: _Reader, items: list, cnames):
-    from biomech.muscle.parameters import MuscleParameters
-    from biomech.path.points import MusclePathSpec
-
     known = {f.name for f in fields(MuscleParameters)} - {"names", "osim_class"}
     paths, names, classes, records = [], [], [], []
     for k, m in enumerate(items):
@@ -491,7 +557,7 @@ def _read_muscles(r: _Reader, items: list, cnames):
         if len(points) < 2:
             raise r.err(f"{w}: its path has {len(points)} point(s); at least 2 are needed")
         wraps = tuple(_read_wrap(r, x, w) for x in m.get("wraps", []))
-        paths.append(MusclePathSpec(name, cls, points, wraps, None))
+        paths.append(MusclePathSpec(name, cls, points, wraps))
         names.append(name)
         classes.append(cls)
         records.append(params)

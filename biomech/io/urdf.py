@@ -30,8 +30,8 @@ import numpy as np
 import pinocchio as pin
 
 from biomech.errors import ModelError
-from biomech.model.functions import Constant, Function
-from biomech.model.spec import GROUND, AxisSpec, BodySpec, JointSpec, ModelSpec
+from biomech.spec.functions import Constant, Function
+from biomech.spec.model import GROUND, AxisSpec, BodySpec, JointSpec, ModelSpec
 
 #: Samples used to find the image of a coordinate range under a non-identity axis function.
 _LIMIT_SAMPLES = 2001

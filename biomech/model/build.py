@@ -15,7 +15,7 @@ import pinocchio as pin
 from biomech.errors import ModelError
 from biomech.model.coordinate_map import CoordinateMap
 from biomech.model.model import Model
-from biomech.model.spec import GROUND, ModelSpec
+from biomech.spec.model import GROUND, ModelSpec
 
 
 def _se3(X: np.ndarray) -> pin.SE3:

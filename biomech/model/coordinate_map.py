@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from biomech.model.functions import Function
+from biomech.spec.functions import Function
 
 
 class CoordinateMap:

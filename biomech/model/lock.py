@@ -8,7 +8,7 @@ This is how the sagittal ``lowerlimb43-2d`` is made from the 3D model: every too
 dynamics, static optimization, forward simulation) then works on the remaining coordinates
 with no special case, and a motion file with extra columns is read unchanged.
 
-OpenSim's own ``locked`` flag (kept in :class:`~biomech.model.spec.CoordinateSpec.locked`)
+OpenSim's own ``locked`` flag (kept in :class:`~biomech.spec.model.CoordinateSpec.locked`)
 keeps the coordinate in the model instead.
 """
 from __future__ import annotations
@@ -19,9 +19,9 @@ from typing import Mapping
 import numpy as np
 
 from biomech.errors import ModelError
-from biomech.model.functions import Constant
-from biomech.model.spec import AxisSpec, ModelSpec
-from biomech.path.points import CONDITIONAL_TOLERANCE, MusclePathSpec, PathPointSpec
+from biomech.spec.functions import Constant
+from biomech.spec.model import AxisSpec, ModelSpec
+from biomech.spec.paths import CONDITIONAL_TOLERANCE, MusclePathSpec, PathPointSpec
 
 
 def lock_coordinates(spec: ModelSpec, values: Mapping[str, float | None], muscle_paths=None):

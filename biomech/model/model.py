@@ -12,7 +12,7 @@ import pinocchio as pin  # noqa: F401  (annotations: the Model holds a pin.Model
 
 from biomech.errors import DataError
 from biomech.model.coordinate_map import CoordinateMap
-from biomech.model.spec import ModelSpec
+from biomech.spec.model import ModelSpec
 
 
 @dataclass(frozen=True, eq=False)

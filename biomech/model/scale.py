@@ -47,7 +47,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from biomech.errors import DataError, ModelError
-from biomech.io.osim import rotation_body_fixed_xyz
+from biomech.spec.transforms import rotation_body_fixed_xyz
 
 __all__ = ["ScaleFactors", "measurement_factor", "scale_factors", "scale_geometry", "scaled_inertia",
            "scale_inertial_properties", "scale_masses", "total_mass", "rescale_muscles",

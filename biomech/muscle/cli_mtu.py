@@ -51,7 +51,7 @@ def run_mtu_simulation(model, muscle: str, length, excitation, out, *, tendon: s
     excitation sample interval, so that no excitation sample is stepped over.
     """
     from biomech.io.storage import read_storage, write_storage  # the CLI reads files; the
-    from biomech.model.load import load_model                  # physics layer does not
+    from biomech.tools.load import load_model                  # physics layer does not
 
     m = load_model(model) if isinstance(model, (str, Path)) else model
     p = m.muscles.params.select([m.muscles.index(muscle)])

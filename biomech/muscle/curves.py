@@ -18,7 +18,7 @@ A curve family is six vectorized functions, each returning ``(value, first deriv
     l~T(f_T) and dl~T/df_T.
 
 Arguments broadcast: ``l``, ``v``, ``f`` have shape ``(..., nm)`` (muscles on the last axis)
-and ``p`` is a :class:`~biomech.muscle.parameters.MuscleParameters` with nm muscles (any object
+and ``p`` is a :class:`~biomech.spec.muscle_parameters.MuscleParameters` with nm muscles (any object
 with the needed ``(nm,)`` attributes works). ``get_curves("native")`` dispatches each muscle to
 the family named in ``p.family``.
 """

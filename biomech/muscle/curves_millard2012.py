@@ -10,7 +10,7 @@ slopes of half the near-vmax slopes). Paper: Millard M, Uchida T, Seth A, Delp S
 J Biomech Eng 135(2):021005.
 
 Parameters used: the ``afl_*``, ``fv_*``, ``fpe_*``, ``fse_*`` fields of
-:class:`~biomech.muscle.parameters.MuscleParameters` (OpenSim's effective values).
+:class:`~biomech.spec.muscle_parameters.MuscleParameters` (OpenSim's effective values).
 The curve builders (``*_curve(p)``) return :class:`SegmentedQuinticBezier` objects.
 """
 from __future__ import annotations

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from biomech.muscle.parameters import SIGNIFICANT_REAL
+from biomech.spec.muscle_parameters import SIGNIFICANT_REAL
 
 _EPS = float(np.finfo(float).eps)
 

@@ -48,7 +48,8 @@ from biomech.muscle import activation as _activation
 from biomech.muscle.curves import get_curves
 from biomech.muscle.fast_compliant import CompliantDerivative
 from biomech.muscle.geometry import minimum_fiber_length
-from biomech.muscle.parameters import MuscleParameters, with_curve_family
+from biomech.io.osim_muscle_properties import with_curve_family
+from biomech.spec.muscle_parameters import MuscleParameters
 from biomech.muscle.tendon import (_slack_extension, _tendon_from_state, clamp_activation,
                                    compliant_tendon, damped_tendon, fully_activated_tendon,
                                    linear_force_velocity_fit, rigid_tendon,
@@ -408,7 +409,7 @@ def simulate_mtu(p: MuscleParameters, l_mt, excitation, times, *, v_mt=None,
         :mod:`biomech.muscle.tendon`).
     curves
         Curve family name or 'native' (each muscle's OpenSim class). Missing curve properties
-        are filled by :func:`~biomech.muscle.parameters.with_curve_family`.
+        are filled by :func:`~biomech.io.osim_muscle_properties.with_curve_family`.
     activation_dynamics, activation_model
         Integrate da/dt (:func:`~biomech.muscle.activation.activation_derivative` with this
         model) or take a = u.

@@ -2,7 +2,7 @@
 
 Every function is vectorized: ``l_mt`` [m], ``v_mt`` [m/s] (lengthening positive),
 ``activation`` and the states have shape ``(..., nm)`` (muscles last) and broadcast together;
-``p`` is a :class:`~biomech.muscle.parameters.MuscleParameters`; ``curves`` a curve family or
+``p`` is a :class:`~biomech.spec.muscle_parameters.MuscleParameters`; ``curves`` a curve family or
 its name (default 'native': each muscle's own OpenSim family).
 
 Formulations
@@ -31,7 +31,7 @@ Formulations
     linear equation, v~ = (F~/cos alpha - f_PE - a f_L c0)/(a f_L c1 + beta), finite at a = 0.
 
 Common details: a curve family other than 'native' needs that family's curve properties for
-every muscle (see :func:`~biomech.muscle.parameters.with_curve_family`). The formulation applies
+every muscle (see :func:`~biomech.io.osim_muscle_properties.with_curve_family`). The formulation applies
 to every muscle passed, whatever its file's ``ignore_tendon_compliance``. Activation is clamped
 to [minimum_activation, 1] as OpenSim's
 clampActivation does; a fiber at its minimum length that would shorten is held (v_M = 0,

@@ -6,7 +6,7 @@ each at its own argument (or its own row of arguments, one per frame).
 Calling ``Function.value`` one by one costs a Python round trip each; a :class:`FunctionBank`
 stacks the piecewise cubics (SimmSpline, NaturalCubicSpline, PiecewiseLinear, Linear, Constant,
 and MultiplierFunctions of these) into padded knot tables and evaluates all of them with a few
-numpy operations. The semantics are those of :mod:`biomech.model.functions` (linear
+numpy operations. The semantics are those of :mod:`biomech.spec.functions` (linear
 extrapolation with the end slopes; at the last knot the end values), which the tests check to
 round-off. Functions of another kind (e.g. PolynomialFunction) are evaluated one by one.
 """
@@ -14,14 +14,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from biomech.model.functions import Constant, Linear, Multiplier, PiecewiseLinear, _PiecewiseCubic
+from biomech.spec.functions import Constant, Linear, Multiplier, PiecewiseLinear, PiecewiseCubic
 
 
 def _as_cubic(fn, scale: float = 1.0):
     """(x, y, b, c, d) knot arrays of a piecewise cubic with linear extrapolation, or None."""
     if isinstance(fn, Multiplier):
         return _as_cubic(fn.inner, scale * fn.scale)
-    if isinstance(fn, _PiecewiseCubic):
+    if isinstance(fn, PiecewiseCubic):
         return fn.x, scale * fn.y, scale * fn.b, scale * fn.c, scale * fn.d
     if isinstance(fn, PiecewiseLinear):
         n = fn.x.size

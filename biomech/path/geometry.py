@@ -39,7 +39,7 @@ from scipy import sparse
 
 from biomech.errors import ModelError, SolverError
 from biomech.path.function_bank import FunctionBank
-from biomech.path.points import CONDITIONAL_TOLERANCE, MusclePathSpec
+from biomech.spec.paths import CONDITIONAL_TOLERANCE, MusclePathSpec
 from biomech.path.wrapping import WrapEngine
 
 

@@ -62,7 +62,7 @@ RESERVE_FLOOR = 1.0
 
 
 def _load_model(config: TrialConfig):
-    from biomech.model.load import load_model
+    from biomech.tools.load import load_model
     if config.model.lower().endswith(".osim"):
         return load_model(config.model)
     return load_model(config.model, subject=config.variant)
@@ -85,7 +85,7 @@ def check_coordinate_columns(model, table, allow_extra: bool = False) -> None:
     """The coordinates file must be the model's: a column that is no coordinate of the model
     (speeds ``.../speed`` aside) is an error unless ``allow_extra`` — a file from another model
     would otherwise run silently with part of its motion ignored."""
-    from biomech.inverse.coordinates import coordinate_label
+    from biomech.numerics.coordinates import coordinate_label
     names = set(model.coord_names)
     extra = [lab for lab in table.labels if not lab.endswith("/speed") and coordinate_label(lab) not in names]
     if extra and not allow_extra:
@@ -104,7 +104,7 @@ def _fiber_states(model, res, form: str) -> dict:
     p = model.muscles.params
     lopt = np.asarray(p.optimal_fiber_length, float)
     if form == "rigid":
-        from biomech.api import muscle_geometry
+        from biomech.path.muscle_set import muscle_geometry
         from biomech.muscle.tendon import rigid_tendon
         kin = res.extras["kinematics"]
         geo = muscle_geometry(model, kin.q, kin.v)
@@ -215,7 +215,7 @@ def analyze_trial(config: TrialConfig, out_dir, *, report: bool = True) -> dict:
     summary = {"schema": SUMMARY_SCHEMA, "name": name, "task": config.task, "subject": config.subject,
                "status": "running", "fingerprint": fingerprint(config), "settings": config.settings(),
                "errors": {}, "files": {}, "timings": timings}
-    from biomech import __version__
+    from biomech.version import __version__
     summary["biomech_version"] = __version__
     files = summary["files"]
     caught: list = []

@@ -381,7 +381,7 @@ def file_digest(path: str) -> str:
 def fingerprint(config: TrialConfig) -> str:
     """sha256 of the settings, the bytes of every input file and the biomech version: equal
     fingerprints mean the results would be the same. A missing file hashes as 'missing'."""
-    from biomech import __version__
+    from biomech.version import __version__
 
     files = {}
     for role, paths in config.input_files().items():

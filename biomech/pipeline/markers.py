@@ -52,7 +52,7 @@ MIN_MARKERS = 3
 
 def _scale_inputs(config: TrialConfig) -> dict:
     """What a scaled model depends on: settings and the digests of every file."""
-    from biomech import __version__
+    from biomech.version import __version__
 
     files = {"model": config.model}
     for key in SCALE_KEYS:

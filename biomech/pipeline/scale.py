@@ -92,7 +92,7 @@ class ScaleResult:
 def _load(doc: OsimDocument, muscles: bool = True, quiet: bool = True):
     """The document as a biomech Model (through a temporary file); ``quiet`` silences the
     importer's warnings (given once already, for the generic model)."""
-    from biomech.model.load import load_model
+    from biomech.tools.load import load_model
 
     with tempfile.TemporaryDirectory() as tmp:
         path = doc.write(Path(tmp) / (doc.path.stem + ".osim"))

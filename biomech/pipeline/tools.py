@@ -25,7 +25,7 @@ def _name(path) -> str:
 
 def _model(model):
     if isinstance(model, (str, Path)):
-        from biomech.model.load import load_model
+        from biomech.tools.load import load_model
         return load_model(model)
     return model
 
@@ -40,7 +40,7 @@ def body_kinematics(model, coordinates, out_dir, *, point: str = "com", name: st
     ``point='origin'`` reports the body frame origins instead. Coordinates missing from the
     file take their default values, with a warning naming them.
     """
-    from biomech.inverse.coordinates import coordinate_values
+    from biomech.numerics.coordinates import coordinate_values
 
     model = _model(model)
     table = read_storage(coordinates) if isinstance(coordinates, (str, Path)) else coordinates
@@ -93,8 +93,8 @@ def muscle_analysis(model, coordinates, out_dir, *, speeds=None, t0=None, t1=Non
     ``<name>_MuscleAnalysis_MomentArm_<coord>.sto`` for every coordinate (m), and
     ``<name>_MuscleAnalysis_Speed.sto`` (m/s) from the given speeds file or from the quintic
     spline derivative of the coordinates, as OpenSim's AnalyzeTool does."""
-    from biomech.api import muscle_geometry
-    from biomech.inverse.coordinates import coordinate_values, prepare_coordinates
+    from biomech.path.muscle_set import muscle_geometry
+    from biomech.numerics.coordinates import coordinate_values, prepare_coordinates
 
     model = _model(model)
     table = read_storage(coordinates) if isinstance(coordinates, (str, Path)) else coordinates

@@ -6,8 +6,17 @@ import os
 from pathlib import Path
 
 from biomech.errors import ModelError
+from biomech.io.force_set import read_force_set
+from biomech.io.osim_model import read_osim_model
+from biomech.io.sidecar import read_converted_model
+from biomech.model.actuators import ActuatorSet, actuators_from_specs
 from biomech.model.build import build_model
 from biomech.model.model import Model
+from biomech.model.named_models import resolve_model_folder
+from biomech.path.geometry import CompiledPaths
+from biomech.path.muscle_set import MuscleSet
+from biomech.spec.model import ModelSpec
+from biomech.spec.muscle_parameters import MuscleParameters
 
 
 def load_model(path_or_name, *, muscles: bool = True, subject: str | None = None) -> Model:
@@ -29,7 +38,6 @@ def load_model(path_or_name, *, muscles: bool = True, subject: str | None = None
         if subject is not None:
             raise ModelError(f"{path}: subject={subject!r} only selects a variant of a bundled model")
         return _load_osim(path, muscles)
-    from biomech.model.named_models import resolve_model_folder
     folder = resolve_model_folder(path_or_name, subject)
     if folder is not None:
         return _load_converted(folder, muscles)
@@ -39,40 +47,30 @@ def load_model(path_or_name, *, muscles: bool = True, subject: str | None = None
 
 
 def _load_osim(path: Path, with_muscles: bool) -> Model:
-    from biomech.io.osim import read_osim
-    from biomech.io.osim_muscles import read_muscle_paths
-
-    spec = read_osim(path)
-    model = build_model(spec)
-    if not with_muscles:
-        return model
-    reader = spec._reader
-    paths = read_muscle_paths(reader, set(model.coord_names))
-    if not paths:
-        return model
-    muscle_set = make_muscle_set(model, paths, source=os.path.basename(str(path)))
-    return dataclasses.replace(model, muscles=muscle_set)
+    return model_from_spec(read_osim_model(path, muscles=with_muscles))
 
 
 def _load_converted(path: Path, with_muscles: bool) -> Model:
     """A folder written by ``biomech convert``: URDF skeleton + sidecar (biomech.io.sidecar)."""
-    from biomech.io.sidecar import read_converted_model
-    from biomech.path.geometry import CompiledPaths
-    from biomech.path.muscle_set import MuscleSet
+    return model_from_spec(read_converted_model(path, muscles=with_muscles))
 
-    spec, paths, params = read_converted_model(path, muscles=with_muscles)
+
+def model_from_spec(spec: ModelSpec) -> Model:
+    """The skeleton built from ``spec``, with its muscles (paths compiled, wrap surfaces
+    included) when the spec has them."""
     model = build_model(spec)
-    if not paths:
+    if not spec.muscle_paths:
         return model
-    compiled = CompiledPaths(model, paths)  # wrap surfaces included: the sidecar stores them resolved
-    return dataclasses.replace(model, muscles=MuscleSet(tuple(p.name for p in paths), params, compiled, tuple(paths)))
+    return dataclasses.replace(model, muscles=make_muscle_set(model, spec.muscle_paths, spec.muscle_parameters))
 
 
-def make_muscle_set(model: Model, paths, source: str):
-    from biomech.path.geometry import CompiledPaths
-    from biomech.path.muscle_set import MuscleSet
-    from biomech.muscle.parameters import parse_muscle_properties
-
-    compiled = CompiledPaths(model, paths)
-    params = parse_muscle_properties([p.element for p in paths], source)
+def make_muscle_set(model: Model, paths, params: MuscleParameters) -> MuscleSet:
+    """A :class:`MuscleSet` of ``model`` from muscle paths and their parameters (same order)."""
+    compiled = CompiledPaths(model, tuple(paths))
     return MuscleSet(tuple(p.name for p in paths), params, compiled, tuple(paths))
+
+
+def read_actuators(path, model: Model) -> ActuatorSet:
+    """Actuators of an OpenSim force-set XML file (e.g. ``gait2392_SO_Residual_Actuators.xml``),
+    checked against ``model`` (coordinates and bodies must exist)."""
+    return actuators_from_specs(model, read_force_set(path), os.path.basename(str(path)))

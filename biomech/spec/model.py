@@ -13,7 +13,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from biomech.model.functions import Function
+from biomech.spec.forces import ForceSpecs
+from biomech.spec.functions import Function
 
 GROUND = "ground"
 
@@ -106,5 +107,11 @@ class ModelSpec:
     coordinates: list[CoordinateSpec] = field(default_factory=list)
     couplers: list[CouplerSpec] = field(default_factory=list)
     markers: list[MarkerSpec] = field(default_factory=list)
-    muscles: object = None  # biomech.path.spec.MusclePathSpec list + parameters, filled by the importer
     credits: str = ""
+    #: the muscles' paths (:class:`~biomech.spec.paths.MusclePathSpec`, in file order) and
+    #: parameters (:class:`~biomech.spec.muscle_parameters.MuscleParameters`, same order);
+    #: empty / None for a skeleton-only spec
+    muscle_paths: tuple = ()
+    muscle_parameters: object = None
+    #: non-muscle forces, actuators and contact geometry of the model
+    forces: ForceSpecs = field(default_factory=ForceSpecs)

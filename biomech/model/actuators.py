@@ -1,5 +1,5 @@
-"""Non-muscle actuators (reserves, residuals): read from OpenSim force-set XML files, and
-their generalized forces per unit control at each frame.
+"""Non-muscle actuators (reserves, residuals, the model's own) of a model, and their generalized
+forces per unit control at each frame. Force-set files are read by :mod:`biomech.io.force_set`.
 
 Semantics of OpenSim's classes (``OpenSim/Actuators``): every actuator's force is
 ``control * optimal_force``; a CoordinateActuator acts on its coordinate; a PointActuator
@@ -11,16 +11,13 @@ ignored; disabled actuators (``isDisabled`` true, ``appliesForce`` false) are sk
 """
 from __future__ import annotations
 
-import os
-import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
 
-from biomech.errors import DataError
+from biomech.errors import DataError, ModelError
 
-_KINDS = ("CoordinateActuator", "PointActuator", "TorqueActuator")
 
 
 @dataclass(frozen=True)
@@ -64,89 +61,22 @@ class ActuatorSet:
         return ActuatorSet(self.actuators + other.actuators)
 
 
-def _num(text, default, where):
-    if text is None or not text.strip():
-        return default
-    t = text.strip().lower()
-    if t in ("inf", "infinity", "+infinity", "+inf"):
-        return np.inf
-    if t in ("-inf", "-infinity"):
-        return -np.inf
-    try:
-        return float(t)
-    except ValueError:
-        raise DataError(f"{where}: expected a number, got {text.strip()!r}") from None
-
-
-def _vec(text, where):
-    try:
-        v = np.array([float(x) for x in (text or "").split()])
-    except ValueError:
-        raise DataError(f"{where}: expected 3 numbers, got {text!r}") from None
-    if v.size != 3:
-        raise DataError(f"{where}: expected 3 numbers, got {v.size}")
-    return v
-
-
-def _flag(elem, tag, default):
-    t = elem.findtext(tag)
-    return default if t is None or not t.strip() else t.strip().lower() == "true"
-
-
-def read_actuators(path, model) -> ActuatorSet:
-    """Actuators of an OpenSim force-set XML file (e.g. ``gait2392_SO_Residual_Actuators.xml``),
-    checked against ``model`` (coordinates and bodies must exist)."""
-    fname = os.path.basename(str(path))
-    try:
-        root = ET.parse(path).getroot()
-    except FileNotFoundError:
-        raise DataError(f"{path}: file not found") from None
-    except ET.ParseError as exc:
-        raise DataError(f"{path}: not a valid XML file ({exc})") from None
-    fs = root.find(".//ForceSet")
-    if fs is None:
-        fs = root if root.tag == "ForceSet" else None
-    if fs is None:
-        raise DataError(f"{fname}: no <ForceSet> element")
+def actuators_from_specs(model, specs, source: str = "") -> ActuatorSet:
+    """The :class:`ActuatorSet` of ``model`` for actuator specs (e.g. those
+    :func:`biomech.io.force_set.read_force_set` reads): coordinate and body names resolved to
+    the model's indices; DataError naming ``source`` and the actuator if one is not in the model."""
     out = []
-    objects = fs.find("objects")
-    for e in (objects if objects is not None else []):
-        where = f"{fname}: {e.tag} {e.get('name')!r}"
-        if e.tag not in _KINDS:
-            raise DataError(f"{where}: actuator type {e.tag} is not supported (supported: {', '.join(_KINDS)})")
-        if _flag(e, "isDisabled", False) or not _flag(e, "appliesForce", True):
-            continue
-        common = dict(name=e.get("name", ""), kind=e.tag,
-                      optimal_force=_num(e.findtext("optimal_force"), 1.0, where),
-                      min_control=_num(e.findtext("min_control"), -np.inf, where),
-                      max_control=_num(e.findtext("max_control"), np.inf, where))
-
-        def body(tag):
-            name = (e.findtext(tag) or e.findtext(f"socket_{tag}") or "").strip().split("/")[-1]
-            if not name:
-                raise DataError(f"{where}: missing <{tag}>")
+    for s in specs:
+        where = f"{source}: {s.kind} {s.name!r}"
+        if s.kind == "CoordinateActuator" and s.coordinate not in model.coord_names:
+            raise DataError(f"{where}: coordinate {s.coordinate!r} is not in model {model.name!r}")
+        for body in (s.body, s.body_b):
             try:
-                return model.body_index(name)
+                if body:
+                    model.body_index(body)
             except DataError:
-                raise DataError(f"{where}: body {name!r} is not in model {model.name!r}") from None
-
-        if e.tag == "CoordinateActuator":
-            c = (e.findtext("coordinate") or "").strip()
-            if c not in model.coord_names:
-                raise DataError(f"{where}: coordinate {c!r} is not in model {model.name!r}")
-            out.append(Actuator(coordinate=model.coord_index(c), **common))
-        elif e.tag == "PointActuator":
-            d = _vec(e.findtext("direction"), where)
-            out.append(Actuator(body=body("body"), point=_vec(e.findtext("point") or "0 0 0", where),
-                                point_is_global=_flag(e, "point_is_global", False),
-                                direction=d / np.linalg.norm(d), direction_is_global=_flag(e, "force_is_global", False),
-                                **common))
-        else:
-            d = _vec(e.findtext("axis"), where)
-            out.append(Actuator(body=body("bodyA"), body_b=body("bodyB"), direction=d / np.linalg.norm(d),
-                                direction_is_global=_flag(e, "torque_is_global", True), **common))
-    if not out:
-        raise DataError(f"{fname}: no enabled actuators")
+                raise DataError(f"{where}: body {body!r} is not in model {model.name!r}") from None
+        out.append(actuator_from_spec(model, s))
     return ActuatorSet(tuple(out))
 
 
@@ -198,27 +128,13 @@ def actuator_generalized_forces(model, actuators: ActuatorSet, q: np.ndarray, da
 
 def model_actuators(model) -> ActuatorSet:
     """The enabled CoordinateActuators, PointActuators and TorqueActuators in the model's own
-    ForceSet (an .osim model; empty for other sources). OpenSim's StaticOptimization with
-    ``use_model_force_set = true`` optimizes their controls together with the muscles'."""
-    from biomech.io.osim_forces import _actuator, _enabled, _ref
-
-    r = getattr(model.spec, "_reader", None)
-    if r is None:
-        return ActuatorSet(())
-
-    def coord_of(e, who):
-        c = _ref(e, "coordinate", "socket_coordinate").split("/")[-1]
-        if c not in model.coord_names:
-            raise r.err(f"{who}: coordinate {c!r} is not in model {model.name!r}")
-        return c
-
-    out = []
-    for e in r.model.findall("ForceSet/objects/*"):
-        if e.tag not in _KINDS or not _enabled(e):
-            continue
-        name = e.get("name", "")
-        out.append(actuator_from_spec(model, _actuator(r, e, name, f"{e.tag} {name!r}", coord_of)))
-    return ActuatorSet(tuple(out))
+    ForceSet, as its spec carries them (read from the .osim, or from a converted model's
+    sidecar). OpenSim's StaticOptimization with ``use_model_force_set = true`` optimizes their
+    controls together with the muscles'."""
+    forces = model.spec.forces
+    if forces.actuator_errors:
+        raise ModelError(forces.actuator_errors[0])
+    return ActuatorSet(tuple(actuator_from_spec(model, s) for s in forces.actuators))
 
 
 def actuator_from_spec(model, s) -> Actuator:

@@ -44,10 +44,9 @@ class WrapRef:
 
 @dataclass(frozen=True)
 class MusclePathSpec:
-    """A muscle's name, class, property element (for the muscle layer) and path."""
+    """A muscle's name, OpenSim class, path points and wrap entries."""
 
     name: str
     osim_class: str
     points: tuple
     wraps: tuple
-    element: object = None  # the XML element, kept for the muscle-property parser
