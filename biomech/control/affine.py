@@ -55,13 +55,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from biomech.errors import DataError, SolverError
-from biomech.muscle.activation import _models as _activation_models
+from biomech.muscle.activation import activation_models as _activation_models
 from biomech.muscle.activation import activation_derivative, excitation_from_activation
 from biomech.muscle.curves import get_curves
 from biomech.muscle.geometry import (fiber_length_from_along_tendon, pennation_angle,
                                      pennation_minimum_fiber_length)
-from biomech.muscle.tendon import (STIFFNESS_FLOOR_FORCE, _broadcast, _damped_beta, _damping,
-                                   _fl_floor, _slack_extension, _tendon_from_state,
+from biomech.muscle.tendon import (STIFFNESS_FLOOR_FORCE, broadcast_to_muscles, damped_beta, fiber_damping_or_zero,
+                                   active_force_length_floor, slack_extension, tendon_from_state,
                                    clamp_activation, compliant_tendon, linear_force_velocity_fit)
 
 __all__ = ["ClosedFormAffine", "closed_form_affine", "CompliantLinearization",
@@ -97,17 +97,17 @@ def _state_geometry(c, p, l_mt, ft_norm) -> _StateGeometry:
     """The first half of the MTU layer's ``_fiber_state`` (biomech.muscle.tendon), verbatim."""
     lts = np.asarray(p.tendon_slack_length, float)
     lopt = np.asarray(p.optimal_fiber_length, float)
-    slack = (ft_norm < 0.0) & _slack_extension(c, p)
+    slack = (ft_norm < 0.0) & slack_extension(c, p)
     state = ft_norm
     ft = np.where(slack, 0.0, ft_norm)
-    l_t, k_t = _tendon_from_state(c, p, ft)
+    l_t, k_t = tendon_from_state(c, p, ft)
     l_t = np.where(slack, l_t + lts * state / k_t, l_t)
     lat = l_mt - l_t
     l_m, clamped = fiber_length_from_along_tendon(p, lat)
     cos = np.cos(pennation_angle(p, l_m))
     fl, _ = c.active_force_length(l_m / lopt, p)
     fpe, _ = c.passive_force_length(l_m / lopt, p)
-    fl_v = np.maximum(fl, _fl_floor(c, p))
+    fl_v = np.maximum(fl, active_force_length_floor(c, p))
     return _StateGeometry(ft, slack, l_t, k_t, lat, l_m, clamped, cos, fl, fl_v, fpe)
 
 
@@ -186,9 +186,9 @@ def closed_form_affine(p, l_mt, v_mt, normalized_tendon_force, curves="native", 
     Raises :class:`~biomech.errors.SolverError` naming the muscles where f or g is not finite.
     """
     c = get_curves(curves)
-    l_mt, v_mt, ft = _broadcast(p, l_mt, v_mt, normalized_tendon_force)
+    l_mt, v_mt, ft = broadcast_to_muscles(p, l_mt, v_mt, normalized_tendon_force)
     c1, c0 = linear_force_velocity_fit(p, c) if fit is None else fit
-    beta = _damped_beta(p, damping)
+    beta = damped_beta(p, damping)
     s = _state_geometry(c, p, l_mt, ft)
     lts = np.asarray(p.tendon_slack_length, float)
     vmax = np.asarray(p.max_contraction_velocity, float) * np.asarray(p.optimal_fiber_length, float)
@@ -269,14 +269,14 @@ def compliant_linearization(p, l_mt, v_mt, activation, normalized_tendon_force,
     and Millard's damped balance a f_L f_V(v~) + f_PE + beta v~ = F~/cos(alpha) are included.
     """
     c = get_curves(curves)
-    l_mt, v_mt, activation, ft = _broadcast(p, l_mt, v_mt, activation, normalized_tendon_force)
+    l_mt, v_mt, activation, ft = broadcast_to_muscles(p, l_mt, v_mt, activation, normalized_tendon_force)
     deriv, res = compliant_tendon(p, l_mt, v_mt, activation, ft, curves=c)
     a = clamp_activation(p, activation)
     s = _state_geometry(c, p, l_mt, ft)
     lts = np.asarray(p.tendon_slack_length, float)
     lopt = np.asarray(p.optimal_fiber_length, float)
     vmax = np.asarray(p.max_contraction_velocity, float) * lopt
-    beta = _damping(p)
+    beta = fiber_damping_or_zero(p)
     damped = np.asarray(p.use_fiber_damping, dtype=bool) & (beta > 0)
     cos, l_m, ks = s.cos_pennation, s.fiber_length, s.stiffness / lts
     vn = res.normalized_fiber_velocity

@@ -28,7 +28,7 @@ from biomech.control.affine import closed_form_affine
 from biomech.errors import ModelError, SolverError
 from biomech.muscle import curves_thelen2003 as th
 from biomech.muscle.geometry import minimum_fiber_length, pennation_minimum_fiber_length
-from biomech.muscle.tendon import STIFFNESS_FLOOR_FORCE, _damped_beta, linear_force_velocity_fit
+from biomech.muscle.tendon import STIFFNESS_FLOOR_FORCE, damped_beta, linear_force_velocity_fit
 
 __all__ = ["ClosedFormMTU", "AffineTerms"]
 
@@ -119,7 +119,7 @@ class ClosedFormMTU:
         self._fit = (np.broadcast_to(np.asarray(c1, float), (nm,)).copy(),
                      np.broadcast_to(np.asarray(c0, float), (nm,)).copy())
         self._damping = damping
-        beta = np.asarray(_damped_beta(p, damping), float)
+        beta = np.asarray(damped_beta(p, damping), float)
         amin = np.nan_to_num(np.asarray(p.minimum_activation, float), nan=0.0)
         cast = (lambda x: float(np.asarray(x, float).reshape(-1)[0])) if self.scalar else \
             (lambda x: np.broadcast_to(np.asarray(x, float), (nm,)).copy())
@@ -151,7 +151,7 @@ class ClosedFormMTU:
             inv_lopt=1.0 / lopt, neg_inv_ka=-1.0 / f("KshapeActive"),
             kpe_e0=f("KshapePassive") / f("FmaxMuscleStrain"),
             inv_den_pe=1.0 / np.expm1(f("KshapePassive")), vmax=vmax)
-        C["vmax_beta"] = vmax / np.asarray(_damped_beta(p, self._damping), float)
+        C["vmax_beta"] = vmax / np.asarray(damped_beta(p, self._damping), float)
         if self.scalar:
             self._build_scalar({k: float(np.asarray(v, float).reshape(-1)[0]) for k, v in C.items()})
         else:

@@ -33,6 +33,7 @@ from biomech.control.affine import ActivationDynamics
 from biomech.control.closed_form_mtu import ClosedFormMTU
 from biomech.errors import DataError, SolverError
 from biomech.muscle.tendon import compliant_tendon
+from biomech.muscle.fast_compliant import CompliantDerivative
 
 __all__ = ["MTUTrajectory", "MTUPlant", "ClosedLoopResult", "simulate_closed_loop", "PLANTS"]
 
@@ -247,7 +248,6 @@ class MTUPlant:
 
 def _compliant_rhs(p, curves):
     try:
-        from biomech.muscle.fast_compliant import CompliantDerivative
         if CompliantDerivative.supports(p, curves):
             return CompliantDerivative(p, curves)
     except ImportError:  # pragma: no cover - the fused path is optional

@@ -15,6 +15,7 @@ import numpy as np
 
 from biomech.errors import DataError
 from biomech.forward.state import coordinate_state_labels
+from biomech.io.storage import read_storage
 
 
 class CorrectionController:
@@ -34,7 +35,6 @@ class CorrectionController:
     def from_states(cls, model, states, kp: float = 100.0, kv: float = 20.0) -> "CorrectionController":
         """From a states file or Table with OpenSim's ``/jointset/<joint>/<coord>/value`` and
         ``/speed`` columns (rad, rad/s, m, m/s)."""
-        from biomech.io.storage import read_storage
         table = read_storage(states) if isinstance(states, (str, os.PathLike)) else states
         where = getattr(table, "path", None) or "desired states"
         values, speeds = coordinate_state_labels(model)

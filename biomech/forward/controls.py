@@ -20,6 +20,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from biomech.errors import DataError
+from biomech.io.storage import read_storage
+from biomech.muscle.activation import excitation_from_activation
+from biomech.muscle.activation import excitations_tracking_activations
 
 
 def _actuator_of(label: str) -> str:
@@ -91,7 +94,6 @@ class Controls:
 
 def read_controls(path) -> Controls:
     """A controls .sto/.mot file (OpenSim ``_controls.sto``: one column per actuator)."""
-    from biomech.io.storage import read_storage
 
     if not os.path.exists(str(path)):
         raise DataError(f"{path}: file not found")
@@ -171,7 +173,6 @@ def excitations_from_activations(params, time, activation, *, model: str = "nati
     optional ``(names, values (n, k))`` of other actuators' controls (e.g. reserves)."""
     from scipy.interpolate import CubicSpline
 
-    from biomech.muscle.activation import excitation_from_activation
 
     time = np.asarray(time, dtype=float)
     act = np.asarray(activation, dtype=float)
@@ -192,7 +193,6 @@ def controls_from_static_optimization(result, params) -> Controls:
     followed by the reserve and residual actuators' controls (``result.controls``, (n, na)),
     linear between the result's frames (``result.time``, (n,) s). ``params``: the model's
     MuscleParameters."""
-    from biomech.muscle.activation import excitations_tracking_activations
 
     time = np.asarray(result.time, dtype=float)
     act = np.asarray(result.activation, dtype=float)

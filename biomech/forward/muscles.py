@@ -31,6 +31,9 @@ from biomech.muscle import tendon as mtu
 from biomech.muscle.activation import activation_derivative
 from biomech.muscle.curves import get_curves
 from biomech.muscle.geometry import minimum_fiber_length, pennation_minimum_fiber_length
+from biomech.muscle import curves_thelen2003 as th
+from biomech.muscle.geometry import pennation_angle
+from biomech.muscle.activation import activation_models
 
 FORMULATIONS = ("rigid", "compliant", "fully-activated")
 #: Width (in optimal fiber lengths) over which a compliant muscle's shortening velocity fades to 0
@@ -74,7 +77,6 @@ class _ThelenConstants:
     them against the curve module to round-off)."""
 
     def __init__(self, p):
-        from biomech.muscle import curves_thelen2003 as th
         self.etoe, self.klin = th._tendon_constants(p)
         self.A = th.FTOE / (np.exp(th.KTOE) - 1.0)
         self.ftoe, self.ktoe = th.FTOE, th.KTOE
@@ -215,7 +217,6 @@ class _Group:
         """Tendon state of a compliant muscle with fiber length l_m [m] at MTU length l_mt:
         f_T(l_T / l_s) with l_T = l_mt - l_m cos(alpha); for a slack tendon (l_T < l_s, OpenSim's
         fiber-length state carries that slack) the continuation below zero."""
-        from biomech.muscle.geometry import pennation_angle
         l_t = l_mt - l_m * np.cos(pennation_angle(self.p, l_m))
         ft, _ = self.curves.tendon_force_length(l_t / self.lts, self.p)
         if self.slack_continuation:
@@ -286,8 +287,7 @@ class MuscleDynamics:
 
     # ------------------------------------------------------------------ activation
     def _activation_kernel(self):
-        from biomech.muscle.activation import _models
-        which = _models(self.p, self.activation_model)
+        which = activation_models(self.p, self.activation_model)
         if np.all(which == "first_order"):
             amin = np.nan_to_num(np.asarray(self.p.minimum_activation, float), nan=0.0)
             ta = np.asarray(self.p.activation_time_constant, float)
@@ -378,7 +378,6 @@ class MuscleDynamics:
             if g.lean:
                 val = g.state_from_fiber_length(l_mt[g.idx], np.where(given, l_m[g.idx], g.lopt))
             else:
-                from biomech.muscle.geometry import pennation_angle
                 lm = np.where(given, l_m[g.idx], g.lopt)
                 l_t = l_mt[g.idx] - lm * np.cos(pennation_angle(g.p, lm))
                 val = get_curves("native").tendon_force_length(l_t / g.lts, g.p)[0]

@@ -23,6 +23,7 @@ import numpy as np
 
 from biomech.forward.state import coordinate_state_labels, tendon_state_name
 from biomech.path.muscle_set import muscle_geometry
+from biomech.io.storage import write_storage
 
 
 @dataclass
@@ -137,7 +138,6 @@ class SimulationResult:
 
     def write(self, out_dir, name: str = "forward") -> dict:
         """Write the files listed in the module docstring into ``out_dir``; returns their paths."""
-        from biomech.io.storage import write_storage
 
         out = Path(out_dir)
         out.mkdir(parents=True, exist_ok=True)

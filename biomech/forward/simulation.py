@@ -17,12 +17,13 @@ from biomech.errors import DataError
 from biomech.forward.dynamics import ForwardModel
 from biomech.forward.integrate import integrate
 from biomech.forward.state import initial_values_from_table
+from biomech.numerics.coordinates import coordinate_values, natural_quintic
+from biomech.io.storage import read_storage
+from biomech.io.storage import Table, read_storage
 
 
 def coordinates_at(model, coordinates, t: float):
     """q, v (nq,) at time t from a motion file or Table (quintic spline and its derivative)."""
-    from biomech.numerics.coordinates import coordinate_values, natural_quintic
-    from biomech.io.storage import read_storage
 
     table = read_storage(coordinates) if isinstance(coordinates, (str, os.PathLike)) else coordinates
     where = getattr(table, "path", None) or "coordinates"
@@ -53,7 +54,6 @@ def simulate(model, controls=None, initial_state=None, *, t0: float = 0.0, t1: f
     :class:`~biomech.forward.controllers.CorrectionController`. Other options: see :class:`ForwardModel` and
     :func:`~biomech.forward.integrate.integrate`.
     """
-    from biomech.io.storage import Table, read_storage
 
     init = {}
     x0 = None

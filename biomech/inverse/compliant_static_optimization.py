@@ -47,8 +47,16 @@ from biomech.inverse.static_optimization import (StaticOptimizationResult, _weig
 from biomech.muscle.activation import excitation_from_activation
 from biomech.muscle.curves import get_curves
 from biomech.muscle.geometry import fiber_length_from_along_tendon, pennation_angle
-from biomech.muscle.tendon import (STIFFNESS_FLOOR_FORCE, _fl_floor, clamp_activation, fully_activated_tendon,
+from biomech.muscle.tendon import (STIFFNESS_FLOOR_FORCE, active_force_length_floor, clamp_activation, fully_activated_tendon,
                                    rigid_tendon, static_equilibrium_tendon_force)
+from biomech.io.storage import read_storage
+from biomech.muscle.fast_compliant import CompliantDerivative
+from biomech.inverse.static_optimization import SLACK_WEIGHT
+from biomech.muscle.activation import activation_models
+from biomech.muscle.tendon import compliant_tendon
+from biomech.muscle import curves_thelen2003 as th
+from biomech.muscle.geometry import minimum_fiber_length, pennation_minimum_fiber_length
+from biomech.muscle.activation import excitation_from_activation
 
 #: Gauss–Newton settings of the compliant per-frame problem
 _TRACE = False
@@ -62,7 +70,6 @@ MERIT_PENALTY = 1e3  # weight of the (relative) equality violation in the step a
 def _prepare(model, coordinates, external_loads, actuators, reserves, t0, t1, lowpass, simbody_compat, lead_in):
     """The frames of the trial with an optional lead-in before t0 (the returned frames include
     it; ``first`` is the index of the frame at or before t0)."""
-    from biomech.io.storage import read_storage
 
     table = read_storage(coordinates) if not hasattr(coordinates, "labels") else coordinates
     start = table.time[0] if t0 is None else max(float(t0) - lead_in, float(table.time[0]))
@@ -137,7 +144,7 @@ def fully_activated_rate(p, l_mt, v_mt, fmax, curves="native"):
     lopt = np.asarray(p.optimal_fiber_length, float)
     vmax = np.asarray(p.max_contraction_velocity, float) * lopt
     dl_df, l_m, clamped, cos, fl, fpe = _fiber_from_tendon_force(c, p, l_mt, fmax)
-    fl = np.maximum(fl, _fl_floor(c, p))
+    fl = np.maximum(fl, active_force_length_floor(c, p))
     with np.errstate(divide="ignore", invalid="ignore"):
         fv_req = (fmax / cos - fpe) / fl
     vn, _ = c.force_velocity_inverse(fv_req, p, np.ones_like(fmax))
@@ -159,7 +166,6 @@ def integrate_fully_activated(p, time, lengths, speeds, curves="native", rtol=1e
 
     from scipy import sparse
 
-    from biomech.muscle.fast_compliant import CompliantDerivative
 
     # rigid-tendon muscles (l_s <= l_opt) have no tendon dynamics: their state keeps its
     # first value and stays out of the ODE (a zero Jacobian column would let scipy's
@@ -197,7 +203,6 @@ def compliant_rate(p, l_mt, v_mt, activation, force, curves="native"):
     activation: :func:`biomech.muscle.tendon.compliant_tendon`'s derivative without its result
     object (muscles with fiber damping go through that function)."""
     if np.any(np.asarray(p.use_fiber_damping, dtype=bool)):
-        from biomech.muscle.tendon import compliant_tendon
         return compliant_tendon(p, l_mt, v_mt, activation, force, curves=curves)[0]
     c = _curves(p, curves)
     lts = np.asarray(p.tendon_slack_length, float)
@@ -205,7 +210,7 @@ def compliant_rate(p, l_mt, v_mt, activation, force, curves="native"):
     vmax = np.asarray(p.max_contraction_velocity, float) * lopt
     a = clamp_activation(p, activation)
     dl_df, l_m, clamped, cos, fl, fpe = _fiber_from_tendon_force(c, p, l_mt, force)
-    fl = np.maximum(fl, _fl_floor(c, p))
+    fl = np.maximum(fl, active_force_length_floor(c, p))
     with np.errstate(divide="ignore", invalid="ignore"):
         fv_req = (force / cos - fpe) / (a * fl)
     vn, _ = c.force_velocity_inverse(fv_req, p, a)
@@ -228,7 +233,6 @@ def rate_function(p, curves="native"):
     """A callable ``(l_mt, v_mt, a, F) -> dF/dt`` for (nm,) arrays, built once: the fused
     :class:`biomech.muscle.fast_compliant.CompliantDerivative` where it supports the muscle set
     (equal to the muscle layer to 1e-12), else :func:`compliant_rate`."""
-    from biomech.muscle.fast_compliant import CompliantDerivative
 
     if CompliantDerivative.supports(p, curves):
         return CompliantDerivative(p, curves)
@@ -288,7 +292,6 @@ class _ForceBox:
     repeated four times); other muscle sets go through that function."""
 
     def __init__(self, p, curves="native"):
-        from biomech.muscle.fast_compliant import CompliantDerivative
 
         self.p, self.curves, self.nm = p, curves, p.n_muscles
         self.fast = None
@@ -367,7 +370,6 @@ def _compliant_frame(act_fn, box, A, tau_free, f_start, w_act, lb_a, ub_a, lb_u,
     the rigid problem's size, with a backtracking line search on the cost plus the activation
     bound violation (every trial point keeps the equations exact). Returns
     (a, F, u, feasible, iterations)."""
-    from biomech.inverse.static_optimization import SLACK_WEIGHT
 
     f_lo, f_hi = box
     nm, m = f_start.size, A.shape[0]
@@ -726,8 +728,6 @@ class ThelenActivation:
 
     def __init__(self, p):
         f = lambda name: np.asarray(getattr(p, name), dtype=float)  # noqa: E731
-        from biomech.muscle import curves_thelen2003 as th
-        from biomech.muscle.geometry import minimum_fiber_length, pennation_minimum_fiber_length
 
         self.nm = p.n_muscles
         self.lts, self.lopt = f("tendon_slack_length"), f("optimal_fiber_length")
@@ -857,8 +857,7 @@ class HeldExcitation:
 def _first_order_mask(p):
     """Muscles with OpenSim's first-order activation dynamics (nm,) bool. (Not cached: a
     module-level cache of parameter sets would keep every model of a batch alive.)"""
-    from biomech.muscle.activation import _models
-    return _models(p, "native") == "first_order"
+    return activation_models(p, "native") == "first_order"
 
 
 def activation_reach(p, a_prev, dt):
@@ -917,7 +916,6 @@ def held_excitation(p, a_prev, a, dt):
     u = np.where(span < 1e-13, a1, 0.5 * (lo + hi))
     fo = _first_order_mask(p)
     if not np.all(fo):
-        from biomech.muscle.activation import excitation_from_activation
         other = excitation_from_activation(p, a1, (a1 - a0) / dt)
         u = np.where(fo, u, other)
     return u

@@ -16,7 +16,11 @@ import pinocchio as pin
 
 from biomech.errors import DataError
 from biomech.numerics.coordinates import CoordinateSeries, prepare_coordinates
-from biomech.model.loads import SampledLoad, _cross, body_support, sample_external_loads, world_wrench
+from biomech.model.loads import SampledLoad, row_cross, body_support, sample_external_loads, world_wrench
+from biomech.io.external_loads import read_external_loads
+from biomech.io.storage import read_storage
+from biomech.io.storage import write_storage
+from biomech.model.simbody_compat import simbody_acceleration_correction
 
 #: Residual thresholds of Hicks, Uchida, Seth, Rajagopal & Delp (2015) "Is my model good
 #: enough?", J Biomech Eng 137:020905 (RRA guidance): peak residual force below 5% of the
@@ -77,7 +81,6 @@ class InverseDynamicsResult:
 
     def write(self, path) -> str:
         """Write ``<path>`` as OpenSim's InverseDynamicsTool does (.sto, N m and N)."""
-        from biomech.io.storage import write_storage
         write_storage(path, self.time, list(self.labels), self.tau, name="Inverse Dynamics", in_degrees=False)
         return str(path)
 
@@ -131,7 +134,6 @@ def _solve(model, q, v, a, loads, data, with_residuals: bool, simbody_compat: bo
     vp = d1 * vc
     ap = d1 * a[..., cmap.pin_coord] + d2 * vc * vc
     if simbody_compat:
-        from biomech.model.simbody_compat import simbody_acceleration_correction
         ap = ap + simbody_acceleration_correction(model, q, v)
     tau_pin = np.empty((n, cmap.npin))
     root_j, root_b = _root_joint(model)
@@ -179,7 +181,7 @@ def _solve(model, q, v, a, loads, data, with_residuals: bool, simbody_compat: bo
             tau_pin -= np.einsum("nc,ncj->nj", W, J) * support[L.body]
             root_w -= W
     res_f = root_w[:, :3]
-    res_m = root_w[:, 3:] - _cross(root_c, res_f)
+    res_m = root_w[:, 3:] - row_cross(root_c, res_f)
     tau = (d1 * tau_pin) @ cmap.selection
     return tau, res_f, res_m, root_b, com
 
@@ -201,8 +203,6 @@ def inverse_dynamics(model, coordinates, external_loads=None, *, t0: float | Non
     reproduces OpenSim's approximate velocity terms for coupled CustomJoints (the walker knee);
     the default is the exact dynamics.
     """
-    from biomech.io.external_loads import read_external_loads
-    from biomech.io.storage import read_storage
 
     tic = _time.perf_counter()
     table = _read(coordinates, read_storage)

@@ -53,6 +53,10 @@ from scipy.linalg import lapack as _lapack
 
 from biomech.errors import DataError
 from biomech.spec import functions as _fn
+from biomech.io.ik_setup import IKSetup, IKTaskSet
+from biomech.io.storage import Table, read_storage
+from biomech.numerics.coordinates import coordinate_label, natural_quintic
+from biomech.io.storage import write_storage
 
 __all__ = ["IKResult", "inverse_kinematics", "marker_jacobians"]
 
@@ -132,7 +136,6 @@ class IKResult:
         Returns:
             The two paths written.
         """
-        from biomech.io.storage import write_storage
 
         out = Path(out_dir)
         out.mkdir(parents=True, exist_ok=True)
@@ -452,7 +455,6 @@ def marker_jacobians(model, q, marker_names=None) -> np.ndarray:
 
 def _task_lists(model, markers, tasks):
     """(marker weights dict or {}, applied coordinate tasks, coordinate file, setup)."""
-    from biomech.io.ik_setup import IKSetup, IKTaskSet
 
     if tasks is None:
         return {}, (), None, None
@@ -525,7 +527,6 @@ def _coordinate_targets(model, ctasks, coordinate_file, coordinates, times):
 
 
 def _load_coordinates(model, source):
-    from biomech.io.storage import Table, read_storage
 
     if source is None:
         raise DataError("coordinate tasks take their value from_file but no coordinate file is given")
@@ -536,7 +537,6 @@ def _load_coordinates(model, source):
 def _interpolate_column(model, table, name, times):
     """Coordinate ``name`` of a motion table at ``times`` (rad or m): the natural quintic
     spline through the samples (OpenSim's GCVSplineSet of degree 5, zero error variance)."""
-    from biomech.numerics.coordinates import coordinate_label, natural_quintic
 
     labels = [coordinate_label(lab) for lab in table.labels]
     if name not in labels:

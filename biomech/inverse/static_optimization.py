@@ -32,6 +32,15 @@ from biomech.model.actuators import (ActuatorSet, actuator_generalized_forces, a
                                       reserve_actuators)
 from biomech.model.actuators import model_actuators as _model_actuators
 from biomech.numerics.coordinates import natural_quintic
+from biomech.path.muscle_set import muscle_geometry
+from biomech.numerics.coordinates import prepare_coordinates
+from biomech.inverse.dynamics import generalized_forces
+from biomech.io.storage import read_storage
+from biomech.model.loads import sample_external_loads
+from biomech.muscle.rigid_tendon_forces import (rigid_tendon_active_force_at_full_activation,
+                                                rigid_tendon_passive_force)
+from biomech.io.storage import write_storage
+from biomech.io.external_loads import read_external_loads
 
 def _read_actuators(path, model) -> ActuatorSet:
     """The actuators of a force-set file, on ``model``."""
@@ -108,7 +117,6 @@ class StaticOptimizationResult:
         then actuators) and ``_status.sto`` (status code, violation, cost, solve time)."""
         from pathlib import Path
 
-        from biomech.io.storage import write_storage
         out = Path(out_dir)
         out.mkdir(parents=True, exist_ok=True)
         labels = list(self.muscle_names) + list(self.actuator_names)
@@ -182,11 +190,6 @@ def prepare_frames(model, coordinates, external_loads, actuators, reserves, t0, 
     muscle geometry. ``clamp``: values of clamped coordinates outside their range are set to
     the range's end (speeds and accelerations kept), as OpenSim's AnalyzeTool does when it
     assembles each frame."""
-    from biomech.path.muscle_set import muscle_geometry
-    from biomech.numerics.coordinates import prepare_coordinates
-    from biomech.inverse.dynamics import generalized_forces
-    from biomech.io.storage import read_storage
-    from biomech.model.loads import sample_external_loads
 
     table = read_storage(coordinates) if not hasattr(coordinates, "labels") else coordinates
     kin, (ts, qs) = prepare_coordinates(model, table, t0, t1, lowpass, return_samples=True)
@@ -199,7 +202,6 @@ def prepare_frames(model, coordinates, external_loads, actuators, reserves, t0, 
         kin = dataclasses.replace(kin, q=q)
     loads = None
     if external_loads is not None:
-        from biomech.io.external_loads import read_external_loads
         el = read_external_loads(external_loads) if not hasattr(external_loads, "forces") else external_loads
         loads = sample_external_loads(model, el, kin.time)
     tau = np.atleast_2d(generalized_forces(model, kin.q, kin.v, qdd, loads, simbody_compat=simbody_compat))
@@ -235,8 +237,6 @@ def static_optimization(model, coordinates, external_loads=None, *, actuators=No
     Coordinates driven by a CoordinateCouplerConstraint get no equation of their own: their
     generalized forces act on the independent coordinate through the coupling's derivative.
     """
-    from biomech.muscle.rigid_tendon_forces import (rigid_tendon_active_force_at_full_activation,
-                                                    rigid_tendon_passive_force)
 
     if model.muscles is None:
         raise DataError(f"model {model.name!r} has no muscles to optimize")

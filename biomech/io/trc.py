@@ -24,6 +24,7 @@ import numpy as np
 
 from biomech.errors import DataError
 from biomech.io.storage import PathLike, _read_lines
+from biomech.io.storage import _format_number
 
 __all__ = ["MarkerTable", "read_trc", "write_trc"]
 
@@ -269,7 +270,6 @@ def write_trc(path: PathLike, time: np.ndarray, marker_names: list[str], xyz_m: 
     """
     from pathlib import Path
 
-    from biomech.io.storage import _format_number
 
     p = Path(path)
     time = np.asarray(time, dtype=float)

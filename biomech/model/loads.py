@@ -108,7 +108,7 @@ class _Columns:
     torque: slice | None
 
 
-def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+def row_cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Row-wise cross product of (..., 3) arrays (np.cross's arithmetic, without its overhead)."""
     out = np.empty(np.broadcast_shapes(a.shape, b.shape))
     out[..., 0] = a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1]
@@ -218,7 +218,7 @@ class LoadColumns:
         columns y (..., n_columns), for loads all in ground (``in_ground``)."""
         take = y.__getitem__ if y.ndim == 1 else (lambda cols: y[:, cols])
         F = take(self._fcols)
-        M = _cross(take(self._pcols), F)
+        M = row_cross(take(self._pcols), F)
         if self._tcols is not None:
             M = M + take(self._tcols)
         return np.concatenate([F, M], axis=-1)
@@ -252,7 +252,7 @@ def load_wrench(body: int, force_frame: int, point_frame: int, force: np.ndarray
     else:
         Xp = placement(point_frame)
         p = np.einsum("...ij,...j->...i", Xp[..., :3, :3], point) + Xp[..., :3, 3]
-    M = _cross(p, F)
+    M = row_cross(p, F)
     if torque is not None:
         M = M + (np.einsum("...ij,...j->...i", Rf, torque) if force_frame >= 0 else torque)
     return np.concatenate([F, M], axis=-1)

@@ -27,7 +27,7 @@ ACTIVATION_MODELS = ("first_order", "degroote2016", "thelen2003_deprecated", "na
 _NATIVE = {"degroote2016": "degroote2016", "thelen2003_deprecated": "thelen2003_deprecated"}
 
 
-def _models(p, model):
+def activation_models(p, model):
     nm = p.n_muscles
     if model == "native":
         return np.array([_NATIVE.get(str(f), "first_order") for f in p.family])
@@ -68,7 +68,7 @@ def activation_derivative(p, activation, excitation, model: str = "native"):
     """da/dt [1/s] for activation ``a`` and excitation ``u`` (shape (..., nm))."""
     a, u = np.broadcast_arrays(np.asarray(activation, float), np.asarray(excitation, float),
                                np.zeros(p.n_muscles))[:2]
-    which = _models(p, model)
+    which = activation_models(p, model)
     out = np.empty(a.shape)
     for name in np.unique(which):
         mask = which == name
@@ -86,7 +86,7 @@ def excitation_from_activation(p, activation, activation_rate, model: str = "nat
     """
     a, rate = np.broadcast_arrays(np.asarray(activation, float), np.asarray(activation_rate, float),
                                   np.zeros(p.n_muscles))[:2]
-    which = _models(p, model)
+    which = activation_models(p, model)
     out = np.empty(a.shape)
     for name in np.unique(which):
         mask = which == name
@@ -145,7 +145,7 @@ def excitations_tracking_activations(p, time, activation, *, model: str = "nativ
     rate0 = (target[1] - target[0]) / (t[1] - t[0])
     u[0] = np.clip(excitation_from_activation(p, target[0], rate0, model=model), lo_b, hi_b)
 
-    which = _models(p, model)
+    which = activation_models(p, model)
     groups = [(which == name, p.select(which == name), _RATE[str(name)]) for name in np.unique(which)]
 
     def rate(a, uu):  # activation_derivative with the per-model selections made once

@@ -31,6 +31,7 @@ from typing import Callable
 import numpy as np
 
 from biomech.errors import ModelError
+from biomech.muscle import curves_degroote2016, curves_millard2012, curves_thelen2003, curves_zajac1989
 
 __all__ = ["CurveFamily", "get_curves", "CURVE_FAMILIES", "by_family"]
 
@@ -56,15 +57,9 @@ class CurveFamily:
 
 
 def _load(name: str) -> CurveFamily:
-    if name == "degroote2016":
-        from biomech.muscle import curves_degroote2016 as m
-    elif name == "thelen2003":
-        from biomech.muscle import curves_thelen2003 as m
-    elif name == "zajac1989":
-        from biomech.muscle import curves_zajac1989 as m
-    elif name == "millard2012":
-        from biomech.muscle import curves_millard2012 as m
-    else:
+    m = {"degroote2016": curves_degroote2016, "thelen2003": curves_thelen2003, "zajac1989": curves_zajac1989,
+         "millard2012": curves_millard2012}.get(name)
+    if m is None:
         raise ModelError(f"unknown curve family {name!r}; available: "
                          f"{', '.join(CURVE_FAMILIES)} or 'native'")
     return CurveFamily.from_module(name, m)

@@ -31,7 +31,7 @@ from biomech.errors import ModelError, SolverError
 from biomech.muscle import curves_degroote2016 as dg
 from biomech.muscle import curves_thelen2003 as th
 from biomech.muscle.geometry import minimum_fiber_length, pennation_minimum_fiber_length
-from biomech.muscle.tendon import STIFFNESS_FLOOR_FORCE, _damped_beta, linear_force_velocity_fit
+from biomech.muscle.tendon import STIFFNESS_FLOOR_FORCE, damped_beta, linear_force_velocity_fit
 
 __all__ = ["CompliantDerivative", "FAST_FAMILIES", "FAST_TENDONS"]
 
@@ -126,7 +126,7 @@ class CompliantDerivative:
             c1, c0 = linear_force_velocity_fit(p, curves) if fit is None else fit
             self.c1 = np.broadcast_to(np.asarray(c1, float), (nm,)).copy()
             self.c0 = np.broadcast_to(np.asarray(c0, float), (nm,)).copy()
-            self.beta = np.asarray(_damped_beta(p, damping), float).copy()
+            self.beta = np.asarray(damped_beta(p, damping), float).copy()
         else:
             self.c1 = self.c0 = self.beta = self.zero
         self._setup(p)

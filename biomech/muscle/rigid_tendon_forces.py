@@ -33,7 +33,7 @@ import numpy as np
 from biomech.errors import ModelError
 from biomech.muscle.curves import get_curves
 from biomech.muscle.geometry import fiber_length_from_along_tendon, minimum_fiber_length, pennation_angle
-from biomech.muscle.tendon import _broadcast, rigid_tendon
+from biomech.muscle.tendon import broadcast_to_muscles, rigid_tendon
 
 __all__ = ["rigid_tendon_active_force_at_full_activation", "rigid_tendon_passive_force"]
 
@@ -85,7 +85,7 @@ def rigid_tendon_active_force_at_full_activation(p, l_mt, v_mt,
     This is the ``Fopt`` of OpenSim static optimization: muscle force = activation x this.
     Families other than thelen2003, millard2012, degroote2016 and zajac1989 raise ModelError.
     """
-    l_mt, v_mt = _broadcast(p, l_mt, v_mt)
+    l_mt, v_mt = broadcast_to_muscles(p, l_mt, v_mt)
     fam = np.asarray(p.family)
     out = np.full(l_mt.shape, np.nan)
     for name in np.unique(fam):

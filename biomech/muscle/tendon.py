@@ -127,7 +127,7 @@ def clamp_activation(p, activation):
     return np.clip(np.asarray(activation, dtype=float), amin, 1.0)
 
 
-def _damping(p):
+def fiber_damping_or_zero(p):
     return np.nan_to_num(np.asarray(p.fiber_damping, dtype=float), nan=0.0)
 
 
@@ -142,7 +142,7 @@ def _check_finite(what: str, p, **arrays) -> None:
                               "and tendon force; f_V^-1 is singular where a f_L = 0)")
 
 
-def _fl_floor(curves, p):
+def active_force_length_floor(curves, p):
     name = getattr(curves, "name", "")
     if name == "native":
         fam = np.asarray(p.family)
@@ -168,7 +168,7 @@ def _result(p, l_m, clamped, l_t, v_m, v_t, fl, fpe, fv, a, active, passive, f_t
     )
 
 
-def _broadcast(p, *arrays):
+def broadcast_to_muscles(p, *arrays):
     shape = np.broadcast_shapes(*(np.shape(a) for a in arrays), (p.n_muscles,))
     return [np.broadcast_to(np.asarray(a, dtype=float), shape) for a in arrays]
 
@@ -181,7 +181,7 @@ def rigid_tendon(p, l_mt, v_mt, activation, curves="native") -> MuscleTendonResu
     minimum length, with f_V = 1). Fiber force includes parallel damping beta v~ where the
     muscle has ``fiber_damping``."""
     c = get_curves(curves)
-    l_mt, v_mt, activation = _broadcast(p, l_mt, v_mt, activation)
+    l_mt, v_mt, activation = broadcast_to_muscles(p, l_mt, v_mt, activation)
     a = clamp_activation(p, activation)
     lts = np.asarray(p.tendon_slack_length, float)
     lopt = np.asarray(p.optimal_fiber_length, float)
@@ -195,7 +195,7 @@ def rigid_tendon(p, l_mt, v_mt, activation, curves="native") -> MuscleTendonResu
     fv = np.where(clamped, 1.0, fv)
     f0 = np.asarray(p.max_isometric_force, float)
     active = f0 * a * fl * fv
-    passive = f0 * (fpe + _damping(p) * v_m / vmax)
+    passive = f0 * (fpe + fiber_damping_or_zero(p) * v_m / vmax)
     f_t = (active + passive) * cos
     res = _result(p, l_m, clamped, lts + 0 * l_m, v_m, 0 * v_m, fl, fpe, fv, a, active, passive, f_t)
     _check_finite("rigid_tendon", p, tendon_force=f_t)
@@ -205,7 +205,7 @@ def rigid_tendon(p, l_mt, v_mt, activation, curves="native") -> MuscleTendonResu
 # =========================================================================================
 # compliant
 # =========================================================================================
-def _tendon_from_state(c, p, ft_norm):
+def tendon_from_state(c, p, ft_norm):
     """Tendon length [m] and normalized stiffness df_T/dl~T for normalized tendon force."""
     lts = np.asarray(p.tendon_slack_length, float)
     l_tn, _ = c.tendon_force_length_inverse(ft_norm, p)
@@ -243,7 +243,7 @@ def _damped_velocity(c, p, a, fl, fpe, target, beta, fv_guess_inv):
     return v
 
 
-def _slack_extension(c, p):
+def slack_extension(c, p):
     """Where the tendon-force state continues below zero as a slack tendon: every family but
     degroote2016, whose tendon curve itself goes negative below the slack length."""
     name = getattr(c, "name", "")
@@ -272,14 +272,14 @@ def _fiber_state(c, p, l_mt, v_mt, a, ft_norm, velocity_law, fl_floor, hold=None
     lts = np.asarray(p.tendon_slack_length, float)
     lopt = np.asarray(p.optimal_fiber_length, float)
     vmax = np.asarray(p.max_contraction_velocity, float) * lopt
-    slack = (ft_norm < 0.0) & _slack_extension(c, p)
+    slack = (ft_norm < 0.0) & slack_extension(c, p)
     if np.any(slack):
         state = ft_norm
         ft_norm = np.where(slack, 0.0, ft_norm)
-        l_t, k_t = _tendon_from_state(c, p, ft_norm)
+        l_t, k_t = tendon_from_state(c, p, ft_norm)
         l_t = np.where(slack, l_t + lts * state / k_t, l_t)
     else:
-        l_t, k_t = _tendon_from_state(c, p, ft_norm)
+        l_t, k_t = tendon_from_state(c, p, ft_norm)
     l_m, clamped_len = fiber_length_from_along_tendon(p, l_mt - l_t)
     cos = np.cos(pennation_angle(p, l_m))
     l_mn = l_m / lopt
@@ -315,9 +315,9 @@ def compliant_tendon(p, l_mt, v_mt, activation, normalized_tendon_force, curves=
     :class:`MuscleTendonResult`.
     """
     c = get_curves(curves)
-    l_mt, v_mt, activation, ft = _broadcast(p, l_mt, v_mt, activation, normalized_tendon_force)
+    l_mt, v_mt, activation, ft = broadcast_to_muscles(p, l_mt, v_mt, activation, normalized_tendon_force)
     a = clamp_activation(p, activation)
-    beta = _damping(p)
+    beta = fiber_damping_or_zero(p)
     damped = np.asarray(p.use_fiber_damping, dtype=bool) & (beta > 0)
 
     def law(fl, fpe, fiber_force_n):
@@ -341,7 +341,7 @@ def compliant_tendon(p, l_mt, v_mt, activation, normalized_tendon_force, curves=
         # DeGroote keeps beta out of the velocity solve but in the fiber force (OpenSim)
         return vn, fv, fpe + beta * vn
 
-    dft, res = _fiber_state(c, p, l_mt, v_mt, a, ft, law, _fl_floor(c, p), hold, stop)
+    dft, res = _fiber_state(c, p, l_mt, v_mt, a, ft, law, active_force_length_floor(c, p), hold, stop)
     _check_finite("compliant_tendon", p, fiber_velocity=res.fiber_velocity, state_derivative=dft)
     return dft, res
 
@@ -360,10 +360,10 @@ def fully_activated_tendon(p, l_mt, v_mt, activation, max_normalized_tendon_forc
     """
     c = get_curves(curves)
     if activation is None:
-        l_mt, v_mt, fmax = _broadcast(p, l_mt, v_mt, max_normalized_tendon_force)
+        l_mt, v_mt, fmax = broadcast_to_muscles(p, l_mt, v_mt, max_normalized_tendon_force)
         act = None
     else:
-        l_mt, v_mt, fmax, act = _broadcast(p, l_mt, v_mt, max_normalized_tendon_force, activation)
+        l_mt, v_mt, fmax, act = broadcast_to_muscles(p, l_mt, v_mt, max_normalized_tendon_force, activation)
     one = np.ones_like(fmax)
 
     def law(fl, fpe, fiber_force_n):
@@ -372,7 +372,7 @@ def fully_activated_tendon(p, l_mt, v_mt, activation, max_normalized_tendon_forc
         vn, _ = c.force_velocity_inverse(fv_req, p, one)
         return vn, fv_req, fpe
 
-    dft, full = _fiber_state(c, p, l_mt, v_mt, one, fmax, law, _fl_floor(c, p), hold, stop)
+    dft, full = _fiber_state(c, p, l_mt, v_mt, one, fmax, law, active_force_length_floor(c, p), hold, stop)
     rigid = (np.asarray(p.tendon_slack_length, float) / np.asarray(p.optimal_fiber_length, float)
              <= 1.0) & np.ones(np.shape(fmax), dtype=bool)
     if np.any(rigid):
@@ -406,10 +406,10 @@ def linear_force_velocity_fit(p, curves="native", v_limit: float = 0.5, n: int =
     return c1, c0
 
 
-def _damped_beta(p, damping):
+def damped_beta(p, damping):
     if damping is not None:
         return np.broadcast_to(np.asarray(damping, dtype=float), (p.n_muscles,))
-    beta = _damping(p)
+    beta = fiber_damping_or_zero(p)
     return np.where(beta > 0, beta, DEFAULT_DAMPING)
 
 
@@ -423,16 +423,16 @@ def damped_tendon(p, l_mt, v_mt, activation, normalized_tendon_force, curves="na
     :func:`compliant_tendon`.
     """
     c = get_curves(curves)
-    l_mt, v_mt, activation, ft = _broadcast(p, l_mt, v_mt, activation, normalized_tendon_force)
+    l_mt, v_mt, activation, ft = broadcast_to_muscles(p, l_mt, v_mt, activation, normalized_tendon_force)
     a = clamp_activation(p, activation)
     c1, c0 = linear_force_velocity_fit(p, c) if fit is None else fit
-    beta = _damped_beta(p, damping)
+    beta = damped_beta(p, damping)
 
     def law(fl, fpe, fiber_force_n):
         vn = (fiber_force_n - fpe - a * fl * c0) / (a * fl * c1 + beta)
         return vn, c1 * vn + c0, fpe + beta * vn
 
-    dft, res = _fiber_state(c, p, l_mt, v_mt, a, ft, law, _fl_floor(c, p), hold, stop)
+    dft, res = _fiber_state(c, p, l_mt, v_mt, a, ft, law, active_force_length_floor(c, p), hold, stop)
     _check_finite("damped_tendon", p, fiber_velocity=res.fiber_velocity, state_derivative=dft)
     return dft, res
 
@@ -451,7 +451,7 @@ def static_equilibrium_tendon_force(p, l_mt, activation=1.0, formulation="compli
     it. Shape (..., nm).
     """
     c = get_curves(curves)
-    l_mt, activation = _broadcast(p, l_mt, activation)
+    l_mt, activation = broadcast_to_muscles(p, l_mt, activation)
     if formulation == "fully-activated":
         a = np.ones_like(activation)
     elif formulation in ("compliant", "damped"):

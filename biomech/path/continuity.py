@@ -17,6 +17,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from biomech.path.muscle_set import muscle_geometry
 
 _BISECT = 40  # halvings of a sample interval (361 samples over 2 rad: ~5e-15 rad)
 #: Jumps are measured between points this far (rad or m) either side of the located switch:
@@ -100,7 +101,6 @@ def _runs(x, mask) -> tuple:
 def check_paths(model, n_samples: int = 361, length_tol: float = 1e-5, moment_arm_tol: float = 1e-3,
                 coordinates=None) -> list[PathJump]:
     """Sweep every (or each named) unlocked coordinate and list the jumps found."""
-    from biomech.path.muscle_set import muscle_geometry
 
     out = []
     q0 = model.default_q()

@@ -43,6 +43,26 @@ import numpy as np
 
 from biomech.errors import DataError
 from biomech.pipeline.config import TrialConfig, fingerprint
+from biomech.pipeline.json_files import json_safe, write_json
+from biomech.tools.load import load_model
+from biomech.numerics.coordinates import coordinate_label
+from biomech.io.storage import write_storage
+from biomech.inverse.compliant_static_optimization import compliant_static_optimization
+from biomech.inverse.dynamics import inverse_dynamics
+from biomech.io.external_loads import read_external_loads
+from biomech.io.storage import read_storage
+from biomech.pipeline.events import task_cycles
+from biomech.pipeline.tools import muscle_analysis
+from biomech.version import __version__
+from biomech.report.compare import formulation_comparison, reference_agreement
+from biomech.report.results import TrialResults
+from biomech.path.muscle_set import muscle_geometry
+from biomech.muscle.tendon import rigid_tendon
+from biomech.inverse.static_optimization import static_optimization
+from biomech.pipeline.markers import scale_subject, scaled_config
+from biomech.pipeline.markers import convert_trial_c3d
+from biomech.pipeline.markers import run_inverse_kinematics
+from biomech.report import trial_report
 
 SUMMARY_SCHEMA = "biomech.trial-summary/1"
 SUMMARY_FILE = "summary.json"
@@ -62,7 +82,6 @@ RESERVE_FLOOR = 1.0
 
 
 def _load_model(config: TrialConfig):
-    from biomech.tools.load import load_model
     if config.model.lower().endswith(".osim"):
         return load_model(config.model)
     return load_model(config.model, subject=config.variant)
@@ -85,7 +104,6 @@ def check_coordinate_columns(model, table, allow_extra: bool = False) -> None:
     """The coordinates file must be the model's: a column that is no coordinate of the model
     (speeds ``.../speed`` aside) is an error unless ``allow_extra`` — a file from another model
     would otherwise run silently with part of its motion ignored."""
-    from biomech.numerics.coordinates import coordinate_label
     names = set(model.coord_names)
     extra = [lab for lab in table.labels if not lab.endswith("/speed") and coordinate_label(lab) not in names]
     if extra and not allow_extra:
@@ -104,8 +122,6 @@ def _fiber_states(model, res, form: str) -> dict:
     p = model.muscles.params
     lopt = np.asarray(p.optimal_fiber_length, float)
     if form == "rigid":
-        from biomech.path.muscle_set import muscle_geometry
-        from biomech.muscle.tendon import rigid_tendon
         kin = res.extras["kinematics"]
         geo = muscle_geometry(model, kin.q, kin.v)
         a = np.nan_to_num(res.activation, nan=0.0)
@@ -153,42 +169,15 @@ def _reserves(model, res, tau_id, coord_names) -> dict:
 
 
 def _write_table(path: Path, time, labels, data, name: str) -> str:
-    from biomech.io.storage import write_storage
     write_storage(path, time, list(labels), np.asarray(data, float), name=name)
     return path.name
-
-
-def _json_safe(x):
-    """Floats that JSON can hold (NaN and inf become None), recursively."""
-    if isinstance(x, dict):
-        return {str(k): _json_safe(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_json_safe(v) for v in x]
-    if isinstance(x, (np.floating, float)):
-        return float(x) if np.isfinite(x) else None
-    if isinstance(x, (np.integer,)):
-        return int(x)
-    if isinstance(x, np.bool_):
-        return bool(x)
-    if isinstance(x, np.ndarray):
-        return _json_safe(x.tolist())
-    return x
-
-
-def write_json(path: Path, data: dict) -> None:
-    """Write ``data`` as JSON atomically (a reader never sees half a file)."""
-    tmp = Path(str(path) + ".tmp")
-    tmp.write_text(json.dumps(_json_safe(data), indent=1, allow_nan=False))
-    os.replace(tmp, path)
 
 
 def _static_optimization(model, table, loads, config: TrialConfig, form: str):
     kw = dict(actuators=config.actuators, t0=config.t0, t1=config.t1, lowpass=config.lowpass_hz,
               solver=config.solver, reserves=config.reserves, simbody_compat=config.simbody_compat)
     if form == "rigid":
-        from biomech.inverse.static_optimization import static_optimization
         return static_optimization(model, table, loads, passive=config.passive, **kw)
-    from biomech.inverse.compliant_static_optimization import compliant_static_optimization
     return compliant_static_optimization(model, table, loads, tendon=form, **kw)
 
 
@@ -199,11 +188,6 @@ def analyze_trial(config: TrialConfig, out_dir, *, report: bool = True) -> dict:
     Raises :class:`~biomech.errors.BiomechError` when the trial cannot be analysed at all
     (missing or malformed input, coordinates from another model, inverse dynamics failing);
     a static optimization formulation or the report failing is recorded instead."""
-    from biomech.inverse.dynamics import inverse_dynamics
-    from biomech.io.external_loads import read_external_loads
-    from biomech.io.storage import read_storage
-    from biomech.pipeline.events import task_cycles
-    from biomech.pipeline.tools import muscle_analysis
 
     tic0 = _time.perf_counter()
     out = Path(out_dir)
@@ -215,7 +199,6 @@ def analyze_trial(config: TrialConfig, out_dir, *, report: bool = True) -> dict:
     summary = {"schema": SUMMARY_SCHEMA, "name": name, "task": config.task, "subject": config.subject,
                "status": "running", "fingerprint": fingerprint(config), "settings": config.settings(),
                "errors": {}, "files": {}, "timings": timings}
-    from biomech.version import __version__
     summary["biomech_version"] = __version__
     files = summary["files"]
     caught: list = []
@@ -223,7 +206,6 @@ def analyze_trial(config: TrialConfig, out_dir, *, report: bool = True) -> dict:
         warnings.simplefilter("always")
         check_inputs(config)
         if config.scales_model:  # a single trial scales its own model (a batch does it per subject)
-            from biomech.pipeline.markers import scale_subject, scaled_config
             tic = _time.perf_counter()
             rec = scale_subject(config, out)
             config = scaled_config(config, rec)
@@ -254,7 +236,6 @@ def analyze_trial(config: TrialConfig, out_dir, *, report: bool = True) -> dict:
 
         coordinates, loads_file = config.coordinates, config.external_loads
         if config.c3d:
-            from biomech.pipeline.markers import convert_trial_c3d
             tic = _time.perf_counter()
             c3d = convert_trial_c3d(config, out)
             files["c3d"] = {k: Path(v).name for k, v in c3d.items() if k != "plates"}
@@ -264,7 +245,6 @@ def analyze_trial(config: TrialConfig, out_dir, *, report: bool = True) -> dict:
             loads_file = loads_file or c3d.get("external_loads")
             timings["c3d_s"] = _time.perf_counter() - tic
         if config.markers or config.c3d:
-            from biomech.pipeline.markers import run_inverse_kinematics
             tic = _time.perf_counter()
             ik = run_inverse_kinematics(config, model, config.markers or c3d["trc"], out)
             files.update(ik["files"])
@@ -366,8 +346,6 @@ def analyze_trial(config: TrialConfig, out_dir, *, report: bool = True) -> dict:
     summary["warnings"] = sorted({f"{w.category.__name__}: {w.message}" for w in caught})
 
     # comparisons from the saved files (the report reads the same numbers)
-    from biomech.report.compare import formulation_comparison, reference_agreement
-    from biomech.report.results import TrialResults
     tic = _time.perf_counter()
     summary["status"] = "partial" if summary["errors"] else "ok"
     results = TrialResults(out, _plain(summary))
@@ -380,7 +358,6 @@ def analyze_trial(config: TrialConfig, out_dir, *, report: bool = True) -> dict:
     if report:
         tic = _time.perf_counter()
         try:
-            from biomech.report import trial_report
             timings["total_s"] = _time.perf_counter() - tic0
             trial_report(TrialResults(out, _plain(summary)), out / REPORT_FILE)
             files["report"] = REPORT_FILE
@@ -396,7 +373,7 @@ def analyze_trial(config: TrialConfig, out_dir, *, report: bool = True) -> dict:
 
 def _plain(summary: dict) -> dict:
     """The summary as it reads back from summary.json (plain JSON values)."""
-    return json.loads(json.dumps(_json_safe(summary), allow_nan=False))
+    return json.loads(json.dumps(json_safe(summary), allow_nan=False))
 
 
 def up_to_date(config: TrialConfig, out_dir, report: bool = False) -> dict | None:

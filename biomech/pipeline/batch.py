@@ -36,9 +36,15 @@ from pathlib import Path
 import numpy as np
 
 from biomech.errors import DataError
-from biomech.pipeline.analyze import ERROR_FILE, analyze_trial, up_to_date, write_json
+from biomech.pipeline.analyze import ERROR_FILE, analyze_trial, up_to_date
+from biomech.pipeline.json_files import write_json
 from biomech.pipeline.config import TrialConfig, fingerprint
 from biomech.pipeline.progress import Progress
+from biomech.pipeline.markers import scale_fingerprint, scale_label, scale_subject, scaled_config
+from biomech.pipeline.session import Session, load_session
+from biomech.io.storage import read_storage
+from biomech.report import session_report
+from biomech.io.trc import read_trc
 
 SESSION_SCHEMA = "biomech.session-summary/1"
 SESSION_FILE = "session_summary.json"
@@ -133,10 +139,8 @@ def _cost(config: TrialConfig) -> float:
     cost, plus the report), to start the longest trials first."""
     try:
         if config.coordinates:
-            from biomech.io.storage import read_storage
             t = read_storage(config.coordinates).time
         elif config.markers:
-            from biomech.io.trc import read_trc
             t = read_trc(config.markers).time
         else:  # a C3D: not read here (that needs ezc3d and time); a typical trial
             return 40.0 + 100 * sum(_COST.get(f, 1.0) for f in config.formulations)
@@ -219,7 +223,6 @@ def _scale_subjects(trials, folder: Path, records: dict, prog) -> list:
     """The trials with their scaled models (one scaling per distinct set of scaling inputs,
     named after the subject); trials whose scaling fails get a failed record (and
     ``error.json``) instead and are left out."""
-    from biomech.pipeline.markers import scale_fingerprint, scale_label, scale_subject, scaled_config
 
     done: dict = {}
     out = []
@@ -274,7 +277,6 @@ def run_batch(session, out_dir=None, *, workers: int | None = None, scheduler=No
     ``scheduler``: a Dask scheduler address (or a ``distributed.Client``) to run on instead;
     ``force``: rerun trials that are up to date; ``progress``: True (stderr), False, or a
     stream."""
-    from biomech.pipeline.session import Session, load_session
 
     tic0 = _time.perf_counter()
     if not isinstance(session, Session):
@@ -344,7 +346,6 @@ def run_batch(session, out_dir=None, *, workers: int | None = None, scheduler=No
     result.files["summary"] = out / SESSION_FILE
     if report:
         try:
-            from biomech.report import session_report
             result.files["report"] = session_report(out, out / SESSION_REPORT)
         except Exception as exc:  # the trials' results stand; say why the report is missing
             result.files["report_error"] = f"{type(exc).__name__}: {exc}"

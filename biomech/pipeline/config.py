@@ -44,6 +44,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from biomech.errors import DataError
+from biomech.model.named_models import BUNDLED
+from biomech.io.c3d import ROTATIONS
+from biomech.version import __version__
+from biomech.model.named_models import BUNDLED, bundled_model_dir
 
 try:
     import tomllib
@@ -176,7 +180,6 @@ class TrialConfig:
         """The files the results depend on, by role: the model file(s), the coordinates, the
         external loads and their data file, the actuators."""
         files = {}
-        from biomech.model.named_models import BUNDLED, bundled_model_dir
 
         where = Path(bundled_model_dir(self.model, self.variant)) if self.model in BUNDLED else Path(self.model)
         if where.is_file() and where.suffix.lower() != ".osim":
@@ -269,7 +272,6 @@ def trial_config(values: dict, base: str | os.PathLike | None = None, where: str
     for key in _PATH_KEYS:
         if key in v:
             v[key] = resolve(v[key])
-    from biomech.model.named_models import BUNDLED
 
     model = str(v["model"])
     v["model"] = model if model in BUNDLED else resolve(model)
@@ -310,8 +312,6 @@ def trial_config(values: dict, base: str | os.PathLike | None = None, where: str
 
 def _check_marker_keys(v: dict, where: str) -> None:
     """Validate (in place) the C3D and scaling keys of a trial's values."""
-    from biomech.io.c3d import ROTATIONS
-    from biomech.model.named_models import BUNDLED
 
     rot = v.get("c3d_rotation", "z-up-to-y-up")
     if rot not in ROTATIONS:
@@ -381,7 +381,6 @@ def file_digest(path: str) -> str:
 def fingerprint(config: TrialConfig) -> str:
     """sha256 of the settings, the bytes of every input file and the biomech version: equal
     fingerprints mean the results would be the same. A missing file hashes as 'missing'."""
-    from biomech.version import __version__
 
     files = {}
     for role, paths in config.input_files().items():

@@ -41,6 +41,16 @@ import numpy as np
 
 from biomech.errors import DataError
 from biomech.pipeline.config import SCALE_KEYS, TrialConfig, file_digest
+from biomech.version import __version__
+from biomech.io.trc import read_trc
+from biomech.io.ik_setup import IKTaskSet
+from biomech.io.scale_setup import MarkerPlacerSetup, ModelScalerSetup, ScaleSetup, read_scale_setup
+from biomech.pipeline.json_files import write_json
+from biomech.pipeline.scale import scale_model
+from biomech.io.c3d_convert import convert_c3d
+from biomech.io.external_loads import read_external_loads
+from biomech.inverse.kinematics import inverse_kinematics
+from biomech.io.ik_setup import read_ik_setup
 
 SCALE_SCHEMA = "biomech.scaling/1"
 #: fewest markers inverse kinematics accepts: 3, and at least one per 3 free coordinates
@@ -52,7 +62,6 @@ MIN_MARKERS = 3
 
 def _scale_inputs(config: TrialConfig) -> dict:
     """What a scaled model depends on: settings and the digests of every file."""
-    from biomech.version import __version__
 
     files = {"model": config.model}
     for key in SCALE_KEYS:
@@ -76,7 +85,6 @@ def scale_label(config: TrialConfig) -> str:
 
 
 def _whole_range(path) -> tuple:
-    from biomech.io.trc import read_trc
 
     t = read_trc(path).time
     return (float(t[0]), float(t[-1]))
@@ -84,8 +92,6 @@ def _whole_range(path) -> tuple:
 
 def _scale_setup(config: TrialConfig, label: str):
     """The ScaleSetup to run for ``config`` (module docstring)."""
-    from biomech.io.ik_setup import IKTaskSet
-    from biomech.io.scale_setup import MarkerPlacerSetup, ModelScalerSetup, ScaleSetup, read_scale_setup
 
     static = Path(config.static_markers) if config.static_markers else None
     if config.scale_setup:
@@ -123,8 +129,6 @@ def scale_subject(config: TrialConfig, out_dir, label: str | None = None) -> dic
         DataError, ModelError: what :func:`~biomech.pipeline.scale.scale_model` raises, or an
             input file that does not exist (named with its role).
     """
-    from biomech.pipeline.analyze import write_json
-    from biomech.pipeline.scale import scale_model
 
     label = label or scale_label(config)
     where = f"trial {config.name!r}: scaling"
@@ -190,8 +194,6 @@ def convert_trial_c3d(config: TrialConfig, out_dir) -> dict:
             refuses (unreadable file, ambiguous or unassignable plate contacts, ...);
         BiomechError: ezc3d is not installed.
     """
-    from biomech.io.c3d_convert import convert_c3d
-    from biomech.io.external_loads import read_external_loads
 
     mapping = dict(config.c3d_plates) if config.c3d_plates else None
     written = convert_c3d(config.c3d, out_dir, rotation=config.c3d_rotation, mapping=mapping)
@@ -258,9 +260,6 @@ def run_inverse_kinematics(config: TrialConfig, model, markers_path, out_dir) ->
         DataError: an unreadable .trc or IK setup, too few markers (:func:`check_marker_coverage`),
             a window outside the marker data.
     """
-    from biomech.inverse.kinematics import inverse_kinematics
-    from biomech.io.ik_setup import read_ik_setup
-    from biomech.io.trc import read_trc
 
     where = f"trial {config.name!r}: inverse kinematics"
     table = read_trc(markers_path)

@@ -42,6 +42,14 @@ from biomech.errors import DataError, ModelError
 from biomech.io.osim_write import OsimDocument
 from biomech.io.scale_setup import ScaleSetup, read_marker_set, read_scale_setup
 from biomech.model import scale as _scale
+from biomech.tools.load import load_model
+from biomech.inverse.kinematics import inverse_kinematics
+from biomech.io.trc import MarkerTable, read_trc
+from biomech.model.kinematics import body_poses
+from biomech.io.osim_write import format_vector
+from biomech.io.storage import write_storage
+from biomech.io.trc import read_trc
+from biomech.model.kinematics import marker_positions
 
 __all__ = ["ScaleResult", "scale_model", "place_markers", "write_scale_set"]
 
@@ -92,7 +100,6 @@ class ScaleResult:
 def _load(doc: OsimDocument, muscles: bool = True, quiet: bool = True):
     """The document as a biomech Model (through a temporary file); ``quiet`` silences the
     importer's warnings (given once already, for the generic model)."""
-    from biomech.tools.load import load_model
 
     with tempfile.TemporaryDirectory() as tmp:
         path = doc.write(Path(tmp) / (doc.path.stem + ".osim"))
@@ -155,9 +162,6 @@ def place_markers(doc: OsimDocument, setup: ScaleSetup, q=None):
     Returns:
         (IKResult of the static pose or None when ``q`` is given, markers moved, markers deleted).
     """
-    from biomech.inverse.kinematics import inverse_kinematics
-    from biomech.io.trc import MarkerTable, read_trc
-    from biomech.model.kinematics import body_poses
 
     placer = setup.placer
     where = f"{setup.path}: MarkerPlacer"
@@ -256,8 +260,6 @@ def scale_model(setup, *, model_file=None, out=None, static_motion=None, scale_s
     if scaled:
         positions, markers = None, None
         if "measurements" in scaler.scaling_order and any(m.apply for m in scaler.measurements):
-            from biomech.io.trc import read_trc
-            from biomech.model.kinematics import marker_positions
 
             if scaler.marker_file is None:
                 raise DataError(f"{setup.path}: ModelScaler uses measurements but <marker_file> is empty")
@@ -291,7 +293,6 @@ def scale_model(setup, *, model_file=None, out=None, static_motion=None, scale_s
     doc.set_name(setup.name)
     path = doc.write(out) if out is not None else None
     if static_motion is not None and ik is not None:
-        from biomech.io.storage import write_storage
 
         Path(static_motion).parent.mkdir(parents=True, exist_ok=True)
         write_storage(static_motion, ik.time, list(ik.coord_names), ik.q_opensim_units(),
@@ -307,7 +308,6 @@ def scale_model(setup, *, model_file=None, out=None, static_motion=None, scale_s
 def write_scale_set(path, factors: _scale.ScaleFactors, name: str = "scaleSet") -> Path:
     """Write the per-body factors as an OpenSim ScaleSet file (as ModelScaler's
     ``output_scale_file``; ground included with ones)."""
-    from biomech.io.osim_write import format_vector
 
     lines = ['<?xml version="1.0" encoding="UTF-8" ?>', '<OpenSimDocument Version="40000">',
              f'\t<ScaleSet name="{name}">', "\t\t<objects>"]

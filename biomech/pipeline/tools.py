@@ -13,6 +13,13 @@ import numpy as np
 
 from biomech.io.storage import read_storage, write_storage
 from biomech.model.kinematics import body_fixed_xyz, body_poses
+from biomech.numerics.coordinates import coordinate_values
+from biomech.inverse.dynamics import inverse_dynamics
+from biomech.path.muscle_set import muscle_geometry
+from biomech.numerics.coordinates import coordinate_values, prepare_coordinates
+from biomech.inverse.static_optimization import static_optimization
+from biomech.tools.load import load_model
+from biomech.inverse.compliant_static_optimization import compliant_static_optimization
 
 
 def _name(path) -> str:
@@ -25,7 +32,6 @@ def _name(path) -> str:
 
 def _model(model):
     if isinstance(model, (str, Path)):
-        from biomech.tools.load import load_model
         return load_model(model)
     return model
 
@@ -40,7 +46,6 @@ def body_kinematics(model, coordinates, out_dir, *, point: str = "com", name: st
     ``point='origin'`` reports the body frame origins instead. Coordinates missing from the
     file take their default values, with a warning naming them.
     """
-    from biomech.numerics.coordinates import coordinate_values
 
     model = _model(model)
     table = read_storage(coordinates) if isinstance(coordinates, (str, Path)) else coordinates
@@ -72,7 +77,6 @@ def inverse_dynamics_tool(model, coordinates, external_loads, out_dir, *, t0=Non
                           name: str | None = None, simbody_compat: bool = False) -> dict:
     """Run inverse dynamics and write ``<name>_id.sto`` (OpenSim's columns, N m and N) and
     ``<name>_id_residuals.sto`` (root residual force and moment). Returns paths and the summary."""
-    from biomech.inverse.dynamics import inverse_dynamics
 
     model = _model(model)
     res = inverse_dynamics(model, coordinates, external_loads, t0=t0, t1=t1, lowpass=lowpass,
@@ -93,8 +97,6 @@ def muscle_analysis(model, coordinates, out_dir, *, speeds=None, t0=None, t1=Non
     ``<name>_MuscleAnalysis_MomentArm_<coord>.sto`` for every coordinate (m), and
     ``<name>_MuscleAnalysis_Speed.sto`` (m/s) from the given speeds file or from the quintic
     spline derivative of the coordinates, as OpenSim's AnalyzeTool does."""
-    from biomech.path.muscle_set import muscle_geometry
-    from biomech.numerics.coordinates import coordinate_values, prepare_coordinates
 
     model = _model(model)
     table = read_storage(coordinates) if isinstance(coordinates, (str, Path)) else coordinates
@@ -126,14 +128,12 @@ def static_optimization_tool(model, coordinates, external_loads, out_dir, *, act
     """Static optimization, written as OpenSim's ``<name>_StaticOptimization_activation.sto`` and
     ``_force.sto`` plus ``_status.sto`` (per-frame status, violation, cost, solve time).
     ``substeps``: tendon-dynamics sub-intervals per frame of the compliant formulation."""
-    from biomech.inverse.static_optimization import static_optimization
 
     model = _model(model)
     if tendon == "rigid":
         res = static_optimization(model, coordinates, external_loads, actuators=actuators, t0=t0, t1=t1,
                                   lowpass=lowpass, passive=passive, solver=solver, reserves=reserves)
     else:
-        from biomech.inverse.compliant_static_optimization import compliant_static_optimization
         res = compliant_static_optimization(model, coordinates, external_loads, actuators=actuators, t0=t0, t1=t1,
                                             lowpass=lowpass, tendon=tendon, solver=solver, reserves=reserves,
                                             substeps=substeps)

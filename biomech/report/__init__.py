@@ -10,6 +10,7 @@ from __future__ import annotations
 from biomech.report.results import TrialResults, load_results, load_session_results
 from biomech.report.session import session_report
 from biomech.report.trial import trial_report
+from biomech.report.results import is_session
 
 
 def build_report(paths, out, *, references: dict | None = None):
@@ -17,7 +18,6 @@ def build_report(paths, out, *, references: dict | None = None):
     several trial folders a session report. Returns the path written."""
     from pathlib import Path
 
-    from biomech.report.results import is_session
 
     paths = [Path(p) for p in ([paths] if isinstance(paths, (str, Path)) else paths)]
     if len(paths) == 1 and not is_session(paths[0]):

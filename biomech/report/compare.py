@@ -14,6 +14,8 @@ import os
 import numpy as np
 
 from biomech.report.groups import group_members, group_mean, group_sum
+from biomech.errors import BiomechError
+from biomech.io.storage import read_storage
 
 #: which of our tables each reference setting is compared with
 _trapezoid = getattr(np, "trapezoid", None) or np.trapz
@@ -77,8 +79,6 @@ def reference_agreement(results, formulation: str = "rigid") -> dict:
     """Agreement with each reference the trial's settings name (``reference_id``: our inverse
     dynamics; ``reference_so_activation`` / ``_force``: our ``formulation`` static optimization).
     A reference file that cannot be read gives ``{"error": ...}``."""
-    from biomech.errors import BiomechError
-    from biomech.io.storage import read_storage
 
     out = {}
     for key, (kind, quantity) in REFERENCE_KINDS.items():

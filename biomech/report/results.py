@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from biomech.errors import DataError
+from biomech.io.storage import read_storage
 
 SUMMARY_FILE = "summary.json"
 SESSION_FILE = "session_summary.json"
@@ -88,7 +89,6 @@ class TrialResults:
         if not isinstance(node, str):
             return None
         if node not in self._tables:
-            from biomech.io.storage import read_storage
             path = self.folder / node
             if not path.is_file():
                 raise DataError(f"{path}: listed in {self.folder / SUMMARY_FILE} but missing")

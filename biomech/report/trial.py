@@ -16,6 +16,8 @@ from biomech.report.cycles import cycle_curves, mean_and_spread
 from biomech.report.figures import COLORS, color, cycle_panels, time_panels
 from biomech.report.groups import group_members, group_mean, group_sum
 from biomech.report.html import HtmlDocument
+from biomech.io.storage import read_storage
+from biomech.report.results import TrialResults, load_results
 
 
 def _pct(x):
@@ -284,7 +286,6 @@ def section_reference(doc: HtmlDocument, results, agreement: dict) -> None:
         doc.paragraph("No reference results given (settings reference_id, reference_so_activation, "
                       "reference_so_force).", "note")
         return
-    from biomech.io.storage import read_storage
     for kind, entry in agreement.items():
         doc.heading(f"{kind}: {entry['compared_with']} against {Path(entry['file']).name}", 3)
         if "error" in entry:
@@ -384,7 +385,6 @@ def trial_report(results, out=None, *, references: dict | None = None) -> Path:
     ``out`` (default: ``<folder>/report.html``) and return the path. ``references`` (keys
     ``reference_id``, ``reference_so_activation``, ``reference_so_force``) add or replace the
     reference files of the trial's settings."""
-    from biomech.report.results import TrialResults, load_results
 
     if not isinstance(results, TrialResults):
         results = load_results(results)
