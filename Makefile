@@ -1,10 +1,11 @@
-# biomech: `make demo` runs the main job on bundled data, `make test` passes the tests.
+# biomech: `make demo` runs the main job on bundled data, `make test` passes the tests,
+# `make lint` checks the layers (import-linter) and ruff.
 PYTHON ?= python3
 VENV   ?= .venv
 PY      = $(VENV)/bin/python
 STAMP   = $(VENV)/.installed
 
-.PHONY: demo test bench clean
+.PHONY: demo test lint bench clean
 
 $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -17,6 +18,11 @@ demo: $(STAMP)
 
 test: $(STAMP)
 	$(PY) -m pytest -q
+
+# The layer contracts of pyproject.toml ([tool.importlinter]) and ruff's default rules.
+lint: $(STAMP)
+	$(VENV)/bin/lint-imports
+	$(VENV)/bin/ruff check biomech tests benchmarks examples scripts
 
 bench: $(STAMP)
 	$(PY) -m pip install --quiet -e ".[bench]"

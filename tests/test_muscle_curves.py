@@ -48,7 +48,7 @@ def degroote():
 
 def test_degroote_matches_opensim(degroote):
     d, p = degroote
-    col = lambda x: np.asarray(x)[:, None]  # grid on axis 0, parameter sets on axis 1
+    col = lambda x: np.asarray(x)[:, None]  # grid on axis 0, parameter sets on axis 1  # noqa: E731
     fl, dfl = DG.active_force_length(col(d["l"]), p)
     close(fl.T, d["fl"], RTOL_EXACT)
     close(dfl.T, d["dfl"], RTOL_EXACT)
@@ -76,7 +76,7 @@ def thelen():
 
 def test_thelen_matches_opensim(thelen):
     d, p = thelen
-    T = lambda x: np.asarray(x).T  # samples on axis 0, muscles on axis 1
+    T = lambda x: np.asarray(x).T  # samples on axis 0, muscles on axis 1  # noqa: E731
     lm, lt, a = T(d["norm_fiber_length"]), T(d["norm_tendon_length"]), T(d["activation"])
     fl, dfl = TH.active_force_length(lm, p)
     close(fl, T(d["fal"]), RTOL_EXACT)
@@ -110,7 +110,7 @@ def millard():
 
 def test_millard_matches_opensim(millard):
     d, p, inv = millard
-    col = lambda x: np.asarray(x)[:, None]
+    col = lambda x: np.asarray(x)[:, None]  # noqa: E731
     for fn, grid, key in ((MI.active_force_length, "l", "afl"), (MI.force_velocity, "v", "fv"),
                           (MI.passive_force_length, "l", "fpe"), (MI.tendon_force_length, "lt", "fse")):
         y, dy = fn(col(d[grid]), p)

@@ -78,7 +78,7 @@ def test_millard_rigid_force_keeps_opensims_pennation_quirk():
 def test_compliant_tendon_matches_opensim(reference):
     family, d, sets = reference
     for k, p in enumerate(sets):
-        g = lambda key: d[f"state_{key}_{k}"][:, None]
+        g = lambda key: d[f"state_{key}_{k}"][:, None]  # noqa: E731
         lopt, vmax = p.optimal_fiber_length[0], p.max_contraction_velocity[0] * p.optimal_fiber_length[0]
         dft, res = bm.compliant_tendon(p, g("path_length"), g("path_speed"), g("activation"),
                                        g("norm_tendon_force"))
@@ -101,7 +101,7 @@ def test_compliant_tendon_matches_opensim(reference):
 def test_static_equilibrium_matches_opensim(reference):
     family, d, sets = reference
     for k, p in enumerate(sets):
-        g = lambda key: d[f"equil_{key}_{k}"][:, None]
+        g = lambda key: d[f"equil_{key}_{k}"][:, None]  # noqa: E731
         ft = bm.static_equilibrium_tendon_force(p, g("path_length"), g("activation"))
         # OpenSim's own tolerances: Newton to 1e-8 F0 (Thelen, Millard), bisection 1e-10 (DeGroote)
         close(ft, g("norm_tendon_force"), 1e-7, scale=1.0)

@@ -1,6 +1,5 @@
 """The .osim importer: every shared model loads; bad files give errors naming file, element and problem."""
 import warnings
-from pathlib import Path
 
 import numpy as np
 import pytest

@@ -167,7 +167,7 @@ def test_markers_against_the_scaletool_output(scaled):
     pose has a lower IK cost, and the torso markers (weight 1, weakly determined lumbar joint)
     differ by up to 8 mm; every other marker is within 1 mm of the ScaleTool's."""
     s = scaled["gait2392"]
-    res, ref, model = s["result"], s["ref"], s["model"]
+    res, ref = s["result"], s["ref"]
     loc = _marker_locations(res.document, ref["marker_names"])
     err = np.abs(loc - ref["marker_location"]).max(axis=1)
     torso = ref["marker_frame"] == "torso"

@@ -4,7 +4,6 @@ import numpy as np
 import pytest
 import qpsolvers
 
-from biomech.model.actuators import ActuatorSet
 from biomech.tools.load import read_actuators
 from biomech.inverse.static_optimization import build_frame_qp, static_optimization
 from biomech.io.storage import read_storage

@@ -19,7 +19,7 @@ from biomech.forward.integrate import integrate
 from biomech.forward.state import initial_values_from_table
 from biomech.numerics.coordinates import coordinate_values, natural_quintic
 from biomech.io.storage import read_storage
-from biomech.io.storage import Table, read_storage
+from biomech.io.storage import Table
 
 
 def coordinates_at(model, coordinates, t: float):

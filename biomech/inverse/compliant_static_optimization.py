@@ -56,7 +56,6 @@ from biomech.muscle.activation import activation_models
 from biomech.muscle.tendon import compliant_tendon
 from biomech.muscle import curves_thelen2003 as th
 from biomech.muscle.geometry import minimum_fiber_length, pennation_minimum_fiber_length
-from biomech.muscle.activation import excitation_from_activation
 
 #: Gauss–Newton settings of the compliant per-frame problem
 _TRACE = False

@@ -201,7 +201,6 @@ def analyze_trial(config: TrialConfig, out_dir, *, report: bool = True) -> dict:
                "errors": {}, "files": {}, "timings": timings}
     summary["biomech_version"] = __version__
     files = summary["files"]
-    caught: list = []
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         check_inputs(config)

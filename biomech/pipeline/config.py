@@ -47,7 +47,7 @@ from biomech.errors import DataError
 from biomech.model.named_models import BUNDLED
 from biomech.io.c3d import ROTATIONS
 from biomech.version import __version__
-from biomech.model.named_models import BUNDLED, bundled_model_dir
+from biomech.model.named_models import bundled_model_dir
 
 try:
     import tomllib

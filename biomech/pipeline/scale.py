@@ -48,7 +48,6 @@ from biomech.io.trc import MarkerTable, read_trc
 from biomech.model.kinematics import body_poses
 from biomech.io.osim_write import format_vector
 from biomech.io.storage import write_storage
-from biomech.io.trc import read_trc
 from biomech.model.kinematics import marker_positions
 
 __all__ = ["ScaleResult", "scale_model", "place_markers", "write_scale_set"]

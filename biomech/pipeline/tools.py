@@ -16,7 +16,7 @@ from biomech.model.kinematics import body_fixed_xyz, body_poses
 from biomech.numerics.coordinates import coordinate_values
 from biomech.inverse.dynamics import inverse_dynamics
 from biomech.path.muscle_set import muscle_geometry
-from biomech.numerics.coordinates import coordinate_values, prepare_coordinates
+from biomech.numerics.coordinates import prepare_coordinates
 from biomech.inverse.static_optimization import static_optimization
 from biomech.tools.load import load_model
 from biomech.inverse.compliant_static_optimization import compliant_static_optimization

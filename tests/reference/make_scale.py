@@ -428,7 +428,7 @@ def check_biomech(case: str, made: dict, tmp: Path) -> dict | None:
         raise RuntimeError(f"biomech scale failed on {case}")
     ref = made["arrays"]
     got = model_arrays(out, q=ref["q"])  # opensim.Model(...) + initSystem: raises if OpenSim cannot open it
-    rel = lambda a, b: float(np.max(np.abs(a - b) / np.maximum(np.abs(b), 1e-12))) if np.size(b) else 0.0
+    rel = lambda a, b: float(np.max(np.abs(a - b) / np.maximum(np.abs(b), 1e-12))) if np.size(b) else 0.0  # noqa: E731
     assert list(got["body_names"]) == list(ref["body_names"])
     assert list(got["muscle_names"]) == list(ref["muscle_names"])
     mk = {n: i for i, n in enumerate(got["marker_names"])}
