@@ -10,13 +10,13 @@ from biomech.errors import BiomechError
 
 
 def _kinematics(a):
-    from biomech.pipeline.tools import body_kinematics
+    from biomech.pipeline.tools import body_kinematics  # deferred: a command imports only what it runs (CLI start-up time)
     p = body_kinematics(a.model, a.coordinates, a.out, point=a.point)
     print(f"wrote {p}")
 
 
 def _inverse_dynamics(a):
-    from biomech.pipeline.tools import inverse_dynamics_tool
+    from biomech.pipeline.tools import inverse_dynamics_tool  # deferred: a command imports only what it runs (CLI start-up time)
     r = inverse_dynamics_tool(a.model, a.coordinates, a.external_loads, a.out, t0=a.t0, t1=a.t1,
                               lowpass=a.lowpass, simbody_compat=a.opensim_compat)
     s = r["summary"]
@@ -28,14 +28,14 @@ def _inverse_dynamics(a):
 
 
 def _muscle_analysis(a):
-    from biomech.pipeline.tools import muscle_analysis
+    from biomech.pipeline.tools import muscle_analysis  # deferred: a command imports only what it runs (CLI start-up time)
     w = muscle_analysis(a.model, a.coordinates, a.out, speeds=a.speeds, t0=a.t0, t1=a.t1, lowpass=a.lowpass)
     print(f"wrote {len(w)} files to {a.out}")
 
 
 def _check_paths(a):
-    from biomech.tools.load import load_model
-    from biomech.path.continuity import check_paths, format_jumps
+    from biomech.tools.load import load_model  # deferred: a command imports only what it runs (CLI start-up time)
+    from biomech.path.continuity import check_paths, format_jumps  # deferred: a command imports only what it runs (CLI start-up time)
     model = load_model(a.model)
     jumps = check_paths(model, n_samples=a.samples, coordinates=a.coordinate or None)
     print(format_jumps(jumps))
@@ -43,7 +43,7 @@ def _check_paths(a):
 
 
 def _static_optimization(a):
-    from biomech.pipeline.tools import static_optimization_tool
+    from biomech.pipeline.tools import static_optimization_tool  # deferred: a command imports only what it runs (CLI start-up time)
     r = static_optimization_tool(a.model, a.coordinates, a.external_loads, a.out, actuators=a.actuators,
                                  t0=a.t0, t1=a.t1, lowpass=a.lowpass, tendon=a.tendon, passive=a.passive,
                                  solver=a.solver, reserves=a.reserves, substeps=a.substeps)
@@ -55,7 +55,7 @@ def _static_optimization(a):
 
 
 def _c3d_convert(a):
-    from biomech.io.c3d_convert import convert_c3d
+    from biomech.io.c3d_convert import convert_c3d  # deferred: a command imports only what it runs (CLI start-up time)
     mapping = None
     if a.plate:
         mapping = {}

@@ -32,9 +32,9 @@ def convert_model(source, out_dir, *, name: str | None = None, lock=None, muscle
 
     Returns the folder written.
     """
-    from biomech.io.sidecar import file_sha256, write_converted_model
-    from biomech.tools.load import load_model
-    from biomech.model.lock import lock_coordinates
+    from biomech.io.sidecar import file_sha256, write_converted_model  # deferred: a command imports only what it runs (CLI start-up time)
+    from biomech.tools.load import load_model  # deferred: a command imports only what it runs (CLI start-up time)
+    from biomech.model.lock import lock_coordinates  # deferred: a command imports only what it runs (CLI start-up time)
 
     src = Path(source)
     if src.suffix.lower() != ".osim":
@@ -66,7 +66,7 @@ def _parse_lock(items) -> dict:
 
 def _run(a) -> int:
     out = convert_model(a.model, a.out, name=a.name, lock=_parse_lock(a.lock), muscles=not a.no_muscles)
-    from biomech.tools.load import load_model
+    from biomech.tools.load import load_model  # deferred: a command imports only what it runs (CLI start-up time)
     m = load_model(out)
     urdf = next(out.glob("*.urdf"))
     print(f"wrote {urdf} and {urdf.with_name(urdf.name[:-5] + '.sidecar.json')}")

@@ -23,16 +23,16 @@ def _name(args) -> str:
 
 
 def run(args) -> int:
-    from biomech.forward.controllers import CorrectionController
-    from biomech.forward.simulation import simulate
-    from biomech.tools.load import load_model
+    from biomech.forward.controllers import CorrectionController  # deferred: a command imports only what it runs (CLI start-up time)
+    from biomech.forward.simulation import simulate  # deferred: a command imports only what it runs (CLI start-up time)
+    from biomech.tools.load import load_model  # deferred: a command imports only what it runs (CLI start-up time)
 
     model = load_model(args.model)
     init_coords = args.initial_coordinates
     correction = None
     if args.correction is not None:
         if not args.initial_states:
-            from biomech.errors import DataError
+            from biomech.errors import DataError  # deferred: a command imports only what it runs (CLI start-up time)
             raise DataError("--correction needs --initial-states holding the desired trajectory (OpenSim's "
                             "CorrectionController reads the ForwardTool's states file)")
         kp, kv = args.correction
@@ -41,7 +41,7 @@ def run(args) -> int:
     if args.sample_rate:
         t_eval = np.unique(np.append(np.arange(args.t0, args.t1, 1.0 / args.sample_rate), args.t1))
     if init_coords:
-        from biomech.forward.simulation import coordinates_at
+        from biomech.forward.simulation import coordinates_at  # deferred: a command imports only what it runs (CLI start-up time)
         q, v = coordinates_at(model, init_coords, args.t0 if args.at is None else args.at)
         initial = dict(q=q, v=v)
     else:

@@ -7,15 +7,15 @@ import numpy as np
 
 
 def _run(a):
-    from biomech.inverse.kinematics import inverse_kinematics
-    from biomech.io.ik_setup import read_ik_setup
-    from biomech.io.trc import read_trc
-    from biomech.tools.load import load_model
+    from biomech.inverse.kinematics import inverse_kinematics  # deferred: a command imports only what it runs (CLI start-up time)
+    from biomech.io.ik_setup import read_ik_setup  # deferred: a command imports only what it runs (CLI start-up time)
+    from biomech.io.trc import read_trc  # deferred: a command imports only what it runs (CLI start-up time)
+    from biomech.tools.load import load_model  # deferred: a command imports only what it runs (CLI start-up time)
 
     setup = read_ik_setup(a.setup) if a.setup else None
     model_path = a.model or (setup.model_file if setup is not None else None)
     if model_path is None:
-        from biomech.errors import DataError
+        from biomech.errors import DataError  # deferred: a command imports only what it runs (CLI start-up time)
         raise DataError("inverse-kinematics: give --model (or a setup file that names one)")
     markers_path = a.markers or (setup.marker_file if setup is not None else None)
     model = load_model(model_path, muscles=False)

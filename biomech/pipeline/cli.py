@@ -9,8 +9,8 @@ from biomech.errors import DataError
 
 
 def _analyze(a) -> int:
-    from biomech.pipeline.analyze import analyze_trial
-    from biomech.pipeline.config import load_trial_config, read_toml, trial_config
+    from biomech.pipeline.analyze import analyze_trial  # deferred: a command imports only what it runs (CLI start-up time)
+    from biomech.pipeline.config import load_trial_config, read_toml, trial_config  # deferred: a command imports only what it runs (CLI start-up time)
 
     flags = {"name": a.name, "task": a.task, "model": a.model, "variant": a.variant, "mass": a.mass,
              "coordinates": a.coordinates, "external_loads": a.external_loads, "lowpass_hz": a.lowpass,
@@ -86,7 +86,7 @@ def _analyze(a) -> int:
 
 
 def _batch(a) -> int:
-    from biomech.pipeline.batch import run_batch
+    from biomech.pipeline.batch import run_batch  # deferred: a command imports only what it runs (CLI start-up time)
 
     res = run_batch(a.session, a.out, workers=a.workers, scheduler=a.scheduler, force=a.force,
                     report=not a.no_report, progress=not a.quiet)
@@ -104,7 +104,7 @@ def _batch(a) -> int:
 
 
 def _report(a) -> int:
-    from biomech.report import build_report
+    from biomech.report import build_report  # deferred: a command imports only what it runs (CLI start-up time)
 
     refs = {"reference_id": a.reference_id, "reference_so_activation": a.reference_so_activation,
             "reference_so_force": a.reference_so_force}

@@ -13,7 +13,7 @@ from biomech.errors import BiomechError
 
 
 def _run(a) -> int:
-    from biomech.pipeline.scale import scale_model
+    from biomech.pipeline.scale import scale_model  # deferred: a command imports only what it runs (CLI start-up time)
 
     r = scale_model(a.setup, model_file=a.model, out=a.out, static_motion=a.static_motion,
                     scale_set=a.scale_set)

@@ -1,0 +1,90 @@
+"""The layers of docs/ARCHITECTURE.md hold: import-linter's contracts (pyproject.toml) pass on
+the package and fail on a copy of it with an upward import; no module imports the package
+root; a function-level import of a biomech module says why on its line."""
+import ast
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+PACKAGE = ROOT / "biomech"
+
+
+def _modules():
+    for path in sorted(PACKAGE.rglob("*.py")):
+        rel = path.relative_to(ROOT).with_suffix("")
+        name = ".".join(rel.parts[:-1] if rel.name == "__init__" else rel.parts)
+        yield name, path, ast.parse(path.read_text(encoding="utf-8"))
+
+
+def _biomech_imports(tree):
+    """(node, imported module, inside a function) for every import of a biomech module."""
+    parents = {c: n for n in ast.walk(tree) for c in ast.iter_child_nodes(n)}
+    for node in ast.walk(tree):
+        if isinstance(node, ast.ImportFrom) and not node.level:
+            names = [node.module or ""]
+        elif isinstance(node, ast.Import):
+            names = [a.name for a in node.names]
+        else:
+            continue
+        for mod in names:
+            if mod == "biomech" or mod.startswith("biomech."):
+                up, in_function = node, False
+                while up in parents:
+                    up = parents[up]
+                    in_function |= isinstance(up, (ast.FunctionDef, ast.AsyncFunctionDef))
+                yield node, mod, in_function
+
+
+def _lint(project: Path) -> subprocess.CompletedProcess:
+    code = ("import sys; from importlinter.cli import lint_imports; "
+            "sys.exit(lint_imports(config_filename='pyproject.toml', no_cache=True))")
+    return subprocess.run([sys.executable, "-c", code], cwd=project, capture_output=True, text=True,
+                          env={**os.environ, "PYTHONPATH": os.pathsep.join([str(project), *sys.path])}, timeout=300)
+
+
+def test_no_module_imports_the_package_root_or_the_old_facade():
+    offenders = [f"{name}:{node.lineno} imports {mod}" for name, _, tree in _modules() if name != "biomech"
+                 for node, mod, _ in _biomech_imports(tree) if mod in ("biomech", "biomech.api")]
+    assert not offenders, offenders
+    assert not (PACKAGE / "api.py").exists()
+
+
+def test_function_level_imports_say_why():
+    offenders = []
+    for name, path, tree in _modules():
+        lines = path.read_text(encoding="utf-8").splitlines()
+        for node, mod, in_function in _biomech_imports(tree):
+            if in_function and not any("#" in ln for ln in lines[node.lineno - 1:node.end_lineno]):
+                offenders.append(f"{name}:{node.lineno} imports {mod} inside a function without a reason")
+    assert not offenders, offenders
+
+
+def test_layer_contracts_pass_and_an_upward_import_breaks_them(tmp_path):
+    pytest.importorskip("importlinter")
+    ok = _lint(ROOT)
+    assert ok.returncode == 0, ok.stdout[-3000:] + ok.stderr[-3000:]
+    # the same tree with spec/ (the bottom layer) importing the inverse layer
+    copy = tmp_path / "tree"
+    shutil.copytree(PACKAGE, copy / "biomech", ignore=shutil.ignore_patterns("__pycache__", "models"))
+    shutil.copy(ROOT / "pyproject.toml", copy / "pyproject.toml")
+    target = copy / "biomech" / "spec" / "model.py"
+    target.write_text(target.read_text(encoding="utf-8") + "\nimport biomech.inverse.dynamics  # noqa\n",
+                      encoding="utf-8")
+    broken = _lint(copy)
+    assert broken.returncode != 0, broken.stdout[-3000:]
+    assert "biomech.spec.model -> biomech.inverse.dynamics" in broken.stdout, broken.stdout[-3000:]
+    # and a cycle between two packages side by side (forward <-> control)
+    target.write_text(target.read_text(encoding="utf-8").replace("import biomech.inverse.dynamics  # noqa\n", ""),
+                      encoding="utf-8")
+    for importer, imported in (("control/affine.py", "biomech.forward.state"),
+                               ("forward/state.py", "biomech.control.affine")):
+        f = copy / "biomech" / importer
+        f.write_text(f.read_text(encoding="utf-8") + f"\nimport {imported}  # noqa\n", encoding="utf-8")
+    cyclic = _lint(copy)
+    assert cyclic.returncode != 0, cyclic.stdout[-3000:]
+    assert "No import cycle between the packages of biomech BROKEN" in cyclic.stdout, cyclic.stdout[-3000:]
