@@ -9,6 +9,7 @@ import json
 import logging
 import shutil
 import warnings
+import dataclasses
 from dataclasses import fields
 from pathlib import Path
 
@@ -337,3 +338,62 @@ def test_locking_a_coupled_coordinate(tmp_path):
     side = json.loads(next(out.glob("*.sidecar.json")).read_text())
     assert set(side["locked_coordinates"]) == {dep.independent, dep.dependent}
     assert bm.load_model(out).nq == load("laiarnold", muscles=False).nq - 2
+
+
+def _same_spec(a, b, where=""):
+    """Field-by-field equality of (nested) spec dataclasses holding arrays."""
+    if dataclasses.is_dataclass(a):
+        assert type(a) is type(b), where
+        for f in fields(a):
+            _same_spec(getattr(a, f.name), getattr(b, f.name), f"{where}.{f.name}")
+    elif isinstance(a, dict):
+        assert a.keys() == b.keys(), where
+        for k in a:
+            _same_spec(a[k], b[k], f"{where}[{k}]")
+    elif isinstance(a, (tuple, list)):
+        assert len(a) == len(b), where
+        for k, (x, y) in enumerate(zip(a, b)):
+            _same_spec(x, y, f"{where}[{k}]")
+    elif isinstance(a, np.ndarray) or isinstance(b, np.ndarray):
+        np.testing.assert_array_equal(a, b, err_msg=where)
+    else:
+        assert a == b, f"{where}: {a!r} != {b!r}"
+
+
+def test_model_actuators_and_static_optimization_are_the_same_from_the_sidecar(outdir):
+    """LaiArnold's 13 model CoordinateActuators come through the sidecar: the same actuators and
+    the same static optimization (with the residual file's 20 more) from the .osim and from its
+    converted URDF + sidecar."""
+    from biomech.inverse.static_optimization import static_optimization
+    from biomech.model.actuators import model_actuators
+    from conftest import DATA, REF
+
+    osim, urdf = load("laiarnold"), load_converted("laiarnold", outdir)
+    _same_spec(osim.spec.forces, urdf.spec.forces, "forces")
+    a, b = model_actuators(osim), model_actuators(urdf)
+    assert a.n == 13 and a.names[:3] == ["lumbar_ext", "lumbar_bend", "lumbar_rot"]
+    _same_spec(a, b, "actuators")
+    kw = dict(actuators=REF / "so_laiarnold_dropjump_actuators.xml", t0=1.5, t1=1.55, lowpass=6.0,
+              simbody_compat=True)
+    ik, loads = DATA / "opencap-dropjump/DJ1_ik.mot", REF / "DJ1_external_loads.xml"
+    ra, rb = static_optimization(osim, ik, loads, **kw), static_optimization(urdf, ik, loads, **kw)
+    assert ra.actuator_names == rb.actuator_names and len(ra.actuator_names) == 33
+    assert ra.time.size > 5
+    np.testing.assert_allclose(rb.activation, ra.activation, atol=1e-8)
+    np.testing.assert_allclose(rb.controls, ra.controls, atol=1e-8)
+
+
+def test_forces_and_contact_come_through_the_sidecar(tmp_path):
+    """The jumper's limit forces, contact geometry and Hunt-Crossley forces are stored in the
+    sidecar: the same force specs, and the same forward-dynamics right-hand side."""
+    from biomech.forward.dynamics import ForwardModel
+
+    src = MODELS.get("jumper") or Path(__file__).parent.parent / "data/jumper/DynamicJumperModel.osim"
+    osim = bm.load_model(src)
+    urdf = bm.load_model(convert_model(src, tmp_path / "jumper"))
+    f = osim.spec.forces
+    assert f.limit_forces and (f.hunt_crossley or f.smooth_contacts) and f.geometry
+    _same_spec(f, urdf.spec.forces, "forces")
+    fa, fb = ForwardModel(osim), ForwardModel(urdf)
+    x = fa.initial_state()
+    np.testing.assert_allclose(fb.evaluate(0.0, x).xdot, fa.evaluate(0.0, x).xdot, rtol=1e-9, atol=1e-9)
