@@ -61,11 +61,18 @@ def lock_coordinates(spec: ModelSpec, values: Mapping[str, float | None], muscle
         axes = tuple(AxisSpec(a.label, a.kind, a.axis, Constant(float(a.function.value(locked[a.coordinate]))), None)
                      if a.coordinate in locked else a for a in j.axes)
         joints.append(dataclasses.replace(j, axes=axes, coordinates=tuple(c for c in j.coordinates if c not in locked)))
-    new = dataclasses.replace(spec, joints=joints, couplers=couplers,
+    # forces on a removed coordinate (its actuators, limit forces, springs) do no work any more
+    f = spec.forces
+    forces = dataclasses.replace(
+        f, limit_forces=tuple(x for x in f.limit_forces if x.coordinate not in locked),
+        springs=tuple(x for x in f.springs if x.coordinate not in locked),
+        actuators=tuple(x for x in f.actuators if x.kind != "CoordinateActuator" or x.coordinate not in locked))
+    new = dataclasses.replace(spec, joints=joints, couplers=couplers, forces=forces,
                               coordinates=[c for c in spec.coordinates if c.name not in locked])
     paths = None
     if muscle_paths is not None:
         paths = [_lock_path(p, locked, coords, spec.source) for p in muscle_paths]
+        new = dataclasses.replace(new, muscle_paths=tuple(paths))
     return new, paths, locked
 
 
