@@ -54,15 +54,12 @@ from biomech.io.storage import read_storage
 from biomech.pipeline.events import task_cycles
 from biomech.pipeline.tools import muscle_analysis
 from biomech.version import __version__
-from biomech.report.compare import formulation_comparison, reference_agreement
-from biomech.report.results import TrialResults
 from biomech.path.muscle_set import muscle_geometry
 from biomech.muscle.tendon import rigid_tendon
 from biomech.inverse.static_optimization import static_optimization
 from biomech.pipeline.markers import scale_subject, scaled_config
 from biomech.pipeline.markers import convert_trial_c3d
 from biomech.pipeline.markers import run_inverse_kinematics
-from biomech.report import trial_report
 
 SUMMARY_SCHEMA = "biomech.trial-summary/1"
 SUMMARY_FILE = "summary.json"
@@ -345,6 +342,11 @@ def analyze_trial(config: TrialConfig, out_dir, *, report: bool = True) -> dict:
     summary["warnings"] = sorted({f"{w.category.__name__}: {w.message}" for w in caught})
 
     # comparisons from the saved files (the report reads the same numbers)
+    # deferred: biomech.report loads matplotlib (1.5-1.9 s measured here), which `import biomech` must not pay
+    from biomech.report import trial_report  # deferred: see above
+    from biomech.report.compare import formulation_comparison, reference_agreement  # deferred: see above
+    from biomech.report.results import TrialResults  # deferred: see above
+
     tic = _time.perf_counter()
     summary["status"] = "partial" if summary["errors"] else "ok"
     results = TrialResults(out, _plain(summary))

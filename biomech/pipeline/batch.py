@@ -43,7 +43,6 @@ from biomech.pipeline.progress import Progress
 from biomech.pipeline.markers import scale_fingerprint, scale_label, scale_subject, scaled_config
 from biomech.pipeline.session import Session, load_session
 from biomech.io.storage import read_storage
-from biomech.report import session_report
 from biomech.io.trc import read_trc
 
 SESSION_SCHEMA = "biomech.session-summary/1"
@@ -345,6 +344,7 @@ def run_batch(session, out_dir=None, *, workers: int | None = None, scheduler=No
     write_json(out / SESSION_FILE, session_summary)
     result.files["summary"] = out / SESSION_FILE
     if report:
+        from biomech.report import session_report  # deferred: report/ loads matplotlib (1.5-1.9 s measured)
         try:
             result.files["report"] = session_report(out, out / SESSION_REPORT)
         except Exception as exc:  # the trials' results stand; say why the report is missing
