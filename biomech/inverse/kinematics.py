@@ -1,3 +1,4 @@
+# Over 600 lines: one solver (problem and Jacobians, set-up, damped Gauss-Newton/Newton per frame) sharing _Problem.
 """Marker-based inverse kinematics: one weighted least-squares problem per frame.
 
 For each frame the coordinates q minimise OpenSim's InverseKinematicsSolver cost (Simbody's
@@ -566,6 +567,7 @@ def _frame_window(time, t0, t1):
 # ----------------------------------------------------------------------------- the solver
 
 
+# Over 100 lines: argument checks, set-up and the frame loop of one solver, in the order OpenSim's IKTool runs them.
 def inverse_kinematics(model, markers, tasks=None, t0: float | None = None, t1: float | None = None,
                        *, q0: np.ndarray | None = None, bounds: str = "clamped",
                        coordinates=None, tol: float = 1e-8, max_iterations: int = 100,

@@ -92,6 +92,7 @@ def _cells(line: str) -> list[str]:
     return [c.strip() for c in parts if c.strip()]
 
 
+# Over 100 lines: one pass over the TRC header and rows, with a precise error for each malformed field.
 def read_trc(path: PathLike) -> MarkerTable:
     """Read a .trc marker file.
 

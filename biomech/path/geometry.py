@@ -1,3 +1,4 @@
+# Over 600 lines: one compiled object (CompiledPaths) whose point, wrap and moment-arm kernels share its arrays.
 """Musculotendon lengths, lengthening speeds and moment arms of all muscles at once.
 
 A unit tension along a path pulls each of its points along the adjacent segments; summed
@@ -94,6 +95,7 @@ class CompiledPaths:
     Pinocchio's ``computeJointJacobians`` layout, dof first).
     """
 
+    # Over 100 lines: compiles every path-point kind and wrap into the flat arrays _core evaluates (one index bookkeeping).
     def __init__(self, model, paths: list[MusclePathSpec]):
         self.names = tuple(p.name for p in paths)
         self.source = model.source
@@ -560,6 +562,7 @@ class CompiledPaths:
             act[self.cond_pt] = (qc >= self._cond_lo2) & (qc <= self._cond_hi2)
         return act
 
+    # Over 100 lines: the hot loop of lengths, speeds and moment arms, one function so its arrays stay local.
     def _core(self, q, Tb, J6, active=None, status=False, lean=False, split=False):
         """Lengths (nm, n), the moment arms of the (muscle, dof) pairs z (nz, n) (before the
         coordinate map), the moving points' direct terms (nf, n) and where their coordinate is

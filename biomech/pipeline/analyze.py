@@ -178,6 +178,7 @@ def _static_optimization(model, table, loads, config: TrialConfig, form: str):
     return compliant_static_optimization(model, table, loads, tendon=form, **kw)
 
 
+# Over 100 lines: the trial's steps in order (scale, IK, ID, SO per formulation, comparisons, report), each with its error record.
 def analyze_trial(config: TrialConfig, out_dir, *, report: bool = True) -> dict:
     """Analyse one trial into ``out_dir`` (created) and return its summary (also written to
     ``out_dir/summary.json``). See the module docstring for the files.
