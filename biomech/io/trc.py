@@ -24,6 +24,7 @@ import numpy as np
 
 from biomech.errors import DataError
 from biomech.io.storage import PathLike, _read_lines
+from biomech.io.storage import _format_number
 
 __all__ = ["MarkerTable", "read_trc", "write_trc"]
 
@@ -91,6 +92,7 @@ def _cells(line: str) -> list[str]:
     return [c.strip() for c in parts if c.strip()]
 
 
+# Over 100 lines: one pass over the TRC header and rows, with a precise error for each malformed field.
 def read_trc(path: PathLike) -> MarkerTable:
     """Read a .trc marker file.
 
@@ -269,7 +271,6 @@ def write_trc(path: PathLike, time: np.ndarray, marker_names: list[str], xyz_m: 
     """
     from pathlib import Path
 
-    from biomech.io.storage import _format_number
 
     p = Path(path)
     time = np.asarray(time, dtype=float)
