@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from biomech.tools.emg import emg_analysis
-from biomech.model.load import load_model  # tools.load after the architecture step
+from biomech.tools.load import load_model
 
 DATA = Path(__file__).resolve().parents[1] / "data" / "c3d-sprinter"
 
