@@ -50,7 +50,7 @@ def _session(n_trials: int, short: bool = True):
     import batch_session
     base = batch_session.session(short=short)
     if short:
-        base = dataclasses.replace(base, trials=tuple(dataclasses.replace(t, formulations=("rigid",))
+        base = dataclasses.replace(base, trials=tuple(dataclasses.replace(t, tendon=("rigid",))
                                                       for t in base.trials))
     reps = -(-n_trials // len(base.trials))
     trials = [dataclasses.replace(t, name=f"{t.name}_{k}") for k in range(reps) for t in base.trials][:n_trials]

@@ -114,7 +114,7 @@ def _states_file(model, out: Path, osim) -> Path:
 
 def entries(quick: bool = False) -> list[Entry]:
     from biomech.forward.controllers import CorrectionController
-    from biomech.forward.simulation import simulate
+    from biomech.tools.forward import simulate
     from biomech.io.storage import read_storage
 
     osim = opensim()

@@ -16,7 +16,7 @@ _KEEP_ALIVE: list = []
 
 
 def entries(quick: bool = False) -> list[Entry]:
-    from biomech.inverse.kinematics import inverse_kinematics
+    from biomech.tools.inverse_kinematics import inverse_kinematics
     from biomech.io.ik_setup import read_ik_setup
     from biomech.io.trc import read_trc
 

@@ -22,7 +22,7 @@ SHORT = {"walk": (0.6, 0.9), "run": (1.1, 1.4), "dropjump1": (1.45, 1.75), "drop
 def broken_trials() -> list:
     """Two trials that cannot be analysed: a coordinates file that does not exist, and the
     drop jump's LaiArnold coordinates given to the walking subject's lowerlimb43 model."""
-    common = {"model": "lowerlimb43", "variant": "subject01", "task": "walk", "formulations": ["rigid"]}
+    common = {"model": "lowerlimb43", "variant": "subject01", "task": "walk", "tendon": ["rigid"]}
     return [trial_config(dict(common, name="broken_missing_file", coordinates=str(DATA / "gait2392/walk2_ik.mot"))),
             trial_config(dict(common, name="broken_other_model", coordinates=str(DATA / "opencap-dropjump/DJ1_ik.mot"),
                               external_loads=str(DATA / "opencap-dropjump/DJ1_external_loads.xml"),
@@ -36,7 +36,7 @@ def session(short: bool = False, broken: bool = False, repeat: int = 1):
     trials = list(s.trials)
     if short:
         trials = [dataclasses.replace(t, time_window=SHORT[t.name], muscle_analysis=False,
-                                      formulations=("rigid", "fully-activated") if t.task == "walk" else ("rigid",))
+                                      tendon=("rigid", "fully-activated") if t.task == "walk" else ("rigid",))
                   for t in trials]
     if repeat > 1:
         trials = [dataclasses.replace(t, name=f"{t.name}_{k}") for k in range(repeat) for t in trials]

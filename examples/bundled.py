@@ -31,7 +31,7 @@ def bundled_trial(name: str, **settings):
     t = manifest_trials()[name]
     values = {"name": name, "task": t["task"], "model": t["model"], "coordinates": t["coordinates"],
               "external_loads": t["external_loads"], "time_window": t["time_window"],
-              "lowpass_hz": t["lowpass_hz"], "simbody_compat": t["simbody_compat"],
+              "lowpass": t["lowpass"], "simbody_compat": t["simbody_compat"],
               "reference_id": str(REFERENCE / t["reference_id"])}
     if "subject" in t:
         values["variant"] = t["subject"]

@@ -17,7 +17,7 @@ FORMULATIONS = ("rigid", "fully-activated")
 
 def run(out=RESULTS / "examples" / "jump", t0: float = 1.19, t1: float = 2.29, formulations=FORMULATIONS,
         report: bool = True, trial: str = "dropjump1") -> dict:
-    config = bundled_trial(trial, time_window=[t0, t1], formulations=list(formulations))
+    config = bundled_trial(trial, time_window=[t0, t1], tendon=list(formulations))
     summary = analyze_trial(config, out, report=report)
     phase = [c for c in summary["cycles"] if c["kind"] == "contact"]
     if phase:

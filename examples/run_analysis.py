@@ -16,7 +16,7 @@ FORMULATIONS = ("rigid", "compliant")
 
 def run(out=RESULTS / "examples" / "run", t0: float = 1.05, t1: float = 1.85, formulations=FORMULATIONS,
         report: bool = True) -> dict:
-    config = bundled_trial("run", time_window=[t0, t1], formulations=list(formulations))
+    config = bundled_trial("run", time_window=[t0, t1], tendon=list(formulations))
     summary = analyze_trial(config, out, report=report)
     cycles = summary["cycles"]
     print(f"run: {summary['frames']} frames; cycles: "

@@ -14,7 +14,7 @@ from biomech.pipeline import FORMULATIONS, analyze_trial
 def run(out=RESULTS / "examples" / "walk", t0: float = 0.5, t1: float = 2.0, formulations=FORMULATIONS,
         report: bool = True) -> dict:
     config = bundled_trial(
-        "walk", time_window=[t0, t1], formulations=list(formulations),
+        "walk", time_window=[t0, t1], tendon=list(formulations),
         # OpenSim's SO setup for this trial: the pelvis residual actuators of gait2392 (its output is the reference)
         actuators=str(DATA / "gait2392" / "gait2392_SO_Residual_Actuators.xml"),
         reference_so_activation=str(REFERENCE / "so_gait2392_walk_activation.sto"))

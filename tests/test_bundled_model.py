@@ -14,7 +14,8 @@ import pytest
 
 import biomech as bm
 from biomech.errors import ModelError
-from biomech.inverse.static_optimization import free_coordinates, static_optimization
+from biomech.inverse.static_optimization import free_coordinates
+from biomech.tools.static_optimization import static_optimization
 from biomech.io.storage import Table, read_storage
 from biomech.model.named_models import bundled_model_dir
 from conftest import DATA, ROOT

@@ -12,7 +12,7 @@ from biomech.inverse.actuators import reserve_actuators
 from biomech.inverse.compliant_static_optimization import (ThelenActivation, activation_reach, compliant_rate,
                                                            compliant_static_optimization, discretization,
                                                            fully_activated_rate, held_excitation)
-from biomech.inverse.static_optimization import static_optimization
+from biomech.tools.static_optimization import static_optimization
 from biomech.muscle.activation import activation_derivative
 from biomech.muscle.simulate import simulate_mtu
 from biomech.muscle.tendon import compliant_tendon, fully_activated_tendon

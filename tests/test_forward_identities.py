@@ -7,6 +7,7 @@ import pytest
 import biomech as bm
 from biomech.forward.coordinates import FreeCoordinates
 from biomech.forward.dynamics import ForwardModel
+from biomech.io.external_loads import read_external_loads
 from biomech.path.function_bank import FunctionBank
 from biomech.forward.integrate import integrate
 from biomech.forward.linear_solve import BlockLU
@@ -253,7 +254,8 @@ def test_jacobian_blocks_against_finite_differences():
     """The muscle blocks (diagonal by structure), d wdot/d(s, a) and d(ds/dt)/dw are exact up to
     differencing; the z columns leave out the change of the moment arms (a few percent)."""
     model = load("gait2392")
-    fm = ForwardModel(model, tendon="compliant", external_loads=MODELS["gait2392"].parent / "subject01_walk1_grf.xml")
+    fm = ForwardModel(model, tendon="compliant",
+                      external_loads=read_external_loads(MODELS["gait2392"].parent / "subject01_walk1_grf.xml"))
     L = fm.layout
     rng = np.random.default_rng(6)
     q = model.default_q() + 0.1 * rng.normal(size=model.nq)

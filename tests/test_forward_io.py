@@ -7,10 +7,11 @@ import numpy as np
 import pytest
 
 from biomech.errors import DataError, ModelError
-from biomech.forward.cli import register
-from biomech.forward.controls import ControlMap, excitations_from_activations, read_controls
+from biomech.cli.forward import register
+from biomech.forward.controls import ControlMap, excitations_from_activations
+from biomech.tools.inputs import read_controls
 from biomech.forward.dynamics import ForwardModel
-from biomech.forward.simulation import simulate
+from biomech.tools.forward import simulate
 from biomech.forward.state import initial_values_from_table
 from biomech.io.storage import read_storage, write_storage
 from conftest import DATA, REF, load
@@ -70,7 +71,7 @@ def test_states_file_round_trip(tmp_path):
     assert "/jointset/knee_r/knee_angle_r/value" in table.labels
     assert "/forceset/soleus_r/activation" in table.labels and "/forceset/soleus_r/fiber_length" in table.labels
     q, v, act, lm, _ = initial_values_from_table(model, table, 0.05)
-    fm = ForwardModel(model, CONTROLS, q_fixed=q, locked=PELVIS)
+    fm = ForwardModel(model, read_controls(CONTROLS), q_fixed=q, locked=PELVIS)
     x = fm.initial_state(q, v, act, fiber_length=lm)
     np.testing.assert_allclose(x, res.x[-1], rtol=1e-9, atol=1e-9)
     kin = read_storage(paths["q"])

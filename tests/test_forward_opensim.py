@@ -4,7 +4,7 @@ gait2392 with its pelvis locked, 92 Thelen muscles with compliant tendons, sinus
 import numpy as np
 import pytest
 
-from biomech.forward.simulation import simulate
+from biomech.tools.forward import simulate
 from biomech.forward.state import initial_values_from_table
 from biomech.io.storage import read_storage
 from conftest import REF, load, reference

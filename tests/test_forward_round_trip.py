@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 from biomech.forward.controls import controls_from_static_optimization
-from biomech.forward.simulation import coordinates_at, simulate
+from biomech.tools.forward import coordinates_at, simulate
 from biomech.inverse.actuators import read_actuators, reserve_actuators
 from biomech.inverse.compliant_static_optimization import compliant_static_optimization
 from biomech.inverse.coordinates import prepare_coordinates

@@ -15,7 +15,8 @@ import pytest
 from biomech.errors import DataError
 from biomech.inverse import kinematics as ik
 from biomech.inverse.coordinates import coordinate_values
-from biomech.inverse.kinematics import inverse_kinematics, marker_jacobians
+from biomech.inverse.kinematics import marker_jacobians
+from biomech.tools.inverse_kinematics import inverse_kinematics
 from biomech.io.ik_setup import (CoordinateTask, IKTaskSet, read_ik_setup, read_ik_task_set)
 from biomech.io.storage import read_storage, write_storage
 from biomech.io.trc import MarkerTable, read_trc

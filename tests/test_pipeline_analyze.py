@@ -66,7 +66,7 @@ def test_inverse_dynamics_file_is_the_engine_result_and_opensims(walk_results):
     import biomech as bm
     out, s = walk_results
     ours = _sto(out, s, "id")
-    model = bm.load_model("lowerlimb43", subject="subject01")
+    model = bm.load_model("lowerlimb43", variant="subject01")
     direct = bm.inverse_dynamics(model, DATA / "gait2392/subject01_walk1_ik.mot", DATA / "gait2392/subject01_walk1_grf.xml",
                                  t0=T0, t1=T1, lowpass=6.0)
     np.testing.assert_array_equal(ours.data, direct.tau)  # the file holds the exact floats

@@ -60,7 +60,7 @@ def from_markers(tmp_path_factory):
 
 
 def test_markers_trial_equals_analysis_of_our_own_ik_result(from_markers, tmp_path):
-    from biomech.inverse.kinematics import inverse_kinematics
+    from biomech.tools.inverse_kinematics import inverse_kinematics
     from biomech.io.ik_setup import read_ik_setup
     from biomech.io.trc import read_trc
 
@@ -105,7 +105,7 @@ def test_markers_trial_ik_agrees_with_opensim(from_markers):
 
 
 def test_default_weights_and_garbage_markers(tmp_path):
-    from biomech.inverse.kinematics import inverse_kinematics
+    from biomech.tools.inverse_kinematics import inverse_kinematics
     from biomech.io.trc import read_trc, write_trc
 
     with warnings.catch_warnings(record=True):

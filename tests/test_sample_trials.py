@@ -27,7 +27,7 @@ except ModuleNotFoundError:  # Python 3.10
 MANIFEST = DATA / "manifest.toml"
 FILE_KEYS = ("model_file", "coordinates", "markers", "static_markers", "grf", "external_loads")
 REQUIRED = ("name", "task", "model", "model_file", "coordinates", "markers", "grf", "external_loads", "time_window",
-            "lowpass_hz")
+            "lowpass")
 ID_TOL = 1e-6  # N m / N, RMS against OpenSim (as tests/test_inverse_dynamics_opensim.py)
 
 
@@ -41,7 +41,7 @@ def trials():
 def load_trial_model(t, muscles=False):
     if t["model"].endswith(".osim"):
         return bm.load_model(DATA / t["model"], muscles=muscles)
-    return bm.load_model(t["model"], subject=t.get("subject"), muscles=muscles)
+    return bm.load_model(t["model"], variant=t.get("subject"), muscles=muscles)
 
 
 def test_manifest_names_every_task_and_existing_files():
@@ -77,7 +77,7 @@ def test_trial_runs_through_inverse_dynamics(trial):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # the Hamner GRF header miscounts its rows (documented)
         res = bm.inverse_dynamics(model, DATA / t["coordinates"], DATA / t["external_loads"], t0=t["time_window"][0],
-                                  t1=t["time_window"][1], lowpass=t["lowpass_hz"], simbody_compat=t["simbody_compat"])
+                                  t1=t["time_window"][1], lowpass=t["lowpass"], simbody_compat=t["simbody_compat"])
     assert np.all(np.isfinite(res.tau)) and res.tau.shape[1] == model.nq
     ref = read_storage(REF / t["reference_id"])
     assert res.time.size == ref.time.size
@@ -102,11 +102,11 @@ INSTALLED_CHECK = textwrap.dedent("""
             out["models"][f"{name}/{subject}"] = [m.source, m.nq, m.nm]
     for t in tomllib.loads((data / "manifest.toml").read_text())["trial"]:
         m = (bm.load_model(data / t["model"], muscles=False) if t["model"].endswith(".osim")
-             else bm.load_model(t["model"], subject=t.get("subject")))
+             else bm.load_model(t["model"], variant=t.get("subject")))
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             r = bm.inverse_dynamics(m, data / t["coordinates"], data / t["external_loads"], t0=t["time_window"][0],
-                                    t1=t["time_window"][1], lowpass=t["lowpass_hz"], simbody_compat=t["simbody_compat"])
+                                    t1=t["time_window"][1], lowpass=t["lowpass"], simbody_compat=t["simbody_compat"])
         s = read_storage(ref / t["reference_id"])
         out["trials"][t["name"]] = max(float(np.sqrt(np.mean((s.column(l) - r.tau[:, i]) ** 2)))
                                        for i, l in enumerate(r.labels))

@@ -6,7 +6,7 @@ import pytest
 
 import biomech as bm
 from biomech.io.scale_setup import read_marker_set, read_scale_setup
-from biomech.pipeline.cli_scale import main
+from biomech.cli.scale import main
 from biomech.pipeline.scale import scale_model
 from conftest import DATA, REF, reference
 

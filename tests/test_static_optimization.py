@@ -5,7 +5,8 @@ import pytest
 import qpsolvers
 
 from biomech.inverse.actuators import ActuatorSet, read_actuators
-from biomech.inverse.static_optimization import build_frame_qp, static_optimization
+from biomech.inverse.static_optimization import build_frame_qp
+from biomech.tools.static_optimization import static_optimization
 from biomech.io.storage import read_storage
 from conftest import DATA, REF, load
 

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 import qpsolvers
 
-from biomech.inverse.static_optimization import static_optimization
+from biomech.tools.static_optimization import static_optimization
 from biomech.io.storage import read_storage
 from conftest import DATA, REF, load
 

@@ -17,7 +17,8 @@ import pinocchio as pin
 import pytest
 
 import biomech as bm
-from biomech.cli_convert import convert_model, register
+from biomech.cli.convert import register
+from biomech.tools.convert import convert_model
 from biomech.errors import ModelError
 from biomech.io.urdf import read_urdf
 from conftest import MODELS, load

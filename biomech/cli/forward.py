@@ -1,6 +1,6 @@
 """``biomech forward``: a forward simulation from excitations, as OpenSim's ForwardTool runs one.
 
-Hooked into :mod:`biomech.cli` by :func:`register`. Writes ``<name>_states.sto`` (OpenSim
+Writes ``<name>_states.sto`` (OpenSim
 state names), ``<name>_Kinematics_q.sto`` / ``_u.sto`` (degrees), ``<name>_Actuation_force.sto``
 (tendon and actuator forces) and ``<name>_controls.sto`` into ``--out``
 (:class:`biomech.forward.results.SimulationResult`).
@@ -8,8 +8,6 @@ state names), ``<name>_Kinematics_q.sto`` / ``_u.sto`` (degrees), ``<name>_Actua
 from __future__ import annotations
 
 from pathlib import Path
-
-import numpy as np
 
 
 def _name(args) -> str:
@@ -23,25 +21,26 @@ def _name(args) -> str:
 
 
 def run(args) -> int:
-    from biomech.forward.controllers import CorrectionController
-    from biomech.forward.simulation import simulate
-    from biomech.model.load import load_model
+    """Run ``biomech forward`` with parsed ``args``."""
+    import numpy as np  # the command's own import cost, paid when it runs
+
+    from biomech.errors import DataError
+    from biomech.tools.forward import coordinates_at, correction_from_states, simulate  # paid when the command runs
+    from biomech.tools.load import load_model  # paid when the command runs
 
     model = load_model(args.model)
     init_coords = args.initial_coordinates
     correction = None
     if args.correction is not None:
         if not args.initial_states:
-            from biomech.errors import DataError
             raise DataError("--correction needs --initial-states holding the desired trajectory (OpenSim's "
                             "CorrectionController reads the ForwardTool's states file)")
         kp, kv = args.correction
-        correction = CorrectionController.from_states(model, args.initial_states, kp, kv)
+        correction = correction_from_states(model, args.initial_states, kp, kv)
     t_eval = None
     if args.sample_rate:
         t_eval = np.unique(np.append(np.arange(args.t0, args.t1, 1.0 / args.sample_rate), args.t1))
     if init_coords:
-        from biomech.forward.simulation import coordinates_at
         q, v = coordinates_at(model, init_coords, args.t0 if args.at is None else args.at)
         initial = dict(q=q, v=v)
     else:
@@ -73,7 +72,8 @@ def register(subparsers) -> None:
     p.add_argument("--at", type=float, default=None, help="time in --initial-coordinates, s (default: --t0)")
     p.add_argument("--external-loads", default=None, help="ExternalLoads .xml (prescribed loads, e.g. GRFs)")
     p.add_argument("--actuators", default=None, help="OpenSim force-set .xml of reserve/residual actuators")
-    p.add_argument("--tendon", choices=["native", "compliant", "rigid", "fully-activated"], default="native")
+    p.add_argument("--tendon", choices=["native", "compliant", "rigid", "fully-activated"], default="native",
+                   help="tendon of every muscle: native (its OpenSim class), compliant, rigid or fully-activated")
     p.add_argument("--lock", action="append", metavar="COORD", help="hold this coordinate fixed (repeatable)")
     p.add_argument("--method", default="BDF",
                    help="BDF (default), Radau, LSODA, or semi-implicit (fixed step --step)")

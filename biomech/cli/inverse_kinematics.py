@@ -3,24 +3,23 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import numpy as np
+from biomech.errors import DataError
 
 
 def _run(a):
-    from biomech.inverse.kinematics import inverse_kinematics
-    from biomech.io.ik_setup import read_ik_setup
-    from biomech.io.trc import read_trc
-    from biomech.model.load import load_model
+    import numpy as np  # paid when the command runs
+
+    from biomech.io.ik_setup import read_ik_setup  # paid when the command runs
+    from biomech.tools.inverse_kinematics import inverse_kinematics  # paid when the command runs
+    from biomech.tools.load import load_model  # paid when the command runs
 
     setup = read_ik_setup(a.setup) if a.setup else None
     model_path = a.model or (setup.model_file if setup is not None else None)
     if model_path is None:
-        from biomech.errors import DataError
         raise DataError("inverse-kinematics: give --model (or a setup file that names one)")
     markers_path = a.markers or (setup.marker_file if setup is not None else None)
     model = load_model(model_path, muscles=False)
-    table = read_trc(markers_path)
-    res = inverse_kinematics(model, table, setup, t0=a.t0, t1=a.t1)
+    res = inverse_kinematics(model, markers_path, setup, t0=a.t0, t1=a.t1)
     name = Path(markers_path).stem
     mot, errors = res.write(a.out, name)
     print(f"wrote {mot} and {errors}")

@@ -1,7 +1,6 @@
 """``biomech scale``: OpenSim's ScaleTool from its setup file (:func:`biomech.pipeline.scale.scale_model`).
 
-Hooked into ``biomech`` by :func:`register`; also runs alone:
-``python -m biomech.pipeline.cli_scale --setup S.xml --out M.osim``.
+Also runs alone: ``python -m biomech.cli.scale --setup S.xml --out M.osim``.
 """
 from __future__ import annotations
 
@@ -13,7 +12,7 @@ from biomech.errors import BiomechError
 
 
 def _run(a) -> int:
-    from biomech.pipeline.scale import scale_model
+    from biomech.pipeline.scale import scale_model  # paid when the command runs
 
     r = scale_model(a.setup, model_file=a.model, out=a.out, static_motion=a.static_motion,
                     scale_set=a.scale_set)

@@ -1,20 +1,21 @@
-"""``biomech analyze``, ``biomech batch`` and ``biomech report`` (registered by
-:func:`biomech.cli.build_parser` through :func:`register`)."""
+"""``biomech analyze``, ``biomech batch`` and ``biomech report``: one trial, a session, a report
+from saved results (:mod:`biomech.pipeline`, :mod:`biomech.report`)."""
 from __future__ import annotations
 
 import sys
 from pathlib import Path
 
 from biomech.errors import DataError
+from biomech.options import OPTIONS, TENDON_CHOICES
 
 
 def _analyze(a) -> int:
-    from biomech.pipeline.analyze import analyze_trial
-    from biomech.pipeline.config import load_trial_config, read_toml, trial_config
+    from biomech.pipeline.analyze import analyze_trial  # paid when the command runs
+    from biomech.pipeline.config import load_trial_config, read_toml, trial_config  # paid when it runs
 
     flags = {"name": a.name, "task": a.task, "model": a.model, "variant": a.variant, "mass": a.mass,
-             "coordinates": a.coordinates, "external_loads": a.external_loads, "lowpass_hz": a.lowpass,
-             "formulations": a.formulation, "actuators": a.actuators, "reserves": a.reserves,
+             "coordinates": a.coordinates, "external_loads": a.external_loads, "lowpass": a.lowpass,
+             "tendon": a.tendon, "actuators": a.actuators, "reserves": a.reserves,
              "reference_id": a.reference_id, "reference_so_activation": a.reference_so_activation,
              "reference_so_force": a.reference_so_force, "solver": a.solver, "passive": a.passive,
              "cycle_side": a.side, "event_threshold_n": a.event_threshold, "markers": a.markers, "c3d": a.c3d,
@@ -28,7 +29,7 @@ def _analyze(a) -> int:
                 raise DataError(f"--plate {item!r}: expected N=BODY (or N=none)")
             plates[plate.strip()] = body.strip() or "none"
         flags["c3d_plates"] = plates
-    for key, flag in (("simbody_compat", a.opensim_compat), ("allow_extra_columns", a.allow_extra_columns)):
+    for key, flag in (("simbody_compat", a.simbody_compat), ("allow_extra_columns", a.allow_extra_columns)):
         if flag:
             flags[key] = True
     if a.no_muscle_analysis:
@@ -86,7 +87,7 @@ def _analyze(a) -> int:
 
 
 def _batch(a) -> int:
-    from biomech.pipeline.batch import run_batch
+    from biomech.pipeline.batch import run_batch  # paid when the command runs
 
     res = run_batch(a.session, a.out, workers=a.workers, scheduler=a.scheduler, force=a.force,
                     report=not a.no_report, progress=not a.quiet)
@@ -104,7 +105,7 @@ def _batch(a) -> int:
 
 
 def _report(a) -> int:
-    from biomech.report import build_report
+    from biomech.report import build_report  # paid when the command runs
 
     refs = {"reference_id": a.reference_id, "reference_so_activation": a.reference_so_activation,
             "reference_so_force": a.reference_so_force}
@@ -131,9 +132,9 @@ def register(sub) -> None:
     an.add_argument("--name")
     an.add_argument("--task", choices=["walk", "run", "jump", "other"])
     an.add_argument("--model", help=".osim path or bundled model name")
-    an.add_argument("--variant", help="bundled model variant, e.g. subject01")
+    OPTIONS["variant"].add_to(an)
     an.add_argument("--mass", type=float, help="subject mass, kg")
-    an.add_argument("--coordinates", help="IK result .mot/.sto (a .trc or .c3d is taken as --markers or --c3d)")
+    OPTIONS["coordinates"].add_to(an, help="IK result .mot/.sto (a .trc or .c3d is taken as --markers or --c3d)")
     an.add_argument("--markers", help="marker trajectories .trc: inverse kinematics first")
     an.add_argument("--c3d", help="C3D file: converted (markers, force plates, ExternalLoads), then as --markers")
     an.add_argument("--ik-setup", help="OpenSim IK setup .xml: marker weights and coordinate tasks "
@@ -145,19 +146,20 @@ def register(sub) -> None:
     an.add_argument("--static-markers", help="static trial .trc: scale --model to it first")
     an.add_argument("--scale-setup", help="OpenSim ScaleTool setup .xml for the scaling (generic model: --model)")
     an.add_argument("--marker-set", help="OpenSim MarkerSet .xml put on the generic model before scaling")
-    an.add_argument("--external-loads", help="ExternalLoads .xml (with --c3d: instead of the converted one)")
+    OPTIONS["external_loads"].add_to(an, help="ExternalLoads .xml (with --c3d: instead of the converted one)")
     an.add_argument("--t0", type=float)
     an.add_argument("--t1", type=float)
-    an.add_argument("--lowpass", type=float, help="Hz (0: no filter)")
-    an.add_argument("--formulation", action="append", choices=["rigid", "fully-activated", "compliant"],
-                    help="repeatable; default all three")
-    an.add_argument("--actuators", help="OpenSim force-set XML of residual/reserve actuators")
-    an.add_argument("--reserves", type=float, help="reserve optimal force on every free coordinate (0: none)")
-    an.add_argument("--passive", choices=["exclude", "include"])
-    an.add_argument("--solver")
+    OPTIONS["lowpass"].add_to(an, help=OPTIONS["lowpass"].meaning + " (default: the trial's, else 6 Hz)")
+    OPTIONS["tendon"].add_to(an, action="append",
+                             help=f"static optimization formulation, repeatable ({', '.join(TENDON_CHOICES)}); "
+                                  "default all three")
+    OPTIONS["actuators"].add_to(an)
+    OPTIONS["reserves"].add_to(an, help=OPTIONS["reserves"].meaning + " (0: none)")
+    OPTIONS["passive"].add_to(an)
+    OPTIONS["solver"].add_to(an)
     an.add_argument("--side", choices=["r", "l"], help="foot whose gait cycle the report uses")
     an.add_argument("--event-threshold", type=float, help="vertical GRF threshold of a contact, N")
-    an.add_argument("--opensim-compat", action="store_true", help="Simbody's approximate walker-knee terms")
+    OPTIONS["simbody_compat"].add_to(an)
     an.add_argument("--allow-extra-columns", action="store_true", help="accept coordinates the model does not have")
     an.add_argument("--no-muscle-analysis", action="store_true")
     an.add_argument("--reference-id", help="reference ID .sto (e.g. OpenSim's) to compare with")

@@ -9,12 +9,12 @@ ForwardTool uses it to keep a simulation driven by CMC's controls on the measure
 """
 from __future__ import annotations
 
-import os
 
 import numpy as np
 
 from biomech.errors import DataError
 from biomech.forward.state import coordinate_state_labels
+from biomech.options import require_object
 
 
 class CorrectionController:
@@ -34,8 +34,7 @@ class CorrectionController:
     def from_states(cls, model, states, kp: float = 100.0, kv: float = 20.0) -> "CorrectionController":
         """From a states file or Table with OpenSim's ``/jointset/<joint>/<coord>/value`` and
         ``/speed`` columns (rad, rad/s, m, m/s)."""
-        from biomech.io.storage import read_storage
-        table = read_storage(states) if isinstance(states, (str, os.PathLike)) else states
+        table = require_object(states, "states", "biomech.tools.forward.correction_from_states")
         where = getattr(table, "path", None) or "desired states"
         values, speeds = coordinate_state_labels(model)
         missing = [v for v in values if v not in table.labels]

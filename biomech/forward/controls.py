@@ -13,7 +13,6 @@ Controls can also be given as constants (:meth:`Controls.constant`) or as any ca
 """
 from __future__ import annotations
 
-import os
 import warnings
 from dataclasses import dataclass
 
@@ -87,15 +86,6 @@ class Controls:
         if self.time is None:
             return np.zeros(0)
         return self.time[(self.time > t0) & (self.time < t1)]
-
-
-def read_controls(path) -> Controls:
-    """A controls .sto/.mot file (OpenSim ``_controls.sto``: one column per actuator)."""
-    from biomech.io.storage import read_storage
-
-    if not os.path.exists(str(path)):
-        raise DataError(f"{path}: file not found")
-    return Controls.from_table(read_storage(path))
 
 
 class ControlMap:

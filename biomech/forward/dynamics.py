@@ -33,7 +33,6 @@ forces by central differences.
 """
 from __future__ import annotations
 
-import os
 import time as _time
 from dataclasses import dataclass
 
@@ -43,13 +42,14 @@ import pinocchio as pin
 from biomech.errors import DataError, SolverError
 from biomech.forward.bodies import BodyFrames, cross
 from biomech.forward.contact import ContactModel
-from biomech.forward.controls import ControlMap, read_controls
+from biomech.forward.controls import ControlMap
 from biomech.forward.coordinates import FreeCoordinates
 from biomech.forward.forces import ActuatorForces, CoordinateForces, PointSprings
 from biomech.forward.loads import PrescribedLoads
 from biomech.forward.muscle_paths import PathEvaluator
 from biomech.forward.muscles import MuscleDynamics
 from biomech.forward.state import StateLayout
+from biomech.options import require_object
 
 
 @dataclass
@@ -80,11 +80,10 @@ class Evaluation:
 
 def _actuator_list(model, actuators):
     """Model actuators (osim ForceSet) + an ActuatorSet / file, as inverse.actuators.Actuator."""
-    from biomech.inverse.actuators import ActuatorSet, read_actuators
+    from biomech.inverse.actuators import ActuatorSet
     if actuators is None:
         return ()
-    if isinstance(actuators, (str, os.PathLike)):
-        actuators = read_actuators(actuators, model)
+    require_object(actuators, "actuators", "bm.simulate")
     if isinstance(actuators, ActuatorSet):
         return actuators.actuators
     return tuple(actuators)
@@ -154,12 +153,9 @@ class ForwardModel:
         # loads and controls
         self.loads = None
         if external_loads is not None:
-            from biomech.io.external_loads import read_external_loads
-            el = read_external_loads(external_loads) if isinstance(external_loads, (str, os.PathLike)) else external_loads
-            self.loads = PrescribedLoads(model, el)
+            self.loads = PrescribedLoads(model, require_object(external_loads, "external_loads", "bm.simulate"))
             self._load_slots = 1 + self.loads.body
-        if isinstance(controls, (str, os.PathLike)):
-            controls = read_controls(controls)
+        require_object(controls, "controls", "bm.simulate")
         self.control_map = ControlMap(controls, muscle_names, self.actuators.names)
         self.need_frames = bool(self.has_muscles or self.loads is not None or not self.contact.empty
                                 or not self.point_springs.empty or self.actuators.spatial)

@@ -21,7 +21,9 @@ from pathlib import Path
 
 import numpy as np
 
+from biomech.dataframe import to_dataframe
 from biomech.forward.state import coordinate_state_labels, tendon_state_name
+from biomech.io.storage import write_storage
 
 
 @dataclass
@@ -135,10 +137,25 @@ class SimulationResult:
                 cols.append(self.tendon_state[:, slot[m]])
         return labels, np.column_stack(cols) if cols else np.zeros((self.time.size, 0))
 
-    def write(self, out_dir, name: str = "forward") -> dict:
-        """Write the files listed in the module docstring into ``out_dir``; returns their paths."""
-        from biomech.io.storage import write_storage
+    def __repr__(self) -> str:
+        span = f"{self.time[0]:.3f}-{self.time[-1]:.3f} s" if self.time.size else "no samples"
+        return (f"SimulationResult({span}, {self.time.size} samples, {len(self.coord_names)} coordinates, "
+                f"{len(self.muscle_names)} muscles, {self.method}: {self.message})")
 
+    def write(self, out_dir, name: str = "forward") -> list[Path]:
+        """Write the files listed in the module docstring into ``out_dir``; returns their paths
+        (states, q, u, then forces and controls when there are muscles or actuators)."""
+        return list(self.write_files(out_dir, name).values())
+
+    def to_pandas(self):
+        """Coordinates (rad or m) as a DataFrame with a time index (s), and ``attrs['units']``
+        (needs the optional ``pandas`` extra)."""
+        model = self.model
+        units = {c: ("rad" if m == "rotational" else "m") for c, m in zip(model.coord_names, model.coord_motion)}
+        return to_dataframe(self.time, list(model.coord_names), self.q, units, name="forward simulation")
+
+    def write_files(self, out_dir, name: str = "forward") -> dict:
+        """:meth:`write`, returning the paths by kind (states, q, u, forces, controls)."""
         out = Path(out_dir)
         out.mkdir(parents=True, exist_ok=True)
         model = self.model

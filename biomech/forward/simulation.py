@@ -9,22 +9,20 @@ start at static equilibrium.
 """
 from __future__ import annotations
 
-import os
-
 import numpy as np
 
 from biomech.errors import DataError
 from biomech.forward.dynamics import ForwardModel
 from biomech.forward.integrate import integrate
 from biomech.forward.state import initial_values_from_table
+from biomech.inverse.coordinates import coordinate_values, natural_quintic
+from biomech.io.storage import Table
+from biomech.options import require_object
 
 
 def coordinates_at(model, coordinates, t: float):
     """q, v (nq,) at time t from a motion file or Table (quintic spline and its derivative)."""
-    from biomech.inverse.coordinates import coordinate_values, natural_quintic
-    from biomech.io.storage import read_storage
-
-    table = read_storage(coordinates) if isinstance(coordinates, (str, os.PathLike)) else coordinates
+    table = require_object(coordinates, "coordinates", "biomech.tools.forward.coordinates_at")
     where = getattr(table, "path", None) or "coordinates"
     tt = np.asarray(table.time, dtype=float)
     if not (tt[0] - 1e-9 <= t <= tt[-1] + 1e-9):
@@ -53,22 +51,20 @@ def simulate(model, controls=None, initial_state=None, *, t0: float = 0.0, t1: f
     :class:`~biomech.forward.controllers.CorrectionController`. Other options: see :class:`ForwardModel` and
     :func:`~biomech.forward.integrate.integrate`.
     """
-    from biomech.io.storage import Table, read_storage
-
     init = {}
     x0 = None
     if initial_coordinates is not None:
         if initial_state is not None:
             raise DataError("give either initial_state or initial_coordinates, not both")
         init["q"], init["v"] = coordinates_at(model, initial_coordinates, t0)
-    elif isinstance(initial_state, (str, os.PathLike, Table)):
-        table = read_storage(initial_state) if not isinstance(initial_state, Table) else initial_state
-        q, v, act, lm, ft = initial_values_from_table(model, table, t0)
+    elif isinstance(initial_state, Table):
+        q, v, act, lm, ft = initial_values_from_table(model, initial_state, t0)
         init = dict(q=q, v=v, activation=act if model.nm else None, fiber_length=lm if model.nm else None,
                     normalized_tendon_force=ft if model.nm else None)
     elif isinstance(initial_state, dict):
         init = dict(initial_state)
     elif initial_state is not None:
+        require_object(initial_state, "initial_state", "bm.simulate")
         x0 = np.asarray(initial_state, dtype=float)
     q_fixed = init.get("q")
     fm = ForwardModel(model, controls, q_fixed=q_fixed, locked=locked, tendon=tendon, external_loads=external_loads,

@@ -47,6 +47,7 @@ from biomech.inverse.static_optimization import (StaticOptimizationResult, _weig
 from biomech.muscle.activation import excitation_from_activation
 from biomech.muscle.curves import get_curves
 from biomech.muscle.geometry import fiber_length_from_along_tendon, pennation_angle
+from biomech.options import require_object
 from biomech.muscle.tendon import (STIFFNESS_FLOOR_FORCE, _fl_floor, clamp_activation, fully_activated_tendon,
                                    rigid_tendon, static_equilibrium_tendon_force)
 
@@ -62,9 +63,7 @@ MERIT_PENALTY = 1e3  # weight of the (relative) equality violation in the step a
 def _prepare(model, coordinates, external_loads, actuators, reserves, t0, t1, lowpass, simbody_compat, lead_in):
     """The frames of the trial with an optional lead-in before t0 (the returned frames include
     it; ``first`` is the index of the frame at or before t0)."""
-    from biomech.io.storage import read_storage
-
-    table = read_storage(coordinates) if not hasattr(coordinates, "labels") else coordinates
+    table = require_object(coordinates, "coordinates", "bm.static_optimization")
     start = table.time[0] if t0 is None else max(float(t0) - lead_in, float(table.time[0]))
     frames = prepare_frames(model, table, external_loads, actuators, reserves, start, t1, lowpass,
                             simbody_compat=simbody_compat)

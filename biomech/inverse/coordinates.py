@@ -21,6 +21,7 @@ from scipy import signal
 from scipy.interpolate import CubicSpline, make_interp_spline
 
 from biomech.errors import DataError
+from biomech.options import check_lowpass
 
 
 @dataclass(frozen=True)
@@ -184,7 +185,8 @@ def prepare_coordinates(model, table, t0: float | None = None, t1: float | None 
                         missing: str = "error", return_samples: bool = False):
     """q, v, a at the table's time stamps within [t0, t1], as OpenSim's tools compute them.
 
-    ``lowpass`` is the cut-off in Hz (None or negative: no filtering). A dependent coordinate
+    ``lowpass`` is the cut-off in Hz (None: no filtering; 0, negative, NaN, inf or at or above
+    the data's Nyquist frequency: DataError, :func:`biomech.options.check_lowpass`). A dependent coordinate
     of a CoordinateCouplerConstraint that the file lacks is computed from its independent one.
     Returns a :class:`CoordinateSeries`; with ``return_samples`` also the (padded, resampled,
     filtered) samples ``(t, q)`` (the differentiating spline is fitted to those within
@@ -201,7 +203,8 @@ def prepare_coordinates(model, table, t0: float | None = None, t1: float | None 
     if lo > hi or lo < t[0] - tol or hi > t[-1] + tol:
         raise DataError(f"{where}: time window [{lo}, {hi}] s lies outside the data [{t[0]}, {t[-1]}] s")
     ts, qs = t, q
-    if lowpass is not None and lowpass >= 0:
+    lowpass = check_lowpass(lowpass, 1.0 / float(np.diff(t).min()), f"{where}: lowpass")
+    if lowpass is not None:
         ts, qs = _pad_resample_filter(t, q, lowpass, where)
     # OpenSim's Storage::findIndex: the last sample at or before each end of the window
     lo, hi = max(lo, ts[0]), min(hi, ts[-1])

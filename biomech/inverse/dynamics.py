@@ -7,15 +7,17 @@ little of it.
 """
 from __future__ import annotations
 
-import os
 import time as _time
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
 
 from biomech.errors import DataError
+from biomech.options import require_object
 from biomech.inverse.coordinates import CoordinateSeries, prepare_coordinates
+from biomech.io.storage import to_dataframe, write_storage
 from biomech.model.loads import SampledLoad, _cross, body_support, sample_external_loads, world_wrench
 
 #: Residual thresholds of Hicks, Uchida, Seth, Rajagopal & Delp (2015) "Is my model good
@@ -75,11 +77,32 @@ class InverseDynamicsResult:
                 "force_ok": bool(peak_f <= 100 * RESIDUAL_FORCE_LIMIT),
                 "moment_ok": bool(peak_m <= 100 * RESIDUAL_MOMENT_LIMIT)}
 
-    def write(self, path) -> str:
-        """Write ``<path>`` as OpenSim's InverseDynamicsTool does (.sto, N m and N)."""
-        from biomech.io.storage import write_storage
-        write_storage(path, self.time, list(self.labels), self.tau, name="Inverse Dynamics", in_degrees=False)
-        return str(path)
+    def output_files(self, out_dir, name: str) -> dict:
+        """The files :meth:`write` writes, by kind: ``id`` (``<name>_id.sto``) and ``residuals``."""
+        out = Path(out_dir)
+        return {"id": out / f"{name}_id.sto", "residuals": out / f"{name}_id_residuals.sto"}
+
+    def write(self, out_dir, name: str) -> list[Path]:
+        """Write ``<out_dir>/<name>_id.sto`` as OpenSim's InverseDynamicsTool does (N m and N) and
+        ``<name>_id_residuals.sto`` (root residual force FX FY FZ N, moment MX MY MZ N m); returns
+        the paths written."""
+        files = self.output_files(out_dir, name)
+        files["id"].parent.mkdir(parents=True, exist_ok=True)
+        write_storage(files["id"], self.time, list(self.labels), self.tau, name="Inverse Dynamics", in_degrees=False)
+        write_storage(files["residuals"], self.time, ["FX", "FY", "FZ", "MX", "MY", "MZ"],
+                      np.column_stack([self.residual_force, self.residual_moment]), name="Residuals")
+        return list(files.values())
+
+    def to_pandas(self):
+        """The generalized forces as a DataFrame: time index (s), OpenSim's column names, units in
+        ``attrs['units']`` (needs the optional ``pandas`` extra)."""
+        units = {lab: ("N m" if lab.endswith("_moment") else "N") for lab in self.labels}
+        return to_dataframe(self.time, list(self.labels), self.tau, units, name="inverse dynamics")
+
+    def __repr__(self) -> str:
+        return (f"InverseDynamicsResult({self.time.size} frames {self.time[0]:.3f}-{self.time[-1]:.3f} s, "
+                f"{len(self.coord_names)} coordinates, root {self.root_body!r})") if self.time.size else \
+            "InverseDynamicsResult(0 frames)"
 
 
 def _root_joint(model) -> tuple[int, int]:
@@ -184,34 +207,23 @@ def _solve(model, q, v, a, loads, data, with_residuals: bool, simbody_compat: bo
     return tau, res_f, res_m, root_b, com
 
 
-def _read(path_or_obj, reader):
-    if isinstance(path_or_obj, (str, os.PathLike)):
-        return reader(path_or_obj)
-    return path_or_obj
-
-
 def inverse_dynamics(model, coordinates, external_loads=None, *, t0: float | None = None,
                          t1: float | None = None, lowpass: float | None = None,
                          differentiator: str = "quintic", simbody_compat: bool = False) -> InverseDynamicsResult:
     """Inverse dynamics of a trial, as OpenSim's InverseDynamicsTool runs it.
 
-    ``coordinates``: a .mot/.sto path or a :class:`~biomech.io.storage.Table`;
-    ``external_loads``: an ExternalLoads .xml path or an
-    :class:`~biomech.io.external_loads.ExternalLoads`; ``lowpass`` in Hz. ``simbody_compat``
+    ``coordinates``: a :class:`~biomech.io.storage.Table`; ``external_loads``: an
+    :class:`~biomech.io.external_loads.ExternalLoads` or None (files: :func:`biomech.tools.inverse_dynamics.inverse_dynamics`,
+    ``bm.inverse_dynamics``); ``lowpass`` in Hz (None: no filter). ``simbody_compat``
     reproduces OpenSim's approximate velocity terms for coupled CustomJoints (the walker knee);
     the default is the exact dynamics.
     """
-    from biomech.io.external_loads import read_external_loads
-    from biomech.io.storage import read_storage
-
     tic = _time.perf_counter()
-    table = _read(coordinates, read_storage)
-    kin = prepare_coordinates(model, table, t0, t1, lowpass, differentiator)
+    require_object(coordinates, "coordinates", "bm.inverse_dynamics")
+    require_object(external_loads, "external_loads", "bm.inverse_dynamics")
+    kin = prepare_coordinates(model, coordinates, t0, t1, lowpass, differentiator)
     loads = None
     if external_loads is not None:
-        if isinstance(external_loads, (str, os.PathLike)):
-            # only the rows the frames need (the spline's end effects do not reach them)
-            external_loads = read_external_loads(external_loads, window=(kin.time[0], kin.time[-1]))
         loads = sample_external_loads(model, external_loads, kin.time)
     toc = _time.perf_counter()
     # a fresh work buffer (pin.Data(model) costs a third of model.createData(), same content)

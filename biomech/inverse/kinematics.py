@@ -51,8 +51,12 @@ import numpy as np
 import pinocchio as pin
 from scipy.linalg import lapack as _lapack
 
+from biomech.dataframe import to_dataframe
 from biomech.errors import DataError
+from biomech.io.ik_setup import IKSetup, IKTaskSet
+from biomech.io.storage import write_storage
 from biomech.model import functions as _fn
+from biomech.options import require_object
 
 __all__ = ["IKResult", "inverse_kinematics", "marker_jacobians"]
 
@@ -121,7 +125,7 @@ class IKResult:
         rot = np.array([m == "rotational" for m in self.coord_motion], dtype=bool)
         return np.where(rot, np.rad2deg(self.q), self.q)
 
-    def write(self, out_dir, name: str) -> tuple[Path, Path]:
+    def write(self, out_dir, name: str) -> list[Path]:
         """Write ``<out_dir>/<name>_ik.mot`` (coordinates; rotational ones in degrees,
         ``inDegrees=yes``, as OpenSim's InverseKinematicsTool) and
         ``<out_dir>/<name>_ik_marker_errors.sto`` (OpenSim's columns ``total_squared_error``
@@ -132,8 +136,6 @@ class IKResult:
         Returns:
             The two paths written.
         """
-        from biomech.io.storage import write_storage
-
         out = Path(out_dir)
         out.mkdir(parents=True, exist_ok=True)
         mot = write_storage(out / f"{name}_ik.mot", self.time, list(self.coord_names),
@@ -149,7 +151,21 @@ class IKResult:
         err = write_storage(out / f"{name}_ik_marker_errors.sto", self.time, labels, data,
                             name="Model Marker Errors from IK", in_degrees=False,
                             header={"missing_markers": "NaN in <marker>_error columns"})
-        return mot, err
+        return [Path(mot), Path(err)]
+
+    def to_pandas(self):
+        """Coordinates (rad or m) as a DataFrame with a time index (s), ``attrs['units']`` and the
+        per-frame marker RMS error (m) in the column ``marker_error_rms`` (needs the optional
+        ``pandas`` extra)."""
+        units = {c: ("rad" if m == "rotational" else "m") for c, m in zip(self.coord_names, self.coord_motion)}
+        df = to_dataframe(self.time, list(self.coord_names), self.q, units, name="inverse kinematics")
+        df["marker_error_rms"] = self.marker_error_rms
+        df.attrs["units"]["marker_error_rms"] = "m"
+        return df
+
+    def __repr__(self) -> str:
+        return (f"IKResult({self.time.size} frames, {len(self.coord_names)} coordinates, {len(self.marker_names)} "
+                f"markers, {int(np.sum(~np.asarray(self.converged, bool)))} not converged)")
 
 
 # ----------------------------------------------------------------------------- fast scalar maps
@@ -452,8 +468,6 @@ def marker_jacobians(model, q, marker_names=None) -> np.ndarray:
 
 def _task_lists(model, markers, tasks):
     """(marker weights dict or {}, applied coordinate tasks, coordinate file, setup)."""
-    from biomech.io.ik_setup import IKSetup, IKTaskSet
-
     if tasks is None:
         return {}, (), None, None
     if isinstance(tasks, IKSetup):
@@ -525,12 +539,9 @@ def _coordinate_targets(model, ctasks, coordinate_file, coordinates, times):
 
 
 def _load_coordinates(model, source):
-    from biomech.io.storage import Table, read_storage
-
     if source is None:
         raise DataError("coordinate tasks take their value from_file but no coordinate file is given")
-    table = source if isinstance(source, Table) else read_storage(source)
-    return table
+    return require_object(source, "coordinates of the from_file coordinate tasks", "bm.inverse_kinematics")
 
 
 def _interpolate_column(model, table, name, times):
@@ -566,8 +577,8 @@ def _frame_window(time, t0, t1):
 # ----------------------------------------------------------------------------- the solver
 
 
-def inverse_kinematics(model, markers, tasks=None, t0: float | None = None, t1: float | None = None,
-                       *, q0: np.ndarray | None = None, bounds: str = "clamped",
+def inverse_kinematics(model, markers, tasks=None, *, t0: float | None = None, t1: float | None = None,
+                       q0: np.ndarray | None = None, bounds: str = "clamped",
                        coordinates=None, tol: float = 1e-8, max_iterations: int = 100,
                        warm_start: str = "extrapolate", newton: bool = True) -> IKResult:
     """Joint coordinates that best fit measured markers, frame by frame (OpenSim's IK).

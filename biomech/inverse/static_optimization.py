@@ -21,15 +21,21 @@ from __future__ import annotations
 import time as _time
 import warnings
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 import qpsolvers
 
+from biomech.dataframe import to_dataframe
 from biomech.errors import DataError
-from biomech.inverse.actuators import (ActuatorSet, actuator_generalized_forces, read_actuators,
-                                      reserve_actuators)
+from biomech.inverse.actuators import ActuatorSet, actuator_generalized_forces, reserve_actuators
 from biomech.inverse.actuators import model_actuators as _model_actuators
-from biomech.inverse.coordinates import natural_quintic
+from biomech.inverse.coordinates import natural_quintic, prepare_coordinates
+from biomech.inverse.dynamics import generalized_forces
+from biomech.io.storage import write_storage
+from biomech.model.loads import sample_external_loads
+from biomech.options import require_object
+from biomech.path.geometry import muscle_geometry
 
 #: weight of the equality slacks when a frame is infeasible (relative to unit activation cost)
 SLACK_WEIGHT = 1e6
@@ -96,18 +102,18 @@ class StaticOptimizationResult:
         """Frames that are not a feasible optimum."""
         return self.status != "optimal"
 
-    def write(self, out_dir, name: str) -> dict:
-        """OpenSim's ``<name>_StaticOptimization_activation.sto`` and ``_force.sto`` (muscles,
-        then actuators) and ``_status.sto`` (status code, violation, cost, solve time)."""
-        from pathlib import Path
-
-        from biomech.io.storage import write_storage
+    def output_files(self, out_dir, name: str) -> dict:
+        """The files :meth:`write` writes, by kind (activation, force, status)."""
         out = Path(out_dir)
-        out.mkdir(parents=True, exist_ok=True)
+        return {kind: out / f"{name}_StaticOptimization_{kind}.sto" for kind in ("activation", "force", "status")}
+
+    def write(self, out_dir, name: str) -> list[Path]:
+        """OpenSim's ``<name>_StaticOptimization_activation.sto`` and ``_force.sto`` (muscles,
+        then actuators) and ``_status.sto`` (status code, violation, cost, solve time); returns
+        the paths written."""
+        paths = self.output_files(out_dir, name)
+        paths["status"].parent.mkdir(parents=True, exist_ok=True)
         labels = list(self.muscle_names) + list(self.actuator_names)
-        paths = {"activation": out / f"{name}_StaticOptimization_activation.sto",
-                 "force": out / f"{name}_StaticOptimization_force.sto",
-                 "status": out / f"{name}_StaticOptimization_status.sto"}
         write_storage(paths["activation"], self.time, labels, np.hstack([self.activation, self.controls]),
                       name="Static Optimization")
         write_storage(paths["force"], self.time, labels, np.hstack([self.muscle_force, self.actuator_force]),
@@ -116,7 +122,24 @@ class StaticOptimizationResult:
         write_storage(paths["status"], self.time, ["status", "equality_violation", "cost", "solve_time"],
                       np.column_stack([code, self.violation, self.cost, self.solve_time]), name="Static Optimization",
                       header={"status_codes": "0 optimal, 1 least-squares (infeasible frame), 2 failed"})
-        return paths
+        return list(paths.values())
+
+    def to_pandas(self):
+        """Activations and controls as a DataFrame (time index, s; muscle then actuator names;
+        unitless), with the forces (N or N m) in ``attrs['force']`` as a second DataFrame and the
+        per-frame status in the column ``status`` (needs the optional ``pandas`` extra)."""
+        labels = list(self.muscle_names) + list(self.actuator_names)
+        df = to_dataframe(self.time, labels, np.hstack([self.activation, self.controls]), "",
+                          name=f"static optimization ({self.tendon})")
+        df["status"] = self.status
+        df.attrs["force"] = to_dataframe(self.time, labels, np.hstack([self.muscle_force, self.actuator_force]),
+                                         {**{m: "N" for m in self.muscle_names},
+                                          **{a: "N or N m" for a in self.actuator_names}})
+        return df
+
+    def __repr__(self) -> str:
+        return (f"StaticOptimizationResult({self.tendon}, {self.time.size} frames, {len(self.muscle_names)} muscles, "
+                f"{len(self.actuator_names)} actuators, {int(np.sum(self.flagged))} flagged, solver {self.solver})")
 
 
 def free_coordinates(model) -> np.ndarray:
@@ -175,14 +198,10 @@ def prepare_frames(model, coordinates, external_loads, actuators, reserves, t0, 
     muscle geometry. ``clamp``: values of clamped coordinates outside their range are set to
     the range's end (speeds and accelerations kept), as OpenSim's AnalyzeTool does when it
     assembles each frame."""
-    from biomech.api import muscle_geometry
-    from biomech.inverse.coordinates import prepare_coordinates
-    from biomech.inverse.dynamics import generalized_forces
-    from biomech.io.storage import read_storage
-    from biomech.model.loads import sample_external_loads
-
-    table = read_storage(coordinates) if not hasattr(coordinates, "labels") else coordinates
-    kin, (ts, qs) = prepare_coordinates(model, table, t0, t1, lowpass, return_samples=True)
+    require_object(coordinates, "coordinates", "bm.static_optimization")
+    require_object(external_loads, "external_loads", "bm.static_optimization")
+    require_object(actuators, "actuators", "bm.static_optimization")
+    kin, (ts, qs) = prepare_coordinates(model, coordinates, t0, t1, lowpass, return_samples=True)
     qdd = opensim_so_accelerations(ts, qs, kin.time) if accelerations == "opensim" else kin.a
     if clamp and np.any(model.coord_clamped):
         import dataclasses
@@ -192,13 +211,11 @@ def prepare_frames(model, coordinates, external_loads, actuators, reserves, t0, 
         kin = dataclasses.replace(kin, q=q)
     loads = None
     if external_loads is not None:
-        from biomech.io.external_loads import read_external_loads
-        el = read_external_loads(external_loads) if not hasattr(external_loads, "forces") else external_loads
-        loads = sample_external_loads(model, el, kin.time)
+        loads = sample_external_loads(model, external_loads, kin.time)
     tau = np.atleast_2d(generalized_forces(model, kin.q, kin.v, qdd, loads, simbody_compat=simbody_compat))
     acts = ActuatorSet(())
     if actuators is not None:
-        acts = read_actuators(actuators, model) if not isinstance(actuators, ActuatorSet) else actuators
+        acts = actuators
     if reserves is not None:
         acts = acts + reserve_actuators(model, reserves)
     geo = muscle_geometry(model, kin.q, kin.v)
@@ -242,8 +259,6 @@ def static_optimization(model, coordinates, external_loads=None, *, actuators=No
     if model_actuators:
         own = _model_actuators(model)
         if own.n:
-            if actuators is not None and not isinstance(actuators, ActuatorSet):
-                actuators = read_actuators(actuators, model)
             actuators = own + actuators if actuators is not None else own
     frames = prepare_frames(model, coordinates, external_loads, actuators, reserves, t0, t1, lowpass,
                             accelerations=accelerations, simbody_compat=simbody_compat, clamp=clamp)

@@ -32,6 +32,7 @@ from pathlib import Path
 
 import numpy as np
 
+from biomech.dataframe import to_dataframe
 from biomech.errors import DataError
 
 __all__ = ["Table", "read_storage", "write_storage", "write_table", "coordinates_to_si"]
@@ -112,6 +113,18 @@ class Table:
     def columns(self, labels: list[str]) -> np.ndarray:
         """Copy of several columns, shape (n, len(labels)); DataError on the first one absent."""
         return self.data[:, [self.index(label) for label in labels]]  # fancy indexing copies
+
+    def to_pandas(self):
+        """A DataFrame: time index (s), the labels as columns, ``attrs['units']`` 'deg' for the
+        columns of a table in degrees that look rotational and '' otherwise (a storage file does
+        not name its units), ``attrs['in_degrees']`` (needs the optional ``pandas`` extra)."""
+        df = to_dataframe(self.time, self.labels, self.data, "", name=self.name)
+        df.attrs["in_degrees"] = self.in_degrees
+        return df
+
+    def __repr__(self) -> str:
+        span = f", {self.time[0]:g}-{self.time[-1]:g} s" if self.n_rows else ""
+        return f"Table({self._where()!r}, {self.n_rows} rows x {len(self.labels)} columns{span})"
 
 
 # --------------------------------------------------------------------------- reading

@@ -22,6 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
+from biomech.dataframe import to_dataframe
 from biomech.errors import DataError
 from biomech.io.storage import PathLike, _read_lines
 
@@ -73,6 +74,15 @@ class MarkerTable:
     def has(self, name: str) -> bool:
         """True when a marker is called ``name``."""
         return name in self.marker_names
+
+    def to_pandas(self):
+        """A DataFrame: time index (s), columns ``<marker>_X/_Y/_Z`` in m (NaN where missing),
+        ``attrs['units']`` (needs the optional ``pandas`` extra)."""
+        cols = [f"{m}_{a}" for m in self.marker_names for a in "XYZ"]
+        return to_dataframe(self.time, cols, self.xyz.reshape(self.n_frames, -1), "m", name="markers")
+
+    def __repr__(self) -> str:
+        return f"MarkerTable({self.path!r}, {self.n_frames} frames x {len(self.marker_names)} markers, {self.rate:g} Hz)"
 
     def marker(self, name: str) -> np.ndarray:
         """Copy of one marker's trajectory, shape (n, 3) in m; DataError listing markers

@@ -10,7 +10,8 @@ from biomech.model.build import build_model
 from biomech.model.model import Model
 
 
-def load_model(path_or_name, *, muscles: bool = True, subject: str | None = None) -> Model:
+def load_model(path_or_name, *, muscles: bool = True, variant: str | None = None,
+               subject: str | None = None) -> Model:
     """Load a model.
 
     Parameters
@@ -21,13 +22,23 @@ def load_model(path_or_name, *, muscles: bool = True, subject: str | None = None
         ``biomech convert`` (URDF + sidecar), or its ``.urdf`` or ``.sidecar.json``.
     muscles : bool
         Import the muscles (paths and properties). False loads the skeleton only.
+    variant : str, optional
+        A bundled model's variant, e.g. ``"subject01"`` (default: the generic model); the same
+        name as the command line's ``--variant`` and the manifests' ``variant``.
     subject : str, optional
-        A bundled model's variant, e.g. ``"subject01"`` (default: the generic model).
+        Deprecated name of ``variant``.
     """
+    if subject is not None:
+        import warnings  # only on the deprecated path
+        warnings.warn("load_model(subject=) is deprecated: use variant=", DeprecationWarning, stacklevel=2)
+        if variant is not None and variant != subject:
+            raise ModelError(f"give variant= only (subject={subject!r} is its deprecated name)")
+        variant = subject
+    subject = variant
     path = Path(path_or_name)
     if path.suffix.lower() == ".osim":
         if subject is not None:
-            raise ModelError(f"{path}: subject={subject!r} only selects a variant of a bundled model")
+            raise ModelError(f"{path}: variant={subject!r} only selects a variant of a bundled model")
         return _load_osim(path, muscles)
     from biomech.model.named_models import resolve_model_folder
     folder = resolve_model_folder(path_or_name, subject)

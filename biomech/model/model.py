@@ -107,3 +107,8 @@ class Model:
                  f"  {self.nq} coordinates ({self.cmap.npin} Pinocchio dofs): {', '.join(self.coord_names)}",
                  f"  {len(self.couplers)} coordinate couplers, {len(self.marker_names)} markers, {self.nm} muscles"]
         return "\n".join(lines)
+
+    def __repr__(self) -> str:
+        """One line (the full description is :meth:`summary`)."""
+        return (f"Model({self.name!r}, {len(self.body_names)} bodies, {self.nq} coordinates, {self.nm} muscles, "
+                f"{len(self.marker_names)} markers, {self.total_mass:.2f} kg)")

@@ -63,7 +63,7 @@ def resolve_model_folder(path_or_name, subject: str | None = None) -> Path | Non
     path = Path(path_or_name)
     if path.is_dir() or (path.is_file() and (path.suffix.lower() == ".urdf" or path.name.endswith(".sidecar.json"))):
         if subject is not None:
-            raise ModelError(f"{path}: subject={subject!r} only selects a variant of a bundled model "
+            raise ModelError(f"{path}: variant={subject!r} only selects a variant of a bundled model "
                              f"({', '.join(BUNDLED)})")
         return path
     if isinstance(path_or_name, str) and not path.exists() and not path.suffix and len(path.parts) == 1:

@@ -100,7 +100,7 @@ def _runs(x, mask) -> tuple:
 def check_paths(model, n_samples: int = 361, length_tol: float = 1e-5, moment_arm_tol: float = 1e-3,
                 coordinates=None) -> list[PathJump]:
     """Sweep every (or each named) unlocked coordinate and list the jumps found."""
-    from biomech.api import muscle_geometry
+    from biomech.path.geometry import muscle_geometry
 
     out = []
     q0 = model.default_q()

@@ -45,11 +45,36 @@ from biomech.path.wrapping import WrapEngine
 
 @dataclass(frozen=True)
 class MuscleGeometry:
-    """Lengths (…, nm) m, lengthening speeds (…, nm) m/s (None without v), moment arms (…, nm, nq)."""
+    """Lengths (…, nm) m, lengthening speeds (…, nm) m/s (None without v), moment arms (…, nm, nq) m,
+    with the names on their axes: ``muscle_names`` (nm) and ``coord_names`` (nq)."""
 
     lengths: np.ndarray
     speeds: np.ndarray | None
     moment_arms: np.ndarray
+    muscle_names: tuple = ()
+    coord_names: tuple = ()
+
+    def moment_arm(self, muscle: str, coordinate: str) -> np.ndarray:
+        """(…,) moment arm of ``muscle`` about ``coordinate``, m."""
+        try:
+            return self.moment_arms[..., self.muscle_names.index(muscle), self.coord_names.index(coordinate)]
+        except ValueError:
+            raise ModelError(f"no muscle {muscle!r} or coordinate {coordinate!r} in this geometry") from None
+
+    def __repr__(self) -> str:
+        return (f"MuscleGeometry({len(self.muscle_names) or self.lengths.shape[-1]} muscles x "
+                f"{len(self.coord_names) or self.moment_arms.shape[-1]} coordinates, shape {self.lengths.shape})")
+
+
+def muscle_geometry(model, q, v=None, data=None) -> MuscleGeometry:
+    """MTU lengths (…, nm) m, lengthening speeds (…, nm) m/s (with ``v``) and moment arms
+    (…, nm, nq) m of every muscle, for q (nq,) or (n_frames, nq) and optional v of the same
+    shape, with the muscle and coordinate names. Moment arms are ``-dl/dq`` (OpenSim's sign),
+    computed analytically."""
+    if model.muscles is None:
+        raise ModelError(f"model {model.name!r} has no muscles")
+    geo = model.muscles.paths.evaluate(model, q, v, data)
+    return dataclasses.replace(geo, muscle_names=tuple(model.muscles.names), coord_names=tuple(model.coord_names))
 
 
 #: up to this many frames the points are placed with one product over every body (and the

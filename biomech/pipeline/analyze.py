@@ -42,7 +42,13 @@ from pathlib import Path
 import numpy as np
 
 from biomech.errors import DataError
+from biomech.io.external_loads import read_external_loads
+from biomech.io.storage import read_storage
 from biomech.pipeline.config import TrialConfig, fingerprint
+from biomech.tools.analyses import muscle_analysis
+from biomech.tools.inverse_dynamics import inverse_dynamics
+from biomech.tools.load import load_model
+from biomech.tools.static_optimization import static_optimization
 
 SUMMARY_SCHEMA = "biomech.trial-summary/1"
 SUMMARY_FILE = "summary.json"
@@ -62,10 +68,9 @@ RESERVE_FLOOR = 1.0
 
 
 def _load_model(config: TrialConfig):
-    from biomech.model.load import load_model
     if config.model.lower().endswith(".osim"):
         return load_model(config.model)
-    return load_model(config.model, subject=config.variant)
+    return load_model(config.model, variant=config.variant)
 
 
 def check_inputs(config: TrialConfig) -> None:
@@ -104,7 +109,7 @@ def _fiber_states(model, res, form: str) -> dict:
     p = model.muscles.params
     lopt = np.asarray(p.optimal_fiber_length, float)
     if form == "rigid":
-        from biomech.api import muscle_geometry
+        from biomech.path.geometry import muscle_geometry  # (module-level import: see below)
         from biomech.muscle.tendon import rigid_tendon
         kin = res.extras["kinematics"]
         geo = muscle_geometry(model, kin.q, kin.v)
@@ -183,13 +188,11 @@ def write_json(path: Path, data: dict) -> None:
 
 
 def _static_optimization(model, table, loads, config: TrialConfig, form: str):
-    kw = dict(actuators=config.actuators, t0=config.t0, t1=config.t1, lowpass=config.lowpass_hz,
+    kw = dict(actuators=config.actuators, t0=config.t0, t1=config.t1, lowpass=config.lowpass,
               solver=config.solver, reserves=config.reserves, simbody_compat=config.simbody_compat)
     if form == "rigid":
-        from biomech.inverse.static_optimization import static_optimization
-        return static_optimization(model, table, loads, passive=config.passive, **kw)
-    from biomech.inverse.compliant_static_optimization import compliant_static_optimization
-    return compliant_static_optimization(model, table, loads, tendon=form, **kw)
+        kw["passive"] = config.passive
+    return static_optimization(model, table, loads, tendon=form, **kw)
 
 
 def analyze_trial(config: TrialConfig, out_dir, *, report: bool = True) -> dict:
@@ -199,11 +202,7 @@ def analyze_trial(config: TrialConfig, out_dir, *, report: bool = True) -> dict:
     Raises :class:`~biomech.errors.BiomechError` when the trial cannot be analysed at all
     (missing or malformed input, coordinates from another model, inverse dynamics failing);
     a static optimization formulation or the report failing is recorded instead."""
-    from biomech.inverse.dynamics import inverse_dynamics
-    from biomech.io.external_loads import read_external_loads
-    from biomech.io.storage import read_storage
     from biomech.pipeline.events import task_cycles
-    from biomech.pipeline.tools import muscle_analysis
 
     tic0 = _time.perf_counter()
     out = Path(out_dir)
@@ -281,12 +280,10 @@ def analyze_trial(config: TrialConfig, out_dir, *, report: bool = True) -> dict:
 
         # inverse dynamics
         tic = _time.perf_counter()
-        ids = inverse_dynamics(model, table, loads, t0=config.t0, t1=config.t1, lowpass=config.lowpass_hz,
+        ids = inverse_dynamics(model, table, loads, t0=config.t0, t1=config.t1, lowpass=config.lowpass,
                                simbody_compat=config.simbody_compat)
-        files["id"] = Path(ids.write(out / f"{name}_id.sto")).name
-        files["id_residuals"] = _write_table(out / f"{name}_id_residuals.sto", ids.time,
-                                             ["FX", "FY", "FZ", "MX", "MY", "MZ"],
-                                             np.column_stack([ids.residual_force, ids.residual_moment]), "Residuals")
+        id_file, residuals_file = ids.write(out, name)
+        files["id"], files["id_residuals"] = id_file.name, residuals_file.name
         timings["inverse_dynamics_s"] = _time.perf_counter() - tic
         t0, t1 = float(ids.time[0]), float(ids.time[-1])
         summary["window"] = [t0, t1]
@@ -316,7 +313,7 @@ def analyze_trial(config: TrialConfig, out_dir, *, report: bool = True) -> dict:
         # muscle analysis (geometry)
         if config.muscle_analysis:
             tic = _time.perf_counter()
-            ma = muscle_analysis(model, table, out, t0=config.t0, t1=config.t1, lowpass=config.lowpass_hz, name=name)
+            ma = muscle_analysis(model, table, out, t0=config.t0, t1=config.t1, lowpass=config.lowpass, name=name)
             files["muscle_analysis"] = {k: Path(v).name for k, v in ma.items() if not k.startswith("moment_arm_")}
             files["muscle_analysis"]["moment_arms"] = sorted(Path(v).name for k, v in ma.items()
                                                              if k.startswith("moment_arm_"))
@@ -325,12 +322,13 @@ def analyze_trial(config: TrialConfig, out_dir, *, report: bool = True) -> dict:
         # static optimization, one formulation at a time
         summary["static_optimization"] = {}
         files["static_optimization"] = {}
-        for form in config.formulations:
+        for form in config.tendon:
             tic = _time.perf_counter()
             try:
                 res = _static_optimization(model, table, loads, config, form)
                 prefix = f"{name}_{form}"
-                so_files = {k: Path(v).name for k, v in res.write(out, prefix).items()}
+                res.write(out, prefix)
+                so_files = {k: Path(v).name for k, v in res.output_files(out, prefix).items()}
                 states = _fiber_states(model, res, form)
                 for key, label in FIBER_FILES.items():
                     so_files[key] = _write_table(out / f"{prefix}_MuscleAnalysis_{label}.sto", res.time,

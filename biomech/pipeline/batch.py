@@ -139,12 +139,12 @@ def _cost(config: TrialConfig) -> float:
             from biomech.io.trc import read_trc
             t = read_trc(config.markers).time
         else:  # a C3D: not read here (that needs ezc3d and time); a typical trial
-            return 40.0 + 100 * sum(_COST.get(f, 1.0) for f in config.formulations)
+            return 40.0 + 100 * sum(_COST.get(f, 1.0) for f in config.tendon)
         frames = int(np.sum((t >= (config.t0 if config.t0 is not None else -np.inf)) &
                             (t <= (config.t1 if config.t1 is not None else np.inf))))
     except Exception:  # an unreadable file fails fast in its worker
         return 0.0
-    return 40.0 + frames * sum(_COST.get(f, 1.0) for f in config.formulations)
+    return 40.0 + frames * sum(_COST.get(f, 1.0) for f in config.tendon)
 
 
 @contextlib.contextmanager

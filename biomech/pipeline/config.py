@@ -6,13 +6,13 @@ A trial file (paths relative to the file)::
     name = "walk"
     task = "walk"                    # walk | run | jump | other: which events and cycles
     model = "lowerlimb43"            # an .osim path or a bundled model name
-    variant = "subject01"            # a bundled model's variant (load_model's subject=)
+    variant = "subject01"            # a bundled model's variant (load_model's variant=)
     mass = 72.6                      # kg, optional: normalizes moments (default: the model's mass)
     coordinates = "walk_ik.mot"      # or markers = "walk.trc" (IK first), or c3d = "walk.c3d"
     external_loads = "walk_grf.xml"
     time_window = [0.5, 2.0]         # s
-    lowpass_hz = 6.0
-    formulations = ["rigid", "fully-activated", "compliant"]
+    lowpass = 6.0                    # Hz; false: no filter
+    tendon = ["rigid", "fully-activated", "compliant"]
     actuators = "residuals.xml"      # OpenSim force set of residual/reserve actuators, optional
     reserves = 1.0                   # a reserve of this optimal force on every free coordinate; 0: none
     reference_id = "opensim_id.sto"  # optional results to compare with (OpenSim's ID, SO .sto files)
@@ -40,10 +40,12 @@ import dataclasses
 import hashlib
 import json
 import os
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from biomech.errors import DataError
+from biomech.options import OPTIONS
 
 try:
     import tomllib
@@ -63,7 +65,7 @@ TRIAL_KEYS = {
     "name": "trial name: the results folder and the file prefix",
     "task": "walk | run | jump | other (gait cycles strike to strike; jump: landing to take-off)",
     "model": "an OpenSim .osim path or a bundled model name (biomech.load_model)",
-    "variant": "a bundled model's variant, e.g. 'subject01'",
+    "variant": OPTIONS["variant"].meaning,
     "mass": "subject mass, kg (normalizes joint moments; default: the model's mass)",
     "coordinates": "inverse-kinematics result, .mot/.sto (a .trc or .c3d here is taken as markers or c3d)",
     "markers": "marker trajectories, .trc: marker inverse kinematics runs first (instead of coordinates)",
@@ -81,13 +83,13 @@ TRIAL_KEYS = {
                   "masses normalised to 'mass' and markers placed on the static trial, segments not resized)",
     "external_loads": "OpenSim ExternalLoads .xml (its data file is found as OpenSim does)",
     "time_window": "[t0, t1] s",
-    "lowpass_hz": "low-pass cut-off of the coordinates, Hz (none: no filter)",
-    "formulations": "static optimization formulations: rigid, fully-activated, compliant",
+    "lowpass": OPTIONS["lowpass"].meaning + "; false: no filter",
+    "tendon": "static optimization formulations (a list, or one): rigid, fully-activated, compliant",
     "actuators": "OpenSim force-set .xml of residual and reserve actuators",
     "reserves": "optimal force of a reserve actuator on every free coordinate (N m or N); 0: none",
     "passive": "rigid formulation: 'exclude' passive fiber force (OpenSim) or 'include' it",
     "solver": "QP solver (qpsolvers name)",
-    "simbody_compat": "reproduce Simbody's approximate walker-knee velocity terms (OpenSim parity)",
+    "simbody_compat": OPTIONS["simbody_compat"].meaning,
     "muscle_analysis": "write MuscleAnalysis lengths, speeds and moment arms (true/false)",
     "event_threshold_n": "vertical force threshold of a contact, N",
     "cycle_side": "foot whose gait cycle the report uses: r or l",
@@ -119,8 +121,8 @@ class TrialConfig:
     mass: float | None = None
     external_loads: str | None = None
     time_window: tuple | None = None
-    lowpass_hz: float | None = 6.0
-    formulations: tuple = FORMULATIONS
+    lowpass: float | None = 6.0
+    tendon: tuple = FORMULATIONS
     actuators: str | None = None
     reserves: float | None = 1.0
     passive: str = "exclude"
@@ -167,7 +169,7 @@ class TrialConfig:
     def settings(self) -> dict:
         """Every setting as plain JSON values (what the fingerprint and the summary record)."""
         d = dataclasses.asdict(self)
-        d["formulations"] = list(self.formulations)
+        d["tendon"] = list(self.tendon)
         d["time_window"] = list(self.time_window) if self.time_window is not None else None
         d["c3d_plates"] = dict(self.c3d_plates) if self.c3d_plates is not None else None
         return d
@@ -233,6 +235,26 @@ def _scale_setup_files(xml_path: str) -> list[str]:
     return out
 
 
+#: deprecated manifest keys -> the key that replaced them
+DEPRECATED_KEYS = {alias: o.key for o in OPTIONS.values() if o.key for alias in o.key_aliases}
+
+
+def renamed_keys(d: dict, where: str) -> dict:
+    """``d`` with deprecated keys renamed (with a warning naming the new key); the old
+    ``lowpass_hz = 0`` keeps its old meaning, no filter."""
+    out = dict(d)
+    for old, new in DEPRECATED_KEYS.items():
+        if old in out:
+            if new in out:
+                raise DataError(f"{where}: give {new} only ({old} is its deprecated name)")
+            warnings.warn(f"{where}: key {old!r} is deprecated, use {new!r}", DeprecationWarning, stacklevel=3)
+            value = out.pop(old)
+            if old == "lowpass_hz" and isinstance(value, (int, float)) and not isinstance(value, bool) and value == 0:
+                value = False
+            out[new] = value
+    return out
+
+
 def _check_keys(d: dict, where: str, extra: tuple = ()) -> None:
     unknown = sorted(set(d) - set(TRIAL_KEYS) - set(extra))
     if unknown:
@@ -243,6 +265,7 @@ def trial_config(values: dict, base: str | os.PathLike | None = None, where: str
     """A :class:`TrialConfig` from a dict of :data:`TRIAL_KEYS` (TOML values or flags).
     Relative paths are taken relative to ``base`` (a folder); a ``model`` that is neither an
     .osim path nor a bundled name is an error."""
+    values = renamed_keys(values, where)
     _check_keys(values, where, extra=("subject",))
     v = {k: x for k, x in values.items() if x is not None}
     for key in ("name", "model"):
@@ -277,13 +300,14 @@ def trial_config(values: dict, base: str | os.PathLike | None = None, where: str
     if task not in TASKS:
         raise DataError(f"{where}: task {task!r} is not one of {', '.join(TASKS)}")
     v["task"] = task
-    forms = v.get("formulations", FORMULATIONS)
+    forms = v.get("tendon", FORMULATIONS)
     if isinstance(forms, str):
         forms = [forms]
     bad = [f for f in forms if f not in FORMULATIONS]
     if bad:
-        raise DataError(f"{where}: unknown formulation(s) {', '.join(map(str, bad))} (use {', '.join(FORMULATIONS)})")
-    v["formulations"] = tuple(dict.fromkeys(forms))
+        raise DataError(f"{where}: tendon: unknown formulation(s) {', '.join(map(str, bad))} "
+                        f"(use {', '.join(FORMULATIONS)})")
+    v["tendon"] = tuple(dict.fromkeys(forms))
     if "time_window" in v:
         tw = v["time_window"]
         if len(tw) != 2 or not float(tw[0]) < float(tw[1]):
@@ -294,8 +318,10 @@ def trial_config(values: dict, base: str | os.PathLike | None = None, where: str
     for key in ("mass", "event_threshold_n"):
         if key in v:
             v[key] = float(v[key])
-    if "lowpass_hz" in v:  # TOML has no null: 0 means no filter
-        v["lowpass_hz"] = float(v["lowpass_hz"]) if float(v["lowpass_hz"]) > 0 else None
+    if "lowpass" in v:  # TOML has no null: false means no filter
+        v["lowpass"] = None if v["lowpass"] is False else OPTIONS["lowpass"].validate(v["lowpass"], f"{where}: lowpass")
+    if "simbody_compat" in v:
+        v["simbody_compat"] = OPTIONS["simbody_compat"].validate(v["simbody_compat"], f"{where}: simbody_compat")
     if v.get("passive", "exclude") not in ("exclude", "include"):
         raise DataError(f"{where}: passive must be 'exclude' or 'include', got {v['passive']!r}")
     if v.get("cycle_side", "r") not in ("r", "l"):

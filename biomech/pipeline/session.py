@@ -7,8 +7,8 @@
     results = "results/lab-2024-05-01"      # optional; relative to this file
 
     [defaults]                              # any trial key (biomech.pipeline.config.TRIAL_KEYS)
-    lowpass_hz = 6.0
-    formulations = ["rigid", "fully-activated"]
+    lowpass = 6.0
+    tendon = ["rigid", "fully-activated"]
 
     [subjects.s01]
     model = "models/s01_scaled.osim"        # or a bundled model name, with variant = "..."
@@ -46,7 +46,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from biomech.errors import DataError
-from biomech.pipeline.config import TRIAL_KEYS, TrialConfig, read_toml, trial_config
+from biomech.pipeline.config import TRIAL_KEYS, TrialConfig, read_toml, renamed_keys, trial_config
 
 SESSION_KEYS = ("schema_version", "name", "results", "defaults", "subjects", "trial")
 SUBJECT_KEYS = tuple(k for k in TRIAL_KEYS if k != "name")
@@ -85,10 +85,10 @@ def session_from_dict(d: dict, base=None, where: str = "session") -> Session:
     if d.get("schema_version", 1) != 1:
         raise DataError(f"{where}: schema_version {d['schema_version']!r} is not supported (1)")
     base = Path(base) if base is not None else Path.cwd()
-    defaults = dict(d.get("defaults", {}))
+    defaults = renamed_keys(dict(d.get("defaults", {})), f"{where}: [defaults]")
     if "name" in defaults:
         raise DataError(f"{where}: [defaults] cannot set a trial name")
-    subjects = d.get("subjects", {})
+    subjects = {sid: renamed_keys(dict(sub), f"{where}: subject {sid!r}") for sid, sub in d.get("subjects", {}).items()}
     for sid, sub in subjects.items():
         bad = sorted(set(sub) - set(SUBJECT_KEYS))
         if bad:
@@ -111,7 +111,7 @@ def session_from_dict(d: dict, base=None, where: str = "session") -> Session:
                     raise DataError(f"{where}: trial {name!r}: unknown subject {sid!r} "
                                     f"(subjects: {', '.join(subjects) or 'none'})")
                 values.update(subjects[sid])
-            values.update(entry)
+            values.update(renamed_keys(dict(entry), f"{where}: trial {name!r}"))
             values["name"] = name
             trials.append(trial_config(values, base, where=f"{where}: trial {name!r}"))
         except DataError as exc:
@@ -175,7 +175,7 @@ def write_session(session: Session, path) -> Path:
             if key in defaults and value == (list(defaults[key]) if isinstance(defaults[key], tuple) else defaults[key]):
                 continue
             if value is None:  # a default that was switched off: TOML has no null
-                value = 0 if key in ("lowpass_hz", "reserves") else value
+                value = {"lowpass": False, "reserves": 0}.get(key, value)
             lines.append(f"{key} = {_toml_value(value)}")
     path = Path(path)
     path.write_text("\n".join(lines) + "\n")

@@ -122,8 +122,9 @@ def section_summary(doc: HtmlDocument, results) -> None:
             ["external loads", s.get("inputs", {}).get("external_loads") or st.get("external_loads")],
             ["window", f"{s['window'][0]:.4f}–{s['window'][1]:.4f} s, {s.get('frames')} frames" if "window" in s
              else "–"],
-            ["low-pass", f"{st.get('lowpass_hz')} Hz" if st.get("lowpass_hz") else "none"],
-            ["formulations", ", ".join(st.get("formulations", []))],
+            ["low-pass", f"{st.get('lowpass', st.get('lowpass_hz'))} Hz" if st.get("lowpass", st.get("lowpass_hz"))
+             else "none"],
+            ["formulations", ", ".join(st.get("tendon", st.get("formulations", [])))],
             ["actuators", st.get("actuators") or "none"],
             ["reserves", f"optimal force {st.get('reserves')} on every free coordinate" if st.get("reserves") else "none"],
             ["cycles", cycle_description(results.cycles)]]

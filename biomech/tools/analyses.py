@@ -2,8 +2,8 @@
 
 Each function mirrors an OpenSim tool or analysis (BodyKinematics, InverseDynamicsTool,
 MuscleAnalysis), takes paths or objects, writes into ``out_dir`` with OpenSim's file and
-column names, and returns the paths written. The command line (:mod:`biomech.cli`) is a
-thin layer over these.
+column names, and returns the paths written. The command line (:mod:`biomech.cli`) and the
+pipeline are thin layers over these.
 """
 from __future__ import annotations
 
@@ -11,8 +11,14 @@ from pathlib import Path
 
 import numpy as np
 
-from biomech.io.storage import read_storage, write_storage
+from biomech.inverse.coordinates import coordinate_values, prepare_coordinates
+from biomech.io.storage import write_storage
 from biomech.model.kinematics import body_fixed_xyz, body_poses
+from biomech.path.geometry import muscle_geometry
+from biomech.tools import inputs
+from biomech.tools.inverse_dynamics import inverse_dynamics
+from biomech.tools.load import load_model
+from biomech.tools.static_optimization import static_optimization
 
 
 def _name(path) -> str:
@@ -24,10 +30,7 @@ def _name(path) -> str:
 
 
 def _model(model):
-    if isinstance(model, (str, Path)):
-        from biomech.model.load import load_model
-        return load_model(model)
-    return model
+    return load_model(model) if inputs.is_path(model) else model
 
 
 def body_kinematics(model, coordinates, out_dir, *, point: str = "com", name: str | None = None) -> Path:
@@ -40,10 +43,8 @@ def body_kinematics(model, coordinates, out_dir, *, point: str = "com", name: st
     ``point='origin'`` reports the body frame origins instead. Coordinates missing from the
     file take their default values, with a warning naming them.
     """
-    from biomech.inverse.coordinates import coordinate_values
-
     model = _model(model)
-    table = read_storage(coordinates) if isinstance(coordinates, (str, Path)) else coordinates
+    table = inputs.table(coordinates)
     q = coordinate_values(model, table, missing="default")
     pos, rot = body_poses(model, q)
     if point == "com":
@@ -72,19 +73,14 @@ def inverse_dynamics_tool(model, coordinates, external_loads, out_dir, *, t0=Non
                           name: str | None = None, simbody_compat: bool = False) -> dict:
     """Run inverse dynamics and write ``<name>_id.sto`` (OpenSim's columns, N m and N) and
     ``<name>_id_residuals.sto`` (root residual force and moment). Returns paths and the summary."""
-    from biomech.inverse.dynamics import inverse_dynamics
-
     model = _model(model)
     res = inverse_dynamics(model, coordinates, external_loads, t0=t0, t1=t1, lowpass=lowpass,
                            simbody_compat=simbody_compat)
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     name = name or _name(coordinates if isinstance(coordinates, (str, Path)) else "trial")
-    p = res.write(out_dir / f"{name}_id.sto")
-    r = out_dir / f"{name}_id_residuals.sto"
-    write_storage(r, res.time, ["FX", "FY", "FZ", "MX", "MY", "MZ"],
-                  np.column_stack([res.residual_force, res.residual_moment]), name="Residuals")
-    return {"id": Path(p), "residuals": r, "summary": res.residual_summary(), "result": res}
+    p, r = res.write(out_dir, name)
+    return {"id": p, "residuals": r, "summary": res.residual_summary(), "result": res}
 
 
 def muscle_analysis(model, coordinates, out_dir, *, speeds=None, t0=None, t1=None, lowpass=None,
@@ -93,15 +89,12 @@ def muscle_analysis(model, coordinates, out_dir, *, speeds=None, t0=None, t1=Non
     ``<name>_MuscleAnalysis_MomentArm_<coord>.sto`` for every coordinate (m), and
     ``<name>_MuscleAnalysis_Speed.sto`` (m/s) from the given speeds file or from the quintic
     spline derivative of the coordinates, as OpenSim's AnalyzeTool does."""
-    from biomech.api import muscle_geometry
-    from biomech.inverse.coordinates import coordinate_values, prepare_coordinates
-
     model = _model(model)
-    table = read_storage(coordinates) if isinstance(coordinates, (str, Path)) else coordinates
+    table = inputs.table(coordinates)
     kin = prepare_coordinates(model, table, t0, t1, lowpass)
     v = kin.v
     if speeds is not None:
-        st = read_storage(speeds) if isinstance(speeds, (str, Path)) else speeds
+        st = inputs.table(speeds)
         vs = coordinate_values(model, st, missing="error")
         v = np.column_stack([np.interp(kin.time, st.time, vs[:, c]) for c in range(model.nq)])
     geo = muscle_geometry(model, kin.q, v)
@@ -122,20 +115,14 @@ def muscle_analysis(model, coordinates, out_dir, *, speeds=None, t0=None, t1=Non
 
 def static_optimization_tool(model, coordinates, external_loads, out_dir, *, actuators=None, t0=None, t1=None,
                              lowpass=None, tendon="rigid", passive="exclude", solver="daqp", reserves=None,
-                             name: str | None = None, substeps: int = 1) -> dict:
+                             name: str | None = None, substeps: int = 1, simbody_compat: bool = False) -> dict:
     """Static optimization, written as OpenSim's ``<name>_StaticOptimization_activation.sto`` and
     ``_force.sto`` plus ``_status.sto`` (per-frame status, violation, cost, solve time).
     ``substeps``: tendon-dynamics sub-intervals per frame of the compliant formulation."""
-    from biomech.inverse.static_optimization import static_optimization
-
     model = _model(model)
-    if tendon == "rigid":
-        res = static_optimization(model, coordinates, external_loads, actuators=actuators, t0=t0, t1=t1,
-                                  lowpass=lowpass, passive=passive, solver=solver, reserves=reserves)
-    else:
-        from biomech.inverse.compliant_static_optimization import compliant_static_optimization
-        res = compliant_static_optimization(model, coordinates, external_loads, actuators=actuators, t0=t0, t1=t1,
-                                            lowpass=lowpass, tendon=tendon, solver=solver, reserves=reserves,
-                                            substeps=substeps)
+    options = dict(passive=passive) if tendon == "rigid" else dict(substeps=substeps)
+    res = static_optimization(model, coordinates, external_loads, actuators=actuators, t0=t0, t1=t1,
+                              lowpass=lowpass, tendon=tendon, solver=solver, reserves=reserves,
+                              simbody_compat=simbody_compat, **options)
     name = name or _name(coordinates if isinstance(coordinates, (str, Path)) else "trial")
-    return {"paths": res.write(out_dir, name), "result": res}
+    return {"paths": res.write(out_dir, name), "result": res}  # paths: list of the files written
