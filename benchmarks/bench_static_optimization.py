@@ -16,8 +16,7 @@ _KEEP_ALIVE: list = []
 
 
 def entries(quick: bool = False) -> list[Entry]:
-    from biomech.inverse.compliant_static_optimization import compliant_static_optimization
-    from biomech.inverse.static_optimization import static_optimization
+    from biomech.tools.static_optimization import static_optimization
 
     model = our_model()
     tmp = tempfile.TemporaryDirectory(prefix="biomech-bench-so-")
@@ -28,12 +27,12 @@ def entries(quick: bool = False) -> list[Entry]:
                                    lowpass=LOWPASS_HZ, solver="daqp")
 
     def ours_compliant():
-        return compliant_static_optimization(model, str(WALK_IK), str(WALK_GRF), actuators=str(ACTUATORS), t0=T0,
-                                             t1=T1, lowpass=LOWPASS_HZ, reserves=10.0, tendon="compliant")
+        return static_optimization(model, str(WALK_IK), str(WALK_GRF), actuators=str(ACTUATORS), t0=T0,
+                                   t1=T1, lowpass=LOWPASS_HZ, reserves=10.0, tendon="compliant")
 
     def ours_fully_activated():
-        return compliant_static_optimization(model, str(WALK_IK), str(WALK_GRF), actuators=str(ACTUATORS), t0=T0,
-                                             t1=T1, lowpass=LOWPASS_HZ, reserves=10.0, tendon="fully-activated")
+        return static_optimization(model, str(WALK_IK), str(WALK_GRF), actuators=str(ACTUATORS), t0=T0,
+                                   t1=T1, lowpass=LOWPASS_HZ, reserves=10.0, tendon="fully-activated")
 
     theirs = None
     osim = opensim()

@@ -10,7 +10,7 @@ from bundled import RESULTS, bundled_trial
 from biomech.pipeline import analyze_trial
 
 # The fully-activated formulation is left out: its stiff tendon integration stops on this
-# trial shortly after foot strike (biomech.inverse.compliant_static_optimization, SolverError).
+# trial shortly after foot strike (biomech.inverse.so_compliant, SolverError).
 FORMULATIONS = ("rigid", "compliant")
 
 

@@ -101,14 +101,13 @@ def walking_case(model, muscle=MUSCLE, t0=WALK[0], t1=WALK[1]):
     """MTU length and speed of the sample walk and, as target, the muscle's force in the
     compliant static-optimization solution of the same trial. Returns
     ``(trajectory, params, so_result)``."""
-    from biomech.inverse.compliant_static_optimization import compliant_static_optimization
     from biomech.inverse.coordinates import prepare_coordinates
     from biomech.io.storage import read_storage
     i = model.muscles.index(muscle)
     ik = DATA / "subject01_walk1_ik.mot"
     coords = prepare_coordinates(model, read_storage(ik), t0, t1, 6.0)
     geo = bm.muscle_geometry(model, coords.q, coords.v)
-    so = compliant_static_optimization(
+    so = bm.static_optimization(
         model, ik, DATA / "subject01_walk1_grf.xml", actuators=DATA / "gait2392_SO_Residual_Actuators.xml",
         t0=t0, t1=t1, lowpass=6.0, reserves=10.0, tendon="compliant")
     if not np.allclose(so.time, coords.time, atol=1e-9):

@@ -9,9 +9,8 @@ from scipy.interpolate import CubicHermiteSpline
 
 import biomech as bm
 from biomech.inverse.actuators import reserve_actuators
-from biomech.inverse.compliant_static_optimization import (ThelenActivation, activation_reach, compliant_rate,
-                                                           compliant_static_optimization, discretization,
-                                                           fully_activated_rate, held_excitation)
+from biomech.inverse.so_activation import ThelenActivation, activation_reach, held_excitation
+from biomech.inverse.so_tendon_dynamics import compliant_rate, discretization, fully_activated_rate
 from biomech.tools.static_optimization import static_optimization
 from biomech.muscle.activation import activation_derivative
 from biomech.muscle.simulate import simulate_mtu
@@ -33,14 +32,14 @@ def _pelvis_residuals(model, bound=np.inf):
 
 @pytest.fixture(scope="module")
 def compliant():
-    return compliant_static_optimization(load("gait2392"), *WALK, tendon="compliant", **SETTINGS)
+    return static_optimization(load("gait2392"), *WALK, tendon="compliant", **SETTINGS)
 
 
 @pytest.fixture(scope="module")
 def running():
     """The running stride; fast movements need the dynamics discretized twice per frame."""
     model = load("hamner")
-    return compliant_static_optimization(model, *RUN, tendon="compliant", actuators=_pelvis_residuals(model),
+    return static_optimization(model, *RUN, tendon="compliant", actuators=_pelvis_residuals(model),
                                          reserves=10.0, substeps=2, **RUN_WINDOW)
 
 
@@ -50,9 +49,9 @@ def _replay(model, r):
     BDF, rtol 1e-6; it switches modes where a fiber reaches or leaves its minimum-length clamp)."""
     p = model.muscles.params
     t = r.time
-    path = CubicHermiteSpline(t, r.extras["mtu_length"], r.extras["mtu_speed"], axis=0)
+    path = CubicHermiteSpline(t, r.details.mtu_length, r.details.mtu_speed, axis=0)
     f0 = np.asarray(p.max_isometric_force)
-    return simulate_mtu(p, path, r.extras["held_excitation"], t, v_mt=path.derivative(),
+    return simulate_mtu(p, path, r.details.held_excitation, t, v_mt=path.derivative(),
                         initial_activation=r.activation[0], initial_state=r.muscle_force[0] / f0,
                         rtol=1e-6, atol=1e-8)
 
@@ -64,7 +63,7 @@ def _check_consistency(model, r, label):
     # the activations follow from the held excitations (up to the integrator), except for the
     # few muscles whose excitation left [0, 1] somewhere (flagged; on the run: a hamstring whose
     # fiber sits at its minimum-length clamp, where the activation does not set the force)
-    out = r.extras["excitation_out_of_range"]
+    out = r.details.excitation_out_of_range
     assert out.sum() <= 3
     ok = ~out.any(axis=0)
     assert np.abs(sim.activation - r.activation)[:, ok].max() < 1e-3
@@ -73,10 +72,10 @@ def _check_consistency(model, r, label):
     print(f"{label}: tendon force RMS difference, forward vs solved: worst {100 * rms[worst]:.2f}% F0 "
           f"({r.muscle_names[worst]}), median {100 * np.median(rms):.3f}% F0")
     assert rms.max() < 0.02
-    R = r.extras["moment_arms"]
-    tau_fwd = np.einsum("nmc,nm->nc", R, sim.tendon_force) + np.einsum("nca,na->nc", r.extras["actuator_columns"],
+    R = r.details.moment_arms
+    tau_fwd = np.einsum("nmc,nm->nc", R, sim.tendon_force) + np.einsum("nca,na->nc", r.details.actuator_columns,
                                                                        r.controls)
-    tau_id = r.extras["tau_id"]
+    tau_id = r.details.tau_id
     for c in JOINTS:
         i = model.coord_index(c)
         err = np.sqrt(np.mean((tau_fwd[:, i] - tau_id[:, i]) ** 2)) / np.abs(tau_id[:, i]).max()
@@ -86,12 +85,12 @@ def _check_consistency(model, r, label):
 
 def test_compliant_solution_satisfies_the_moments(compliant):
     assert np.all(compliant.status == "optimal")
-    tau = np.abs(compliant.extras["tau_id"]).max()
+    tau = np.abs(compliant.details.tau_id).max()
     assert compliant.violation.max() < 1e-6 * (1 + tau)
     lo = np.asarray(load("gait2392").muscles.params.min_control)
     assert compliant.activation.min() >= lo.min() - 1e-6 and compliant.activation.max() <= 1 + 1e-6
     # with the activation dynamics in the bounds, the held excitations stay in [0, 1]
-    assert not compliant.extras["excitation_out_of_range"].any()
+    assert not compliant.details.excitation_out_of_range.any()
 
 
 def test_compliant_walk_is_dynamically_consistent(compliant):
@@ -100,7 +99,7 @@ def test_compliant_walk_is_dynamically_consistent(compliant):
 
 def test_compliant_running_is_dynamically_consistent(running):
     assert np.all(running.status == "optimal")
-    assert running.extras["substeps"] == 2 and running.time.size == 43
+    assert running.details.substeps == 2 and running.time.size == 43
     _check_consistency(load("hamner"), running, "run")
 
 
@@ -162,18 +161,18 @@ def test_fast_rates_equal_the_muscle_layer():
 
 def test_fully_activated_and_the_thesis_comparison(compliant):
     model = load("gait2392")
-    fa = compliant_static_optimization(model, *WALK, tendon="fully-activated", **SETTINGS)
+    fa = static_optimization(model, *WALK, tendon="fully-activated", **SETTINGS)
     rig = static_optimization(model, *WALK, passive="include", **SETTINGS)
     assert np.all(fa.status == "optimal") and fa.violation.max() < 1e-6
     # tendon force is linear in activation: a A + P
-    np.testing.assert_allclose(fa.muscle_force, fa.extras["active_fiber_force"] + fa.extras["passive_fiber_force"])
+    np.testing.assert_allclose(fa.muscle_force, fa.details.active_fiber_force + fa.details.passive_fiber_force)
     for name in ("soleus_r", "med_gas_r", "vas_int_r", "rect_fem_r"):
         i = model.muscles.index(name)
         print(f"{name}: mean activation rigid {rig.activation[:, i].mean():.3f}, fully-activated "
               f"{fa.activation[:, i].mean():.3f}, compliant {compliant.activation[:, i].mean():.3f}; "
-              f"fiber length fully-activated {1e3 * fa.extras['fiber_length'][:, i].mean():.1f} mm, "
-              f"compliant {1e3 * compliant.extras['fiber_length'][:, i].mean():.1f} mm")
-    assert np.all(np.isfinite(fa.extras["fiber_velocity"]))
+              f"fiber length fully-activated {1e3 * fa.details.fiber_length[:, i].mean():.1f} mm, "
+              f"compliant {1e3 * compliant.details.fiber_length[:, i].mean():.1f} mm")
+    assert np.all(np.isfinite(fa.details.fiber_velocity))
 
 
 @pytest.mark.parametrize("tendon", ["fully-activated", "compliant"])
@@ -187,10 +186,10 @@ def test_running_with_weak_reserves_flags_frames(tendon):
     others = [c for c in model.coord_names if c not in legs and not c.startswith("pelvis")]
     acts = _pelvis_residuals(model) + reserve_actuators(model, 10.0, others) + reserve_actuators(model, 1.0, legs,
                                                                                                  bound=1.0)
-    r = compliant_static_optimization(model, *RUN, tendon=tendon, actuators=acts, **RUN_WINDOW)
+    r = static_optimization(model, *RUN, tendon=tendon, actuators=acts, **RUN_WINDOW)
     assert r.time.size == 43 and set(r.status) <= {"optimal", "least-squares"}
     assert np.all(np.isfinite(r.activation)) and np.all(np.isfinite(r.muscle_force))
-    tau = np.abs(r.extras["tau_id"]).max()
+    tau = np.abs(r.details.tau_id).max()
     flagged = r.status == "least-squares"
     print(f"{tendon}: {flagged.sum()} of {r.time.size} frames flagged, violation up to {r.violation.max():.1f} N m")
     assert 0 < flagged.sum() < r.time.size

@@ -18,7 +18,7 @@ import pytest
 from biomech.forward.controls import controls_from_static_optimization
 from biomech.tools.forward import coordinates_at, simulate
 from biomech.inverse.actuators import read_actuators, reserve_actuators
-from biomech.inverse.compliant_static_optimization import compliant_static_optimization
+from biomech.tools.static_optimization import static_optimization
 from biomech.inverse.coordinates import prepare_coordinates
 from biomech.io.storage import read_storage
 from conftest import DATA, load
@@ -33,14 +33,14 @@ T0, HORIZON, REPORT = 0.6, 0.3, 0.5
 def round_trip():
     model = load("gait2392")
     acts = read_actuators(DATA / "gait2392/gait2392_SO_Residual_Actuators.xml", model) + reserve_actuators(model, 10.0)
-    so = compliant_static_optimization(model, IK, GRF, actuators=acts, t0=T0, t1=T0 + REPORT + 0.05, lowpass=6.0,
+    so = static_optimization(model, IK, GRF, actuators=acts, t0=T0, t1=T0 + REPORT + 0.05, lowpass=6.0,
                                        tendon="compliant")
     assert np.all(so.status != "failed")
     kin = prepare_coordinates(model, read_storage(IK), so.time[0], so.time[-1], lowpass=6.0)
     assert kin.time[0] == pytest.approx(so.time[0])
     f0 = np.asarray(model.muscles.params.max_isometric_force)
     state = dict(q=kin.q[0], v=kin.v[0], activation=so.activation[0],
-                 normalized_tendon_force=so.extras["tendon_force"][0] / f0)
+                 normalized_tendon_force=so.details.tendon_force[0] / f0)
     locked = [n for n, lk in zip(model.coord_names, model.coord_locked) if lk] + HELD_BY_IK
     t_eval = np.round(np.arange(so.time[0], so.time[0] + REPORT + 1e-9, 0.01), 6)
     sim = simulate(model, controls_from_static_optimization(so, model.muscles.params), state, t0=so.time[0],
@@ -85,6 +85,6 @@ def test_failed_frames_cannot_be_replayed():
     from biomech.errors import DataError
     p = load("gait2392").muscles.params
     bad = SimpleNamespace(time=np.array([0.0, 0.01]), activation=np.full((2, len(p.names)), np.nan),
-                          controls=np.zeros((2, 0)), muscle_names=list(p.names), actuator_names=[], extras={})
+                          controls=np.zeros((2, 0)), muscle_names=list(p.names), actuator_names=[])
     with pytest.raises(DataError, match="NaN at 2 frame"):
         controls_from_static_optimization(bad, p)

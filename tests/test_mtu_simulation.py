@@ -362,7 +362,7 @@ def test_fully_activated_with_a_rigid_muscle_over_many_jacobians(gait2392):
     integrator of the compliant static optimization (biomech.inverse)."""
     from scipy.interpolate import CubicHermiteSpline
 
-    from biomech.inverse.compliant_static_optimization import integrate_fully_activated
+    from biomech.inverse.so_fully_activated import integrate_fully_activated
     q = gait2392.select(["vas_int_r", "glut_med2_r"])
     assert (q.tendon_slack_length / q.optimal_fiber_length)[1] <= 1.0
     t = np.linspace(0.0, 3.5, 351)

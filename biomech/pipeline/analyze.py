@@ -44,6 +44,8 @@ import numpy as np
 from biomech.errors import DataError
 from biomech.io.external_loads import read_external_loads
 from biomech.io.storage import read_storage
+from biomech.muscle.tendon import rigid_tendon
+from biomech.path.geometry import muscle_geometry
 from biomech.pipeline.config import TrialConfig, fingerprint
 from biomech.tools.analyses import muscle_analysis
 from biomech.tools.inverse_dynamics import inverse_dynamics
@@ -109,21 +111,19 @@ def _fiber_states(model, res, form: str) -> dict:
     p = model.muscles.params
     lopt = np.asarray(p.optimal_fiber_length, float)
     if form == "rigid":
-        from biomech.path.geometry import muscle_geometry  # (module-level import: see below)
-        from biomech.muscle.tendon import rigid_tendon
-        kin = res.extras["kinematics"]
+        kin = res.details.kinematics
         geo = muscle_geometry(model, kin.q, kin.v)
         a = np.nan_to_num(res.activation, nan=0.0)
         r = rigid_tendon(p, geo.lengths, geo.speeds, np.clip(a, 0.0, 1.0))
-        active = res.activation * res.extras["max_force"]
+        active = res.activation * res.details.max_force
         passive = r.passive_fiber_force * r.cos_pennation
         out = {"fiber_length": r.fiber_length, "fiber_velocity": r.fiber_velocity,
                "active_fiber_force": active, "passive_fiber_force": passive, "tendon_force": res.muscle_force}
     else:
-        ex = res.extras
-        out = {"fiber_length": ex["fiber_length"], "fiber_velocity": ex["fiber_velocity"],
-               "active_fiber_force": ex["active_fiber_force"], "passive_fiber_force": ex["passive_fiber_force"],
-               "tendon_force": ex["tendon_force"]}
+        d = res.details
+        out = {"fiber_length": d.fiber_length, "fiber_velocity": d.fiber_velocity,
+               "active_fiber_force": d.active_fiber_force, "passive_fiber_force": d.passive_fiber_force,
+               "tendon_force": d.tendon_force}
     out["normalized_fiber_length"] = out["fiber_length"] / lopt[None, :]
     return out
 
@@ -333,9 +333,9 @@ def analyze_trial(config: TrialConfig, out_dir, *, report: bool = True) -> dict:
                 for key, label in FIBER_FILES.items():
                     so_files[key] = _write_table(out / f"{prefix}_MuscleAnalysis_{label}.sto", res.time,
                                                  res.muscle_names, states[key], label)
-                if "excitation" in res.extras:
+                if getattr(res.details, "excitation", None) is not None:
                     so_files["excitation"] = _write_table(out / f"{prefix}_StaticOptimization_excitation.sto",
-                                                          res.time, res.muscle_names, res.extras["excitation"],
+                                                          res.time, res.muscle_names, res.details.excitation,
                                                           "Excitation")
             except Exception as exc:  # recorded: the other formulations still run
                 summary["errors"][f"static_optimization:{form}"] = {
@@ -356,8 +356,8 @@ def analyze_trial(config: TrialConfig, out_dir, *, report: bool = True) -> dict:
                    "activation_peak": float(np.nanmax(res.activation)) if res.activation.size else 0.0,
                    "reserves": _reserves(model, res, tau_id, list(model.coord_names))}
             rec["reserves_ok"] = all(r.get("ok", True) for r in rec["reserves"].values())
-            if "excitation_out_of_range" in res.extras:
-                rec["excitation_out_of_range_frames"] = int(np.any(res.extras["excitation_out_of_range"], axis=1).sum())
+            if getattr(res.details, "excitation_out_of_range", None) is not None:
+                rec["excitation_out_of_range_frames"] = int(np.any(res.details.excitation_out_of_range, axis=1).sum())
             summary["static_optimization"][form] = rec
             timings[f"so_{form}_s"] = _time.perf_counter() - tic
             del res, states

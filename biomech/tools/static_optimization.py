@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import warnings
 
+from biomech.errors import DataError
 from biomech.inverse.static_optimization import StaticOptimizationResult
 from biomech.inverse.static_optimization import static_optimization as _solve
 from biomech.tools import inputs
@@ -25,4 +26,6 @@ def compliant_static_optimization(model, coordinates, external_loads=None, *, te
     """Deprecated: ``static_optimization(..., tendon='compliant' | 'fully-activated')``."""
     warnings.warn("compliant_static_optimization is deprecated: use static_optimization(..., tendon=...)",
                   DeprecationWarning, stacklevel=2)
+    if tendon not in ("compliant", "fully-activated"):
+        raise DataError(f"tendon must be 'compliant' or 'fully-activated', got {tendon!r}")
     return static_optimization(model, coordinates, external_loads, tendon=tendon, **options)
