@@ -66,7 +66,9 @@ def test_states_file_round_trip(tmp_path):
     where it ended."""
     model = load("gait2392")
     res = simulate(model, CONTROLS, INITIAL, t0=0.0, t1=0.05, locked=PELVIS, t_eval=[0.0, 0.05])
-    paths = res.write(tmp_path, "run")
+    written = res.write(tmp_path, "run")
+    paths = res.write_files(tmp_path, "run")
+    assert written == list(paths.values()) and all(p.is_file() for p in written)
     table = read_storage(paths["states"])
     assert "/jointset/knee_r/knee_angle_r/value" in table.labels
     assert "/forceset/soleus_r/activation" in table.labels and "/forceset/soleus_r/fiber_length" in table.labels

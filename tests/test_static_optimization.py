@@ -56,7 +56,9 @@ def test_too_weak_model_is_flagged_not_hidden(tmp_path):
     assert np.all(np.isfinite(res.activation))
     assert res.flagged.all()  # pelvis residual forces cannot come from muscles
     assert np.all(res.violation > 1.0)
-    paths = res.write(tmp_path, "weak")
+    written = res.write(tmp_path, "weak")
+    paths = res.output_files(tmp_path, "weak")
+    assert written == list(paths.values()) and all(p.is_file() for p in written)
     status = read_storage(paths["status"])
     np.testing.assert_array_equal(status.column("status"), 1.0)
     np.testing.assert_allclose(status.column("equality_violation"), res.violation, rtol=1e-12)

@@ -51,7 +51,7 @@ def run(args) -> int:
                    model_forces=not args.no_model_forces, correction=correction)
     paths = res.write(args.out, _name(args))
     span = res.time[-1] - res.time[0]
-    print(f"wrote {', '.join(str(p) for p in paths.values())}")
+    print(f"wrote {', '.join(str(p) for p in paths)}")
     print(f"simulated {span:.3f} s in {res.wall_time:.2f} s ({res.real_time_factor:.2f}x real time; "
           f"{res.n_rhs} right-hand sides, {res.n_jac} Jacobians, {res.method}); {res.message}")
     return 0

@@ -9,6 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 from biomech.errors import DataError
+from biomech.muscle.tendon import STIFFNESS_FLOOR_FORCE
 
 
 class ThelenActivation:

@@ -152,7 +152,6 @@ def prepare_frames(model, coordinates, external_loads, actuators, reserves, t0, 
     kin, (ts, qs) = prepare_coordinates(model, coordinates, t0, t1, lowpass, return_samples=True)
     qdd = opensim_so_accelerations(ts, qs, kin.time) if accelerations == "opensim" else kin.a
     if clamp and np.any(model.coord_clamped):
-        import dataclasses
         c = np.asarray(model.coord_clamped, bool)
         q = kin.q.copy()
         q[:, c] = np.clip(q[:, c], model.coord_range[c, 0], model.coord_range[c, 1])

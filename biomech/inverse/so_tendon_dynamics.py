@@ -9,8 +9,9 @@ from __future__ import annotations
 import numpy as np
 
 from biomech.muscle.curves import get_curves
+from biomech.muscle.fast_compliant import CompliantDerivative
 from biomech.muscle.geometry import fiber_length_from_along_tendon, pennation_angle
-from biomech.muscle.tendon import STIFFNESS_FLOOR_FORCE, clamp_activation
+from biomech.muscle.tendon import STIFFNESS_FLOOR_FORCE, clamp_activation, compliant_tendon
 from biomech.muscle.tendon import _fl_floor as fl_floor
 
 
@@ -62,7 +63,6 @@ def compliant_rate(p, l_mt, v_mt, activation, force, curves="native"):
     activation: :func:`biomech.muscle.tendon.compliant_tendon`'s derivative without its result
     object (muscles with fiber damping go through that function)."""
     if np.any(np.asarray(p.use_fiber_damping, dtype=bool)):
-        from biomech.muscle.tendon import compliant_tendon
         return compliant_tendon(p, l_mt, v_mt, activation, force, curves=curves)[0]
     c = curve_family(p, curves)
     lts = np.asarray(p.tendon_slack_length, float)
