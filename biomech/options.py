@@ -76,6 +76,13 @@ def check_positive_int(value, where: str) -> int:
 #: static optimization's tendon formulations (the registry in biomech.inverse.muscle_redundancy)
 TENDON_CHOICES = ("rigid", "fully-activated", "compliant")
 PASSIVE_CHOICES = ("exclude", "include")
+#: the same concept (the muscles' tendon model) where a tool offers other models than static
+#: optimization's three: forward simulation ('native': each muscle's OpenSim class) and the
+#: isolated MTU (biomech.muscle.simulate.TENDON_FORMULATIONS, checked by tests/test_option_names.py)
+TENDON_CHOICES_BY_COMMAND = {
+    "forward": ("native", "compliant", "rigid", "fully-activated"),
+    "mtu-simulate": ("compliant", "fully-activated", "rigid", "damped"),
+}
 
 
 @dataclass(frozen=True)
@@ -105,9 +112,11 @@ class Option:
             return check_choice(value, self.choices, where)
         return value
 
-    def add_to(self, parser, *, default=None, help: str | None = None, **kwargs):
-        """Add this option's flag (and its deprecated aliases) to an argparse parser."""
+    def add_to(self, parser, *, default=None, help: str | None = None, choices=None, **kwargs):
+        """Add this option's flag (and its deprecated aliases) to an argparse parser; ``choices``
+        narrows or replaces the option's for one tool (see :data:`TENDON_CHOICES_BY_COMMAND`)."""
         text = help or self.meaning
+        choices = self.choices if choices is None else tuple(choices)
         if self.type is bool:
             parser.add_argument(self.flag, dest=self.name, action="store_true", help=text, **kwargs)
             for alias in self.flag_aliases:
@@ -115,12 +124,12 @@ class Option:
                                     help=f"deprecated alias of {self.flag}")
             return
         parse = self.parse or self.type
-        parser.add_argument(self.flag, dest=self.name, type=parse, default=default, choices=self.choices,
+        parser.add_argument(self.flag, dest=self.name, type=parse, default=default, choices=choices,
                             help=text, **kwargs)
         append = kwargs.get("action") == "append"
         alias_kwargs = {k: v for k, v in kwargs.items() if k not in ("action", "required")}
         for alias in self.flag_aliases:
-            parser.add_argument(alias, dest=self.name, type=parse, choices=self.choices,
+            parser.add_argument(alias, dest=self.name, type=parse, choices=choices,
                                 action=_deprecated_action(self.flag, append=append),
                                 help=f"deprecated alias of {self.flag}", **alias_kwargs)
 
@@ -190,7 +199,7 @@ OPTIONS: dict[str, Option] = {o.name: o for o in (
            "rigid tendon: passive fiber forces excluded (OpenSim) or included as known terms",
            choices=PASSIVE_CHOICES),
     Option("solver", "--solver", "solver", str, "QP solver (a qpsolvers backend: daqp, clarabel, ...)"),
-    Option("substeps", "--substeps", "substeps", int,
+    Option("substeps", "--substeps", None, int,
            "compliant tendon: tendon-dynamics sub-intervals per frame (2 for running)", check=check_positive_int),
     Option("actuators", "--actuators", "actuators", str, "OpenSim force-set .xml of reserve/residual actuators"),
     Option("external_loads", "--external-loads", "external_loads", str, "OpenSim ExternalLoads .xml (GRFs)"),

@@ -9,6 +9,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from biomech.options import OPTIONS, TENDON_CHOICES_BY_COMMAND
+
 
 def _name(args) -> str:
     if args.name:
@@ -72,8 +74,9 @@ def register(subparsers) -> None:
     p.add_argument("--at", type=float, default=None, help="time in --initial-coordinates, s (default: --t0)")
     p.add_argument("--external-loads", default=None, help="ExternalLoads .xml (prescribed loads, e.g. GRFs)")
     p.add_argument("--actuators", default=None, help="OpenSim force-set .xml of reserve/residual actuators")
-    p.add_argument("--tendon", choices=["native", "compliant", "rigid", "fully-activated"], default="native",
-                   help="tendon of every muscle: native (its OpenSim class), compliant, rigid or fully-activated")
+    OPTIONS["tendon"].add_to(p, default="native", choices=TENDON_CHOICES_BY_COMMAND["forward"],
+                             help="tendon of every muscle: native (its OpenSim class), compliant, rigid or "
+                                  "fully-activated")
     p.add_argument("--lock", action="append", metavar="COORD", help="hold this coordinate fixed (repeatable)")
     p.add_argument("--method", default="BDF",
                    help="BDF (default), Radau, LSODA, or semi-implicit (fixed step --step)")

@@ -2,10 +2,12 @@
 length and excitation (:func:`biomech.tools.mtu.run_mtu_simulation`)."""
 from __future__ import annotations
 
+from biomech.options import OPTIONS, TENDON_CHOICES_BY_COMMAND
+
 #: choices of --tendon and --curves, spelled out so that building the parser imports no physics;
 #: tests/test_option_names.py checks them against biomech.muscle.simulate.TENDON_FORMULATIONS
 #: and biomech.muscle.curves.CURVE_FAMILIES
-MTU_TENDONS = ("compliant", "fully-activated", "rigid", "damped")
+MTU_TENDONS = TENDON_CHOICES_BY_COMMAND["mtu-simulate"]
 CURVE_FAMILIES = ("degroote2016", "thelen2003", "zajac1989", "millard2012")
 
 
@@ -33,7 +35,8 @@ def register(subparsers) -> None:
     s.add_argument("--excitation", required=True,
                    help=".sto with the excitation (column named after the muscle or ending in "
                         "/<muscle>, or one column)")
-    s.add_argument("--tendon", choices=list(MTU_TENDONS), default="compliant")
+    OPTIONS["tendon"].add_to(s, default="compliant", choices=MTU_TENDONS,
+                             help="tendon model of the MTU: compliant, fully-activated, rigid or damped")
     s.add_argument("--curves", choices=["native", *CURVE_FAMILIES], default="native",
                    help="curve family (default: the muscle's OpenSim class)")
     s.add_argument("--t0", type=float, default=None, help="start time, s")
