@@ -113,7 +113,7 @@ def _states_file(model, out: Path, osim) -> Path:
 
 
 def entries(quick: bool = False) -> list[Entry]:
-    from biomech.forward.controllers import CorrectionController
+    from biomech.tools.forward import correction_from_states
     from biomech.tools.forward import simulate
     from biomech.io.storage import read_storage
 
@@ -123,7 +123,7 @@ def entries(quick: bool = False) -> list[Entry]:
     _KEEP_ALIVE.append(tmp)
     out = Path(tmp.name)
     states = _states_file(model, out, osim)
-    correction = CorrectionController.from_states(model, states, KP, KV)
+    correction = correction_from_states(model, states, KP, KV)
     t_eval = np.round(np.arange(T0, T1 + 1e-9, 0.01), 10)
     last = {}
 

@@ -9,7 +9,7 @@ import pytest
 from biomech.errors import DataError, ModelError
 from biomech.cli.forward import register
 from biomech.forward.controls import ControlMap, excitations_from_activations
-from biomech.tools.inputs import read_controls
+from biomech.tools.forward import read_controls
 from biomech.forward.dynamics import ForwardModel
 from biomech.tools.forward import simulate
 from biomech.forward.state import initial_values_from_table

@@ -264,6 +264,47 @@ def _result(fut, name, folder, config) -> dict:
                              task=config.task, subject=config.subject)
 
 
+class _SectionJobs:
+    """The session report's task sections (:func:`biomech.report.session.task_section`) submitted
+    to the local pool as soon as every trial of their task has its record, so the figures render
+    while other trials run instead of after the last one (``backend`` None: none submitted, the
+    report renders them itself). A section that fails here is rendered by the report again."""
+
+    def __init__(self, backend, trials, records: dict, out: Path):
+        self.backend, self.records, self.out = backend, records, out
+        self.trials = list(trials)
+        self.pending: dict = {}
+        for cfg in self.trials:
+            self.pending[cfg.task] = self.pending.get(cfg.task, 0) + (cfg.name not in records)
+        self.jobs: dict = {}
+        for task, n in self.pending.items():
+            if n == 0:
+                self._submit(task)
+
+    def trial_done(self, task: str) -> None:
+        self.pending[task] -= 1
+        if self.pending[task] == 0:
+            self._submit(task)
+
+    def _submit(self, task: str) -> None:
+        if self.backend is None:
+            return
+        from biomech.report.session import task_section  # the report layer, only when reports are written
+
+        folders = [str(self.out / c.name) for c in self.trials if c.task == task
+                   and self.records.get(c.name, {}).get("status") in ("ok", "partial", "skipped")]
+        self.jobs[task] = self.backend.pool.submit(task_section, task, folders)
+
+    def results(self) -> dict:
+        out = {}
+        for task, fut in self.jobs.items():
+            try:
+                out[task] = fut.result()
+            except Exception:  # noqa: BLE001 - the session report renders this section itself
+                pass
+        return out
+
+
 def run_batch(session, out_dir=None, *, workers: int | None = None, scheduler=None, force: bool = False,
               report: bool = True, progress: bool | object = True, poll_s: float = 0.2) -> BatchResult:
     """Analyse every trial of ``session`` (a :class:`~biomech.pipeline.session.Session` or a
@@ -306,12 +347,15 @@ def run_batch(session, out_dir=None, *, workers: int | None = None, scheduler=No
         kind = "pool"
         workers = max(1, min(workers or os.cpu_count() or 1, len(todo) or 1))
     backend = None
+    sections: dict = {}
     if todo:
         with _single_threaded_blas():
             backend = _Backend(kind, workers or 1, scheduler)
             try:
                 futures = {}
                 configs = {c.name: c for c in todo}
+                # the session report's task sections render in the pool as soon as their trials are done
+                section_jobs = _SectionJobs(backend if report and kind == "pool" else None, trials, records, out)
                 for cfg in todo:
                     futures[cfg.name] = backend.submit(cfg, str(out / cfg.name), report)
                     if kind == "serial":
@@ -326,8 +370,13 @@ def run_batch(session, out_dir=None, *, workers: int | None = None, scheduler=No
                         rec = _result(futures.pop(name), name, out / name, configs[name])
                         records[name] = rec
                         prog.update(name, rec["status"], _detail(rec))
+                        section_jobs.trial_done(configs[name].task)
                     if futures and not finished:
-                        _time.sleep(poll_s)
+                        if kind == "pool":  # wake up as soon as a trial ends (no polling latency)
+                            cf.wait(list(futures.values()), timeout=poll_s, return_when=cf.FIRST_COMPLETED)
+                        else:
+                            _time.sleep(poll_s)
+                sections = section_jobs.results()
             finally:
                 backend.close()
     prog.close()
@@ -345,7 +394,7 @@ def run_batch(session, out_dir=None, *, workers: int | None = None, scheduler=No
     if report:
         try:
             from biomech.report import session_report
-            result.files["report"] = session_report(out, out / SESSION_REPORT)
+            result.files["report"] = session_report(out, out / SESSION_REPORT, sections=sections)
         except Exception as exc:  # the trials' results stand; say why the report is missing
             result.files["report_error"] = f"{type(exc).__name__}: {exc}"
             session_summary["report_error"] = {"type": type(exc).__name__, "message": str(exc),

@@ -135,9 +135,20 @@ def _section_reference(doc: HtmlDocument, trials: list[TrialResults]) -> None:
     doc.table(["trial", "reference", "file", "worst column", "largest RMS", "median r", "frames"], rows, text_columns=4)
 
 
-def session_report(paths, out, *, title: str | None = None) -> Path:
+def task_section(task: str, folders) -> str:
+    """The HTML of one task's section of the session report (its figures rendered here), from
+    the trial folders of that task in session order: the part of the report a batch worker
+    renders while the other trials still run (:func:`biomech.pipeline.batch.run_batch`)."""
+    trials = [TrialResults(f) for f in folders]
+    doc = HtmlDocument("")
+    _section_task(doc, task, [t for t in trials if t.summary.get("files", {}).get("id") and t.task == task])
+    return "\n".join(doc.parts)
+
+
+def session_report(paths, out, *, title: str | None = None, sections: dict | None = None) -> Path:
     """Write the session report of a session folder (``session_summary.json``) or of a list of
-    trial folders to ``out``; return the path."""
+    trial folders to ``out``; return the path. ``sections``: task -> the HTML of its section
+    already rendered by :func:`task_section` (the others are rendered here)."""
     paths = [Path(p) for p in ([paths] if isinstance(paths, (str, Path)) else paths)]
     if len(paths) == 1 and is_session(paths[0]):
         session, trials = load_session_results(paths[0])
@@ -158,7 +169,10 @@ def session_report(paths, out, *, title: str | None = None) -> Path:
             tasks.append(t.task)
     for task in tasks:
         doc.heading(f"Task: {task}")
-        _section_task(doc, task, [t for t in good if t.task == task])
+        if sections and task in sections:
+            doc.parts.append(sections[task])
+        else:
+            _section_task(doc, task, [t for t in good if t.task == task])
     doc.heading("Rigid against compliant tendon")
     _section_comparison(doc, good)
     doc.heading("Agreement with reference results")

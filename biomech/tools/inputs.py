@@ -7,8 +7,6 @@ import os
 
 import numpy as np
 
-from biomech.errors import DataError
-from biomech.forward.controls import Controls
 from biomech.inverse.actuators import read_actuators
 from biomech.io.external_loads import ExternalLoads, read_external_loads
 from biomech.io.ik_setup import read_ik_setup
@@ -53,16 +51,3 @@ def markers(value):
 def ik_setup(value):
     """An OpenSim IK setup .xml path, an IKSetup / IKTaskSet / dict, or None."""
     return read_ik_setup(value) if is_path(value) else value
-
-
-def read_controls(path) -> Controls:
-    """A controls .sto/.mot file (OpenSim ``_controls.sto``: one column per actuator)."""
-    if not os.path.exists(str(path)):
-        raise DataError(f"{path}: file not found")
-    return Controls.from_table(read_storage(path))
-
-
-def controls(value):
-    """A controls .sto path, a Controls, or None."""
-    return read_controls(value) if is_path(value) else value
-
