@@ -51,6 +51,10 @@ def test_good_trials_finish_and_bad_ones_get_one_error_record_each(local_batch):
     assert session["counts"] == {"ok": 4, "partial": 0, "failed": 2, "skipped": 0}
     html = (out / "session_report.html").read_text()
     assert all(n in html for n in BAD) and html.count("<img ") >= 6
+    # the task sections rendered in the pool while trials ran are the ones the report renders itself
+    from biomech.report import session_report
+    again = session_report(out, out / "session_report_serial.html").read_text()
+    assert again == html
     for name in GOOD + list(BAD):  # the progress display showed every trial's final state
         assert f"  {name}: {'ok' if name in GOOD else 'failed'}" in log
     assert "[##############################] 6/6" in log

@@ -258,9 +258,9 @@ def run_inverse_kinematics(config: TrialConfig, model, markers_path, out_dir) ->
         DataError: an unreadable .trc or IK setup, too few markers (:func:`check_marker_coverage`),
             a window outside the marker data.
     """
-    from biomech.inverse.kinematics import inverse_kinematics
     from biomech.io.ik_setup import read_ik_setup
     from biomech.io.trc import read_trc
+    from biomech.tools.inverse_kinematics import inverse_kinematics  # (tools: reads from_file coordinate tasks)
 
     where = f"trial {config.name!r}: inverse kinematics"
     table = read_trc(markers_path)
