@@ -170,7 +170,7 @@ variant = "subject01"
 coordinates = "{DATA / 'gait2392/subject01_walk1_ik.mot'}"
 external_loads = "{DATA / 'gait2392/subject01_walk1_grf.xml'}"
 time_window = [0.6, 0.9]
-formulations = ["rigid"]
+tendon = ["rigid"]
 ''')
     rc = main(["analyze", str(toml), "--out", str(tmp_path / "res"), "--t1", "0.8", "--no-report",
                "--no-muscle-analysis"])
@@ -197,7 +197,7 @@ def test_a_failing_formulation_is_recorded_and_the_rest_stand(tmp_path):
     cfg = trial_config({"name": "w", "task": "walk", "model": "lowerlimb43", "variant": "subject01",
                         "coordinates": str(DATA / "gait2392/subject01_walk1_ik.mot"),
                         "external_loads": str(DATA / "gait2392/subject01_walk1_grf.xml"), "time_window": [0.6, 0.8],
-                        "formulations": ["rigid"], "solver": "no-such-solver", "muscle_analysis": False})
+                        "tendon": ["rigid"], "solver": "no-such-solver", "muscle_analysis": False})
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         s = analyze_trial(cfg, tmp_path)

@@ -27,7 +27,7 @@ STATIC = G / "subject01_static.trc"
 SCALE_SETUP = G / "subject01_Setup_Scale.xml"
 LOADS = G / "subject01_walk1_grf.xml"
 T0, T1 = 0.5, 0.8
-FAST = dict(formulations=["rigid"], muscle_analysis=False, task="walk", time_window=[T0, T1])
+FAST = dict(tendon=["rigid"], muscle_analysis=False, task="walk", time_window=[T0, T1])
 HAVE_EZC3D = importlib.util.find_spec("ezc3d") is not None
 
 
@@ -53,7 +53,7 @@ def from_markers(tmp_path_factory):
     out = tmp_path_factory.mktemp("from_markers")
     rc = main(["analyze", "--model", str(MODEL), "--markers", str(TRC), "--ik-setup", str(IK_SETUP),
                "--external-loads", str(LOADS), "--t0", str(T0), "--t1", str(T1), "--task", "walk",
-               "--formulation", "rigid", "--no-muscle-analysis", "--no-report", "--name", "walk",
+               "--tendon", "rigid", "--no-muscle-analysis", "--no-report", "--name", "walk",
                "--out", str(out)])
     assert rc == 0
     return out, json.loads((out / "summary.json").read_text())
@@ -140,7 +140,7 @@ def test_session_scales_once_and_isolates_a_broken_trial(tmp_path):
 schema_version = 1
 name = "scaled"
 [defaults]
-formulations = ["rigid"]
+tendon = ["rigid"]
 muscle_analysis = false
 time_window = [{T0}, {T1}]
 task = "walk"
