@@ -17,7 +17,7 @@ _FACADE = {
     "load_model": "biomech.tools.load",
     "body_poses": "biomech.model.kinematics",
     "marker_positions": "biomech.model.kinematics",
-    "muscle_geometry": "biomech.path.geometry",
+    "muscle_geometry": "biomech.path.muscle_set",
     "MuscleGeometry": "biomech.path.geometry",
     "inverse_dynamics": "biomech.tools.inverse_dynamics",
     "generalized_forces": "biomech.inverse.dynamics",

@@ -1,2 +1,2 @@
-"""The package version, in one place (pyproject reads it; ``biomech --version`` prints it)."""
+"""The version of biomech: the one place it is written (pyproject.toml reads it from here)."""
 __version__ = "0.1.0"

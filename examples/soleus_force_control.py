@@ -101,7 +101,7 @@ def walking_case(model, muscle=MUSCLE, t0=WALK[0], t1=WALK[1]):
     """MTU length and speed of the sample walk and, as target, the muscle's force in the
     compliant static-optimization solution of the same trial. Returns
     ``(trajectory, params, so_result)``."""
-    from biomech.inverse.coordinates import prepare_coordinates
+    from biomech.numerics.coordinates import prepare_coordinates
     from biomech.io.storage import read_storage
     i = model.muscles.index(muscle)
     ik = DATA / "subject01_walk1_ik.mot"

@@ -8,9 +8,9 @@ from scipy.integrate import solve_ivp
 from scipy.interpolate import CubicHermiteSpline
 
 import biomech as bm
-from biomech.inverse.actuators import reserve_actuators
 from biomech.inverse.so_activation import ThelenActivation, activation_reach, held_excitation
 from biomech.inverse.so_tendon_dynamics import compliant_rate, discretization, fully_activated_rate
+from biomech.model.actuators import reserve_actuators
 from biomech.tools.static_optimization import static_optimization
 from biomech.muscle.activation import activation_derivative
 from biomech.muscle.simulate import simulate_mtu

@@ -16,10 +16,11 @@ import numpy as np
 import pytest
 
 from biomech.forward.controls import controls_from_static_optimization
+from biomech.model.actuators import reserve_actuators
+from biomech.numerics.coordinates import prepare_coordinates
 from biomech.tools.forward import coordinates_at, simulate
-from biomech.inverse.actuators import read_actuators, reserve_actuators
+from biomech.tools.load import read_actuators
 from biomech.tools.static_optimization import static_optimization
-from biomech.inverse.coordinates import prepare_coordinates
 from biomech.io.storage import read_storage
 from conftest import DATA, load
 

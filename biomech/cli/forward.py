@@ -26,7 +26,7 @@ def run(args) -> int:
     """Run ``biomech forward`` with parsed ``args``."""
     import numpy as np  # the command's own import cost, paid when it runs
 
-    from biomech.errors import DataError
+    from biomech.errors import DataError  # paid when the command runs (with the rest)
     from biomech.tools.forward import coordinates_at, correction_from_states, simulate  # paid when the command runs
     from biomech.tools.load import load_model  # paid when the command runs
 

@@ -19,6 +19,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from biomech.errors import DataError
+from biomech.muscle.activation import excitation_from_activation
+from biomech.muscle.activation import excitations_tracking_activations
 
 
 def _actuator_of(label: str) -> str:
@@ -161,7 +163,6 @@ def excitations_from_activations(params, time, activation, *, model: str = "nati
     optional ``(names, values (n, k))`` of other actuators' controls (e.g. reserves)."""
     from scipy.interpolate import CubicSpline
 
-    from biomech.muscle.activation import excitation_from_activation
 
     time = np.asarray(time, dtype=float)
     act = np.asarray(activation, dtype=float)
@@ -182,7 +183,6 @@ def controls_from_static_optimization(result, params) -> Controls:
     followed by the reserve and residual actuators' controls (``result.controls``, (n, na)),
     linear between the result's frames (``result.time``, (n,) s). ``params``: the model's
     MuscleParameters."""
-    from biomech.muscle.activation import excitations_tracking_activations
 
     time = np.asarray(result.time, dtype=float)
     act = np.asarray(result.activation, dtype=float)

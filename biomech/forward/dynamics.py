@@ -40,6 +40,8 @@ import numpy as np
 import pinocchio as pin
 
 from biomech.errors import DataError, SolverError
+from biomech.model.actuators import ActuatorSet, actuator_from_spec
+from biomech.spec.forces import ForceSpecs, checked_forces
 from biomech.forward.bodies import BodyFrames, cross
 from biomech.forward.contact import ContactModel
 from biomech.forward.controls import ControlMap
@@ -80,7 +82,6 @@ class Evaluation:
 
 def _actuator_list(model, actuators):
     """Model actuators (osim ForceSet) + an ActuatorSet / file, as inverse.actuators.Actuator."""
-    from biomech.inverse.actuators import ActuatorSet
     if actuators is None:
         return ()
     require_object(actuators, "actuators", "bm.simulate")
@@ -90,7 +91,6 @@ def _actuator_list(model, actuators):
 
 
 def _model_actuators(model, specs):
-    from biomech.inverse.actuators import actuator_from_spec
     return tuple(actuator_from_spec(model, s) for s in specs)
 
 
@@ -117,8 +117,6 @@ class ForwardModel:
     def __init__(self, model, controls=None, *, q_fixed=None, locked=None, tendon="native",
                  activation_model: str = "native", external_loads=None, actuators=None,
                  model_forces: bool = True, muscles: bool = True, gravity: bool = True, correction=None):
-        from biomech.io.osim_forces import ForceSpecs, model_forces as read_model_forces
-
         self.model = model
         q_fixed = model.default_q() if q_fixed is None else model.apply_couplers(np.asarray(q_fixed, float))
         self.coords = FreeCoordinates(model, q_fixed, locked)
@@ -129,7 +127,7 @@ class ForwardModel:
             self.pm.gravity = pin.Motion.Zero()
         self.data = self.pm.createData()
         self.frames = BodyFrames(model)
-        specs = read_model_forces(model) if model_forces else ForceSpecs()
+        specs = checked_forces(model.spec) if model_forces else ForceSpecs()
         self.force_specs = specs
         self.coord_forces = CoordinateForces(model, specs.limit_forces, specs.springs)
         self.point_springs = PointSprings(model, specs.point_springs)

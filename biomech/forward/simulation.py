@@ -15,7 +15,7 @@ from biomech.errors import DataError
 from biomech.forward.dynamics import ForwardModel
 from biomech.forward.integrate import integrate
 from biomech.forward.state import initial_values_from_table
-from biomech.inverse.coordinates import coordinate_values, natural_quintic
+from biomech.numerics.coordinates import coordinate_values, natural_quintic
 from biomech.io.storage import Table
 from biomech.options import require_object
 

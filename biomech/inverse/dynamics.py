@@ -15,10 +15,11 @@ import numpy as np
 import pinocchio as pin
 
 from biomech.errors import DataError
-from biomech.options import require_object
-from biomech.inverse.coordinates import CoordinateSeries, prepare_coordinates
 from biomech.io.storage import to_dataframe, write_storage
-from biomech.model.loads import SampledLoad, _cross, body_support, sample_external_loads, world_wrench
+from biomech.model.loads import SampledLoad, body_support, row_cross, sample_external_loads, world_wrench
+from biomech.model.simbody_compat import simbody_acceleration_correction
+from biomech.numerics.coordinates import CoordinateSeries, prepare_coordinates
+from biomech.options import require_object
 
 #: Residual thresholds of Hicks, Uchida, Seth, Rajagopal & Delp (2015) "Is my model good
 #: enough?", J Biomech Eng 137:020905 (RRA guidance): peak residual force below 5% of the
@@ -154,7 +155,6 @@ def _solve(model, q, v, a, loads, data, with_residuals: bool, simbody_compat: bo
     vp = d1 * vc
     ap = d1 * a[..., cmap.pin_coord] + d2 * vc * vc
     if simbody_compat:
-        from biomech.model.simbody_compat import simbody_acceleration_correction
         ap = ap + simbody_acceleration_correction(model, q, v)
     tau_pin = np.empty((n, cmap.npin))
     root_j, root_b = _root_joint(model)
@@ -202,7 +202,7 @@ def _solve(model, q, v, a, loads, data, with_residuals: bool, simbody_compat: bo
             tau_pin -= np.einsum("nc,ncj->nj", W, J) * support[L.body]
             root_w -= W
     res_f = root_w[:, :3]
-    res_m = root_w[:, 3:] - _cross(root_c, res_f)
+    res_m = root_w[:, 3:] - row_cross(root_c, res_f)
     tau = (d1 * tau_pin) @ cmap.selection
     return tau, res_f, res_m, root_b, com
 

@@ -9,6 +9,9 @@ from __future__ import annotations
 import numpy as np
 
 from biomech.errors import DataError
+from biomech.muscle import curves_thelen2003 as th
+from biomech.muscle.activation import activation_models, excitation_from_activation
+from biomech.muscle.geometry import minimum_fiber_length, pennation_minimum_fiber_length
 from biomech.muscle.tendon import STIFFNESS_FLOOR_FORCE
 
 
@@ -29,8 +32,6 @@ class ThelenActivation:
 
     def __init__(self, p):
         f = lambda name: np.asarray(getattr(p, name), dtype=float)  # noqa: E731
-        from biomech.muscle import curves_thelen2003 as th
-        from biomech.muscle.geometry import minimum_fiber_length, pennation_minimum_fiber_length
 
         self.nm = p.n_muscles
         self.lts, self.lopt = f("tendon_slack_length"), f("optimal_fiber_length")
@@ -159,8 +160,7 @@ class HeldExcitation:
 def _first_order_mask(p):
     """Muscles with OpenSim's first-order activation dynamics (nm,) bool. (Not cached: a
     module-level cache of parameter sets would keep every model of a batch alive.)"""
-    from biomech.muscle.activation import _models
-    return _models(p, "native") == "first_order"
+    return activation_models(p, "native") == "first_order"
 
 
 def activation_reach(p, a_prev, dt):
@@ -219,7 +219,6 @@ def held_excitation(p, a_prev, a, dt):
     u = np.where(span < 1e-13, a1, 0.5 * (lo + hi))
     fo = _first_order_mask(p)
     if not np.all(fo):
-        from biomech.muscle.activation import excitation_from_activation
         other = excitation_from_activation(p, a1, (a1 - a0) / dt)
         u = np.where(fo, u, other)
     return u

@@ -17,13 +17,13 @@ import numpy as np
 import qpsolvers
 
 from biomech.errors import DataError
-from biomech.inverse.actuators import ActuatorSet, actuator_generalized_forces, reserve_actuators
-from biomech.inverse.coordinates import natural_quintic, prepare_coordinates
+from biomech.model.actuators import ActuatorSet, actuator_generalized_forces, reserve_actuators
+from biomech.numerics.coordinates import natural_quintic, prepare_coordinates
 from biomech.inverse.dynamics import generalized_forces
 from biomech.inverse.so_result import StaticOptimizationResult
 from biomech.model.loads import sample_external_loads
 from biomech.options import require_object
-from biomech.path.geometry import muscle_geometry
+from biomech.path.muscle_set import muscle_geometry
 
 #: weight of the equality slacks when a frame is infeasible (relative to unit activation cost)
 SLACK_WEIGHT = 1e6

@@ -13,6 +13,7 @@ from __future__ import annotations
 import time as _time
 
 import numpy as np
+from scipy import sparse
 from scipy.integrate import solve_ivp
 from scipy.interpolate import CubicHermiteSpline
 
@@ -22,6 +23,7 @@ from biomech.inverse.so_frames import (activation_weights, build_frame_qp, check
 from biomech.inverse.so_result import FullyActivatedDetails, StaticOptimizationResult
 from biomech.inverse.so_tendon_dynamics import fully_activated_rate
 from biomech.muscle.activation import excitation_from_activation
+from biomech.muscle.fast_compliant import CompliantDerivative
 from biomech.muscle.tendon import fully_activated_tendon, static_equilibrium_tendon_force
 
 
@@ -35,10 +37,6 @@ def integrate_fully_activated(p, time, lengths, speeds, curves="native", rtol=1e
     path = CubicHermiteSpline(time, lengths, speeds, axis=0)
     dpath = path.derivative()
     f0 = static_equilibrium_tendon_force(p, lengths[0], 1.0, formulation="fully-activated", curves=curves)
-
-    from scipy import sparse
-
-    from biomech.muscle.fast_compliant import CompliantDerivative
 
     # rigid-tendon muscles (l_s <= l_opt) have no tendon dynamics: their state keeps its
     # first value and stays out of the ODE (a zero Jacobian column would let scipy's

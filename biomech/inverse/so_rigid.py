@@ -22,7 +22,7 @@ import numpy as np
 import qpsolvers
 
 from biomech.errors import DataError
-from biomech.inverse.actuators import model_actuators as _model_actuators
+from biomech.model.actuators import model_actuators as actuators_of_model
 from biomech.inverse.so_frames import (activation_weights, build_frame_qp, coordinate_reduction, free_coordinates,
                                        prepare_frames, solve_frame_qp)
 from biomech.inverse.so_result import RigidDetails, StaticOptimizationResult
@@ -58,7 +58,7 @@ def rigid_static_optimization(model, coordinates, external_loads=None, *, actuat
     if solver not in qpsolvers.available_solvers:
         raise DataError(f"QP solver {solver!r} is not installed (available: {', '.join(qpsolvers.available_solvers)})")
     if model_actuators:
-        own = _model_actuators(model)
+        own = actuators_of_model(model)
         if own.n:
             actuators = own + actuators if actuators is not None else own
     frames = prepare_frames(model, coordinates, external_loads, actuators, reserves, t0, t1, lowpass,

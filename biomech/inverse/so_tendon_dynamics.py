@@ -12,7 +12,7 @@ from biomech.muscle.curves import get_curves
 from biomech.muscle.fast_compliant import CompliantDerivative
 from biomech.muscle.geometry import fiber_length_from_along_tendon, pennation_angle
 from biomech.muscle.tendon import STIFFNESS_FLOOR_FORCE, clamp_activation, compliant_tendon
-from biomech.muscle.tendon import _fl_floor as fl_floor
+from biomech.muscle.tendon import active_force_length_floor
 
 
 def curve_family(p, curves):
@@ -49,7 +49,7 @@ def fully_activated_rate(p, l_mt, v_mt, fmax, curves="native"):
     lopt = np.asarray(p.optimal_fiber_length, float)
     vmax = np.asarray(p.max_contraction_velocity, float) * lopt
     dl_df, l_m, clamped, cos, fl, fpe = fiber_from_tendon_force(c, p, l_mt, fmax)
-    fl = np.maximum(fl, fl_floor(c, p))
+    fl = np.maximum(fl, active_force_length_floor(c, p))
     with np.errstate(divide="ignore", invalid="ignore"):
         fv_req = (fmax / cos - fpe) / fl
     vn, _ = c.force_velocity_inverse(fv_req, p, np.ones_like(fmax))
@@ -70,7 +70,7 @@ def compliant_rate(p, l_mt, v_mt, activation, force, curves="native"):
     vmax = np.asarray(p.max_contraction_velocity, float) * lopt
     a = clamp_activation(p, activation)
     dl_df, l_m, clamped, cos, fl, fpe = fiber_from_tendon_force(c, p, l_mt, force)
-    fl = np.maximum(fl, fl_floor(c, p))
+    fl = np.maximum(fl, active_force_length_floor(c, p))
     with np.errstate(divide="ignore", invalid="ignore"):
         fv_req = (force / cos - fpe) / (a * fl)
     vn, _ = c.force_velocity_inverse(fv_req, p, a)

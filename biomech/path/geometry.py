@@ -1,3 +1,4 @@
+# Over 600 lines: one compiled object (CompiledPaths) whose point, wrap and moment-arm kernels share its arrays.
 """Musculotendon lengths, lengthening speeds and moment arms of all muscles at once.
 
 A unit tension along a path pulls each of its points along the adjacent segments; summed
@@ -39,7 +40,7 @@ from scipy import sparse
 
 from biomech.errors import ModelError, SolverError
 from biomech.path.function_bank import FunctionBank
-from biomech.path.points import CONDITIONAL_TOLERANCE, MusclePathSpec
+from biomech.spec.paths import CONDITIONAL_TOLERANCE, MusclePathSpec
 from biomech.path.wrapping import WrapEngine
 
 
@@ -65,16 +66,6 @@ class MuscleGeometry:
         return (f"MuscleGeometry({len(self.muscle_names) or self.lengths.shape[-1]} muscles x "
                 f"{len(self.coord_names) or self.moment_arms.shape[-1]} coordinates, shape {self.lengths.shape})")
 
-
-def muscle_geometry(model, q, v=None, data=None) -> MuscleGeometry:
-    """MTU lengths (…, nm) m, lengthening speeds (…, nm) m/s (with ``v``) and moment arms
-    (…, nm, nq) m of every muscle, for q (nq,) or (n_frames, nq) and optional v of the same
-    shape, with the muscle and coordinate names. Moment arms are ``-dl/dq`` (OpenSim's sign),
-    computed analytically."""
-    if model.muscles is None:
-        raise ModelError(f"model {model.name!r} has no muscles")
-    geo = model.muscles.paths.evaluate(model, q, v, data)
-    return dataclasses.replace(geo, muscle_names=tuple(model.muscles.names), coord_names=tuple(model.coord_names))
 
 
 #: up to this many frames the points are placed with one product over every body (and the
@@ -119,6 +110,7 @@ class CompiledPaths:
     Pinocchio's ``computeJointJacobians`` layout, dof first).
     """
 
+    # Over 100 lines: compiles every path-point kind and wrap into the flat arrays _core evaluates (one index bookkeeping).
     def __init__(self, model, paths: list[MusclePathSpec]):
         self.names = tuple(p.name for p in paths)
         self.source = model.source
@@ -585,6 +577,7 @@ class CompiledPaths:
             act[self.cond_pt] = (qc >= self._cond_lo2) & (qc <= self._cond_hi2)
         return act
 
+    # Over 100 lines: the hot loop of lengths, speeds and moment arms, one function so its arrays stay local.
     def _core(self, q, Tb, J6, active=None, status=False, lean=False, split=False):
         """Lengths (nm, n), the moment arms of the (muscle, dof) pairs z (nz, n) (before the
         coordinate map), the moving points' direct terms (nf, n) and where their coordinate is

@@ -11,10 +11,10 @@ from pathlib import Path
 
 import numpy as np
 
-from biomech.inverse.coordinates import coordinate_values, prepare_coordinates
+from biomech.numerics.coordinates import coordinate_values, prepare_coordinates
 from biomech.io.storage import write_storage
 from biomech.model.kinematics import body_fixed_xyz, body_poses
-from biomech.path.geometry import muscle_geometry
+from biomech.path.muscle_set import muscle_geometry
 from biomech.tools import inputs
 from biomech.tools.inverse_dynamics import inverse_dynamics
 from biomech.tools.load import load_model

@@ -7,11 +7,11 @@ import os
 
 import numpy as np
 
-from biomech.inverse.actuators import read_actuators
 from biomech.io.external_loads import ExternalLoads, read_external_loads
 from biomech.io.ik_setup import read_ik_setup
 from biomech.io.storage import Table, read_storage
 from biomech.io.trc import read_trc
+from biomech.tools.load import read_actuators
 
 
 def is_path(value) -> bool:
