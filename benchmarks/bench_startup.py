@@ -87,13 +87,16 @@ def main(argv=None) -> int:
     rows += [("batch worker start-up imports", ["-c", "import biomech.pipeline.batch"])]
     print("| start-up | CPU s" + (" before | CPU s after |" if a.before else " |"))
     print("|---|---|" + ("---|" if a.before else ""))
+    floor = None
     for label, args in rows:
         now = cpu_seconds(args, REPO, a.n)
         if a.before:
             try:
                 then = f"{cpu_seconds(args, a.before, a.n):.2f}"
-            except subprocess.CalledProcessError:
-                then = "n/a"
+            except subprocess.CalledProcessError:  # the module is new: before, every command imported the facade
+                if floor is None:
+                    floor = cpu_seconds(["-c", "import biomech.cli, biomech"], a.before, a.n)
+                then = f">= {floor:.2f} (the whole facade)"
             print(f"| {label} | {then} | {now:.2f} |")
         else:
             print(f"| {label} | {now:.2f} |")

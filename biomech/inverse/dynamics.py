@@ -15,7 +15,8 @@ import numpy as np
 import pinocchio as pin
 
 from biomech.errors import DataError
-from biomech.io.storage import to_dataframe, write_storage
+from biomech.dataframe import to_dataframe
+from biomech.io.storage import write_storage
 from biomech.model.loads import SampledLoad, body_support, row_cross, sample_external_loads, world_wrench
 from biomech.model.simbody_compat import simbody_acceleration_correction
 from biomech.numerics.coordinates import CoordinateSeries, prepare_coordinates
