@@ -19,7 +19,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from biomech.cli_convert import convert_model  # noqa: E402
+from biomech.tools.convert import convert_model  # noqa: E402
 
 SOURCES = {
     "generic": ROOT / "data" / "gait2392" / "gait2392_thelen2003muscle.osim",

@@ -31,7 +31,7 @@ ID_TOL = 1e-8
 
 @lru_cache(maxsize=None)
 def bundled(name, subject=None):
-    return bm.load_model(name, subject=subject)
+    return bm.load_model(name, variant=subject)
 
 
 @lru_cache(maxsize=None)
@@ -73,7 +73,7 @@ def test_loads_by_name_with_43_muscles_per_leg(subject):
 
 def test_unknown_names_and_variants_are_model_errors():
     with pytest.raises(ModelError, match="has no variant 'subject99'"):
-        bm.load_model("lowerlimb43", subject="subject99")
+        bm.load_model("lowerlimb43", variant="subject99")
     with pytest.raises(ModelError, match="neither a bundled model"):
         bm.load_model("lowerlimb44")
     with pytest.raises(ModelError, match="only selects a variant"):

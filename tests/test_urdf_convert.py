@@ -365,7 +365,7 @@ def test_model_actuators_and_static_optimization_are_the_same_from_the_sidecar(o
     """LaiArnold's 13 model CoordinateActuators come through the sidecar: the same actuators and
     the same static optimization (with the residual file's 20 more) from the .osim and from its
     converted URDF + sidecar."""
-    from biomech.inverse.static_optimization import static_optimization
+    from biomech.tools.static_optimization import static_optimization
     from biomech.model.actuators import model_actuators
     from conftest import DATA, REF
 

@@ -26,6 +26,7 @@ from biomech.model.actuators import model_actuators as actuators_of_model
 from biomech.inverse.so_frames import (activation_weights, build_frame_qp, coordinate_reduction, free_coordinates,
                                        prepare_frames, solve_frame_qp)
 from biomech.inverse.so_result import RigidDetails, StaticOptimizationResult
+from biomech.options import require_object
 from biomech.muscle.rigid_tendon_forces import (rigid_tendon_active_force_at_full_activation,
                                                 rigid_tendon_passive_force)
 
@@ -57,6 +58,7 @@ def rigid_static_optimization(model, coordinates, external_loads=None, *, actuat
         raise DataError(f"passive must be 'exclude' or 'include', got {passive!r}")
     if solver not in qpsolvers.available_solvers:
         raise DataError(f"QP solver {solver!r} is not installed (available: {', '.join(qpsolvers.available_solvers)})")
+    require_object(actuators, "actuators", "bm.static_optimization")
     if model_actuators:
         own = actuators_of_model(model)
         if own.n:

@@ -1,7 +1,5 @@
 """Trials in, results out.
 
-- :mod:`biomech.pipeline.tools`: one function per OpenSim tool (BodyKinematics,
-  InverseDynamicsTool, MuscleAnalysis, StaticOptimization), writing OpenSim's files.
 - :func:`analyze_trial`: one trial start to finish (inverse dynamics, muscle analysis, static
   optimization in the rigid, fully-activated and compliant formulations, events and cycles),
   every result in one folder with ``summary.json`` and ``report.html``; configured by a
@@ -13,7 +11,8 @@
   local process pool or a Dask cluster; resumable, failures isolated.
 - :mod:`biomech.pipeline.events`: foot strikes, toe offs and cycles from the ground reaction forces.
 
-The command line (:mod:`biomech.cli`, :mod:`biomech.pipeline.cli`) is a thin layer over these.
+The OpenSim tools it runs (one function per tool, writing OpenSim's files) are in
+:mod:`biomech.tools`; the command line (:mod:`biomech.cli`) is a thin layer over both.
 """
 from __future__ import annotations
 

@@ -25,7 +25,7 @@ Outputs in tests/reference/data/ per case: ``scale_<case>.osim`` (OpenSim's fina
 ``scale_<case>.npz`` (see ``extract``) and ``setup_scale_<case>.xml``.
 
 With ``--biomech`` (default when /work/main/.venv exists) biomech's scaler is run on the same
-setups (``python -m biomech.pipeline.cli_scale``); the file it writes is opened with
+setups (``python -m biomech.cli.scale``); the file it writes is opened with
 ``opensim.Model`` and compared with OpenSim's own scaled model (masses, inertias, muscle
 properties, markers, body origins at the random poses); the numbers go into the README.
 """
@@ -421,7 +421,7 @@ def check_biomech(case: str, made: dict, tmp: Path) -> dict | None:
     if not VENV_PYTHON.exists():
         return None
     out = tmp / f"biomech_{case}.osim"
-    cmd = [str(VENV_PYTHON), "-m", "biomech.pipeline.cli_scale", "--setup", str(made["setup"]), "--out", str(out)]
+    cmd = [str(VENV_PYTHON), "-m", "biomech.cli.scale", "--setup", str(made["setup"]), "--out", str(out)]
     res = subprocess.run(cmd, cwd=REPO, capture_output=True, text=True)
     if res.returncode != 0:
         print(res.stdout, res.stderr, file=sys.stderr)
@@ -517,7 +517,7 @@ gives `converged_static_q` and `converged_marker_location`. The converged pose h
 cost; the torso markers (weight 1, a weakly determined lumbar joint) move by up to 7.9 mm
 between the two.
 
-biomech's scaler on the same setups (`python -m biomech.pipeline.cli_scale --setup
+biomech's scaler on the same setups (`python -m biomech.cli.scale --setup
 setup_scale_<case>.xml --out ...`), the written file opened with `opensim.Model` + `initSystem`
 and compared with OpenSim's scaled model (max relative error of masses, inertias, optimal fiber
 and tendon slack lengths; max absolute error of marker locations, body origins at the random
