@@ -14,7 +14,8 @@ def entries(quick: bool = False) -> list[Entry]:
     import biomech as bm
     from biomech.emg.comparison import excitation_targets
     from biomech.emg.driven import emg_driven
-    from biomech.inverse.static_optimization import prepare_frames, static_optimization
+    from biomech.inverse.so_frames import prepare_frames
+    from biomech.inverse.static_optimization import static_optimization
     from biomech.io.external_loads import read_external_loads
     from biomech.io.storage import read_storage
     from biomech.tools.emg import load_emg

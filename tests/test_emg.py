@@ -189,13 +189,14 @@ def test_comparison_identities():
 @pytest.fixture(scope="module")
 def walk():
     import biomech as bm
-    from biomech.inverse.static_optimization import prepare_frames, static_optimization
+    from biomech.inverse.so_frames import prepare_frames
+    from biomech.tools import inputs
     g = DATA / "gait2392"
     model = bm.load_model(g / "subject01_simbody.osim")
     args = (g / "subject01_walk1_ik.mot", g / "subject01_walk1_grf.xml")
-    so = static_optimization(model, *args, actuators=g / "gait2392_SO_Residual_Actuators.xml", t0=0.6, t1=1.0,
-                             lowpass=6.0)
-    frames = prepare_frames(model, args[0], args[1], None, None, 0.6, 1.0, 6.0)
+    so = bm.static_optimization(model, *args, actuators=g / "gait2392_SO_Residual_Actuators.xml", t0=0.6, t1=1.0,
+                                lowpass=6.0)
+    frames = prepare_frames(model, inputs.table(args[0]), inputs.external_loads(args[1]), None, None, 0.6, 1.0, 6.0)
     return model, so, frames
 
 
@@ -224,7 +225,7 @@ def test_emg_driven_reproduces_so_when_emg_is_the_so_excitation(walk):
     ok = np.abs(reached[:, idx] - so.activation[:, idx]) < 1e-6
     assert ok.mean() > 0.7
     # rigid tendon: F = a A + P, A the SO's force at full activation, P the passive fiber force
-    fmax = so.extras["max_force"][:, idx]
+    fmax = so.details.max_force[:, idx]
     passive = rigid_tendon_passive_force(p.select(idx), frames.geometry.lengths[:, idx], frames.geometry.speeds[:, idx])
     np.testing.assert_allclose(res.muscle_force, res.activation * fmax + passive, rtol=1e-12, atol=1e-9)
     np.testing.assert_allclose((res.muscle_force - passive)[ok], so.muscle_force[:, idx][ok], atol=1e-5 * fmax.max())
@@ -243,7 +244,7 @@ def test_calibration_recovers_the_gains_that_made_the_moments(walk):
     env = np.clip(0.3 + 0.2 * np.sin(np.linspace(0, 6, so.time.size)[:, None] + rng.uniform(0, 6, 3)), 0, 1)
     truth = {"A": 1.6, "B": 0.7, "C": 1.2}
     made = emg_driven(model, frames, env, ["A", "B", "C"], resolved, gains=truth)
-    from biomech.inverse.static_optimization import free_coordinates
+    from biomech.inverse.so_frames import free_coordinates
     tau = np.zeros_like(frames.tau)
     tau[:, free_coordinates(model)] = made.moments
     synthetic = dataclasses.replace(frames, tau=tau)
@@ -257,7 +258,6 @@ def test_calibration_recovers_the_gains_that_made_the_moments(walk):
 
 def test_emg_informed_so_keeps_the_joint_equations(walk):
     import biomech as bm
-    from biomech.inverse.static_optimization import static_optimization
     model, so, _ = walk
     g = DATA / "gait2392"
     k = [model.muscles.names.index(n) for n in ("tib_ant_r", "soleus_r", "rect_fem_r")]
@@ -270,20 +270,19 @@ def test_emg_informed_so_keeps_the_joint_equations(walk):
 
     dist = []
     for w in (1e-3, 1.0, 100.0):
-        inf = static_optimization(model, g / "subject01_walk1_ik.mot", g / "subject01_walk1_grf.xml",
-                                  actuators=g / "gait2392_SO_Residual_Actuators.xml", t0=0.6, t1=1.0, lowpass=6.0,
-                                  tracking=tracking, tracking_weight=w)
+        inf = bm.static_optimization(model, g / "subject01_walk1_ik.mot", g / "subject01_walk1_grf.xml",
+                                     actuators=g / "gait2392_SO_Residual_Actuators.xml", t0=0.6, t1=1.0, lowpass=6.0,
+                                     tracking=tracking, tracking_weight=w)
         assert not inf.flagged.any() and inf.violation.max() < 1e-6
         dist.append(float(np.sqrt(np.mean((inf.activation[:, k] - 0.3) ** 2))))
     plain = float(np.sqrt(np.mean((so.activation[:, k] - 0.3) ** 2)))
     assert dist[0] == pytest.approx(plain, abs=2e-3)
     assert plain > dist[1] > dist[2] and dist[2] < 0.5 * plain
-    assert bm  # the facade imported
 
 
 @pytest.mark.parametrize("tendon", ["fully-activated", "compliant"])
 def test_emg_informed_tendon_formulations(walk, tendon):
-    from biomech.inverse.compliant_static_optimization import compliant_static_optimization
+    import biomech as bm
     model, _, _ = walk
     g = DATA / "gait2392"
     k = [model.muscles.names.index(n) for n in ("tib_ant_r", "soleus_r", "rect_fem_r")]
@@ -296,8 +295,8 @@ def test_emg_informed_tendon_formulations(walk, tendon):
     kw = dict(actuators=g / "gait2392_SO_Residual_Actuators.xml", reserves=10.0, t0=0.6, t1=0.9, lowpass=6.0,
               tendon=tendon)
     args = (model, g / "subject01_walk1_ik.mot", g / "subject01_walk1_grf.xml")
-    plain = compliant_static_optimization(*args, **kw)
-    informed = compliant_static_optimization(*args, **kw, tracking=tracking, tracking_weight=10.0)
+    plain = bm.static_optimization(*args, **kw)
+    informed = bm.static_optimization(*args, **kw, tracking=tracking, tracking_weight=10.0)
     assert not informed.flagged.any() and informed.violation.max() < 1e-6
     d_plain = np.sqrt(np.mean((plain.activation[:, k] - 0.25) ** 2))
     d_inf = np.sqrt(np.mean((informed.activation[:, k] - 0.25) ** 2))
@@ -325,8 +324,9 @@ def test_ja1_sprint_emg_against_rigid_and_informed(tmp_path):
     assert len(rows) == 1 + 2 * 16                     # header, 16 mapped muscles, plain and informed
     plain, informed = r.solutions["rigid"], r.solutions["rigid+emg"]
     assert not informed.flagged.any() and informed.violation.max() < 1e-6      # the joint equations stay
-    k = [i for idx in r.emg_map.resolve(model.muscles.names).values() for i in idx]
-    targets = informed.extras["tracking_targets"][:, k]
+    resolved = r.emg_map.resolve(model.muscles.names)
+    k = [i for idx in resolved.values() for i in idx]
+    targets = excitation_targets(r.envelopes, r.processed.labels, resolved, model.nm)[:, k]
     assert np.sqrt(np.mean((informed.activation[:, k] - targets) ** 2)) < \
         np.sqrt(np.mean((plain.activation[:, k] - targets) ** 2))
     d = json.loads((tmp_path / "JA1Gait35_emg_driven.json").read_text())

@@ -26,7 +26,7 @@ import numpy as np
 from scipy.optimize import least_squares
 
 from biomech.errors import DataError
-from biomech.inverse.static_optimization import coordinate_reduction, free_coordinates
+from biomech.inverse.so_frames import coordinate_reduction, free_coordinates
 from biomech.muscle.activation import integrate_activation
 from biomech.muscle.rigid_tendon_forces import (rigid_tendon_active_force_at_full_activation,
                                                 rigid_tendon_passive_force)
@@ -115,7 +115,7 @@ class _Driven:
 
 def prepare_driven(model, frames, envelopes, channels, resolved: dict) -> _Driven:
     """Collect the mapped muscles' lengths and moment arms and the ID moments of ``frames``
-    (a :class:`biomech.inverse.static_optimization.Frames`) on the free coordinates."""
+    (a :class:`biomech.inverse.so_frames.Frames`) on the free coordinates."""
     kin, geo, tau = frames.kinematics, frames.geometry, frames.tau
     pairs = [(i, list(channels).index(ch)) for ch, idx in resolved.items() for i in idx]
     if not pairs:
@@ -161,7 +161,7 @@ def emg_driven(model, frames, envelopes, channels, resolved: dict, *, gains=None
 
     Args:
         model: the Model.
-        frames: :class:`~biomech.inverse.static_optimization.Frames` of the trial (kinematics,
+        frames: :class:`~biomech.inverse.so_frames.Frames` of the trial (kinematics,
             ID moments, geometry), e.g. from ``prepare_frames``.
         envelopes: (n, n_channels) normalised envelopes at the frames' times.
         channels: their channel names.

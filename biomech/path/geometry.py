@@ -46,11 +46,26 @@ from biomech.path.wrapping import WrapEngine
 
 @dataclass(frozen=True)
 class MuscleGeometry:
-    """Lengths (…, nm) m, lengthening speeds (…, nm) m/s (None without v), moment arms (…, nm, nq)."""
+    """Lengths (…, nm) m, lengthening speeds (…, nm) m/s (None without v), moment arms (…, nm, nq) m,
+    with the names on their axes: ``muscle_names`` (nm) and ``coord_names`` (nq)."""
 
     lengths: np.ndarray
     speeds: np.ndarray | None
     moment_arms: np.ndarray
+    muscle_names: tuple = ()
+    coord_names: tuple = ()
+
+    def moment_arm(self, muscle: str, coordinate: str) -> np.ndarray:
+        """(…,) moment arm of ``muscle`` about ``coordinate``, m."""
+        try:
+            return self.moment_arms[..., self.muscle_names.index(muscle), self.coord_names.index(coordinate)]
+        except ValueError:
+            raise ModelError(f"no muscle {muscle!r} or coordinate {coordinate!r} in this geometry") from None
+
+    def __repr__(self) -> str:
+        return (f"MuscleGeometry({len(self.muscle_names) or self.lengths.shape[-1]} muscles x "
+                f"{len(self.coord_names) or self.moment_arms.shape[-1]} coordinates, shape {self.lengths.shape})")
+
 
 
 #: up to this many frames the points are placed with one product over every body (and the

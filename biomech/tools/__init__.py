@@ -1,5 +1,8 @@
-"""The layer that turns paths into objects (models, tables) and writes OpenSim-named files.
+"""The tools layer: the only place that turns paths into objects and writes OpenSim-named files.
 
-Solvers in :mod:`biomech.inverse`, :mod:`biomech.forward` and :mod:`biomech.control` take
-objects; the command line and the pipeline come through here.
+One module per OpenSim tool or task (:mod:`~biomech.tools.analyses`: BodyKinematics,
+InverseDynamicsTool, MuscleAnalysis, StaticOptimization; :mod:`~biomech.tools.convert`,
+:mod:`~biomech.tools.mtu`; :mod:`~biomech.tools.inputs`: path or object to object). The
+solvers below (inverse/, forward/) take objects only; the command line and the pipeline call
+these.
 """

@@ -27,11 +27,11 @@ from biomech.emg.comparison import CSV_HEADER, compare_emg, excitation_targets
 from biomech.emg.driven import calibrate_gains, emg_driven
 from biomech.emg.processing import EMGProcessing, onsets, process_emg
 from biomech.errors import DataError
-from biomech.inverse.compliant_static_optimization import compliant_static_optimization
-from biomech.inverse.static_optimization import prepare_frames, static_optimization
+from biomech.inverse.so_frames import prepare_frames
+from biomech.inverse.static_optimization import static_optimization
 from biomech.io.emg import EMGMap, read_emg, read_emg_map
-from biomech.io.external_loads import read_external_loads
-from biomech.io.storage import read_storage, write_storage
+from biomech.io.storage import write_storage
+from biomech.tools import inputs
 
 __all__ = ["EMGAnalysis", "emg_analysis", "load_emg"]
 
@@ -80,10 +80,8 @@ def load_emg(emg, emg_map, processing: EMGProcessing | dict | None = None):
 
 
 def _solve(model, formulation, coordinates, loads, common, tracking=None, weight=1.0):
-    if formulation == "rigid":
-        return static_optimization(model, coordinates, loads, **common, tracking=tracking, tracking_weight=weight)
-    return compliant_static_optimization(model, coordinates, loads, **common, tendon=formulation,
-                                         tracking=tracking, tracking_weight=weight)
+    return static_optimization(model, coordinates, loads, **common, tendon=formulation, tracking=tracking,
+                               tracking_weight=weight)
 
 
 def emg_analysis(model, coordinates, external_loads, emg, emg_map, out_dir, name: str, *, t0=None, t1=None,
@@ -100,11 +98,11 @@ def emg_analysis(model, coordinates, external_loads, emg, emg_map, out_dir, name
         raise DataError(f"unknown formulation(s) {', '.join(unknown)} (expected {', '.join(FORMULATIONS)})")
     pe, emap = load_emg(emg, emg_map, processing)
     resolved = emap.resolve(model.muscles.names)
-    table = read_storage(coordinates) if isinstance(coordinates, (str, Path)) else coordinates
-    loads = read_external_loads(external_loads) if isinstance(external_loads, (str, Path)) else external_loads
+    table = inputs.table(coordinates)
+    loads = inputs.external_loads(external_loads)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    common = dict(actuators=actuators, reserves=reserves, t0=t0, t1=t1, lowpass=lowpass)
+    common = dict(actuators=inputs.actuators(actuators, model), reserves=reserves, t0=t0, t1=t1, lowpass=lowpass)
     result = EMGAnalysis(pe, emap, np.zeros(0), np.zeros((0, len(pe.labels))))
     s = pe.settings
     for f in formulations:
