@@ -332,3 +332,42 @@ def test_ja1_sprint_emg_against_rigid_and_informed(tmp_path):
     d = json.loads((tmp_path / "JA1Gait35_emg_driven.json").read_text())
     assert {c["coordinate"] for c in d["coordinates"]} >= {"hip_flexion_r", "knee_angle_r", "ankle_angle_r"}
     assert all(np.isfinite(c["rms_Nm"]) for c in d["coordinates"])
+
+
+def test_analyze_with_emg_from_the_command_line(tmp_path):
+    """`biomech analyze ... --emg --emg-map`: the EMG files, the summary and the exit code."""
+    import json
+
+    from biomech.cli import main
+    out = tmp_path / "sprint"
+    code = main(["analyze", "--model", str(SPRINT / "JA1_optimized.osim"),
+                 "--coordinates", str(SPRINT / "JA1Gait35_ik.mot"),
+                 "--external-loads", str(SPRINT / "JA1Gait35_external_forces.xml"), "--tendon", "rigid",
+                 "--t0", "0.34", "--t1", "0.46", "--reserves", "10", "--no-muscle-analysis", "--no-report",
+                 "--emg", str(SPRINT / "JA1Gait35.c3d"), "--emg-map", str(SPRINT / "JA1Gait35_emg_map.toml"),
+                 "--out", str(out)])
+    s = json.loads((out / "summary.json").read_text())
+    assert "emg" not in s["errors"], s["errors"].get("emg")
+    assert set(s["files"]["emg"]) >= {"JA1Gait35_emg_envelopes.sto", "JA1Gait35_emg_comparison.csv",
+                                      "JA1Gait35_emg_driven.json"}
+    rigid = s["emg"]["formulations"]["rigid"]
+    assert len(rigid["muscles"]) == 16 and -1 <= rigid["mean_correlation"] <= 1
+    assert {c["coordinate"] for c in s["emg"]["driven"]["coordinates"]} >= {"knee_angle_r", "ankle_angle_r"}
+    assert code == (0 if s["status"] == "ok" else 1)
+
+
+def test_manifest_emg_keys_checked(tmp_path):
+    from biomech.pipeline.config import trial_config
+    base = dict(name="t", model="lowerlimb43", coordinates=str(DATA / "gait2392" / "subject01_walk1_ik.mot"))
+    emap = str(SPRINT / "JA1Gait35_emg_map.toml")
+    c = trial_config(dict(base, emg=str(SPRINT / "JA1Gait35.c3d"), emg_map=emap,
+                          emg_processing={"envelope_cutoff": 10, "band": [20, 400]},
+                          emg_calibration_window=[0.3, 0.8]))
+    assert dict(c.emg_processing) == {"envelope_cutoff": 10, "band": (20, 400)}
+    assert "emg" in c.input_files() and "emg_map" in c.input_files()     # in the fingerprint
+    with pytest.raises(DataError, match="emg and emg_map go together"):
+        trial_config(dict(base, emg=str(SPRINT / "JA1Gait35.c3d")))
+    with pytest.raises(DataError, match=r"emg_processing: unknown setting\(s\) cutoff"):
+        trial_config(dict(base, emg=str(SPRINT / "JA1Gait35.c3d"), emg_map=emap, emg_processing={"cutoff": 6}))
+    with pytest.raises(DataError, match=r"emg = .* should be a \.c3d or \.mot or \.sto or \.csv file"):
+        trial_config(dict(base, emg="x.txt", emg_map=emap))

@@ -20,7 +20,9 @@ def _analyze(a) -> int:
              "reference_so_force": a.reference_so_force, "solver": a.solver, "passive": a.passive,
              "cycle_side": a.side, "event_threshold_n": a.event_threshold, "markers": a.markers, "c3d": a.c3d,
              "ik_setup": a.ik_setup, "c3d_rotation": a.rotation, "static_markers": a.static_markers,
-             "scale_setup": a.scale_setup, "marker_set": a.marker_set}
+             "scale_setup": a.scale_setup, "marker_set": a.marker_set, "emg": a.emg, "emg_map": a.emg_map}
+    if a.emg_calibration is not None:
+        flags["emg_calibration_window"] = list(a.emg_calibration)
     if a.plate:
         plates = {}
         for item in a.plate:
@@ -79,6 +81,10 @@ def _analyze(a) -> int:
         if worst:
             print(f"  {key}: largest group force difference {worst[0]} {worst[1]['force_rms_difference_pct']:.0f}% "
                   "of its peak (RMS)")
+    if "emg" in s:
+        for label, f in s["emg"]["formulations"].items():
+            print(f"  EMG against {label}: mean r {f['mean_correlation']:.2f}, RMS {f['mean_rms']:.2f}, "
+                  f"on/off agreement {100 * f['mean_timing_agreement']:.0f}%")
     for kind, e in s.get("reference", {}).items():
         print(f"  reference {kind}: " + (e["error"] if "error" in e else
                                          f"largest RMS {e['max_rms']:.3g} ({e['worst']}), median r {e['median_r']:.3f}"))
@@ -165,6 +171,11 @@ def register(sub) -> None:
     an.add_argument("--reference-id", help="reference ID .sto (e.g. OpenSim's) to compare with")
     an.add_argument("--reference-so-activation", help="reference SO activation .sto")
     an.add_argument("--reference-so-force", help="reference SO force .sto")
+    an.add_argument("--emg", help="EMG recording (.c3d analog channels, or .mot/.sto/.csv): compared with each "
+                                  "formulation's activations and driving the EMG-driven moments (needs --emg-map)")
+    an.add_argument("--emg-map", help="EMG channel-to-muscle map .toml (docs/EMG.md)")
+    an.add_argument("--emg-calibration", type=float, nargs=2, metavar=("T0", "T1"),
+                    help="fit the EMG-driven gains on this window (another cycle) before driving the analysed one")
     an.add_argument("--no-report", action="store_true")
     an.set_defaults(func=_analyze)
 

@@ -52,6 +52,7 @@ from biomech.pipeline.events import task_cycles
 from biomech.pipeline.json_files import json_safe, write_json
 from biomech.pipeline.markers import convert_trial_c3d, run_inverse_kinematics, scale_subject, scaled_config
 from biomech.tools.analyses import muscle_analysis
+from biomech.tools.emg import emg_analysis
 from biomech.tools.inverse_dynamics import inverse_dynamics
 from biomech.tools.load import load_model
 from biomech.tools.static_optimization import static_optimization
@@ -296,6 +297,7 @@ def analyze_trial(config: TrialConfig, out_dir, *, report: bool = True) -> dict:
         # static optimization, one formulation at a time
         summary["static_optimization"] = {}
         files["static_optimization"] = {}
+        solved = {}
         for form in config.tendon:
             tic = _time.perf_counter()
             try:
@@ -318,6 +320,8 @@ def analyze_trial(config: TrialConfig, out_dir, *, report: bool = True) -> dict:
                 timings[f"so_{form}_s"] = _time.perf_counter() - tic
                 continue
             files["static_optimization"][form] = so_files
+            if config.emg:  # kept for the EMG comparison below
+                solved[form] = res
             tau_id = ids.tau  # the peak joint moments the ID file reports
             st = res.status
             ls = st == "least-squares"
@@ -335,6 +339,22 @@ def analyze_trial(config: TrialConfig, out_dir, *, report: bool = True) -> dict:
             summary["static_optimization"][form] = rec
             timings[f"so_{form}_s"] = _time.perf_counter() - tic
             del res, states
+
+        # EMG against each formulation's activations, and the EMG-driven moments against ID
+        if config.emg:
+            tic = _time.perf_counter()
+            try:
+                emg = emg_analysis(model, table, loads, config.emg, config.emg_map, out, name, t0=config.t0,
+                                   t1=config.t1, lowpass=config.lowpass,
+                                   processing=dict(config.emg_processing or ()), solutions=solved,
+                                   calibration_window=config.emg_calibration_window)
+                files["emg"] = sorted(p.name for p in emg.paths)
+                summary["emg"] = emg.summary()
+            except Exception as exc:  # recorded: the trial's other results stand
+                summary["errors"]["emg"] = {"type": type(exc).__name__, "message": str(exc),
+                                            "traceback": traceback.format_exc()}
+            timings["emg_s"] = _time.perf_counter() - tic
+            del solved
     summary["warnings"] = sorted({f"{w.category.__name__}: {w.message}" for w in caught})
 
     # comparisons from the saved files (the report reads the same numbers)

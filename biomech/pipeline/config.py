@@ -101,15 +101,23 @@ TRIAL_KEYS = {
     "reference_id": "reference inverse dynamics .sto to compare with (e.g. OpenSim's)",
     "reference_so_activation": "reference static optimization activation .sto (compared with rigid)",
     "reference_so_force": "reference static optimization force .sto (compared with rigid)",
+    "emg": "EMG recording: a .c3d (its analog EMG channels) or .mot/.sto/.csv (time + one column per channel)",
+    "emg_map": "EMG channel-to-muscle map, .toml (docs/EMG.md): compared with each formulation's activations",
+    "emg_processing": "EMG processing overrides, a table of biomech.emg.processing.EMGProcessing fields "
+                      "(band, order, envelope_cutoff, normalize, mvc, baseline, electromechanical_delay, "
+                      "onset_threshold, onset_min_duration)",
+    "emg_calibration_window": "[t0, t1] s: fit the EMG-driven gains there (another cycle), then drive [t0, t1]",
 }
 _PATH_KEYS = ("coordinates", "markers", "c3d", "ik_setup", "static_markers", "scale_setup", "marker_set",
-              "external_loads", "actuators", "reference_id", "reference_so_activation", "reference_so_force")
+              "external_loads", "actuators", "reference_id", "reference_so_activation", "reference_so_force",
+              "emg", "emg_map")
 #: the keys that can give a trial's motion (exactly one per trial)
 MOTION_KEYS = ("coordinates", "markers", "c3d")
 #: the keys that make the model be scaled before the analysis
 SCALE_KEYS = ("static_markers", "scale_setup", "marker_set")
 _SUFFIXES = {"coordinates": (".mot", ".sto"), "markers": (".trc",), "c3d": (".c3d",), "ik_setup": (".xml",),
-             "static_markers": (".trc",), "scale_setup": (".xml",), "marker_set": (".xml",)}
+             "static_markers": (".trc",), "scale_setup": (".xml",), "marker_set": (".xml",),
+             "emg": (".c3d", ".mot", ".sto", ".csv"), "emg_map": (".toml",)}
 
 
 @dataclass(frozen=True)
@@ -147,6 +155,10 @@ class TrialConfig:
     static_markers: str | None = None
     scale_setup: str | None = None
     marker_set: str | None = None
+    emg: str | None = None
+    emg_map: str | None = None
+    emg_processing: tuple | None = None  # ((field, value), ...)
+    emg_calibration_window: tuple | None = None
     subject: str = field(default="", compare=False)  # the session's subject id, for reports
     #: set by the batch on a trial whose model it scaled: the scaling record (.json) of the
     #: scaled model that ``model`` now names (not a TOML key)
@@ -176,6 +188,8 @@ class TrialConfig:
         d["tendon"] = list(self.tendon)
         d["time_window"] = list(self.time_window) if self.time_window is not None else None
         d["c3d_plates"] = dict(self.c3d_plates) if self.c3d_plates is not None else None
+        d["emg_processing"] = dict(self.emg_processing) if self.emg_processing is not None else None
+        d["emg_calibration_window"] = list(self.emg_calibration_window) if self.emg_calibration_window else None
         return d
 
     def input_files(self) -> dict:
@@ -199,7 +213,7 @@ class TrialConfig:
                 files["external_loads_data"] = [data]
         if self.actuators:
             files["actuators"] = [self.actuators]
-        for key in ("reference_id", "reference_so_activation", "reference_so_force"):
+        for key in ("reference_id", "reference_so_activation", "reference_so_force", "emg", "emg_map"):
             if getattr(self, key):
                 files[key] = [getattr(self, key)]
         return files
@@ -333,7 +347,30 @@ def trial_config(values: dict, base: str | os.PathLike | None = None, where: str
         raise DataError(f"{where}: name {v['name']!r} cannot name a results folder")
     v["subject"] = str(v.get("subject", ""))
     _check_marker_keys(v, where)
+    _check_emg_keys(v, where)
     return TrialConfig(**v)
+
+
+def _check_emg_keys(v: dict, where: str) -> None:
+    """Validate (in place) the EMG keys of a trial's values: emg and emg_map go together."""
+    if ("emg" in v) != ("emg_map" in v):
+        raise DataError(f"{where}: emg and emg_map go together (the recording and its channel-to-muscle map)")
+    proc = v.get("emg_processing")
+    if proc is not None:
+        if not isinstance(proc, dict):
+            raise DataError(f"{where}: emg_processing must be a table of EMG processing settings, got {proc!r}")
+        from biomech.emg.processing import EMGProcessing  # deferred: only manifests with EMG pay scipy.signal
+        unknown = sorted(set(proc) - set(EMGProcessing.__dataclass_fields__))
+        if unknown:
+            raise DataError(f"{where}: emg_processing: unknown setting(s) {', '.join(unknown)} "
+                            f"(expected {', '.join(EMGProcessing.__dataclass_fields__)})")
+        v["emg_processing"] = tuple(sorted((k, tuple(x) if isinstance(x, list) else x) for k, x in proc.items()))
+    win = v.get("emg_calibration_window")
+    if win is not None:
+        if not (isinstance(win, (list, tuple)) and len(win) == 2
+                and all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in win) and win[0] < win[1]):
+            raise DataError(f"{where}: emg_calibration_window must be [t0, t1] s with t0 < t1, got {win!r}")
+        v["emg_calibration_window"] = (float(win[0]), float(win[1]))
 
 
 def _check_marker_keys(v: dict, where: str) -> None:

@@ -55,6 +55,24 @@ class EMGAnalysis:
     calibration: dict = field(default_factory=dict)
     paths: list = field(default_factory=list)
 
+    def summary(self) -> dict:
+        """Plain JSON values: per formulation the mean and per-muscle agreement, and the EMG-driven
+        agreement per coordinate (what ``biomech analyze`` puts in summary.json)."""
+        out = {"channels": list(self.processed.labels), "normalize": self.processed.settings.normalize,
+               "formulations": {}}
+        for label, c in self.comparisons.items():
+            out["formulations"][label] = {
+                "mean_correlation": c.mean("correlation"), "mean_rms": c.mean("rms"),
+                "mean_timing_agreement": c.mean("timing_agreement"),
+                "muscles": [dict(channel=r.channel, muscle=r.muscle, correlation=r.correlation, rms=r.rms,
+                                 timing_agreement=r.timing_agreement, frames=r.n_frames) for r in c.rows]}
+        if self.driven is not None:
+            out["driven"] = {"tendon": self.driven.tendon, "gains": self.driven.gains,
+                             "calibration_window": self.calibration.get("window"),
+                             "coordinates": [dict(coordinate=a.coordinate, rms_Nm=a.rms, explained=a.explained,
+                                                  peak_id_Nm=a.peak_id) for a in self.driven.agreement()]}
+        return out
+
 
 def load_emg(emg, emg_map, processing: EMGProcessing | dict | None = None):
     """(ProcessedEMG, EMGMap) from an EMG file (or EMGRecording) and a map file (or EMGMap):
@@ -88,11 +106,13 @@ def emg_analysis(model, coordinates, external_loads, emg, emg_map, out_dir, name
                  lowpass=6.0, actuators=None, reserves: float | None = None,
                  formulations=("rigid", "compliant"), processing=None, informed: bool = False,
                  informed_weight: float = 1.0, driven: bool = True, driven_tendon: str = "rigid",
-                 calibration_window=None) -> EMGAnalysis:
+                 calibration_window=None, solutions: dict | None = None) -> EMGAnalysis:
     """EMG of a trial against the model (module docstring). ``model`` is a Model; the trial's
     coordinates and loads are paths or tables. ``calibration_window`` (t0, t1): fit the
     EMG-driven gains there (a different window or cycle than [t0, t1], as CEINMS calibrates on
-    other trials); None runs with unit gains."""
+    other trials); None runs with unit gains. ``solutions``: formulation -> StaticOptimizationResult
+    already solved on this trial (as ``biomech analyze`` has them): compared instead of solving
+    ``formulations`` again."""
     unknown = [f for f in formulations if f not in FORMULATIONS]
     if unknown:
         raise DataError(f"unknown formulation(s) {', '.join(unknown)} (expected {', '.join(FORMULATIONS)})")
@@ -105,8 +125,9 @@ def emg_analysis(model, coordinates, external_loads, emg, emg_map, out_dir, name
     common = dict(actuators=inputs.actuators(actuators, model), reserves=reserves, t0=t0, t1=t1, lowpass=lowpass)
     result = EMGAnalysis(pe, emap, np.zeros(0), np.zeros((0, len(pe.labels))))
     s = pe.settings
-    for f in formulations:
-        so = _solve(model, f, table, loads, common)
+    solved = dict(solutions) if solutions is not None else {}
+    for f in (solved if solutions is not None else formulations):
+        so = solved[f] if f in solved else _solve(model, f, table, loads, common)
         result.solutions[f] = so
         if not result.time.size:
             result.time = so.time
