@@ -36,6 +36,15 @@ _FACADE = {
     "read_storage": "biomech.io.storage",
     "read_trc": "biomech.io.trc",
     "read_external_loads": "biomech.io.external_loads",
+    "read_emg": "biomech.io.emg",
+    "read_emg_map": "biomech.io.emg",
+    "EMGProcessing": "biomech.emg.processing",
+    "process_emg": "biomech.emg.processing",
+    "load_emg": "biomech.tools.emg",
+    "emg_analysis": "biomech.tools.emg",
+    "compare_emg": "biomech.emg.comparison",
+    "emg_driven": "biomech.emg.driven",
+    "calibrate_gains": "biomech.emg.driven",
 }
 
 __all__ = ["BiomechError", "DataError", "ModelError", "SolverError", "__version__", *_FACADE]
