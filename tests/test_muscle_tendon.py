@@ -164,8 +164,8 @@ def test_fully_activated_force_is_linear_in_activation():
     np.testing.assert_allclose(forces[1] - forces[0], forces[2] - forces[1], rtol=1e-12)
     # at a = 1 the tendon carries the state's force, and the derivative is the compliant one
     np.testing.assert_allclose(forces[2], fmax * p.max_isometric_force, rtol=1e-10)
-    undamped = p.replace(use_fiber_damping=False)
-    dcomp, _ = bm.compliant_tendon(undamped, lmt, vmt, 1.0, fmax)
+    # (damped muscles with their damper, as the compliant tendon)
+    dcomp, _ = bm.compliant_tendon(p, lmt, vmt, 1.0, fmax)
     np.testing.assert_allclose(dft, dcomp, rtol=1e-12)
 
 

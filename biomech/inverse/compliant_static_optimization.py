@@ -131,7 +131,10 @@ def _fiber_from_tendon_force(c, p, l_mt, force):
 def fully_activated_rate(p, l_mt, v_mt, fmax, curves="native"):
     """dFmax/dt (…, nm): the fully activated tendon-force derivative of
     :func:`biomech.muscle.tendon.fully_activated_tendon`, without building its result object
-    (this is the integrator's right-hand side; tested equal to the full function)."""
+    (this is the integrator's right-hand side; tested equal to the full function). Muscles
+    with fiber damping go through that function (their damped velocity balance)."""
+    if np.any(np.asarray(p.use_fiber_damping, dtype=bool)):
+        return fully_activated_tendon(p, l_mt, v_mt, None, fmax, curves=curves)[0]
     c = _curves(p, curves)
     lts = np.asarray(p.tendon_slack_length, float)
     lopt = np.asarray(p.optimal_fiber_length, float)
@@ -183,11 +186,31 @@ def integrate_fully_activated(p, time, lengths, speeds, curves="native", rtol=1e
             return fully_activated_rate(sub, path(t)[elastic], dpath(t)[elastic], y, curves)
 
     n_el = int(elastic.sum())
-    sol = solve_ivp(rhs, (time[0], time[-1]), out[0, elastic], method="BDF", t_eval=time, rtol=rtol, atol=atol,
-                    jac_sparsity=sparse.eye(n_el, format="csc"))
-    if not sol.success:
-        raise SolverError(f"fully-activated tendon integration failed: {sol.message}", time=float(sol.t[-1]))
-    out[:, elastic] = sol.y.T
+    # a failed integration loses the frames up to the next one, not the trial: the state
+    # restarts from static equilibrium there, and the lost frames are NaN (the caller flags them)
+    start = 0
+    while start < np.size(time) - 1:
+        y0 = out[start, elastic] if start == 0 else static_equilibrium_tendon_force(
+            sub, lengths[start][elastic], 1.0, formulation="fully-activated", curves=curves)
+        try:
+            with np.errstate(all="ignore"):
+                sol = solve_ivp(rhs, (time[start], time[-1]), y0, method="BDF", t_eval=time[start:], rtol=rtol,
+                                atol=atol, jac_sparsity=sparse.eye(n_el, format="csc"))
+            done = sol.y.shape[1] if sol.success else max(sol.y.shape[1] - 1, 0)
+            message = sol.message
+        except (RuntimeError, ValueError, SolverError) as exc:  # e.g. a singular Newton matrix
+            sol, done, message = None, 0, str(exc)
+        if done:
+            out[start:start + done, elastic] = sol.y[:, :done].T
+        if sol is not None and sol.success:
+            break
+        warnings.warn(f"fully-activated tendon integration failed after t = {time[start + done - 1] if done else time[start]:.4f} s "
+                      f"({message}); restarted from static equilibrium at the next frame", stacklevel=2)
+        out[start + done, :] = np.nan
+        start += done + 1
+    if start == np.size(time) - 1 and start > 0 and np.all(np.isnan(out[start - 1])):
+        out[start, elastic] = static_equilibrium_tendon_force(sub, lengths[start][elastic], 1.0,
+                                                              formulation="fully-activated", curves=curves)
     return out
 
 
@@ -513,10 +536,15 @@ def compliant_static_optimization(model, coordinates, external_loads=None, *, ac
         tic = _time.perf_counter()
         fmax = integrate_fully_activated(p, kin.time, geo.lengths, geo.speeds, curves)
         integ = _time.perf_counter() - tic
-        _, fa = fully_activated_tendon(p, geo.lengths, geo.speeds, None, fmax, curves=curves)
+        lost = ~np.all(np.isfinite(fmax), axis=1)
+        _, fa = fully_activated_tendon(p, geo.lengths, geo.speeds, None, np.where(lost[:, None], 0.0, fmax),
+                                       curves=curves)
         A_all, P_all = fa.active_force_at_full_activation, fa.passive_force
         for k in range(n):
             tic = _time.perf_counter()
+            if not np.all(np.isfinite(fmax[k])):  # the tendon integration failed over this frame
+                status[k], act[k], ctl[k], viol[k], cost[k] = "failed", np.nan, np.nan, np.nan, np.nan
+                continue
             R = geo.moment_arms[k][:, free]
             A = np.hstack([R.T * A_all[k][None, :], T[k][free]])
             b = tau[k, free] - R.T @ P_all[k]
@@ -540,7 +568,8 @@ def compliant_static_optimization(model, coordinates, external_loads=None, *, ac
         passive_f = P_all + 0 * act
         muscle_force = active_f + passive_f
         force_n = muscle_force / f0
-        extras_state = {"fully_activated_tendon_force": fmax * f0}
+        extras_state = {"fully_activated_tendon_force": fmax * f0,
+                        "flag_reason": np.where(lost, "fully activated tendon integration failed", "")}
         extras_hold = {}
     else:
         # first tendon state: rigid-tendon activations at the first frame, then equilibrium

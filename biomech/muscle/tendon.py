@@ -23,7 +23,8 @@ Formulations
     The thesis seed: the state F~max is the tendon force the MTU would carry at full
     activation, integrated with a = 1. The actual tendon force is
     (a F_CE,max + F_PE) cos alpha = a A + P with A = F0 f_L f_V cos alpha and
-    P = F0 f_PE cos alpha at the state's geometry: linear in activation. Muscles with a stiff
+    P = F0 f_PE cos alpha at the state's geometry: linear in activation. Damped muscles keep
+    their damper at a = 1 (its force beta v~ F0 cos alpha is part of P). Muscles with a stiff
     tendon (l_s / l_opt <= 1) are treated as inextensible (rigid kinematics; state unused).
 ``damped_tendon``
     Closed-form MTU: f_V linearized as c1 v~ + c0 (least squares on |v~| <= 0.5 of the
@@ -303,6 +304,39 @@ def _fiber_state(c, p, l_mt, v_mt, a, ft_norm, velocity_law, fl_floor, hold=None
     return dft, res
 
 
+def _compliant_velocity_law(c, p, a):
+    """The fiber-velocity law of the compliant tendon at activation ``a`` (a ``velocity_law`` of
+    :func:`_fiber_state`): f_V^-1 of the required force-velocity multiplier, and for muscles with
+    ``use_fiber_damping`` (Millard) the damped balance a f_L f_V(v~) + f_PE + beta v~ = F~/cos,
+    solved by Newton's method as Millard's calcDampedNormFiberVelocity. Shared by the compliant
+    and the fully activated (a = 1) formulations."""
+    beta = _damping(p)
+    damped = np.asarray(p.use_fiber_damping, dtype=bool) & (beta > 0)
+
+    def law(fl, fpe, fiber_force_n):
+        with np.errstate(divide="ignore", invalid="ignore"):
+            fv_req = (fiber_force_n - fpe) / (a * fl)
+        fv = np.where(damped, 1.0, fv_req)
+        vn, _ = c.force_velocity_inverse(fv, p, a)
+        if np.any(damped):
+            q = p.select(damped)
+            ad, fld, fped, fd = (np.broadcast_to(x, np.shape(fiber_force_n))[..., damped]
+                                 for x in (a, fl, fpe, fiber_force_n))
+            guess_fv = (fd - fped) / (np.maximum(ad, 0.01) * np.maximum(fld, 0.01))
+            guess, _ = c.force_velocity_inverse(guess_fv, q, ad)
+            vd = _damped_velocity(c, q, ad, fld, fped, fd, beta[damped],
+                                  np.where(np.isfinite(guess), guess, 0.0))
+            fvd, _ = c.force_velocity(vd, q, ad)
+            vn = vn.copy()
+            fv = fv.copy()
+            vn[..., damped] = vd
+            fv[..., damped] = fvd
+        # DeGroote keeps beta out of the velocity solve but in the fiber force (OpenSim)
+        return vn, fv, fpe + beta * vn
+
+    return law
+
+
 def compliant_tendon(p, l_mt, v_mt, activation, normalized_tendon_force, curves="native", *,
                      hold=None, stop=None):
     """Compliant tendon with the normalized tendon force as state.
@@ -317,30 +351,7 @@ def compliant_tendon(p, l_mt, v_mt, activation, normalized_tendon_force, curves=
     c = get_curves(curves)
     l_mt, v_mt, activation, ft = _broadcast(p, l_mt, v_mt, activation, normalized_tendon_force)
     a = clamp_activation(p, activation)
-    beta = _damping(p)
-    damped = np.asarray(p.use_fiber_damping, dtype=bool) & (beta > 0)
-
-    def law(fl, fpe, fiber_force_n):
-        with np.errstate(divide="ignore", invalid="ignore"):
-            fv_req = (fiber_force_n - fpe) / (a * fl)
-        fv = np.where(damped, 1.0, fv_req)
-        vn, _ = c.force_velocity_inverse(fv, p, a)
-        if np.any(damped):
-            # Millard calcDampedNormFiberVelocity, on the damped muscles only
-            q = p.select(damped)
-            ad, fld, fped, fd = (x[..., damped] for x in (a, fl, fpe, fiber_force_n))
-            guess_fv = (fd - fped) / (np.maximum(ad, 0.01) * np.maximum(fld, 0.01))
-            guess, _ = c.force_velocity_inverse(guess_fv, q, ad)
-            vd = _damped_velocity(c, q, ad, fld, fped, fd, beta[damped],
-                                  np.where(np.isfinite(guess), guess, 0.0))
-            fvd, _ = c.force_velocity(vd, q, ad)
-            vn = vn.copy()
-            fv = fv.copy()
-            vn[..., damped] = vd
-            fv[..., damped] = fvd
-        # DeGroote keeps beta out of the velocity solve but in the fiber force (OpenSim)
-        return vn, fv, fpe + beta * vn
-
+    law = _compliant_velocity_law(c, p, a)
     dft, res = _fiber_state(c, p, l_mt, v_mt, a, ft, law, _fl_floor(c, p), hold, stop)
     _check_finite("compliant_tendon", p, fiber_velocity=res.fiber_velocity, state_derivative=dft)
     return dft, res
@@ -355,8 +366,9 @@ def fully_activated_tendon(p, l_mt, v_mt, activation, max_normalized_tendon_forc
 
     ``activation`` only scales the reported tendon force (a A + P); pass None to get A and P
     alone. Returns ``(dFmax/dt, FullyActivatedResult)``. The state derivative is the compliant
-    one at a = 1 without damping (0 for muscles with l_s/l_opt <= 1, which are rigid and ignore
-    the state). ``hold`` and ``stop`` as in :func:`compliant_tendon`.
+    one at a = 1 (0 for muscles with l_s/l_opt <= 1, which are rigid and ignore the state);
+    damped muscles (Millard with ``use_fiber_damping``) keep their damper, whose force at the
+    state's fiber velocity is part of the passive force P. ``hold`` and ``stop`` as in :func:`compliant_tendon`.
     """
     c = get_curves(curves)
     if activation is None:
@@ -365,12 +377,18 @@ def fully_activated_tendon(p, l_mt, v_mt, activation, max_normalized_tendon_forc
     else:
         l_mt, v_mt, fmax, act = _broadcast(p, l_mt, v_mt, max_normalized_tendon_force, activation)
     one = np.ones_like(fmax)
-
-    def law(fl, fpe, fiber_force_n):
-        with np.errstate(divide="ignore", invalid="ignore"):
-            fv_req = (fiber_force_n - fpe) / fl
-        vn, _ = c.force_velocity_inverse(fv_req, p, one)
-        return vn, fv_req, fpe
+    # damped muscles keep their damper: their curves (Millard with damping: f_L down to 0 below
+    # the active range, f_V flat at +-vmax) are only invertible with it, and f_V^-1 of the
+    # undamped balance is infinite at a fiber clamped at its minimum length where f_L = 0
+    damped = np.asarray(p.use_fiber_damping, dtype=bool) & (_damping(p) > 0)
+    if np.any(damped):
+        law = _compliant_velocity_law(c, p, one)
+    else:
+        def law(fl, fpe, fiber_force_n):
+            with np.errstate(divide="ignore", invalid="ignore"):
+                fv_req = (fiber_force_n - fpe) / fl
+            vn, _ = c.force_velocity_inverse(fv_req, p, one)
+            return vn, fv_req, fpe
 
     dft, full = _fiber_state(c, p, l_mt, v_mt, one, fmax, law, _fl_floor(c, p), hold, stop)
     rigid = (np.asarray(p.tendon_slack_length, float) / np.asarray(p.optimal_fiber_length, float)
@@ -384,7 +402,9 @@ def fully_activated_tendon(p, l_mt, v_mt, activation, max_normalized_tendon_forc
     cos = full.cos_pennation
     f0 = np.asarray(p.max_isometric_force, float)
     a_force = f0 * full.active_force_length_multiplier * full.force_velocity_multiplier * cos
-    p_force = f0 * full.passive_force_length_multiplier * cos
+    # the passive part: f_PE, plus the damper's force at the state's velocity for damped muscles
+    passive_n = np.where(damped, full.passive_fiber_force / f0, full.passive_force_length_multiplier)
+    p_force = f0 * passive_n * cos
     ft = np.full(np.shape(a_force), np.nan) if act is None else clamp_activation(p, act) * a_force + p_force
     _check_finite("fully_activated_tendon", p, fiber_velocity=full.fiber_velocity,
                   state_derivative=dft)
