@@ -46,6 +46,7 @@ from biomech.inverse.static_optimization import (StaticOptimizationResult, _weig
                                                  free_coordinates, prepare_frames, solve_frame_qp)
 from biomech.muscle.activation import excitation_from_activation
 from biomech.muscle.curves import get_curves
+from biomech.muscle.fast_activation import FiberActivation
 from biomech.muscle.geometry import fiber_length_from_along_tendon, pennation_angle
 from biomech.muscle.tendon import (STIFFNESS_FLOOR_FORCE, _fl_floor, clamp_activation, fully_activated_tendon,
                                    rigid_tendon, static_equilibrium_tendon_force)
@@ -310,23 +311,39 @@ class _ForceBox:
     finite-difference points in one call of the fused derivative (built on the muscle set
     repeated four times); other muscle sets go through that function."""
 
-    def __init__(self, p, curves="native"):
+    def __init__(self, p, curves="native", activation=None):
         from biomech.muscle.fast_compliant import CompliantDerivative
 
         self.p, self.curves, self.nm = p, curves, p.n_muscles
         self.fast = None
-        if CompliantDerivative.supports(p, curves):
+        # a fused a(F) (FiberActivation): the same roots without solving the fiber velocity, as
+        # a(F) - a and the residual have the same sign (dF/dt rises with activation)
+        self.activation = activation
+        self.amin = np.nan_to_num(np.asarray(p.minimum_activation, float), nan=0.0)
+        if activation is not None:
+            self.rate = None
+        elif CompliantDerivative.supports(p, curves):
             self.fast = CompliantDerivative(p.select(np.tile(np.arange(p.n_muscles), 4)), curves)
             self.rate = None
         else:
             self.rate = rate_function(p, curves)
 
     def __call__(self, l_mt, v_mt, a_lo, a_hi, c0, c1, guess_lo, guess_hi):
+        nm = self.nm
+        if self.activation is not None:
+            act = self.activation.frame(l_mt, v_mt, c0, c1)
+            target = np.clip(np.stack([np.broadcast_to(a_lo, (nm,)), np.broadcast_to(a_hi, (nm,))]), self.amin, 1.0)
+
+            def resid_a(f, h):
+                a = act(np.concatenate([f, f + h]).reshape(4, nm))
+                return (a[:2] - target).ravel(), (a[2:] - target).ravel()
+
+            f, _ = _bracketed_newton(resid_a, np.concatenate([guess_lo, guess_hi]))
+            return f[:nm], f[nm:]
         if self.fast is None:
             lo, _ = tendon_force_for_activation(self.p, l_mt, v_mt, a_lo, c0, c1, guess_lo, self.curves, self.rate)
             hi, _ = tendon_force_for_activation(self.p, l_mt, v_mt, a_hi, c0, c1, guess_hi, self.curves, self.rate)
             return lo, hi
-        nm = self.nm
         L, V = np.tile(l_mt, 4), np.tile(v_mt, 4)
         A = np.concatenate([np.broadcast_to(a_lo, (nm,)), np.broadcast_to(a_hi, (nm,))] * 2)
         C1 = np.tile(np.broadcast_to(c1, (nm,)), 2)
@@ -664,8 +681,9 @@ def _compliant_trial(p, ts, L, V, MA, TAU, TT, f_prev, w_act, lb_a, ub_a, lb_u, 
     iters = np.zeros(N, dtype=int)
     dt_frames = np.diff(ts, prepend=ts[0] - (ts[1] - ts[0] if N > 1 else 1.0))
     history: list = []  # tendon states of the previous frames (the first frame is quasi-static)
-    force_box = _ForceBox(p, curves)
-    fused = ThelenActivation(p) if ThelenActivation.supports(p, curves) else None
+    fused = (ThelenActivation(p) if ThelenActivation.supports(p, curves)
+             else FiberActivation(p) if FiberActivation.supports(p, curves) else None)
+    force_box = _ForceBox(p, curves, fused if isinstance(fused, FiberActivation) else None)
     box = (f_prev, f_prev)
     boxes: list = []
     u_prev = None

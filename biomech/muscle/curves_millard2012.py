@@ -249,3 +249,166 @@ def tendon_force_length_inverse(f, p):
     f = np.asarray(f, dtype=float)
     l, dl = inv(np.maximum(f, 0.0))
     return l, np.where(f <= 0.0, np.inf, dl)
+
+
+# ------------------------------------------------------------------ compiled kernels
+#: knots per Bezier segment and muscle of the tabulated kernels (interpolation error tested)
+SEGMENT_KNOTS = 513
+
+
+def _segment_abscissae(As, x):
+    """u in [0, 1] with X(u) = x for one Bezier segment of every muscle: As (nm, 6) control
+    abscissae, x (k, nm) inside the segment. Starting values from 257 samples of X(u)
+    (monotone), then Newton steps on the quintic to convergence (build time only)."""
+    from biomech.muscle.quintic_bezier import _bernstein
+
+    us = np.linspace(0.0, 1.0, 257)
+    X, _ = _bernstein(us[:, None] + 0 * As[None, :, 0], np.broadcast_to(As, (257,) + As.shape))
+    u = np.column_stack([np.interp(x[:, m], X[:, m], us) for m in range(As.shape[0])])
+    for _ in range(60):  # (linear convergence where X(u) starts as u^3: the tendon's first segment)
+        val, dval = _bernstein(u, np.broadcast_to(As, u.shape + (6,)))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            step = np.where(dval > 0, (val - x) / dval, 0.0)
+        u = np.clip(u - step, 0.0, 1.0)
+        if np.all(np.abs(step) <= 1e-15):
+            break
+    return u
+
+
+class CurveTable:
+    """A Millard curve of every muscle as cubic splines on a uniform grid per Bezier segment: the
+    compiled kernel the fast paths evaluate instead of solving the Bezier parameter at each call.
+
+    ``CurveTable(curve)`` tabulates a :class:`SegmentedQuinticBezier` (nm muscles) with
+    :data:`SEGMENT_KNOTS` points on each segment (values of the exact curve, interpolated by
+    scipy's not-a-knot cubic spline, fourth order), with the curve's own linear extension
+    outside its domain. ``table(x)`` -> (value, d/dx) for x of shape (..., nm), a few dozen numpy
+    calls whatever the curve. ``root_first=True`` tabulates the first segment in s =
+    (x - a0)^(1/3) (the inverse tendon curve: the tendon curve leaves the slack length as the
+    cube of the strain, its first three ordinate control points being equal, so the inverse is
+    smooth in the cube root of the force, its slope infinite at zero force)."""
+
+    def __init__(self, curve: SegmentedQuinticBezier, root_first: bool = False, knots: int = SEGMENT_KNOTS):
+        from scipy.interpolate import CubicSpline  # build time only
+
+        from biomech.muscle.quintic_bezier import _bernstein
+
+        nm, nseg, _ = curve.A.shape
+        self.n, self.nseg, self.root_first = knots, nseg, root_first
+        self.a0, self.a1 = np.asarray(curve.a0, float), np.asarray(curve.a1, float)
+        self.b0, self.b1 = np.asarray(curve.b0, float), np.asarray(curve.b1, float)
+        self.slope0, self.slope1 = np.asarray(curve.slope0, float), np.asarray(curve.slope1, float)
+        lo, hi = curve.A[:, :, 0], curve.A[:, :, 5]              # (nm, nseg)
+        self.joints = [np.ascontiguousarray(lo[:, j]) for j in range(1, nseg)]
+        t = np.arange(knots, dtype=float)
+        frac = t / (knots - 1)
+        self.seg_lo = np.ascontiguousarray(lo).ravel()
+        inv_h = np.empty((nm, nseg))
+        coef = np.empty((4, nm, nseg, knots - 1))
+        for j in range(nseg):
+            span = hi[:, j] - lo[:, j]
+            root = root_first and j == 0
+            x = lo[:, j] + (frac[:, None] ** 3 if root else frac[:, None]) * span
+            u = _segment_abscissae(curve.A[:, j], x)
+            y, _ = _bernstein(u, np.broadcast_to(curve.B[:, j], u.shape + (6,)))
+            inv_h[:, j] = (knots - 1) / (np.cbrt(span) if root else span)
+            coef[:, :, j] = np.moveaxis(CubicSpline(t, y, axis=0).c, 2, 1)
+        self.inv_h = inv_h.ravel()
+        self.coef = [np.ascontiguousarray(coef[k]).ravel() for k in range(4)]
+        self.base = np.arange(nm) * nseg
+
+    def __call__(self, x):
+        x = np.asarray(x, dtype=float)
+        seg = np.zeros(x.shape, dtype=np.intp)
+        for jx in self.joints:
+            seg += x >= jx
+        g = seg + self.base
+        d = x - self.seg_lo.take(g)
+        ih = self.inv_h.take(g)
+        if self.root_first:
+            first = seg == 0
+            root = np.cbrt(np.maximum(d, 0.0))
+            t = np.where(first, root, d) * ih
+        else:
+            t = d * ih
+        tc = np.clip(t, 0.0, self.n - 1.0)
+        i = np.minimum(tc.astype(np.intp), self.n - 2)
+        s = tc - i
+        k = i + g * (self.n - 1)
+        c3, c2, c1, c0 = (cf.take(k) for cf in self.coef)
+        y = ((c3 * s + c2) * s + c1) * s + c0
+        dy = ((3.0 * c3 * s + 2.0 * c2) * s + c1) * ih
+        if self.root_first:
+            with np.errstate(divide="ignore", invalid="ignore"):
+                dy = np.where(first, dy / (3.0 * root * root), dy)
+        below, above = x < self.a0, x > self.a1
+        y = np.where(below, self.b0 + self.slope0 * (x - self.a0),
+                     np.where(above, self.b1 + self.slope1 * (x - self.a1), y))
+        dy = np.where(below, self.slope0, np.where(above, self.slope1, dy))
+        return y, dy
+
+
+def _take_table(table: CurveTable, rows) -> CurveTable:
+    """The table of muscles ``rows`` (indices into the table's muscles)."""
+    out = object.__new__(CurveTable)
+    out.__dict__.update(table.__dict__)
+    rows = np.asarray(rows, dtype=np.intp)
+    for name in ("a0", "a1", "b0", "b1", "slope0", "slope1"):
+        setattr(out, name, getattr(table, name)[rows])
+    out.joints = [j[rows] for j in table.joints]
+    nseg, n = table.nseg, table.n
+    out.seg_lo = table.seg_lo.reshape(-1, nseg)[rows].ravel()
+    out.inv_h = table.inv_h.reshape(-1, nseg)[rows].ravel()
+    out.coef = [c.reshape(-1, nseg, n - 1)[rows].ravel() for c in table.coef]
+    out.base = np.arange(rows.size) * nseg
+    return out
+
+
+class MillardKernels:
+    """The compiled curves of a Millard muscle set (nm,): ``fl``, ``fpe``, ``fv``, ``fv_inverse``
+    (the muscle's fvInvCurve) and ``tendon_length`` (normalized tendon length and d l~T/dF~ from
+    the normalized tendon force, l_s for F <= 0), each ``(x (..., nm)) -> (value, derivative)``
+    equal to :func:`active_force_length`, :func:`passive_force_length`, :func:`force_velocity`,
+    :func:`force_velocity_inverse` and :func:`tendon_force_length_inverse` to interpolation
+    accuracy (tested: 2e-7 of the value at worst, near the isometric corner of f_V). Build with
+    :func:`kernels` (shared between muscle sets with the same curves)."""
+
+    names = ("fl", "fpe", "fv", "fv_inverse", "tendon")
+
+    def __init__(self, p):
+        self.fl = CurveTable(_built(active_force_length_curve, p))
+        self.fpe = CurveTable(_built(fiber_force_length_curve, p))
+        self.fv = CurveTable(_built(force_velocity_curve, p))
+        self.fv_inverse = CurveTable(_built(force_velocity_inverse_curve, p))
+        self.tendon = CurveTable(_built(_tendon_inverse_curve, p), root_first=True)
+
+    def take(self, rows) -> "MillardKernels":
+        out = object.__new__(MillardKernels)
+        for name in self.names:
+            setattr(out, name, _take_table(getattr(self, name), rows))
+        return out
+
+    def tendon_length(self, force):
+        """(l~T, d l~T / dF~) at normalized tendon force (..., nm); slack length and infinite
+        slope at F~ <= 0, as :func:`tendon_force_length_inverse`."""
+        f = np.asarray(force, dtype=float)
+        l, dl = self.tendon(np.maximum(f, 0.0))
+        return l, np.where(f <= 0.0, np.inf, dl)
+
+
+_kernel_cache: dict = {}
+
+
+def kernels(p) -> MillardKernels:
+    """The :class:`MillardKernels` of muscle set ``p``, built once per distinct set of curve
+    properties (a muscle set repeated, ``p.select(np.tile(...))``, reuses its muscles' tables)."""
+    rows = np.column_stack([np.asarray(getattr(p, f), dtype=float) for f in _CURVE_FIELDS])
+    uniq, first, inverse = np.unique(rows, axis=0, return_index=True, return_inverse=True)
+    key = uniq.tobytes()
+    k = _kernel_cache.get(key)
+    if k is None:
+        k = MillardKernels(p.select(first))
+        if len(_kernel_cache) >= 8:
+            _kernel_cache.pop(next(iter(_kernel_cache)))
+        _kernel_cache[key] = k
+    return k.take(np.asarray(inverse).ravel())

@@ -36,7 +36,7 @@ from biomech.muscle.tendon import STIFFNESS_FLOOR_FORCE, _damped_beta, linear_fo
 __all__ = ["CompliantDerivative", "FAST_FAMILIES", "FAST_TENDONS"]
 
 #: Curve families with a fused path.
-FAST_FAMILIES = ("thelen2003", "degroote2016")
+FAST_FAMILIES = ("thelen2003", "degroote2016", "millard2012")
 #: Tendon formulations with a fused path (the tendon-force-state ones with a closed-form velocity).
 FAST_TENDONS = ("compliant", "damped")
 _EPS = float(np.finfo(float).eps)
@@ -56,6 +56,36 @@ def _family(p, curves) -> str | None:
     if family == "thelen2003" and np.any(damped):
         return None
     return family
+
+
+class FiberGeometry:
+    """The fixed-width pennation model of :mod:`biomech.muscle.geometry` with its per-muscle
+    constants computed once: ``geometry(l_at)`` -> (fiber length m, clamped, cos alpha) from the
+    fiber length along the tendon (..., nm), equal to ``fiber_length_from_along_tendon`` and
+    ``cos(pennation_angle)``."""
+
+    def __init__(self, p):
+        self.w = np.asarray(p.fiber_width, float)
+        mx = np.asarray(p.maximum_pennation_angle, float)
+        self.lmin_pen = pennation_minimum_fiber_length(p)
+        with np.errstate(invalid="ignore"):
+            self.lmin_at = np.where(np.isfinite(mx), self.lmin_pen * np.cos(mx), -np.inf)
+            self.sin_mx = np.where(np.isfinite(mx), np.sin(mx), np.inf)
+        self.cos_mx = np.where(np.isfinite(mx), np.cos(mx), 1.0)
+        self.has_max = np.isfinite(mx)
+        self.lmin = minimum_fiber_length(p)
+        self.pennated = np.asarray(p.pennation_at_optimal, float) > _EPS
+
+    def __call__(self, l_at):
+        w = self.w
+        l = np.where(l_at >= self.lmin_at, np.sqrt(w * w + l_at * l_at), self.lmin_pen)
+        clamped = l <= self.lmin
+        l = np.maximum(l, self.lmin)
+        s = w / l
+        free_cos = np.sqrt(np.maximum(1.0 - s * s, 0.0))
+        held = ~((l > self.lmin_pen) & (s < self.sin_mx)) & self.has_max
+        cos = np.where(held, self.cos_mx, free_cos)
+        return l, clamped, np.where(self.pennated, cos, 1.0)
 
 
 class CompliantDerivative:
@@ -94,7 +124,8 @@ class CompliantDerivative:
                     "all 'degroote2016', with curves 'native' or that family; got families "
                     f"{sorted(set(map(str, p.family)))} and curves {curves!r} (use "
                     "biomech.muscle.compliant_tendon)")
-            cls = _ThelenCompliant if family == "thelen2003" else _DeGrooteCompliant
+            cls = {"thelen2003": _ThelenCompliant, "degroote2016": _DeGrooteCompliant,
+                   "millard2012": _MillardCompliant}[family]
         return super().__new__(cls)
 
     def __init__(self, p, curves: str = "native", tendon: str = "compliant", damping=None, fit=None):
@@ -381,3 +412,99 @@ class _DeGrooteCompliant(CompliantDerivative):
         if not math.isfinite(np.dot(out, self.one)):
             self._fail(out)
         return out
+
+
+class _MillardCompliant(CompliantDerivative):
+    """Millard2012 (with or without fiber damping) on the compiled curve tables of
+    :func:`biomech.muscle.curves_millard2012.kernels`: the damped muscles solve
+    a f_L f_V(v~) + f_PE + beta v~ = F~/cos by safeguarded Newton (the balance is strictly
+    increasing in v~), the undamped ones invert f_V with the fvInvCurve."""
+
+    family = "millard2012"
+
+    def _setup(self, p):
+        from biomech.muscle.curves_millard2012 import kernels
+
+        self.k = kernels(p)
+        self.geometry = FiberGeometry(p)
+        beta = np.nan_to_num(np.asarray(p.fiber_damping, float), nan=0.0)
+        self.muscle_damped = np.asarray(p.use_fiber_damping, bool) & (beta > 0)
+        self.muscle_beta = np.where(self.muscle_damped, beta, 0.0)
+        self.any_damped = bool(np.any(self.muscle_damped))
+        self._v_last = None
+
+    def fiber(self, F):
+        """Tendon length m, stiffness / l_s, fiber length m, clamped, cos, f_L, f_PE at state F
+        (a negative state is a slack tendon, as :func:`biomech.muscle.tendon._fiber_state`)."""
+        lts = self.lts
+        fpos = np.maximum(F, 0.0)
+        l_tn, _ = self.k.tendon_length(fpos)
+        _, dl_df = self.k.tendon_length(np.maximum(fpos, STIFFNESS_FLOOR_FORCE))
+        l_t = lts * l_tn + np.where(F < 0.0, lts * F * dl_df, 0.0)
+        l_m, clamped, cos = self.geometry(self._l_mt - l_t)
+        x = l_m / self.lopt
+        fl, _ = self.k.fl(x)
+        fpe, _ = self.k.fpe(x)
+        return l_t, 1.0 / (dl_df * lts), l_m, clamped, cos, fl, fpe, fpos
+
+    def velocity(self, a, fl, fpe, target):
+        """Normalized fiber velocity from the force balance (undamped: fvInvCurve; damped:
+        bracketed Newton on the damped balance, as Millard's calcDampedNormFiberVelocity)."""
+        with np.errstate(divide="ignore", invalid="ignore"):
+            fv_req = (target - fpe) / (a * fl)
+        vn, _ = self.k.fv_inverse(np.where(np.isfinite(fv_req), fv_req, 0.0))
+        if not self.any_damped:
+            return np.where(np.isfinite(fv_req), vn, np.nan)
+        d, beta = self.muscle_damped, self.muscle_beta
+        afl = a * fl
+        last = self._v_last
+        if last is not None and last.shape == np.shape(target):
+            v = last.copy()  # warm start: successive calls (an integrator's) are at nearby states
+        else:
+            guess_fv = (target - fpe) / (np.maximum(a, 0.01) * np.maximum(fl, 0.01))
+            v, _ = self.k.fv_inverse(guess_fv)
+            v = np.clip(v, -1.0, 1.0)
+        lo = np.full(np.shape(v), -np.inf)
+        hi = np.full(np.shape(v), np.inf)
+        tol = 1e-13 * np.maximum(1.0, np.abs(target))
+        done = ~np.broadcast_to(d, np.shape(v))
+        for _ in range(60):
+            fv, dfv = self.k.fv(v)
+            r = afl * fv + fpe + beta * v - target
+            done = done | (np.abs(r) <= tol)
+            if np.all(done):
+                break
+            lo = np.where(r < 0, v, lo)
+            hi = np.where(r > 0, v, hi)
+            with np.errstate(divide="ignore", invalid="ignore"):
+                vn_ = v - r / (afl * dfv + beta)
+            bad = ~np.isfinite(vn_) | (vn_ <= lo) | (vn_ >= hi)
+            bracketed = np.isfinite(lo) & np.isfinite(hi)
+            with np.errstate(invalid="ignore"):
+                fallback = np.where(bracketed, 0.5 * (lo + hi), v - np.sign(r) * np.maximum(1.0, 2.0 * np.abs(v)))
+            v = np.where(done, v, np.where(bad, fallback, vn_))
+            if np.all(done | (hi - lo <= 1e-15 * np.maximum(1.0, np.abs(v)))):
+                break
+        self._v_last = np.where(np.isfinite(v), v, 0.0)
+        return np.where(d, v, vn)
+
+    def __call__(self, l_mt, v_mt, activation, normalized_tendon_force):
+        F = np.asarray(normalized_tendon_force, dtype=float)
+        self._l_mt = l_mt
+        a = np.minimum(np.maximum(activation, self.amin), 1.0)
+        _, k_ls, _, clamped, cos, fl, fpe, fpos = self.fiber(F)
+        if self.damped:  # the closed-form damped MTU (linearized f_V)
+            vn = (fpos / cos - fpe - a * fl * self.c0) / (a * fl * self.c1 + self.beta)
+        else:
+            vn = self.velocity(a, fl, fpe, fpos / cos)
+        held = clamped & (vn <= 0.0)
+        if self.hold is not None:
+            held = held & self.hold
+        if self.stop is not None:
+            held = held | self.stop
+        vn = np.where(held, 0.0, vn)
+        out = k_ls * (v_mt - vn * self.vmax / cos)
+        if not math.isfinite(float(np.sum(out))):
+            self._fail(out)
+        return out
+

@@ -116,7 +116,7 @@ def check_paths(model, n_samples: int = 361, length_tol: float = 1e-5, moment_ar
             return muscle_geometry(model, _at(model, q0, c, values))
 
         g = at(x)
-        L, r = g.lengths, g.moment_arms[:, :, c]
+        L, r = g.lengths, g.constrained_moment_arms[:, :, c]
         dx = np.diff(x)[:, None]
         predicted = -0.5 * (r[1:] + r[:-1]) * dx
         resid = np.abs(np.diff(L, axis=0) - predicted)
@@ -138,7 +138,7 @@ def check_paths(model, n_samples: int = 361, length_tol: float = 1e-5, moment_ar
                 mid = 0.5 * (a + b)
                 gm = at(np.concatenate([a, mid, b]))
                 La, Lm, Lb = (gm.lengths[idx + j * ns, ms] for j in range(3))
-                ra, rm_, rb = (gm.moment_arms[idx + j * ns, ms, c] for j in range(3))
+                ra, rm_, rb = (gm.constrained_moment_arms[idx + j * ns, ms, c] for j in range(3))
                 left = np.abs(Lm - La + 0.5 * (ra + rm_) * (mid - a)) / length_tol + np.abs(rm_ - ra) / moment_arm_tol
                 right = np.abs(Lb - Lm + 0.5 * (rm_ + rb) * (b - mid)) / length_tol + np.abs(rb - rm_) / moment_arm_tol
                 go_left = left >= right
@@ -146,7 +146,7 @@ def check_paths(model, n_samples: int = 361, length_tol: float = 1e-5, moment_ar
                 a = np.where(go_left, a, mid)
             ge = at(np.concatenate([a - _STEP, b + _STEP]))
             dl = ge.lengths[idx + ns, ms] - ge.lengths[idx, ms]
-            dr_ = ge.moment_arms[idx + ns, ms, c] - ge.moment_arms[idx, ms, c]
+            dr_ = ge.constrained_moment_arms[idx + ns, ms, c] - ge.constrained_moment_arms[idx, ms, c]
             for k in np.flatnonzero((np.abs(dl) > length_tol) | (np.abs(dr_) > moment_arm_tol)):  # real steps
                 out.append(_classified(model, paths, objects, inst_muscle, q0, c, cname, int(ms[k]), float(a[k]),
                                        float(b[k]), float(dl[k]), float(dr_[k]), x, status))
@@ -205,7 +205,7 @@ def _wrap_transitions(model, paths, objects, inst_muscle, q0, c, cname, x, statu
     ge = at(np.concatenate([a - _STEP, b + _STEP]))
     m = inst_muscle[ii]
     dl = ge.lengths[np.arange(n) + n, m] - ge.lengths[np.arange(n), m]
-    dr = ge.moment_arms[np.arange(n) + n, m, c] - ge.moment_arms[np.arange(n), m, c]
+    dr = ge.constrained_moment_arms[np.arange(n) + n, m, c] - ge.constrained_moment_arms[np.arange(n), m, c]
     s_after = paths.wrap_status(model, _at(model, q0, c, b))[np.arange(n), ii]
     out = []
     for k in np.flatnonzero((np.abs(dl) > length_tol) | (np.abs(dr) > moment_arm_tol)):

@@ -38,6 +38,7 @@ import pinocchio as pin
 from scipy import sparse
 
 from biomech.errors import ModelError, SolverError
+from biomech.path.constrained import constrained_moment_arms
 from biomech.path.function_bank import FunctionBank
 from biomech.path.points import CONDITIONAL_TOLERANCE, MusclePathSpec
 from biomech.path.wrapping import WrapEngine
@@ -45,11 +46,19 @@ from biomech.path.wrapping import WrapEngine
 
 @dataclass(frozen=True)
 class MuscleGeometry:
-    """Lengths (…, nm) m, lengthening speeds (…, nm) m/s (None without v), moment arms (…, nm, nq)."""
+    """Lengths (…, nm) m, lengthening speeds (…, nm) m/s (None without v), moment arms (…, nm, nq) m.
+
+    ``moment_arms`` are the raw partials ``-dL/dq_c`` (every other coordinate held still: what
+    the generalized forces of a muscle are, ``tau = R^T F``). ``constrained_moment_arms``
+    (…, nm, nq) m are OpenSim's ``computeMomentArm``/MuscleAnalysis numbers, with every
+    CoordinateCouplerConstraint enforced (:mod:`biomech.path.constrained`): about an
+    independent coordinate the total ``-dL/dq`` with its dependents following; the same array
+    as ``moment_arms`` for a model without couplers."""
 
     lengths: np.ndarray
     speeds: np.ndarray | None
     moment_arms: np.ndarray
+    constrained_moment_arms: np.ndarray | None = None
 
 
 #: up to this many frames the points are placed with one product over every body (and the
@@ -403,7 +412,8 @@ class CompiledPaths:
         """Lengths, speeds (if ``v``) and moment arms at ``q`` (see the module docstring).
         ``data`` is accepted for the ``algo(model, data, ...)`` convention and not needed (the
         kinematics are computed for all frames at once)."""
-        return self._evaluate(q, v)[0]
+        geo = self._evaluate(q, v)[0]
+        return dataclasses.replace(geo, constrained_moment_arms=constrained_moment_arms(model, q, geo.moment_arms))
 
     @property
     def wrap_objects(self) -> tuple:

@@ -90,7 +90,9 @@ def inverse_dynamics_tool(model, coordinates, external_loads, out_dir, *, t0=Non
 def muscle_analysis(model, coordinates, out_dir, *, speeds=None, t0=None, t1=None, lowpass=None,
                     name: str | None = None) -> dict:
     """OpenSim's MuscleAnalysis geometry outputs: ``<name>_MuscleAnalysis_Length.sto`` (m),
-    ``<name>_MuscleAnalysis_MomentArm_<coord>.sto`` for every coordinate (m), and
+    ``<name>_MuscleAnalysis_MomentArm_<coord>.sto`` for every coordinate (m: OpenSim's
+    computeMomentArm, with the coupler constraints enforced, see :mod:`biomech.path.constrained`;
+    about a dependent coordinate the constrained moment arm per unit of its own motion), and
     ``<name>_MuscleAnalysis_Speed.sto`` (m/s) from the given speeds file or from the quintic
     spline derivative of the coordinates, as OpenSim's AnalyzeTool does."""
     from biomech.api import muscle_geometry
@@ -115,7 +117,7 @@ def muscle_analysis(model, coordinates, out_dir, *, speeds=None, t0=None, t1=Non
     write_storage(written["speed"], kin.time, names, geo.speeds, name="Speed")
     for c, coord in enumerate(model.coord_names):
         p = out_dir / f"{name}_MuscleAnalysis_MomentArm_{coord}.sto"
-        write_storage(p, kin.time, names, geo.moment_arms[:, :, c], name=f"MomentArm_{coord}")
+        write_storage(p, kin.time, names, geo.constrained_moment_arms[:, :, c], name=f"MomentArm_{coord}")
         written[f"moment_arm_{coord}"] = p
     return written
 

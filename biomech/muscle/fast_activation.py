@@ -1,0 +1,91 @@
+"""Activation from tendon force for muscles whose force-velocity curve does not depend on
+activation (Millard2012 with or without damping, DeGrooteFregly2016), fused.
+
+The compliant per-frame problem (:mod:`biomech.inverse.compliant_static_optimization`) fixes
+the discretized tendon dynamics ``dF~/dt = c0 F~ + c1`` of the frame; the tendon force then
+gives the tendon length and velocity, hence the fiber length, pennation and velocity, and the
+fiber force balance ``a f_L f_V(v~) + f_PE + beta v~ = F~ / cos(alpha)`` gives the activation in
+closed form, ``a = (F~/cos - f_PE - beta v~) / (f_L f_V(v~))`` (f_L floored at 1e-6, f_V at
+1e-3, as :func:`~biomech.inverse.compliant_static_optimization.activation_for_tendon_force`,
+which it equals: tested). beta is the fiber damping of muscles with ``use_fiber_damping``.
+
+The curves are each family's compiled kernels: Millard's tables
+(:func:`biomech.muscle.curves_millard2012.kernels`), DeGroote's closed forms
+(:mod:`biomech.muscle.curves_degroote2016`). ``ev = FiberActivation(p)``;
+``ev.frame(l_mt, v_mt, c0, c1)``; ``ev(F)`` for F (..., nm) -> activation (..., nm);
+``ev.fiber(F)`` -> (fiber length m, cos, f_L, f_PE, v~).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from biomech.muscle import curves_degroote2016 as dg
+from biomech.muscle.fast_compliant import FiberGeometry
+from biomech.muscle.tendon import STIFFNESS_FLOOR_FORCE
+
+__all__ = ["FiberActivation"]
+
+FAMILIES = ("millard2012", "degroote2016")
+
+
+class FiberActivation:
+    """a(F~) of one frame for a Millard or DeGroote muscle set (see the module docstring)."""
+
+    def __init__(self, p):
+        f = lambda name: np.asarray(getattr(p, name), dtype=float)  # noqa: E731
+        self.family = str(np.asarray(p.family)[0])
+        self.p = p
+        self.lts, self.lopt = f("tendon_slack_length"), f("optimal_fiber_length")
+        self.vmax = f("max_contraction_velocity") * self.lopt
+        self.geometry = FiberGeometry(p)
+        self.beta = np.where(np.asarray(p.use_fiber_damping, bool), np.nan_to_num(f("fiber_damping"), nan=0.0), 0.0)
+        if self.family == "millard2012":
+            from biomech.muscle.curves_millard2012 import kernels  # built on first use (tables)
+
+            k = kernels(p)
+            self._tendon = k.tendon_length
+            self._fl, self._fpe, self._fv = k.fl, k.fpe, k.fv
+        else:
+            kt = dg._kt(p)
+            self._kt, self._inv_kt = kt, 1.0 / kt
+            self._fl = lambda x: dg.active_force_length(x, p)  # noqa: E731
+            self._fpe = lambda x: dg.passive_force_length(x, p)  # noqa: E731
+            self._fv = lambda v: dg.force_velocity(v, p)  # noqa: E731
+            self._tendon = self._degroote_tendon
+
+    @staticmethod
+    def supports(p, curves="native") -> bool:
+        fam = np.asarray(p.family)
+        return (isinstance(curves, str) and p.n_muscles > 0 and str(fam[0]) in FAMILIES
+                and curves in ("native", str(fam[0])) and bool(np.all(fam == fam[0])))
+
+    def _degroote_tendon(self, force):
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return (np.log((force + dg.C3) / dg.C1) * self._inv_kt + dg.C2,
+                    self._inv_kt / (force + dg.C3))
+
+    def frame(self, l_mt, v_mt, c0, c1):
+        self.l_mt, self.v_mt = np.asarray(l_mt, float), np.asarray(v_mt, float)
+        self.c0, self.c1 = float(c0), np.asarray(c1, float)
+        return self
+
+    def fiber(self, F):
+        """Fiber length (m), cos pennation, f_L, f_PE and normalized fiber velocity at force F."""
+        F = np.asarray(F, dtype=float)
+        l_tn, dl = self._tendon(F)
+        floor = F < STIFFNESS_FLOOR_FORCE
+        if np.any(floor):
+            _, dl_floor = self._tendon(np.maximum(F, STIFFNESS_FLOOR_FORCE))
+            dl = np.where(floor, dl_floor, dl)
+        l_m, _, cos = self.geometry(self.l_mt - self.lts * l_tn)
+        x = l_m / self.lopt
+        fl, _ = self._fl(x)
+        fpe, _ = self._fpe(x)
+        v_t = self.lts * dl * (self.c0 * F + self.c1)
+        vn = cos * (self.v_mt - v_t) / self.vmax
+        return l_m, cos, fl, fpe, vn
+
+    def __call__(self, F):
+        _, cos, fl, fpe, vn = self.fiber(F)
+        fv, _ = self._fv(vn)
+        return (F / cos - fpe - self.beta * vn) / (np.maximum(fl, 1e-6) * np.maximum(fv, 1e-3))
