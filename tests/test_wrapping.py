@@ -193,15 +193,6 @@ def test_surface_derivatives_match_finite_differences(surface):
 
 
 # ---------------------------------------------------------------- wrapped paths
-def _total(model, r, q):
-    """Moment arms along coupler constraints (independent coordinates), as OpenSim reports."""
-    r = r.copy()
-    for cp in model.couplers:
-        ci, cd = model.coord_index(cp.independent), model.coord_index(cp.dependent)
-        r[..., ci] += r[..., cd] * (cp.scale_factor * cp.function.d1(q[:, ci]))[:, None]
-    return r
-
-
 def _fd_moment_arms(model, q, h):
     dep = {c.dependent for c in model.couplers}
     ind = [c for c in range(model.nq) if model.coord_names[c] not in dep]
@@ -232,7 +223,7 @@ def test_wrapped_moment_arms_are_minus_dl_dq_and_speeds_minus_R_v(name, n_poses)
     steady = np.ones((n_poses, model.nm), dtype=bool)
     for i, m in enumerate(inst_m):
         steady[:, m] &= same[:, i]
-    err = np.abs(_total(model, geo.moment_arms, q) - fd)[:, :, ind].max(axis=2)
+    err = np.abs(geo.constrained_moment_arms - fd)[:, :, ind].max(axis=2)
     wrapped = np.zeros(model.nm, dtype=bool)
     wrapped[inst_m] = True
     on = paths.wrap_status(model, q) >= 0

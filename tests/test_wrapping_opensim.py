@@ -33,16 +33,6 @@ def _setup(name):
     return model, ref
 
 
-def _total(model, r, q):
-    """Moment arms along the coupler constraints, as OpenSim's computeMomentArm and the
-    reference's central differences give them for an independent coordinate."""
-    r = r.copy()
-    for cp in model.couplers:
-        ci, cd = model.coord_index(cp.independent), model.coord_index(cp.dependent)
-        r[..., ci] += r[..., cd] * (cp.scale_factor * cp.function.d1(q[:, ci]))[:, None]
-    return r
-
-
 def _independent(model):
     dep = {c.dependent for c in model.couplers}
     return [c for c in range(model.nq) if model.coord_names[c] not in dep]
@@ -83,7 +73,7 @@ def test_paths_with_at_most_one_wrap_object_match_opensim(name):
     # lengths: every pose, every such muscle
     dl = np.abs(geo.lengths - ref["length"])[:, single]
     # moment arms against -dL/dq of OpenSim's lengths, away from wrap transitions
-    r = _total(model, geo.moment_arms, q)[:, :, ind]
+    r = geo.constrained_moment_arms[:, :, ind]
     fd = ref["length_fd_moment_arm"][:, :, ind]
     err = np.abs(r - fd).max(axis=2)
     band = _near_transition(model, q)
@@ -128,7 +118,7 @@ def test_paths_with_several_wrap_objects_compared_with_opensim(name):
     ind = _independent(model)
     multi = list(ref["multi_muscle_names"])
     assert multi
-    r = _total(model, geo.moment_arms, q)[:, :, ind]
+    r = geo.constrained_moment_arms[:, :, ind]
     fd = ref["length_fd_moment_arm"][:, :, ind]
     osim = ref["moment_arm"][:, :, ind]
     bound = _own_path_lower_bound(ref)

@@ -19,8 +19,11 @@ For a CoordinateCouplerConstraint ``q_d = s f(q_i)`` the velocity constraint is
   ``knee_angle_*_beta``). Where ``s f' = 0`` the dependent coordinate cannot move and OpenSim's
   division is undefined; the raw partial is returned there.
 
-Every other coordinate's column is ``e_c``. Couplers are applied as a linear projection with the
-general formula (several couplers, one independent coordinate driving several dependents).
+Every other coordinate's column is ``e_c``. Generally the coordinates tied by couplers form
+groups, each with one root (an independent coordinate not itself dependent) and a one-dimensional
+null space of the velocity constraints, ``w = e_root + sum_k (d q_k / d q_root) e_k`` (chains
+multiply the slopes); the projection of any ``e_c`` of the group is along ``w``, so
+``C[:, c] = w / w_c``.
 """
 from __future__ import annotations
 
@@ -29,16 +32,28 @@ import numpy as np
 __all__ = ["coupling_vectors", "constrained_moment_arms"]
 
 
-def _coupler_rows(model, q: np.ndarray) -> tuple[np.ndarray, list]:
-    """G (n, k, nq): the velocity-constraint rows ``e_d - s f'(q_i) e_i`` of the k couplers."""
-    rows = np.zeros((q.shape[0], len(model.couplers), model.nq))
-    pairs = []
-    for j, c in enumerate(model.couplers):
+def _groups(model, q: np.ndarray) -> list:
+    """Per coupler group: (coordinate indices (k,), w (n, k) = d q / d q_root along the
+    constraints) at q (n, nq); couplers in any order, chains allowed."""
+    slope = {}
+    parent = {}
+    for c in model.couplers:
         i, d = model.coord_index(c.independent), model.coord_index(c.dependent)
-        rows[:, j, d] = 1.0
-        rows[:, j, i] -= c.scale_factor * np.asarray(c.function.d1(q[:, i]), dtype=float)
-        pairs.append((i, d))
-    return rows, pairs
+        parent[d] = i
+        slope[d] = c.scale_factor * np.asarray(c.function.d1(q[:, i]), dtype=float)
+
+    def root(k):
+        while k in parent:
+            k = parent[k]
+        return k
+
+    def w_of(k):
+        return np.ones(q.shape[0]) if k not in parent else slope[k] * w_of(parent[k])
+
+    members: dict = {}
+    for d in parent:
+        members.setdefault(root(d), [root(d)]).append(d)
+    return [(np.array(ks), np.column_stack([w_of(k) for k in ks])) for ks in members.values()]
 
 
 def coupling_vectors(model, q: np.ndarray) -> np.ndarray:
@@ -47,21 +62,11 @@ def coupling_vectors(model, q: np.ndarray) -> np.ndarray:
     q = np.asarray(q, dtype=float)
     single = q.ndim == 1
     q2 = q.reshape(-1, model.nq)
-    n, nq = q2.shape
-    C = np.broadcast_to(np.eye(nq), (n, nq, nq)).copy()
-    if not model.couplers:
-        return C[0] if single else C
-    G, pairs = _coupler_rows(model, q2)
-    involved = sorted({k for pair in pairs for k in pair})
-    GG = np.einsum("nkq,nlq->nkl", G, G)
-    for c in involved:
-        # project e_c onto the null space of G: u = e_c - G^T (G G^T)^-1 G e_c
-        lam = np.linalg.solve(GG, G[:, :, c][..., None])[..., 0]
-        u = -np.einsum("nkq,nk->nq", G, lam)
-        u[:, c] += 1.0
-        own = u[:, c]
-        ok = np.abs(own) > 1e-12
-        C[:, :, c] = np.where(ok[:, None], u / np.where(ok, own, 1.0)[:, None], C[:, :, c])
+    C = np.broadcast_to(np.eye(model.nq), (q2.shape[0], model.nq, model.nq)).copy()
+    for ks, w in _groups(model, q2):
+        for j, c in enumerate(ks):
+            ok = np.abs(w[:, j]) > 1e-12  # a coordinate that cannot move keeps its raw partial
+            C[np.ix_(ok, ks, [c])] = (w[ok] / w[ok, j:j + 1])[:, :, None]
     return C[0] if single else C
 
 
@@ -71,6 +76,12 @@ def constrained_moment_arms(model, q: np.ndarray, moment_arms: np.ndarray) -> np
     a model without couplers."""
     if not model.couplers:
         return moment_arms
-    C = coupling_vectors(model, np.asarray(q, dtype=float).reshape(-1, model.nq))
-    R = np.asarray(moment_arms).reshape(C.shape[0], -1, model.nq)
-    return np.matmul(R, C).reshape(np.shape(moment_arms))
+    q2 = np.asarray(q, dtype=float).reshape(-1, model.nq)
+    R = np.asarray(moment_arms).reshape(q2.shape[0], -1, model.nq)
+    out = R.copy()
+    for ks, w in _groups(model, q2):
+        total = np.einsum("nmk,nk->nm", R[:, :, ks], w)  # -dL/dq_root with the group following
+        for j, c in enumerate(ks):
+            ok = np.abs(w[:, j]) > 1e-12
+            out[ok, :, c] = total[ok] / w[ok, j:j + 1]
+    return out.reshape(np.shape(moment_arms))
