@@ -256,22 +256,43 @@ def tendon_force_length_inverse(f, p):
 SEGMENT_KNOTS = 513
 
 
+def _power_basis(P):
+    """Coefficients c (..., 6) of a quintic Bezier with control points P (..., 6) in the power
+    basis, B(u) = sum_k c_k u^k (build-time evaluation by Horner's rule)."""
+    from math import comb
+
+    M = np.array([[comb(5, j) * comb(5 - j, k - j) * (-1) ** (k - j) if k >= j else 0.0 for j in range(6)]
+                  for k in range(6)])
+    return P @ M.T
+
+
+def _horner(c, u):
+    """Value and d/du of the power-basis polynomial c (nm, 6) at u (k, nm)."""
+    val = np.broadcast_to(c[:, 5], u.shape).copy()
+    der = np.zeros_like(u)
+    for k in range(4, -1, -1):
+        der = der * u + val
+        val = val * u + c[:, k]
+    return val, der
+
+
 def _segment_abscissae(As, x):
     """u in [0, 1] with X(u) = x for one Bezier segment of every muscle: As (nm, 6) control
     abscissae, x (k, nm) inside the segment. Starting values from 257 samples of X(u)
     (monotone), then Newton steps on the quintic to convergence (build time only)."""
-    from biomech.muscle.quintic_bezier import _bernstein
-
+    cx = _power_basis(As)
     us = np.linspace(0.0, 1.0, 257)
-    X, _ = _bernstein(us[:, None] + 0 * As[None, :, 0], np.broadcast_to(As, (257,) + As.shape))
+    X, _ = _horner(cx, np.broadcast_to(us[:, None], (257, As.shape[0])))
     u = np.column_stack([np.interp(x[:, m], X[:, m], us) for m in range(As.shape[0])])
+    tol = 4 * np.finfo(float).eps * np.max(np.abs(As), axis=-1)
     for _ in range(60):  # (linear convergence where X(u) starts as u^3: the tendon's first segment)
-        val, dval = _bernstein(u, np.broadcast_to(As, u.shape + (6,)))
-        with np.errstate(divide="ignore", invalid="ignore"):
-            step = np.where(dval > 0, (val - x) / dval, 0.0)
-        u = np.clip(u - step, 0.0, 1.0)
-        if np.all(np.abs(step) <= 1e-15):
+        val, dval = _horner(cx, u)
+        r = val - x
+        if np.all(np.abs(r) <= tol):
             break
+        with np.errstate(divide="ignore", invalid="ignore"):
+            step = np.where(dval > 0, r / dval, 0.0)
+        u = np.clip(u - step, 0.0, 1.0)
     return u
 
 
@@ -291,8 +312,6 @@ class CurveTable:
     def __init__(self, curve: SegmentedQuinticBezier, root_first: bool = False, knots: int = SEGMENT_KNOTS):
         from scipy.interpolate import CubicSpline  # build time only
 
-        from biomech.muscle.quintic_bezier import _bernstein
-
         nm, nseg, _ = curve.A.shape
         self.n, self.nseg, self.root_first = knots, nseg, root_first
         self.a0, self.a1 = np.asarray(curve.a0, float), np.asarray(curve.a1, float)
@@ -310,7 +329,7 @@ class CurveTable:
             root = root_first and j == 0
             x = lo[:, j] + (frac[:, None] ** 3 if root else frac[:, None]) * span
             u = _segment_abscissae(curve.A[:, j], x)
-            y, _ = _bernstein(u, np.broadcast_to(curve.B[:, j], u.shape + (6,)))
+            y, _ = _horner(_power_basis(curve.B[:, j]), u)
             inv_h[:, j] = (knots - 1) / (np.cbrt(span) if root else span)
             coef[:, :, j] = np.moveaxis(CubicSpline(t, y, axis=0).c, 2, 1)
         self.inv_h = inv_h.ravel()
