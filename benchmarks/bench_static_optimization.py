@@ -11,6 +11,7 @@ from harness import DATA, Entry, opensim
 
 ACTUATORS = DATA / "gait2392" / "gait2392_SO_Residual_Actuators.xml"
 T0, T1, LOWPASS_HZ = 0.5, 2.0, 6.0
+DJ1_T0, DJ1_T1, DJ1_FRAMES = 1.19, 2.29, 111
 ORDER = 50
 _KEEP_ALIVE: list = []
 
@@ -34,6 +35,23 @@ def entries(quick: bool = False) -> list[Entry]:
     def ours_fully_activated():
         return compliant_static_optimization(model, str(WALK_IK), str(WALK_GRF), actuators=str(ACTUATORS), t0=T0,
                                              t1=T1, lowpass=LOWPASS_HZ, reserves=10.0, tendon="fully-activated")
+
+    millard = _model(DATA / "gait2392" / "gait2392_millard2012muscle.osim")
+    dropjump = _model(DATA / "opencap-dropjump" / "LaiArnoldModified2017_poly_withArms_weldHand_scaled.osim")
+    dj1 = (str(DATA / "opencap-dropjump" / "DJ1_ik.mot"), str(DATA / "opencap-dropjump" / "DJ1_external_loads.xml"))
+
+    def ours_compliant_millard():
+        return compliant_static_optimization(millard, str(WALK_IK), str(WALK_GRF), t0=T0, t1=T1, lowpass=LOWPASS_HZ,
+                                             reserves=10.0, tendon="compliant")
+
+    def ours_compliant_thelen_generic():
+        return compliant_static_optimization(_model(DATA / "gait2392" / "gait2392_thelen2003muscle.osim"),
+                                             str(WALK_IK), str(WALK_GRF), t0=T0, t1=T1, lowpass=LOWPASS_HZ,
+                                             reserves=10.0, tendon="compliant")
+
+    def ours_compliant_dropjump():
+        return compliant_static_optimization(dropjump, *dj1, t0=DJ1_T0, t1=DJ1_T1, lowpass=LOWPASS_HZ, reserves=10.0,
+                                             tendon="compliant", simbody_compat=True)
 
     theirs = None
     osim = opensim()
@@ -92,4 +110,28 @@ def entries(quick: bool = False) -> list[Entry]:
                            "unknowns, Newton steps on a closed-form a(F), activation-dynamics bounds, DAQP called "
                            "directly); reserves 10 N m. No OpenSim equivalent (MocoInverse solves a whole-trial "
                            "NLP). Target: under 1 s for the 91 frames."),
+        Entry(name="static optimization: walking trial, compliant, generic gait2392 Thelen2003", unit="call",
+              ours=ours_compliant_thelen_generic, opensim=None, repeats=3,
+              notes="The generic `gait2392_thelen2003muscle.osim` on the walking trial (0.5-2.0 s, 6 Hz, reserves "
+                    "10 N m, no residual file): the Thelen side of the Millard comparison below."),
+        Entry(name="static optimization: walking trial, compliant, generic gait2392 Millard2012", unit="call",
+              ours=ours_compliant_millard, opensim=None, repeats=3,
+              notes="`gait2392_millard2012muscle.osim` (92 Millard2012EquilibriumMuscle) on the same trial and "
+                    "settings as the Thelen row above: compiled curve tables (curves_millard2012.kernels), fused "
+                    "a(F) (muscle/fast_activation.py). Target: within 1.5x of the Thelen row."),
+        Entry(name="static optimization: DJ1 drop jump, compliant, LaiArnold (Millard2012, 80 muscles, wrapping)",
+              unit="frame", ours=ours_compliant_dropjump, ours_units=DJ1_FRAMES, opensim=None, target_s=0.015,
+              repeats=3,
+              notes="OpenCap LaiArnold model (80 damped Millard2012 muscles, wrap cylinders, coupled patellae), "
+                    "DJ1 1.19-2.29 s (111 frames), 6 Hz, reserves 10 N m, simbody_compat; the whole call (files, "
+                    "ID, geometry, per-frame problems) per frame. Target: at most 15 ms per frame."),
     ]
+
+
+def _model(path):
+    import warnings
+
+    import biomech as bm
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return bm.load_model(path)

@@ -198,3 +198,23 @@ def test_running_with_weak_reserves_flags_frames(tendon):
     assert np.all(r.violation[~flagged] < 1e-6 * (1 + tau))
     leg = [r.actuator_names.index(f"reserve_{c}") for c in legs if f"reserve_{c}" in r.actuator_names]
     assert np.abs(r.controls[:, leg]).max() <= 1.0 + 1e-6  # the bounded reserves hold their bounds
+
+
+#: short windows of a Millard (damped, wrapping, couplers) and a DeGroote model
+OTHER_FAMILIES = {
+    "millard (LaiArnold DJ1)": ("laiarnold", DATA / "opencap-dropjump/DJ1_ik.mot",
+                                DATA / "opencap-dropjump/DJ1_external_loads.xml", dict(t0=1.45, t1=1.75, substeps=2)),
+    "degroote (gait2392)": (DATA / "gait2392/subject01_degroote2016.osim", *WALK, dict(t0=0.6, t1=1.1)),
+}
+
+
+@pytest.mark.parametrize("case", list(OTHER_FAMILIES))
+def test_compliant_solution_of_millard_and_degroote_replays(case):
+    """The replay test on the other curve families: the solved excitations, held over each
+    frame and integrated forward by simulate_mtu (the fused derivative of the family), give the
+    solved tendon forces back within 2% F0 RMS and the moments within 2% of peak."""
+    key, ik, grf, window = OTHER_FAMILIES[case]
+    model = load(key) if isinstance(key, str) else bm.load_model(key)
+    r = compliant_static_optimization(model, ik, grf, tendon="compliant", lowpass=6.0, reserves=10.0, **window)
+    assert np.all(r.status == "optimal")
+    _check_consistency(model, r, case)
