@@ -111,10 +111,11 @@ def test_fused_degroote_equals_generic(tendon):
 def test_fused_path_refuses_what_it_does_not_cover(gait2392):
     assert CompliantDerivative.supports(gait2392)              # all Thelen2003Muscle
     mi = default_parameters("Millard2012EquilibriumMuscle", 2)
-    assert not CompliantDerivative.supports(mi)
-    with pytest.raises(ModelError, match="thelen2003"):
-        CompliantDerivative(mi)
+    assert CompliantDerivative.supports(mi)                    # Millard's compiled tables
     from biomech.muscle import MuscleParameters
+    two = MuscleParameters.concatenate([mi.select([0]), default_parameters("DeGrooteFregly2016Muscle", 1)])
+    with pytest.raises(ModelError, match="thelen2003"):
+        CompliantDerivative(two)
     mixed = MuscleParameters.concatenate([gait2392.select([0]), default_parameters("DeGrooteFregly2016Muscle", 1)])
     assert not CompliantDerivative.supports(mixed)
     assert not CompliantDerivative.supports(gait2392, curves="degroote2016")

@@ -913,7 +913,8 @@ def activation_reach(p, a_prev, dt):
     ``a_prev`` under a constant excitation of 0 and of 1 (OpenSim's first-order model,
     tau = tau_a (0.5 + 1.5 a) rising, tau_d / (0.5 + 1.5 a) falling; exact solutions: closed
     form falling, Newton on the implicit solution rising). Muscles of other activation models
-    get (-inf, inf)."""
+    (DeGroote's) integrate their own ODE at u = 0 and 1 (Runge-Kutta,
+    :func:`biomech.muscle.activation.held_activation`)."""
     a0 = np.clip(np.asarray(a_prev, float), 1e-9, 1.0 - 1e-12)
     ta = np.asarray(p.activation_time_constant, float)
     td = np.asarray(p.deactivation_time_constant, float)
@@ -930,14 +931,20 @@ def activation_reach(p, a_prev, dt):
         if np.abs(step).max() < 1e-13:
             break
     fo = _first_order_mask(p)
+    if not np.all(fo):  # other activation models (DeGroote's): their ODE at u = 0 and 1, numerically
+        from biomech.muscle.activation import held_activation
+        other = np.clip(np.asarray(a_prev, float), 0.0, 1.0)
+        low = np.where(fo, low, held_activation(p, other, np.zeros_like(other), dt))
+        a1 = np.where(fo, a1, held_activation(p, other, np.ones_like(other), dt))
+        return low, a1
     return np.where(fo, low, -np.inf), np.where(fo, a1, np.inf)
 
 
 def held_excitation(p, a_prev, a, dt):
     """Excitations u (..., nm) that, held constant over ``dt`` (s, scalar or (...,)), take
     first-order activation dynamics from ``a_prev`` to ``a`` exactly (bisection on the exact
-    solutions; see :func:`activation_reach`). Muscles of other activation models: the
-    backward-difference inversion of :func:`biomech.muscle.activation.excitation_from_activation`."""
+    solutions; see :func:`activation_reach`). Muscles of other activation models: bisection on
+    their own ODE (:func:`biomech.muscle.activation.held_excitation_numeric`)."""
     a0 = np.asarray(a_prev, float)
     a1 = np.asarray(a, float)
     dt = np.asarray(dt, float)
@@ -963,8 +970,7 @@ def held_excitation(p, a_prev, a, dt):
             hi = np.where(rising & ~away, u, np.where(~rising & away, u, hi))
     u = np.where(span < 1e-13, a1, 0.5 * (lo + hi))
     fo = _first_order_mask(p)
-    if not np.all(fo):
-        from biomech.muscle.activation import excitation_from_activation
-        other = excitation_from_activation(p, a1, (a1 - a0) / dt)
-        u = np.where(fo, u, other)
+    if not np.all(fo):  # other activation models (DeGroote's): the held excitation, numerically
+        from biomech.muscle.activation import held_excitation_numeric
+        u = np.where(fo, u, held_excitation_numeric(p, a0, a1, dt))
     return u

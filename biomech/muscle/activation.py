@@ -182,3 +182,37 @@ def excitations_tracking_activations(p, time, activation, *, model: str = "nativ
         u[k] = uk
         reached[k] = end_activation(reached[k - 1], u[k - 1], uk, h)
     return u, reached
+
+
+def held_activation(p, activation, excitation, dt, model: str = "native", steps: int = 16):
+    """Activation (..., nm) after ``dt`` s (scalar or (...,)) from ``activation`` under a constant
+    ``excitation`` (..., nm), by classical Runge-Kutta on :func:`activation_derivative` (``steps``
+    steps; the activation ODEs are smooth and non-stiff on a frame: 16 steps are exact to about
+    1e-10 at 100 Hz). For activation models without a closed-form solution (degroote2016)."""
+    a = np.asarray(activation, float)
+    u = np.asarray(excitation, float)
+    h = np.asarray(dt, float) / steps
+    if h.ndim and h.shape[-1] != 1:  # (...,) per row; (..., 1) is taken as it is
+        h = h[..., None]
+    for _ in range(steps):
+        k1 = activation_derivative(p, a, u, model)
+        k2 = activation_derivative(p, a + 0.5 * h * k1, u, model)
+        k3 = activation_derivative(p, a + 0.5 * h * k2, u, model)
+        k4 = activation_derivative(p, a + h * k3, u, model)
+        a = a + h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+    return a
+
+
+def held_excitation_numeric(p, a_prev, a, dt, model: str = "native", lo: float = -0.5, hi: float = 1.5):
+    """Excitations u (..., nm) that, held over ``dt``, take the activation from ``a_prev`` to
+    ``a`` (bisection on u in [lo, hi] with :func:`held_activation`, increasing in u)."""
+    a0 = np.asarray(a_prev, float)
+    a1 = np.asarray(a, float)
+    lo_u = np.full(np.broadcast_shapes(a0.shape, a1.shape), lo)
+    hi_u = np.full(lo_u.shape, hi)
+    for _ in range(48):
+        mid = 0.5 * (lo_u + hi_u)
+        up = held_activation(p, a0, mid, dt, model) < a1
+        lo_u = np.where(up, mid, lo_u)
+        hi_u = np.where(up, hi_u, mid)
+    return 0.5 * (lo_u + hi_u)
