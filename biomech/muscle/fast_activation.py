@@ -20,6 +20,7 @@ from __future__ import annotations
 import numpy as np
 
 from biomech.muscle import curves_degroote2016 as dg
+from biomech.muscle.curves_millard2012 import kernels
 from biomech.muscle.fast_compliant import FiberGeometry
 from biomech.muscle.tendon import STIFFNESS_FLOOR_FORCE
 
@@ -40,8 +41,6 @@ class FiberActivation:
         self.geometry = FiberGeometry(p)
         self.beta = np.where(np.asarray(p.use_fiber_damping, bool), np.nan_to_num(f("fiber_damping"), nan=0.0), 0.0)
         if self.family == "millard2012":
-            from biomech.muscle.curves_millard2012 import kernels  # built on first use (tables)
-
             k = kernels(p)
             self._tendon = k.tendon_length
             self._fl, self._fpe, self._fv = k.fl, k.fpe, k.fv

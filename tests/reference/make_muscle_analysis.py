@@ -31,7 +31,7 @@ import numpy as np
 import opensim as osim
 
 from make_kinematics import (DATA, OUT, append_readme, apply_couplers, coordinate_names, couplers,
-                             load_model, opensim_version, random_poses, set_pose, trial_poses)
+                             opensim_version, random_poses, set_pose, trial_poses)
 
 FD_STEP = 1e-5
 MODELS = {
