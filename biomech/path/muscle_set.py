@@ -31,7 +31,9 @@ class MuscleSet:
 def muscle_geometry(model, q, v=None, data=None) -> MuscleGeometry:
     """MTU lengths (…, nm) m, lengthening speeds (…, nm) m/s (with ``v``) and moment arms
     (…, nm, nq) m of every muscle, for q (nq,) or (n_frames, nq) and optional v of the same
-    shape. Moment arms are ``-dl/dq`` (OpenSim's sign), computed analytically."""
+    shape. Moment arms are ``-dl/dq`` (OpenSim's sign), computed analytically: ``moment_arms``
+    the raw partials, ``constrained_moment_arms`` with the coupler constraints enforced
+    (OpenSim's computeMomentArm; :mod:`biomech.path.constrained`)."""
     if model.muscles is None:
         raise ModelError(f"model {model.name!r} has no muscles")
     return model.muscles.paths.evaluate(model, q, v, data)
