@@ -144,3 +144,22 @@ def test_failed_tendon_integration_flags_frames_not_the_formulation(monkeypatch)
     lost = ~np.isfinite(out).all(axis=1)
     assert 1 <= lost.sum() <= 3 and np.isfinite(out[-1]).all()
     # a lost frame is 'failed' in the static optimization, the others are solved
+
+
+def test_degroote_activation_reach_and_held_excitation():
+    """DeGroote's activation dynamics (no closed form): Runge-Kutta over a frame against a tight
+    adaptive solution, and the held excitation that reaches an activation is its inverse."""
+    from scipy.integrate import solve_ivp
+
+    from biomech.muscle.activation import activation_derivative, held_activation, held_excitation_numeric
+
+    p = bm.load_model(DEGROOTE).muscles.params
+    rng = np.random.default_rng(4)
+    a0 = rng.uniform(0.02, 0.9, p.n_muscles)
+    u = rng.uniform(0.0, 1.0, p.n_muscles)
+    a1 = held_activation(p, a0, u, 0.01)
+    ref = solve_ivp(lambda t, y: activation_derivative(p, y, u), (0.0, 0.01), a0, rtol=1e-12, atol=1e-14).y[:, -1]
+    assert np.abs(a1 - ref).max() < 1e-6
+    np.testing.assert_allclose(held_excitation_numeric(p, a0, a1, 0.01), u, atol=1e-9)
+    lo, hi = cso.activation_reach(p, a0, 0.01)
+    assert np.all(lo < a0) and np.all(hi > a0) and np.all((lo <= a1) & (a1 <= hi))
