@@ -17,8 +17,7 @@ _KEEP_ALIVE: list = []
 
 
 def entries(quick: bool = False) -> list[Entry]:
-    from biomech.inverse.compliant_static_optimization import compliant_static_optimization
-    from biomech.inverse.static_optimization import static_optimization
+    from biomech.tools.static_optimization import static_optimization
 
     model = our_model()
     tmp = tempfile.TemporaryDirectory(prefix="biomech-bench-so-")
@@ -29,28 +28,28 @@ def entries(quick: bool = False) -> list[Entry]:
                                    lowpass=LOWPASS_HZ, solver="daqp")
 
     def ours_compliant():
-        return compliant_static_optimization(model, str(WALK_IK), str(WALK_GRF), actuators=str(ACTUATORS), t0=T0,
-                                             t1=T1, lowpass=LOWPASS_HZ, reserves=10.0, tendon="compliant")
+        return static_optimization(model, str(WALK_IK), str(WALK_GRF), actuators=str(ACTUATORS), t0=T0,
+                                   t1=T1, lowpass=LOWPASS_HZ, reserves=10.0, tendon="compliant")
 
     def ours_fully_activated():
-        return compliant_static_optimization(model, str(WALK_IK), str(WALK_GRF), actuators=str(ACTUATORS), t0=T0,
-                                             t1=T1, lowpass=LOWPASS_HZ, reserves=10.0, tendon="fully-activated")
+        return static_optimization(model, str(WALK_IK), str(WALK_GRF), actuators=str(ACTUATORS), t0=T0,
+                                   t1=T1, lowpass=LOWPASS_HZ, reserves=10.0, tendon="fully-activated")
 
     millard = _model(DATA / "gait2392" / "gait2392_millard2012muscle.osim")
     dropjump = _model(DATA / "opencap-dropjump" / "LaiArnoldModified2017_poly_withArms_weldHand_scaled.osim")
     dj1 = (str(DATA / "opencap-dropjump" / "DJ1_ik.mot"), str(DATA / "opencap-dropjump" / "DJ1_external_loads.xml"))
 
     def ours_compliant_millard():
-        return compliant_static_optimization(millard, str(WALK_IK), str(WALK_GRF), t0=T0, t1=T1, lowpass=LOWPASS_HZ,
+        return static_optimization(millard, str(WALK_IK), str(WALK_GRF), t0=T0, t1=T1, lowpass=LOWPASS_HZ,
                                              reserves=10.0, tendon="compliant")
 
     def ours_compliant_thelen_generic():
-        return compliant_static_optimization(_model(DATA / "gait2392" / "gait2392_thelen2003muscle.osim"),
+        return static_optimization(_model(DATA / "gait2392" / "gait2392_thelen2003muscle.osim"),
                                              str(WALK_IK), str(WALK_GRF), t0=T0, t1=T1, lowpass=LOWPASS_HZ,
                                              reserves=10.0, tendon="compliant")
 
     def ours_compliant_dropjump():
-        return compliant_static_optimization(dropjump, *dj1, t0=DJ1_T0, t1=DJ1_T1, lowpass=LOWPASS_HZ, reserves=10.0,
+        return static_optimization(dropjump, *dj1, t0=DJ1_T0, t1=DJ1_T1, lowpass=LOWPASS_HZ, reserves=10.0,
                                              tendon="compliant", simbody_compat=True)
 
     theirs = None

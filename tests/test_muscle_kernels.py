@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 import biomech as bm
-from biomech.inverse import compliant_static_optimization as cso
+from biomech.inverse import so_activation, so_fully_activated, so_tendon_dynamics
 from biomech.muscle import curves_millard2012 as mc
 from biomech.muscle.fast_activation import FiberActivation
 from biomech.muscle.fast_compliant import CompliantDerivative
@@ -84,7 +84,7 @@ def test_fused_activation_equals_the_reference_inversion(laiarnold, variant):
     for k in range(3):
         F = rng.uniform(0.0, 1.2, (3, model.nm))
         c0, c1 = 300.0, -rng.uniform(0.0, 300.0, model.nm)
-        ref = cso.activation_for_tendon_force(p, g.lengths[k], g.speeds[k], F, c0, c1)[0]
+        ref = so_tendon_dynamics.activation_for_tendon_force(p, g.lengths[k], g.speeds[k], F, c0, c1)[0]
         got = ev.frame(g.lengths[k], g.speeds[k], c0, c1)(F)
         assert np.abs(got - ref).max() < 1e-6 * (1.0 + np.abs(ref).max())
 
@@ -100,7 +100,7 @@ def test_fully_activated_state_of_damped_muscles_is_the_compliant_one(laiarnold)
     d, fa = fully_activated_tendon(q, l_mt, v_mt, None, F)
     assert np.isfinite(d).all() and fa.at_full_activation.active_force_length_multiplier[0] == 0.0
     np.testing.assert_allclose(d, compliant_tendon(q, l_mt, v_mt, 1.0, F)[0], rtol=1e-12)
-    np.testing.assert_allclose(cso.fully_activated_rate(q, l_mt, v_mt, F), d, rtol=1e-12)
+    np.testing.assert_allclose(so_tendon_dynamics.fully_activated_rate(q, l_mt, v_mt, F), d, rtol=1e-12)
 
 
 def load_ja1():
@@ -140,7 +140,7 @@ def test_failed_tendon_integration_flags_frames_not_the_formulation(monkeypatch)
 
     monkeypatch.setattr(cls, "__call__", failing)
     with pytest.warns(UserWarning, match="restarted"):
-        out = cso.integrate_fully_activated(p, t, L, V)
+        out = so_fully_activated.integrate_fully_activated(p, t, L, V)
     lost = ~np.isfinite(out).all(axis=1)
     assert 1 <= lost.sum() <= 3 and np.isfinite(out[-1]).all()
     # a lost frame is 'failed' in the static optimization, the others are solved
@@ -161,5 +161,5 @@ def test_degroote_activation_reach_and_held_excitation():
     ref = solve_ivp(lambda t, y: activation_derivative(p, y, u), (0.0, 0.01), a0, rtol=1e-12, atol=1e-14).y[:, -1]
     assert np.abs(a1 - ref).max() < 1e-6
     np.testing.assert_allclose(held_excitation_numeric(p, a0, a1, 0.01), u, atol=1e-9)
-    lo, hi = cso.activation_reach(p, a0, 0.01)
+    lo, hi = so_activation.activation_reach(p, a0, 0.01)
     assert np.all(lo < a0) and np.all(hi > a0) and np.all((lo <= a1) & (a1 <= hi))

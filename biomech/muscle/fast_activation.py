@@ -1,12 +1,12 @@
 """Activation from tendon force for muscles whose force-velocity curve does not depend on
 activation (Millard2012 with or without damping, DeGrooteFregly2016), fused.
 
-The compliant per-frame problem (:mod:`biomech.inverse.compliant_static_optimization`) fixes
+The compliant per-frame problem (:mod:`biomech.inverse.so_compliant`) fixes
 the discretized tendon dynamics ``dF~/dt = c0 F~ + c1`` of the frame; the tendon force then
 gives the tendon length and velocity, hence the fiber length, pennation and velocity, and the
 fiber force balance ``a f_L f_V(v~) + f_PE + beta v~ = F~ / cos(alpha)`` gives the activation in
 closed form, ``a = (F~/cos - f_PE - beta v~) / (f_L f_V(v~))`` (f_L floored at 1e-6, f_V at
-1e-3, as :func:`~biomech.inverse.compliant_static_optimization.activation_for_tendon_force`,
+1e-3, as :func:`~biomech.inverse.so_tendon_dynamics.activation_for_tendon_force`,
 which it equals: tested). beta is the fiber damping of muscles with ``use_fiber_damping``.
 
 The curves are each family's compiled kernels: Millard's tables
