@@ -9,7 +9,7 @@ import pytest
 import biomech as bm
 from biomech.io.storage import Table, read_storage
 from biomech.path.constrained import coupling_vectors
-from biomech.pipeline.tools import muscle_analysis
+from biomech.tools.analyses import muscle_analysis
 from conftest import DATA, load, reference
 
 TOL_PLAIN = 1e-5   # m, muscles without wrap objects
