@@ -32,6 +32,7 @@ from biomech.inverse.so_frames import (SLACK_WEIGHT, activation_weights, build_f
                                        tendon_result)
 from biomech.inverse.so_result import CompliantDetails, StaticOptimizationResult
 from biomech.inverse.so_tendon_dynamics import ForceBox, activation_for_tendon_force, discretization
+from biomech.muscle.fast_activation import FiberActivation
 from biomech.muscle.tendon import rigid_tendon, static_equilibrium_tendon_force
 
 #: Gauss–Newton settings of the compliant per-frame problem
@@ -138,8 +139,9 @@ def _compliant_trial(p, ts, L, V, MA, TAU, TT, f_prev, w_act, lb_a, ub_a, lb_u, 
     iters = np.zeros(N, dtype=int)
     dt_frames = np.diff(ts, prepend=ts[0] - (ts[1] - ts[0] if N > 1 else 1.0))
     history: list = []  # tendon states of the previous frames (the first frame is quasi-static)
-    force_box = ForceBox(p, curves)
-    fused = ThelenActivation(p) if ThelenActivation.supports(p, curves) else None
+    fused = (ThelenActivation(p) if ThelenActivation.supports(p, curves)
+             else FiberActivation(p) if FiberActivation.supports(p, curves) else None)
+    force_box = ForceBox(p, curves, fused if isinstance(fused, FiberActivation) else None)
     box = (f_prev, f_prev)
     boxes: list = []
     u_prev = None

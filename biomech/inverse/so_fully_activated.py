@@ -11,6 +11,7 @@ excitation leaves [0, 1] are flagged in the details.
 from __future__ import annotations
 
 import time as _time
+import warnings
 
 import numpy as np
 from scipy import sparse
@@ -60,11 +61,32 @@ def integrate_fully_activated(p, time, lengths, speeds, curves="native", rtol=1e
             return fully_activated_rate(sub, path(t)[elastic], dpath(t)[elastic], y, curves)
 
     n_el = int(elastic.sum())
-    sol = solve_ivp(rhs, (time[0], time[-1]), out[0, elastic], method="BDF", t_eval=time, rtol=rtol, atol=atol,
-                    jac_sparsity=sparse.eye(n_el, format="csc"))
-    if not sol.success:
-        raise SolverError(f"fully-activated tendon integration failed: {sol.message}", time=float(sol.t[-1]))
-    out[:, elastic] = sol.y.T
+    # a failed integration loses the frames up to the next one, not the trial: the state
+    # restarts from static equilibrium there, and the lost frames are NaN (the caller flags them)
+    start = 0
+    while start < np.size(time) - 1:
+        y0 = out[start, elastic] if start == 0 else static_equilibrium_tendon_force(
+            sub, lengths[start][elastic], 1.0, formulation="fully-activated", curves=curves)
+        try:
+            with np.errstate(all="ignore"):
+                sol = solve_ivp(rhs, (time[start], time[-1]), y0, method="BDF", t_eval=time[start:], rtol=rtol,
+                                atol=atol, jac_sparsity=sparse.eye(n_el, format="csc"))
+            done = sol.y.shape[1] if sol.success else max(sol.y.shape[1] - 1, 0)
+            message = sol.message
+        except (RuntimeError, ValueError, SolverError) as exc:  # e.g. a singular Newton matrix
+            sol, done, message = None, 0, str(exc)
+        if done:
+            out[start:start + done, elastic] = sol.y[:, :done].T
+        if sol is not None and sol.success:
+            break
+        when = time[start + done - 1] if done else time[start]
+        warnings.warn(f"fully-activated tendon integration failed after t = {when:.4f} s ({message}); "
+                      "restarted from static equilibrium at the next frame", stacklevel=2)
+        out[start + done, :] = np.nan
+        start += done + 1
+    if start == np.size(time) - 1 and start > 0 and np.all(np.isnan(out[start - 1])):
+        out[start, elastic] = static_equilibrium_tendon_force(sub, lengths[start][elastic], 1.0,
+                                                              formulation="fully-activated", curves=curves)
     return out
 
 
@@ -104,10 +126,15 @@ def fully_activated_static_optimization(model, coordinates, external_loads=None,
     tic = _time.perf_counter()
     fmax = integrate_fully_activated(p, kin.time, geo.lengths, geo.speeds, curves)
     integ = _time.perf_counter() - tic
-    _, fa = fully_activated_tendon(p, geo.lengths, geo.speeds, None, fmax, curves=curves)
+    lost = ~np.all(np.isfinite(fmax), axis=1)
+    _, fa = fully_activated_tendon(p, geo.lengths, geo.speeds, None, np.where(lost[:, None], 0.0, fmax),
+                                   curves=curves)
     A_all, P_all = fa.active_force_at_full_activation, fa.passive_force
     for k in range(n):
         tic = _time.perf_counter()
+        if lost[k]:  # the tendon integration failed over this frame
+            status[k], act[k], ctl[k], viol[k], cost[k] = "failed", np.nan, np.nan, np.nan, np.nan
+            continue
         R = geo.moment_arms[k][:, free]
         A = np.hstack([R.T * A_all[k][None, :], T[k][free]])
         b = tau[k, free] - R.T @ P_all[k]
@@ -140,4 +167,5 @@ def fully_activated_static_optimization(model, coordinates, external_loads=None,
                      active_fiber_force=active_f, passive_fiber_force=passive_f, excitation=exc,
                      excitation_out_of_range=exc_out, gauss_newton_iterations=iters)
     return tendon_result(model, "fully-activated", solver, frames, per_frame, FullyActivatedDetails,
-                         fully_activated_tendon_force=(fmax * f0)[first:])
+                         fully_activated_tendon_force=(fmax * f0)[first:],
+                         flag_reason=np.where(lost, "fully activated tendon integration failed", "")[first:])
