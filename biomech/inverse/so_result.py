@@ -58,6 +58,8 @@ class FullyActivatedDetails(TendonDetails):
     fully activated tendon-force state."""
 
     fully_activated_tendon_force: np.ndarray | None = None
+    #: (n,) str: why a frame is 'failed' ("" elsewhere), e.g. a failed tendon integration
+    flag_reason: np.ndarray | None = None
 
 
 @dataclass(frozen=True)

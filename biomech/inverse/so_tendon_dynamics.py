@@ -11,7 +11,7 @@ import numpy as np
 from biomech.muscle.curves import get_curves
 from biomech.muscle.fast_compliant import CompliantDerivative
 from biomech.muscle.geometry import fiber_length_from_along_tendon, pennation_angle
-from biomech.muscle.tendon import STIFFNESS_FLOOR_FORCE, clamp_activation, compliant_tendon
+from biomech.muscle.tendon import STIFFNESS_FLOOR_FORCE, clamp_activation, compliant_tendon, fully_activated_tendon
 from biomech.muscle.tendon import active_force_length_floor
 
 
@@ -43,7 +43,10 @@ def fiber_from_tendon_force(c, p, l_mt, force):
 def fully_activated_rate(p, l_mt, v_mt, fmax, curves="native"):
     """dFmax/dt (…, nm): the fully activated tendon-force derivative of
     :func:`biomech.muscle.tendon.fully_activated_tendon`, without building its result object
-    (this is the integrator's right-hand side; tested equal to the full function)."""
+    (this is the integrator's right-hand side; tested equal to the full function). Muscles
+    with fiber damping go through that function (their damped velocity balance)."""
+    if np.any(np.asarray(p.use_fiber_damping, dtype=bool)):
+        return fully_activated_tendon(p, l_mt, v_mt, None, fmax, curves=curves)[0]
     c = curve_family(p, curves)
     lts = np.asarray(p.tendon_slack_length, float)
     lopt = np.asarray(p.optimal_fiber_length, float)
@@ -151,22 +154,37 @@ class ForceBox:
     finite-difference points in one call of the fused derivative (built on the muscle set
     repeated four times); other muscle sets go through that function."""
 
-    def __init__(self, p, curves="native"):
-        
+    def __init__(self, p, curves="native", activation=None):
         self.p, self.curves, self.nm = p, curves, p.n_muscles
         self.fast = None
-        if CompliantDerivative.supports(p, curves):
+        # a fused a(F) (FiberActivation): the same roots without solving the fiber velocity, as
+        # a(F) - a and the residual have the same sign (dF/dt rises with activation)
+        self.activation = activation
+        self.amin = np.nan_to_num(np.asarray(p.minimum_activation, float), nan=0.0)
+        if activation is not None:
+            self.rate = None
+        elif CompliantDerivative.supports(p, curves):
             self.fast = CompliantDerivative(p.select(np.tile(np.arange(p.n_muscles), 4)), curves)
             self.rate = None
         else:
             self.rate = rate_function(p, curves)
 
     def __call__(self, l_mt, v_mt, a_lo, a_hi, c0, c1, guess_lo, guess_hi):
+        nm = self.nm
+        if self.activation is not None:
+            act = self.activation.frame(l_mt, v_mt, c0, c1)
+            target = np.clip(np.stack([np.broadcast_to(a_lo, (nm,)), np.broadcast_to(a_hi, (nm,))]), self.amin, 1.0)
+
+            def resid_a(f, h):
+                a = act(np.concatenate([f, f + h]).reshape(4, nm))
+                return (a[:2] - target).ravel(), (a[2:] - target).ravel()
+
+            f, _ = _bracketed_newton(resid_a, np.concatenate([guess_lo, guess_hi]))
+            return f[:nm], f[nm:]
         if self.fast is None:
             lo, _ = tendon_force_for_activation(self.p, l_mt, v_mt, a_lo, c0, c1, guess_lo, self.curves, self.rate)
             hi, _ = tendon_force_for_activation(self.p, l_mt, v_mt, a_hi, c0, c1, guess_hi, self.curves, self.rate)
             return lo, hi
-        nm = self.nm
         L, V = np.tile(l_mt, 4), np.tile(v_mt, 4)
         A = np.concatenate([np.broadcast_to(a_lo, (nm,)), np.broadcast_to(a_hi, (nm,))] * 2)
         C1 = np.tile(np.broadcast_to(c1, (nm,)), 2)
