@@ -181,6 +181,15 @@ class ForwardModel:
         self.jac_time = 0.0
         self._last = None
 
+    def set_controls(self, controls) -> None:
+        """Replace the controls (a :class:`Controls`, a controls file, or None) between two
+        integrations (a tracking controller does, every interval); the cached evaluation is
+        dropped so that no right-hand side uses the old controls."""
+        if isinstance(controls, (str, os.PathLike)):
+            controls = read_controls(controls)
+        self.control_map = ControlMap(controls, self.layout.muscle_names, self.actuators.names)
+        self._last = None
+
     # ------------------------------------------------------------------ pieces
     def _kinematics(self, z, w):
         cs = self.coords.state(z, w)

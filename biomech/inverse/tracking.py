@@ -1,0 +1,513 @@
+"""Tracking a measured motion with muscles and actuators: OpenSim's computed muscle control (CMC).
+
+Every control interval [t_i, t_f] (0.01 s by default), from the *simulated* state at t_i:
+
+1. desired accelerations of the tracked coordinates,
+   ``a* = ka udot_exp(t_f) + kv (u_exp(t_i) - u) + kp (q_exp(t_i) - q)`` (OpenSim's CMC_Joint:
+   errors at t_i, the desired acceleration at t_f; gains from a tasks file or kp 100, kv 20);
+2. the forces each actuator can reach at t_f: for a muscle, its activation and tendon states
+   integrated over the interval alone (MTU length moving at its current speed) at constant
+   minimum and maximum excitation (OpenSim's actuator-force predictor); for a torque or point
+   actuator its control bounds times its optimal force;
+3. one QP over the forces F at t_f (OpenSim's fast target): ``min sum (F_i / F_opt,i)^2``
+   (F_opt: the muscle's active fiber force along a rigid tendon at full activation, or the
+   actuator's optimal force) subject to ``S M^-1 (R^T F_m + T F_a + tau_ext - b) = a*`` (S picks
+   the tracked coordinates) and the reachable bounds. With ``target='slow'`` (what RRA uses),
+   the accelerations are a weighted cost instead, ``+ sum_j w_j (a_j - a*_j)^2``;
+4. per muscle, the constant excitation that reaches its F at t_f (a bracketed root solve on the
+   predictor, vectorized over the muscles);
+5. the muscle-driven forward dynamics (:class:`~biomech.forward.dynamics.ForwardModel`,
+   linearly implicit Euler in ``step`` s steps) integrate joints, tendon states and activations
+   over the interval with those excitations held and the measured external loads applied.
+
+An interval whose QP has no solution meeting a* exactly is solved in the least-squares sense
+and flagged in ``status`` with its acceleration ``violation`` (rad/s^2); nothing is relaxed
+silently. The integration grid is ``t0 + k step`` (k integer), the same grid
+``biomech forward`` steps on when it restarts from the written states and controls (held
+excitations are written as a step: two rows at each interval start), so the written run replays.
+"""
+from __future__ import annotations
+
+import time as _time
+from dataclasses import dataclass, field
+
+import numpy as np
+import pinocchio as pin
+import qpsolvers
+
+from biomech.errors import DataError
+from biomech.forward.controls import ControlMap, Controls
+from biomech.forward.dynamics import ForwardModel
+from biomech.forward.integrate import integrate
+from biomech.forward.results import SimulationResult
+from biomech.inverse.actuators import ActuatorSet, actuator_generalized_forces, read_actuators, reserve_actuators
+from biomech.inverse.static_optimization import build_frame_qp, coordinate_reduction, solve_frame_qp
+from biomech.io.cmc_setup import TrackingTask
+from biomech.inverse.tracking_kinematics import DesiredKinematics, desired_kinematics
+from biomech.muscle.rigid_tendon_forces import rigid_tendon_active_force_at_full_activation
+
+#: CMC's lowest muscle excitation (``CMC::extendAddToSystem`` raises smaller minimum controls to it).
+CMC_MIN_EXCITATION = 0.02
+#: OpenSim's default task gains (the CMC task files' defaults).
+DEFAULT_KP, DEFAULT_KV = 100.0, 20.0
+#: The tolerance of the excitation root solve, as OpenSim's CMC (N).
+ROOT_TOLERANCE = 4.0e-3
+
+
+def default_tasks(model) -> tuple:
+    """Every coordinate that is neither locked nor coupler-dependent, kp 100, kv 20 (OpenSim's
+    defaults in the CMC task files)."""
+    dependents = {c.dependent for c in model.couplers}
+    return tuple(TrackingTask(n) for n, lk in zip(model.coord_names, model.coord_locked)
+                 if not lk and n not in dependents)
+
+
+@dataclass
+class TrackingResult:
+    """A tracking run. ``simulation`` (:class:`SimulationResult`) holds the states at the interval
+    ends (``time`` (k+1,)); per interval (k,): ``interval_start``, ``status`` ('optimal' |
+    'least-squares'), ``violation`` (rad/s^2, largest |a - a*| the QP leaves), ``excitation``
+    (k, nm) and ``actuator_controls`` (k, na) held over it, ``desired_force`` (k, nm + na) at its
+    end, ``position_error`` (k, n_tasks) q_exp - q at its start (rad, m)."""
+
+    simulation: SimulationResult
+    task_names: list
+    interval_start: np.ndarray
+    status: np.ndarray
+    violation: np.ndarray
+    excitation: np.ndarray
+    actuator_controls: np.ndarray
+    desired_force: np.ndarray
+    position_error: np.ndarray
+    wall_time: float
+    tendon: str
+    extras: dict = field(default_factory=dict)
+
+    @property
+    def flagged(self) -> np.ndarray:
+        return self.status != "optimal"
+
+    @property
+    def time(self) -> np.ndarray:
+        return self.simulation.time
+
+    def write(self, out_dir, name: str) -> dict:
+        """OpenSim's CMC outputs: ``<name>_states.sto``, ``_controls.sto`` (held excitations, a step
+        at each interval start), ``_Actuation_force.sto``, ``_Kinematics_q.sto`` (degrees),
+        ``_Kinematics_u.sto``, ``_pErr.sto`` (rad, m) and ``_status.sto`` (flag, violation)."""
+        from pathlib import Path
+
+        from biomech.io.storage import write_storage  # io writes the files; the result is format-neutral
+        out = Path(out_dir)
+        paths = self.simulation.write(out, name)
+        write_storage(out / f"{name}_pErr.sto", self.interval_start, list(self.task_names), self.position_error,
+                      name="pErr")
+        paths["pErr"] = out / f"{name}_pErr.sto"
+        code = (self.status != "optimal").astype(float)
+        paths["status"] = write_storage(out / f"{name}_status.sto", self.interval_start,
+                                        ["flagged", "acceleration_violation"],
+                                        np.column_stack([code, self.violation]), name="tracking status",
+                                        header={"status_codes": "0 optimal, 1 least-squares (infeasible interval)"})
+        return paths
+
+
+def held_controls(names, starts: np.ndarray, t_end: float, values: np.ndarray) -> Controls:
+    """Controls held constant over each interval [starts[k], starts[k+1]) as a linear table: two
+    rows at every interval start (the previous value, then the new one) and one at the end."""
+    t = [starts[0]]
+    v = [values[0]]
+    for k in range(1, starts.size):
+        t += [starts[k], starts[k]]
+        v += [values[k - 1], values[k]]
+    t.append(t_end)
+    v.append(values[-1])
+    return Controls(tuple(names), np.asarray(t, float), np.asarray(v, float), source="tracking")
+
+
+class _Held:
+    """The controls of the interval being integrated (muscles then actuators)."""
+
+    def __init__(self, n):
+        self.value = np.zeros(n)
+
+    def __call__(self, t):
+        return self.value
+
+
+class MusclePredictor:
+    """Tendon forces at the end of an interval from constant excitations (OpenSim's CMC actuator
+    predictor): each muscle's activation and tendon states alone, the MTU length moving at its
+    current speed, linearly implicit Euler in ``n_sub`` steps with the exact 2x2 per-muscle
+    Jacobian (finite differences)."""
+
+    def __init__(self, muscles, n_sub: int = 5):
+        self.m = muscles
+        self.n_sub = n_sub
+        self.st = np.asarray(muscles.stateful, dtype=int)
+
+    def forces(self, path, a0, s0, u, h):
+        """Tendon forces (k, nm) at t + h for k excitation rows u (k, nm) from activations a0 and
+        tendon states s0 (nm,); ``path`` = (l0, v0, l1, v1): MTU lengths and lengthening speeds
+        (nm,) at t and t + h, linear in between."""
+        l0, v0, l1, v1 = path
+        k = u.shape[0]
+        a = np.tile(a0, (k, 1))
+        s = np.tile(s0, (k, 1))
+        dt = h / self.n_sub
+        for j in range(self.n_sub):
+            f = (j + 1) / self.n_sub  # implicit Euler: the kinematics at the step's end
+            a, s = self._step(l0 + f * (l1 - l0), v0 + f * (v1 - v0), a, s, u, dt)
+        F, _ = self.m.evaluate(np.broadcast_to(l1, (k, l1.size)), np.broadcast_to(v1, (k, v1.size)), a, s)
+        return F
+
+    def _step(self, l, v, a, s, u, dt):
+        """Implicit Euler: activation (its rate is nearly linear in a: one linearized step), then
+        the tendon states by ``NEWTON`` Newton iterations on ``s1 = s + dt f(l, v, a1, s1)``
+        (per-muscle derivative by finite differences; the Newton step limited to 0.1 F0)."""
+        m, st = self.m, self.st
+        k, nm = a.shape
+        ha = 1e-7
+        ra = m.activation_rate(np.concatenate([a, a + ha]), np.concatenate([u, u]))
+        da, daa = ra[:k], (ra[k:] - ra[:k]) / ha
+        a1 = np.clip(a + dt * da / (1.0 - dt * daa), 0.0, 1.0)
+        if st.size == 0:
+            return a1, s
+        L = np.broadcast_to(l, (2 * k, nm))
+        V = np.broadcast_to(v, (2 * k, nm))
+        A = np.concatenate([a1, a1])
+        s1 = s.copy()
+        for _ in range(self.NEWTON):
+            hs = 1e-7 * np.maximum(1e-2, np.abs(s1))
+            _, D = m.evaluate(L, V, A, np.concatenate([s1, s1 + hs]))
+            r = s1 - s - dt * D[:k]
+            dr = 1.0 - dt * (D[k:] - D[:k]) / hs
+            dr = np.where(dr < 0.1, 0.1, dr)  # keep the iteration moving toward the root
+            s1 = np.maximum(s1 - np.clip(r / dr, -0.1, 0.1), 0.0)
+        return a1, s1
+
+    NEWTON = 2
+
+
+#: Excitation levels (fractions of [min, max]) at which the predictor is evaluated at once.
+EXCITATION_GRID = np.array([0.0, 0.25, 0.5, 0.75, 1.0])
+
+
+def predict_on_grid(pred, path, a0, s0, u_lo, u_hi, h):
+    """Excitations (g, nm) on :data:`EXCITATION_GRID` between u_lo and u_hi and the predicted
+    tendon forces (g, nm) at t + h (one batched predictor run)."""
+    U = u_lo[None, :] + EXCITATION_GRID[:, None] * (u_hi - u_lo)[None, :]
+    return U, pred.forces(path, a0, s0, U, h)
+
+
+def solve_excitations(pred, path, a0, s0, target, U, F, h):
+    """Per muscle the excitation whose predicted force at t + h is ``target`` (nm,): the grid
+    (U, F) from :func:`predict_on_grid` is inverted piecewise linearly in the segment that
+    brackets the target, the predictor evaluated there, and one secant step taken with the
+    nearer end of that segment. Targets outside the grid's range take its end excitations."""
+    g, nm = F.shape
+    cols = np.arange(nm)
+    above = F >= target[None, :]
+    # first grid point at or above the target (forces rise with excitation)
+    j = np.where(above.any(axis=0), above.argmax(axis=0), g - 1)
+    j = np.clip(j, 1, g - 1)
+    u_a, u_b = U[j - 1, cols], U[j, cols]
+    f_a, f_b = F[j - 1, cols], F[j, cols]
+    den = np.where(np.abs(f_b - f_a) < 1e-12, 1.0, f_b - f_a)
+    u1 = np.clip(u_a + (target - f_a) * (u_b - u_a) / den, np.minimum(u_a, u_b), np.maximum(u_a, u_b))
+    low, high = target <= F.min(axis=0), target >= F.max(axis=0)
+    u1 = np.where(low, U[0], np.where(high, U[-1], u1))
+    f1 = pred.forces(path, a0, s0, u1[None], h)[0]
+    near_a = np.abs(u1 - u_a) <= np.abs(u_b - u1)
+    u_n = np.where(f1 > target, u_a, u_b)
+    f_n = np.where(f1 > target, f_a, f_b)
+    u_n = np.where(np.abs(f1 - target) < ROOT_TOLERANCE, u1, u_n)
+    den = np.where(np.abs(f1 - f_n) < 1e-12, 1.0, f1 - f_n)
+    u2 = np.clip(u1 + (target - f1) * (u1 - u_n) / den, np.minimum(u1, u_n), np.maximum(u1, u_n))
+    del near_a
+    return np.where(low | high, u1, u2)
+
+
+def _actuator_set(model, actuators, reserves) -> ActuatorSet:
+    acts = ActuatorSet(())
+    if actuators is not None:
+        acts = actuators if isinstance(actuators, ActuatorSet) else read_actuators(actuators, model)
+    if reserves is not None:
+        acts = acts + reserve_actuators(model, reserves)
+    return acts
+
+
+def _apply_constraints(names, lo, hi, constraints):
+    """Control bounds (lo, hi) with a {name: (min, max)} mapping (control constraints) applied."""
+    if not constraints:
+        return lo, hi
+    lo, hi = lo.copy(), hi.copy()
+    for i, n in enumerate(names):
+        if n in constraints:
+            cmin, cmax = constraints[n]
+            lo[i] = cmin if cmin is not None else lo[i]
+            hi[i] = cmax if cmax is not None else hi[i]
+    return lo, hi
+
+
+class Tracker:
+    """The CMC loop over one model, desired kinematics and force set (see the module docstring).
+
+    ``tendon``: the ForwardModel's tendon formulation ('native' = the muscles' own, compliant
+    for Thelen and Millard; 'fully-activated'; 'rigid'); ``muscles`` False drives the model by
+    its actuators only (RRA). ``bounds``: {actuator or muscle name: (min, max)} control bounds
+    (control constraints) over the actuators' own."""
+
+    def __init__(self, model, kinematics: DesiredKinematics, external_loads=None, *, tasks=None,
+                 actuators: ActuatorSet | None = None, tendon: str = "native", muscles: bool = True,
+                 interval: float = 0.01, step: float | None = None, target: str = "fast", bounds=None,
+                 predictor_substeps: int = 5, method: str = "BDF", rtol: float = 1e-5,
+                 prediction: str = "current"):
+        from biomech.inverse.actuators import model_actuators
+
+        if target not in ("fast", "slow"):
+            raise DataError(f"target must be 'fast' or 'slow', got {target!r}")
+        if not interval > 0:
+            raise DataError(f"the control interval must be positive, got {interval}")
+        self.model, self.kin, self.target = model, kinematics, target
+        self.method, self.rtol = method, float(rtol)
+        if prediction not in ("current", "desired"):
+            raise DataError(f"prediction must be 'current' or 'desired', got {prediction!r}")
+        self.prediction = prediction
+        self.interval = float(interval)
+        self.substeps = max(int(round(self.interval / step)), 1) if step else max(int(round(self.interval / 0.002)), 1)
+        self.step = self.interval / self.substeps
+        acts = actuators if actuators is not None else ActuatorSet(())
+        self.fm = ForwardModel(model, None, tendon=tendon, external_loads=external_loads, actuators=acts,
+                               muscles=muscles)
+        self.acts = model_actuators(model) + acts
+        if tuple(self.acts.names) != tuple(self.fm.actuators.names):
+            raise DataError("tracking: the actuator set does not match the forward model's "
+                            f"({self.acts.names} vs {self.fm.actuators.names})")
+        fm = self.fm
+        self.nm, self.na = fm.nm, self.acts.n
+        self.names = list(fm.layout.muscle_names) + list(self.acts.names)
+        self.free = fm.coords.index
+        tasks = tuple(tasks) if tasks is not None else default_tasks(model)
+        slot = {int(c): k for k, c in enumerate(self.free)}
+        kept = [t for t in tasks if model.coord_index(t.coordinate) in slot]
+        if not kept:
+            raise DataError("tracking: no task tracks a free coordinate of the model")
+        self.tasks = kept
+        self.task_user = np.array([model.coord_index(t.coordinate) for t in kept], dtype=int)
+        self.S = np.array([slot[int(c)] for c in self.task_user], dtype=int)
+        self.kp = np.array([t.kp for t in kept])
+        self.kv = np.array([t.kv for t in kept])
+        self.ka = np.array([t.ka for t in kept])
+        self.w = np.array([t.weight for t in kept])
+        lo, hi = self.acts.bounds
+        if self.nm:
+            p = model.muscles.params
+            mlo = np.maximum(np.asarray(p.min_control, float), CMC_MIN_EXCITATION)
+            mhi = np.asarray(p.max_control, float)
+            lo, hi = np.concatenate([mlo, lo]), np.concatenate([mhi, hi])
+        self.lo, self.hi = _apply_constraints(self.names, lo, hi, bounds)
+        self.pred = MusclePredictor(fm.muscles, predictor_substeps) if self.nm else None
+
+    # ---------------------------------------------------------------- one interval
+    def _frame(self, ti, x):
+        """Everything the QP needs at the state x at t_i (loads only, no actuator controls)."""
+        fm, model = self.fm, self.model
+        fm.set_controls(Controls.constant(self.names, np.zeros(len(self.names))) if self.names else None)
+        ev = fm.evaluate(ti, x)
+        M = ev.M
+        if M is None:
+            Mp = pin.crba(fm.pm, fm.data, ev.cs.q_pin)
+            M = np.triu(Mp) + np.triu(Mp, 1).T
+        wdot = ev.xdot[fm.layout.w]
+        q = ev.cs.q
+        if self.na:
+            T = actuator_generalized_forces(model, self.acts, q[None])[0]
+            Tz = (coordinate_reduction(model, q[None], self.free)[0].T @ T) if model.couplers else T[self.free]
+        else:
+            Tz = np.zeros((fm.nz, 0))
+        return ev, M, wdot, Tz
+
+    def control(self, ti: float, x: np.ndarray):
+        """Excitations and controls (nm + na,) for [t_i, t_i + interval] from the state x, with the
+        QP status, its acceleration violation, the desired forces and the position errors."""
+        fm, L = self.fm, self.fm.layout
+        h = self.interval
+        tf = ti + h
+        # errors at t_i from the simulated state; the QP at the state predicted for t_f from the
+        # current one moving with the desired accelerations (OpenSim's CMC takes the desired
+        # trajectory plus the current errors instead; that prediction misses the speed error's
+        # motion over the interval, which where a light segment carries a large prescribed load
+        # (the foot in stance: d(acceleration)/dq ~ 1e4-1e5 1/s^2) feeds the error back unstably)
+        cs = fm.coords.state(x[L.z], x[L.w])
+        q, u = cs.q, cs.v
+        q_err, u_err = self.kin.q(ti) - q, self.kin.u(ti) - u
+        a_all = self.kin.udot(tf) + DEFAULT_KV * u_err + DEFAULT_KP * q_err
+        p_err, v_err = q_err[self.task_user], u_err[self.task_user]
+        a_des = self.ka * self.kin.udot(tf)[self.task_user] + self.kv * v_err + self.kp * p_err
+        a_all[self.task_user] = a_des
+        x_f = x.copy()
+        if self.prediction == "desired":  # OpenSim: the desired trajectory plus the current errors
+            x_f[L.z] = fm.coords.free_of(self.model.apply_couplers(self.kin.q(tf) - q_err))
+            x_f[L.w] = fm.coords.free_of(self.kin.u(tf) - u_err)
+        else:  # the current state moving with the desired accelerations
+            x_f[L.z] = fm.coords.free_of(self.model.apply_couplers(q + h * u + 0.5 * h * h * a_all))
+            x_f[L.w] = fm.coords.free_of(u + h * a_all)
+        ev, M, wdot, Tz = self._frame(tf, x_f)
+        Minv = np.linalg.inv(M)
+        g = wdot - Minv @ (ev.tau_muscle)  # accelerations without muscles and actuators
+        cols, lo, hi = [], [], []
+        if self.nm:
+            p = self.model.muscles.params
+            ev0 = fm.evaluate(ti, x)
+            path = (ev0.lengths, ev0.v_mt, ev.lengths, ev.v_mt)
+            fopt = np.maximum(rigid_tendon_active_force_at_full_activation(p, ev.lengths, ev.v_mt), 1e-6)
+            a0, s0 = x[L.a], x[L.s]
+            U, F = predict_on_grid(self.pred, path, a0, s0, self.lo[:self.nm], self.hi[:self.nm], h)
+            fmin, fmax = F.min(axis=0), F.max(axis=0)
+            cols.append(ev.R.T * fopt[None, :])
+            lo.append(fmin / fopt)
+            hi.append(fmax / fopt)
+        if self.na:
+            cols.append(Tz)
+            lo.append(self.lo[self.nm:])
+            hi.append(self.hi[self.nm:])
+        A_full = Minv @ np.hstack(cols)
+        A, b = A_full[self.S], a_des - g[self.S]
+        lb, ub = np.concatenate(lo), np.concatenate(hi)
+        y, status = self._solve(A, b, lb, ub)
+        viol = float(np.abs(A @ y - b).max()) if b.size else 0.0
+        out = np.zeros(len(self.names))
+        forces = np.zeros(len(self.names))
+        if self.nm:
+            target = y[:self.nm] * fopt
+            forces[:self.nm] = target
+            out[:self.nm] = solve_excitations(self.pred, path, a0, s0, target, U, F, h)
+        if self.na:
+            out[self.nm:] = y[self.nm:]
+            forces[self.nm:] = y[self.nm:] * self.acts.optimal_force
+        return out, status, viol, forces, p_err
+
+    def _solve(self, A, b, lb, ub):
+        n = lb.size
+        if self.target == "slow":
+            W = self.w[:, None] * A
+            P = 2.0 * (np.eye(n) + A.T @ W)
+            prob = qpsolvers.Problem(P=P, q=-2.0 * (W.T @ b), lb=lb, ub=ub)
+            sol = solve_frame_qp(prob, "daqp")
+            if not sol.found or sol.x is None:
+                return np.clip(np.zeros(n), lb, ub), "least-squares"
+            return sol.x, "optimal"
+        sol = solve_frame_qp(build_frame_qp(A, b, lb, ub, np.ones(n)), "daqp")
+        if sol.found and sol.x is not None and np.all(np.isfinite(sol.x)) and \
+                np.abs(A @ sol.x - b).max() <= 1e-6 * (1.0 + np.abs(b).max()):
+            return sol.x, "optimal"
+        sol = solve_frame_qp(build_frame_qp(A, b, lb, ub, np.ones(n), slack=True), "daqp")
+        if not sol.found or sol.x is None:
+            return np.clip(np.zeros(n), lb, ub), "least-squares"
+        return sol.x[:n], "least-squares"
+
+    def advance(self, ti: float, x: np.ndarray, controls: np.ndarray) -> np.ndarray:
+        """The state at t_i + interval from x with ``controls`` held (semi-implicit Euler)."""
+        fm = self.fm
+        fm.set_controls(Controls.constant(self.names, controls))
+        tf = ti + self.interval
+        res = _integrate_state(fm, x, ti, tf, self.step, self.substeps, self.method, self.rtol)
+        return res
+
+    # ---------------------------------------------------------------- the run
+    def initial_state(self, t0: float, settle: int = 3) -> np.ndarray:
+        """The desired pose and speeds at t0; activations and tendon states from ``settle``
+        intervals of tracking from t0, restarted at t0 (OpenSim's CMC computes its initial
+        muscle states the same way, over 0.03 s)."""
+        q0, u0 = self.kin.q(t0), self.kin.u(t0)
+        fm = self.fm
+        x = fm.initial_state(q0, u0)
+        if not self.nm or settle <= 0:
+            return x
+        x_ref = x.copy()
+        L = fm.layout
+        for k in range(settle):
+            c, *_ = self.control(t0 + k * self.interval, x)
+            x = self.advance(t0 + k * self.interval, x, c)
+        a, s = x[L.a], x[L.s]
+        return fm.initial_state(q0, u0, activation=a, tendon_state=s) if L.ns else \
+            np.concatenate([x_ref[:L.a.start], a])
+
+    def run(self, t0: float, t1: float, x0=None) -> TrackingResult:
+        tic = _time.perf_counter()
+        n = max(int(round((t1 - t0) / self.interval)), 1)
+        starts = t0 + self.step * self.substeps * np.arange(n)
+        x = self.initial_state(t0) if x0 is None else np.asarray(x0, float)
+        xs = [x]
+        ctrl = np.zeros((n, len(self.names)))
+        desired = np.zeros_like(ctrl)
+        status = np.empty(n, dtype=object)
+        viol = np.zeros(n)
+        perr = np.zeros((n, len(self.tasks)))
+        for k in range(n):
+            ti = float(starts[k])
+            ctrl[k], status[k], viol[k], desired[k], perr[k] = self.control(ti, x)
+            x = self.advance(ti, x, ctrl[k])
+            xs.append(x)
+        t_end = t0 + self.step * self.substeps * n
+        times = np.append(starts, t_end)
+        fm = self.fm
+        fm.set_controls(held_controls(self.names, starts, t_end, ctrl))
+        sim = SimulationResult.from_integration(fm, time=times, x=np.array(xs), status=0,
+                                                message="tracked", t_events=[], y_events=[], steps=n * self.substeps,
+                                                method="semi-implicit", wall_time=_time.perf_counter() - tic)
+        return TrackingResult(sim, [t.coordinate for t in self.tasks], starts, status.astype(str), viol,
+                              ctrl[:, :self.nm], ctrl[:, self.nm:], desired, perr,
+                              _time.perf_counter() - tic, tendon=str(self.fm.muscles.formulation[0])
+                              if self.nm else "none", extras={"step": self.step, "interval": self.interval})
+
+
+def _integrate_state(fm, x, ti, tf, step, substeps, method="BDF", rtol=1e-5):
+    """The state at tf from x at ti with the held controls: BDF (``rtol``; the integrator is
+    restarted every interval, where the controls jump), or linearly implicit Euler in ``step`` s
+    steps (``method='semi-implicit'``; first order: on the gait2392 walk it misses the speed
+    change of a foot in stance over 10 ms by up to 1.7 rad/s at 2 ms steps, against 0.013 rad/s
+    for BDF at rtol 1e-4)."""
+    if method == "semi-implicit":
+        res = integrate(fm, x, ti, tf, method=method, step=step, jacobian_interval=substeps, t_eval=[tf])
+    else:
+        res = integrate(fm, x, ti, tf, method=method, rtol=rtol, atol=rtol * 1e-2, t_eval=[tf])
+    return res.x[-1]
+
+
+def track(model, coordinates, external_loads=None, *, t0: float | None = None, t1: float | None = None,
+          tasks=None, actuators=None, reserves: float | None = None, control_bounds=None, tendon: str = "native",
+          interval: float = 0.01, step: float | None = None, lowpass: float | None = None,
+          target: str = "fast", initial_state=None, **options) -> TrackingResult:
+    """Track ``coordinates`` (a motion table or its path) with the model's muscles and actuators
+    (computed muscle control; see the module docstring).
+
+    ``tasks``: :class:`TrackingTask` sequence (default: every free coordinate, kp 100, kv 20);
+    ``actuators``: an OpenSim force-set file or :class:`ActuatorSet` (residuals, reserves);
+    ``reserves``: also a CoordinateActuator of this optimal force (N m) on every free coordinate;
+    ``control_bounds``: {name: (min, max)} (a control-constraints file read by
+    :func:`biomech.io.cmc_setup.read_control_constraints`); ``tendon``: 'native' (the muscles'
+    own, compliant for Thelen/Millard), 'fully-activated' or 'rigid'; ``interval``: the control
+    interval (s); ``step``: the integration step (default interval / 5); ``lowpass``: FIR cut-off
+    of the desired kinematics (Hz; None: no filtering, as CMC's default); ``target``: 'fast'
+    (accelerations met exactly, CMC) or 'slow' (weighted, RRA); ``initial_state``: a state
+    vector (default: the desired pose and speeds, muscles settled over 0.03 s); ``options``:
+    :class:`Tracker`'s (``method``, ``rtol``, ``prediction``, ``predictor_substeps``)."""
+    from biomech.io.storage import read_storage  # reading a path is the caller's convenience
+
+    table = read_storage(coordinates) if not hasattr(coordinates, "labels") else coordinates
+    kin = desired_kinematics(model, table, lowpass)
+    lo_t, hi_t = float(np.asarray(table.time)[0]), float(np.asarray(table.time)[-1])
+    t0 = lo_t if t0 is None else float(t0)
+    t1 = hi_t if t1 is None else float(t1)
+    if not (lo_t - 1e-9 <= t0 < t1 <= hi_t + 1e-9):
+        raise DataError(f"{getattr(table, 'path', 'coordinates')}: tracking window [{t0}, {t1}] s is outside "
+                        f"the data [{lo_t}, {hi_t}] s")
+    el = external_loads
+    if el is not None and not hasattr(el, "forces"):
+        from biomech.io.external_loads import read_external_loads
+        el = read_external_loads(el)
+    acts = _actuator_set(model, actuators, reserves)
+    tracker = Tracker(model, kin, el, tasks=tasks, actuators=acts, tendon=tendon, muscles=model.muscles is not None,
+                      interval=interval, step=step, target=target, bounds=control_bounds, **options)
+    return tracker.run(t0, t1, initial_state)
