@@ -40,7 +40,7 @@ from biomech.forward.controls import ControlMap, Controls
 from biomech.forward.dynamics import ForwardModel
 from biomech.forward.integrate import integrate
 from biomech.forward.results import SimulationResult
-from biomech.inverse.actuators import ActuatorSet, actuator_generalized_forces, read_actuators, reserve_actuators
+from biomech.inverse.actuators import ActuatorSet, actuator_generalized_forces, reserve_actuators
 from biomech.inverse.static_optimization import build_frame_qp, coordinate_reduction, solve_frame_qp
 from biomech.io.cmc_setup import TrackingTask
 from biomech.inverse.tracking_kinematics import DesiredKinematics, desired_kinematics
@@ -230,7 +230,9 @@ def solve_excitations(pred, path, a0, s0, target, U, F, h):
 def _actuator_set(model, actuators, reserves) -> ActuatorSet:
     acts = ActuatorSet(())
     if actuators is not None:
-        acts = actuators if isinstance(actuators, ActuatorSet) else read_actuators(actuators, model)
+        if not isinstance(actuators, ActuatorSet):
+            raise DataError("actuators must be an ActuatorSet (biomech.tools.tracking reads force-set files)")
+        acts = actuators
     if reserves is not None:
         acts = acts + reserve_actuators(model, reserves)
     return acts
@@ -464,10 +466,21 @@ class Tracker:
 
 def _integrate_state(fm, x, ti, tf, step, substeps, method="BDF", rtol=1e-5):
     """The state at tf from x at ti with the held controls: BDF (``rtol``; the integrator is
-    restarted every interval, where the controls jump), or linearly implicit Euler in ``step`` s
+    restarted every interval, where the controls jump), classical Runge-Kutta in ``step`` s steps
+    (``method='rk4'``, for a model without muscle states), or linearly implicit Euler in ``step`` s
     steps (``method='semi-implicit'``; first order: on the gait2392 walk it misses the speed
     change of a foot in stance over 10 ms by up to 1.7 rad/s at 2 ms steps, against 0.013 rad/s
     for BDF at rtol 1e-4)."""
+    if method == "rk4":  # classical Runge-Kutta in fixed steps: skeletons without muscle states
+        h = (tf - ti) / substeps
+        for k in range(substeps):
+            t = ti + k * h
+            k1 = fm(t, x)
+            k2 = fm(t + 0.5 * h, x + 0.5 * h * k1)
+            k3 = fm(t + 0.5 * h, x + 0.5 * h * k2)
+            k4 = fm(t + h, x + h * k3)
+            x = x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+        return x
     if method == "semi-implicit":
         res = integrate(fm, x, ti, tf, method=method, step=step, jacobian_interval=substeps, t_eval=[tf])
     else:
@@ -479,11 +492,12 @@ def track(model, coordinates, external_loads=None, *, t0: float | None = None, t
           tasks=None, actuators=None, reserves: float | None = None, control_bounds=None, tendon: str = "native",
           interval: float = 0.01, step: float | None = None, lowpass: float | None = None,
           target: str = "fast", initial_state=None, **options) -> TrackingResult:
-    """Track ``coordinates`` (a motion table or its path) with the model's muscles and actuators
+    """Track ``coordinates`` (a motion :class:`~biomech.io.storage.Table`) with the model's muscles and actuators
     (computed muscle control; see the module docstring).
 
     ``tasks``: :class:`TrackingTask` sequence (default: every free coordinate, kp 100, kv 20);
-    ``actuators``: an OpenSim force-set file or :class:`ActuatorSet` (residuals, reserves);
+    ``external_loads``: an ExternalLoads object or None; ``actuators``: an :class:`ActuatorSet`
+    (residuals, reserves) or None;
     ``reserves``: also a CoordinateActuator of this optimal force (N m) on every free coordinate;
     ``control_bounds``: {name: (min, max)} (a control-constraints file read by
     :func:`biomech.io.cmc_setup.read_control_constraints`); ``tendon``: 'native' (the muscles'
@@ -493,9 +507,10 @@ def track(model, coordinates, external_loads=None, *, t0: float | None = None, t
     (accelerations met exactly, CMC) or 'slow' (weighted, RRA); ``initial_state``: a state
     vector (default: the desired pose and speeds, muscles settled over 0.03 s); ``options``:
     :class:`Tracker`'s (``method``, ``rtol``, ``prediction``, ``predictor_substeps``)."""
-    from biomech.io.storage import read_storage  # reading a path is the caller's convenience
-
-    table = read_storage(coordinates) if not hasattr(coordinates, "labels") else coordinates
+    if not hasattr(coordinates, "labels") or (external_loads is not None and not hasattr(external_loads, "forces")):
+        raise DataError("track takes a coordinates Table and an ExternalLoads object (biomech.tools.tracking.track "
+                        "reads files)")
+    table = coordinates
     kin = desired_kinematics(model, table, lowpass)
     lo_t, hi_t = float(np.asarray(table.time)[0]), float(np.asarray(table.time)[-1])
     t0 = lo_t if t0 is None else float(t0)
@@ -504,9 +519,6 @@ def track(model, coordinates, external_loads=None, *, t0: float | None = None, t
         raise DataError(f"{getattr(table, 'path', 'coordinates')}: tracking window [{t0}, {t1}] s is outside "
                         f"the data [{lo_t}, {hi_t}] s")
     el = external_loads
-    if el is not None and not hasattr(el, "forces"):
-        from biomech.io.external_loads import read_external_loads
-        el = read_external_loads(el)
     acts = _actuator_set(model, actuators, reserves)
     tracker = Tracker(model, kin, el, tasks=tasks, actuators=acts, tendon=tendon, muscles=model.muscles is not None,
                       interval=interval, step=step, target=target, bounds=control_bounds, **options)

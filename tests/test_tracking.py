@@ -1,0 +1,208 @@
+"""Tracking (CMC) and residual reduction (RRA) against OpenSim 4.6 on the gait2392 walk, plus
+identities: the FIR filter on sinusoids, the readers on the shipped files, flagged infeasible
+intervals, and the round trip of the written states and controls through the forward tool.
+
+References: tests/reference/data/rra_gait2392_walk.npz (make_rra.py) and
+cmc_gait2392_walk_to_0.8.npz (make_cmc.py --t1 0.8). Short windows keep the tests fast."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from biomech.errors import DataError
+from biomech.inverse.actuators import read_actuators
+from biomech.inverse.rra import adjust_mass_properties, average_residuals, rra
+from biomech.inverse.tracking import Tracker
+from biomech.inverse.tracking_kinematics import desired_kinematics, lowpass_fir
+from biomech.io.cmc_setup import read_control_constraints, read_tracking_setup, read_tracking_tasks
+from biomech.io.external_loads import read_external_loads
+from biomech.io.osim_adjust import write_adjusted_model
+from biomech.io.storage import Table, read_storage
+from biomech.model.load import load_model
+
+ROOT = Path(__file__).resolve().parents[1]
+GAIT = ROOT / "data" / "gait2392"
+REF = ROOT / "tests" / "reference" / "data"
+RRA_REF = REF / "rra_gait2392_walk.npz"
+CMC_REF = REF / "cmc_gait2392_walk_to_0.8.npz"
+
+
+@pytest.fixture(scope="module")
+def rra_ref():
+    return np.load(RRA_REF)
+
+
+@pytest.fixture(scope="module")
+def skeleton():
+    return load_model(GAIT / "subject01_simbody.osim", muscles=False)
+
+
+@pytest.fixture(scope="module")
+def loads():
+    return read_external_loads(GAIT / "subject01_walk1_grf.xml")
+
+
+def _opensim_rra_kinematics(ref) -> Table:
+    """OpenSim 4.6's RRA kinematics (every row it wrote), the desired kinematics of its CMC."""
+    return Table(path="rra_gait2392_walk.npz", name="OpenSim RRA", time=ref["q_full_time"],
+                 labels=[str(n) for n in ref["q_names"]], data=ref["q_full_deg"], in_degrees=True)
+
+
+def _rms_by_coordinate(model, time, q, ref_time, ref_names, ref_deg):
+    """RMS difference per coordinate (deg for rotations, m for translations) of q (n, nq) in SI
+    against a reference in degrees, interpolated at ``time``."""
+    out = {}
+    names = [str(n) for n in ref_names]
+    for n in names:
+        c = model.coord_index(n)
+        r = np.interp(time, ref_time, ref_deg[:, names.index(n)])
+        mine = np.rad2deg(q[:, c]) if model.coord_motion[c] == "rotational" else q[:, c]
+        out[n] = float(np.sqrt(np.mean((mine - r) ** 2)))
+    return out
+
+
+# ------------------------------------------------------------------------------ identities
+def test_fir_lowpass_passes_dc_and_low_frequencies_and_stops_high_ones():
+    dt = 0.01
+    t = np.arange(400) * dt
+    slow = 2.0 + np.sin(2 * np.pi * 1.0 * t)
+    fast = 0.5 * np.sin(2 * np.pi * 20.0 * t)
+    y = lowpass_fir((slow + fast)[:, None], dt, 6.0)[:, 0]
+    inner = slice(60, 340)  # away from the reflected ends
+    assert np.abs(y[inner] - slow[inner]).max() < 0.01
+    assert np.abs(lowpass_fir(np.full((200, 1), 3.0), dt, 6.0) - 3.0).max() < 1e-12
+
+
+def test_readers_on_the_shipped_files():
+    tasks = read_tracking_tasks(GAIT / "gait2392_CMC_Tasks.xml")
+    assert len(tasks) == 23
+    gains = {t.coordinate: (t.kp, t.kv) for t in tasks}
+    assert gains.pop("subtalar_angle_r") == (1600.0, 80.0)  # the shipped file's one exception
+    assert set(gains.values()) == {(100.0, 20.0)}
+    rra_tasks = {t.coordinate: t for t in read_tracking_tasks(GAIT / "gait2392_RRA_Tasks.xml")}
+    assert rra_tasks["pelvis_ty"].weight == 5.0 and rra_tasks["lumbar_extension"].weight == 50.0
+    bounds = read_control_constraints(GAIT / "gait2392_CMC_ControlConstraints.xml")
+    assert bounds["mtp_angle_l_reserve"] == (-1.0, 1.0) and bounds["lumbar_extension_reserve"] == (-1000.0, 1000.0)
+    cmc = read_tracking_setup(GAIT / "subject01_Setup_CMC.xml")
+    assert cmc.tool == "CMCTool" and cmc.interval == 0.01 and cmc.use_fast_target and cmc.lowpass < 0
+    rra_setup = read_tracking_setup(GAIT / "subject01_Setup_RRA.xml")
+    assert rra_setup.tool == "RRATool" and rra_setup.interval == 0.001 and rra_setup.adjust_com
+    assert rra_setup.adjusted_com_body == "torso" and rra_setup.lowpass == 6.0
+    with pytest.raises(DataError, match="not found"):
+        read_tracking_tasks(GAIT / "no_such_tasks.xml")
+
+
+# ------------------------------------------------------------------------------ RRA
+def test_rra_residuals_and_torso_adjustment_match_opensim(skeleton, loads, rra_ref):
+    kin = desired_kinematics(skeleton, read_storage(GAIT / "subject01_walk1_ik.mot"), lowpass=6.0)
+    acts = read_actuators(GAIT / "gait2392_RRA_Actuators.xml", skeleton)
+    res = average_residuals(skeleton, kin, loads, acts, 0.5, 2.0)
+    # OpenSim 4.6 (opensim_rra.log): before adjusting, FX=-3.60789 FY=-0.427828 FZ=-0.477378
+    # MX=11.1573 MY=-4.31252 MZ=-6.65037
+    opensim = dict(FX=-3.60789, FY=-0.427828, FZ=-0.477378, MX=11.1573, MY=-4.31252, MZ=-6.65037)
+    for k, v in opensim.items():
+        assert res[k] == pytest.approx(v, abs=2e-4), k
+    adj = adjust_mass_properties(skeleton, res, "torso")
+    assert np.abs(adj.com_before - rra_ref["torso_com_before"]).max() < 1e-12
+    assert np.abs(adj.com_after - rra_ref["torso_com_after"]).max() < 1e-6  # m (the goal: 1 mm)
+    assert adj.mass_change == pytest.approx(-0.427828 / -9.80665, abs=1e-5)
+
+
+def test_rra_tracking_short_window_follows_opensim_kinematics(skeleton, loads, rra_ref, tmp_path):
+    kin = desired_kinematics(skeleton, read_storage(GAIT / "subject01_walk1_ik.mot"), lowpass=6.0)
+    acts = read_actuators(GAIT / "gait2392_RRA_Actuators.xml", skeleton)
+    out = rra(skeleton, kin, loads, acts, t0=0.5, t1=0.6, com_window=(0.5, 2.0),
+              tasks=read_tracking_tasks(GAIT / "gait2392_RRA_Tasks.xml"),
+              control_bounds=read_control_constraints(GAIT / "gait2392_RRA_ControlConstraints.xml"))
+    assert not out.tracking.flagged.any()
+    sim = out.tracking.simulation
+    rms = _rms_by_coordinate(skeleton, sim.time, sim.q, rra_ref["q_full_time"], rra_ref["q_names"],
+                             rra_ref["q_full_deg"])
+    worst = max(rms, key=rms.get)
+    assert rms[worst] < 0.5, (worst, rms[worst])
+    paths = out.write(tmp_path, "walk_RRA")
+    for key in ("states", "q", "forces", "controls", "pErr", "avgResiduals"):
+        assert Path(paths[key]).exists(), key
+    model_path = write_adjusted_model(GAIT / "subject01_simbody.osim", tmp_path / "adjusted.osim",
+                                      mass_centers={"torso": out.adjustment.com_after})
+    again = load_model(model_path, muscles=False)
+    torso = next(b for b in again.spec.bodies if b.name == "torso")
+    assert np.abs(torso.com - out.adjustment.com_after).max() < 1e-15
+
+
+# ------------------------------------------------------------------------------ CMC
+@pytest.fixture(scope="module")
+def cmc_model(rra_ref, tmp_path_factory):
+    """OpenSim 4.6's RRA-adjusted model: the scaled model with its torso mass centre moved."""
+    path = write_adjusted_model(GAIT / "subject01_simbody.osim", tmp_path_factory.mktemp("cmc") / "adjusted.osim",
+                                mass_centers={"torso": rra_ref["torso_com_after"]})
+    return load_model(path)
+
+
+def _cmc_tracker(model, rra_ref, loads, **kw):
+    kin = desired_kinematics(model, _opensim_rra_kinematics(rra_ref))
+    acts = read_actuators(GAIT / "gait2392_CMC_Actuators.xml", model)
+    return Tracker(model, kin, loads, actuators=acts, tasks=read_tracking_tasks(GAIT / "gait2392_CMC_Tasks.xml"),
+                   bounds=read_control_constraints(GAIT / "gait2392_CMC_ControlConstraints.xml"), **kw)
+
+
+def test_cmc_short_window_tracks_without_flags_and_writes_opensim_files(cmc_model, rra_ref, loads, tmp_path):
+    tracker = _cmc_tracker(cmc_model, rra_ref, loads)
+    res = tracker.run(0.5, 0.58)
+    assert not res.flagged.any() and res.violation.max() < 1e-5
+    perr = np.abs(res.position_error)
+    rot = np.array([cmc_model.coord_motion[cmc_model.coord_index(n)] == "rotational" for n in res.task_names])
+    assert np.rad2deg(perr[:, rot]).max() < 3.0 and perr[:, ~rot].max() < 0.005
+    assert np.all((res.simulation.activation >= 0) & (res.simulation.activation <= 1))
+    paths = res.write(tmp_path, "walk")
+    for key in ("states", "controls", "forces", "q", "pErr"):
+        assert Path(paths[key]).exists()
+    ctrl = read_storage(paths["controls"])
+    assert len(ctrl.labels) == cmc_model.nm + tracker.na
+
+
+def test_infeasible_interval_is_flagged_with_its_violation(cmc_model, rra_ref, loads):
+    # residuals and reserves clamped to zero: the muscles alone cannot hold the pelvis
+    names = [a.name for a in read_actuators(GAIT / "gait2392_CMC_Actuators.xml", cmc_model).actuators]
+    tracker = _cmc_tracker(cmc_model, rra_ref, loads)
+    tracker.lo[tracker.nm:] = 0.0
+    tracker.hi[tracker.nm:] = 0.0
+    x = tracker.fm.initial_state(tracker.kin.q(0.5), tracker.kin.u(0.5))
+    _, status, violation, _, _ = tracker.control(0.5, x)
+    assert status == "least-squares" and violation > 1.0, (status, violation, names[:3])
+
+
+def test_written_states_and_controls_restart_the_forward_simulation(cmc_model, rra_ref, loads, tmp_path):
+    """The written controls (held excitations as steps) and the written initial state restart the
+    forward simulation to the tracked trajectory: exactly with the fixed-step plant (the same
+    step grid), within the integrator's tolerance with the adaptive BDF plant."""
+    from biomech.forward.controls import read_controls
+    from biomech.forward.dynamics import ForwardModel
+    from biomech.forward.integrate import integrate
+    from biomech.forward.state import initial_values_from_table
+
+    acts = read_actuators(GAIT / "gait2392_CMC_Actuators.xml", cmc_model)
+    for tendon, method, tol in (("native", "semi-implicit", 1e-6), ("fully-activated", "semi-implicit", 1e-6),
+                                ("native", "BDF", 2e-2)):
+        tracker = _cmc_tracker(cmc_model, rra_ref, loads, tendon=tendon, method=method, step=0.001)
+        res = tracker.run(0.5, 0.53)
+        assert not res.flagged.any(), tendon
+        paths = res.write(tmp_path / f"{tendon}_{method}", "walk")
+        states = read_storage(paths["states"])
+        fm = ForwardModel(cmc_model, read_controls(paths["controls"]), tendon=tendon, external_loads=loads,
+                          actuators=acts)
+        q, v, a, lm, _ = initial_values_from_table(cmc_model, states, 0.5)
+        fa = tendon == "fully-activated"
+        x0 = fm.initial_state(q, v, activation=a, fiber_length=None if fa else lm,
+                              tendon_state=res.simulation.tendon_state[0] if fa else None)
+        assert np.abs(x0 - res.simulation.x[0]).max() < 1e-9
+        t = res.simulation.time
+        if method == "semi-implicit":
+            out = integrate(fm, x0, t[0], t[-1], method=method, step=tracker.step,
+                            jacobian_interval=tracker.substeps, t_eval=t)
+        else:
+            out = integrate(fm, x0, t[0], t[-1], method=method, rtol=tracker.rtol, atol=tracker.rtol * 1e-2, t_eval=t)
+        err = np.abs(out.x - res.simulation.x).max()
+        assert err < tol, (tendon, method, err)
