@@ -100,6 +100,10 @@ class TrackingResult:
         from biomech.io.storage import write_storage  # io writes the files; the result is format-neutral
         out = Path(out_dir)
         paths = self.simulation.write(out, name)
+        held = self.extras.get("controls")
+        if held is not None:  # the controls as the plant saw them (steps and ramps), not samples
+            paths["controls"] = write_storage(out / f"{name}_controls.sto", held.time, list(held.names), held.values,
+                                              name="controls", in_degrees=False)
         write_storage(out / f"{name}_pErr.sto", self.interval_start, list(self.task_names), self.position_error,
                       name="pErr")
         paths["pErr"] = out / f"{name}_pErr.sto"
@@ -111,16 +115,23 @@ class TrackingResult:
         return paths
 
 
-def held_controls(names, starts: np.ndarray, t_end: float, values: np.ndarray) -> Controls:
-    """Controls held constant over each interval [starts[k], starts[k+1]) as a linear table: two
-    rows at every interval start (the previous value, then the new one) and one at the end."""
-    t = [starts[0]]
-    v = [values[0]]
-    for k in range(1, starts.size):
-        t += [starts[k], starts[k]]
-        v += [values[k - 1], values[k]]
-    t.append(t_end)
-    v.append(values[-1])
+def held_controls(names, starts: np.ndarray, t_end: float, values: np.ndarray, ramp=None) -> Controls:
+    """The controls of a tracking run as a table linear in time: a control with ``ramp`` False
+    (muscles; OpenSim's ``use_steps``) is held over each interval [starts[k], starts[k+1]) (two
+    rows at every interval start: the previous value, then the new one); one with ``ramp`` True
+    goes linearly from the previous interval's value at starts[k] to values[k] at the interval's
+    end (OpenSim's ControlLinear without steps; the first interval starts at values[0])."""
+    values = np.asarray(values, float)
+    ramp = np.zeros(values.shape[1], bool) if ramp is None else np.asarray(ramp, bool)
+    ends = np.append(starts[1:], t_end)
+    t, v = [], []
+    for k in range(starts.size):
+        prev = values[k - 1] if k else values[0]
+        t.append(starts[k])
+        v.append(np.where(ramp, prev, values[k]))
+        t.append(ends[k])
+        v.append(values[k])
+    # the two rows at each interior start: the end of the previous interval, then this start
     return Controls(tuple(names), np.asarray(t, float), np.asarray(v, float), source="tracking")
 
 
@@ -262,8 +273,8 @@ class Tracker:
     def __init__(self, model, kinematics: DesiredKinematics, external_loads=None, *, tasks=None,
                  actuators: ActuatorSet | None = None, tendon: str = "native", muscles: bool = True,
                  interval: float = 0.01, step: float | None = None, target: str = "fast", bounds=None,
-                 predictor_substeps: int = 5, method: str = "BDF", rtol: float = 1e-5,
-                 prediction: str = "current"):
+                 predictor_substeps: int = 5, method: str = "BDF", rtol: float = 1e-4,
+                 prediction: str = "current", steps=None):
         from biomech.inverse.actuators import model_actuators
 
         if target not in ("fast", "slow"):
@@ -309,6 +320,10 @@ class Tracker:
             lo, hi = np.concatenate([mlo, lo]), np.concatenate([mhi, hi])
         self.lo, self.hi = _apply_constraints(self.names, lo, hi, bounds)
         self.pred = MusclePredictor(fm.muscles, predictor_substeps) if self.nm else None
+        # muscles hold their excitation over an interval (CMC requires it); an actuator ramps to
+        # its new control unless ``steps`` (control constraints' use_steps) says it steps
+        steps = steps or {}
+        self.ramp = np.array([False] * self.nm + [not steps.get(n, False) for n in self.acts.names], bool)
 
     # ---------------------------------------------------------------- one interval
     def _frame(self, ti, x):
@@ -408,13 +423,17 @@ class Tracker:
             return np.clip(np.zeros(n), lb, ub), "least-squares"
         return sol.x[:n], "least-squares"
 
-    def advance(self, ti: float, x: np.ndarray, controls: np.ndarray) -> np.ndarray:
-        """The state at t_i + interval from x with ``controls`` held (semi-implicit Euler)."""
+    def advance(self, ti: float, x: np.ndarray, controls: np.ndarray, previous=None) -> np.ndarray:
+        """The state at t_i + interval from x: muscle excitations held at ``controls``, ramped
+        actuators (:attr:`ramp`) linear from ``previous`` (default: ``controls``) to them."""
         fm = self.fm
-        fm.set_controls(Controls.constant(self.names, controls))
         tf = ti + self.interval
-        res = _integrate_state(fm, x, ti, tf, self.step, self.substeps, self.method, self.rtol)
-        return res
+        prev = controls if previous is None else previous
+        fm.set_controls(held_controls(self.names, np.array([ti]), tf, np.stack([controls]), self.ramp)
+                        if previous is None else
+                        Controls(tuple(self.names), np.array([ti, tf]),
+                                 np.stack([np.where(self.ramp, prev, controls), controls]), source="tracking"))
+        return _integrate_state(fm, x, ti, tf, self.step, self.substeps, self.method, self.rtol)
 
     # ---------------------------------------------------------------- the run
     def initial_state(self, t0: float, settle: int = 3) -> np.ndarray:
@@ -449,22 +468,24 @@ class Tracker:
         for k in range(n):
             ti = float(starts[k])
             ctrl[k], status[k], viol[k], desired[k], perr[k] = self.control(ti, x)
-            x = self.advance(ti, x, ctrl[k])
+            x = self.advance(ti, x, ctrl[k], ctrl[k - 1] if k else None)
             xs.append(x)
         t_end = t0 + self.step * self.substeps * n
         times = np.append(starts, t_end)
         fm = self.fm
-        fm.set_controls(held_controls(self.names, starts, t_end, ctrl))
+        held = held_controls(self.names, starts, t_end, ctrl, self.ramp)
+        fm.set_controls(held)
         sim = SimulationResult.from_integration(fm, time=times, x=np.array(xs), status=0,
                                                 message="tracked", t_events=[], y_events=[], steps=n * self.substeps,
                                                 method="semi-implicit", wall_time=_time.perf_counter() - tic)
         return TrackingResult(sim, [t.coordinate for t in self.tasks], starts, status.astype(str), viol,
                               ctrl[:, :self.nm], ctrl[:, self.nm:], desired, perr,
                               _time.perf_counter() - tic, tendon=str(self.fm.muscles.formulation[0])
-                              if self.nm else "none", extras={"step": self.step, "interval": self.interval})
+                              if self.nm else "none",
+                              extras={"step": self.step, "interval": self.interval, "controls": held})
 
 
-def _integrate_state(fm, x, ti, tf, step, substeps, method="BDF", rtol=1e-5):
+def _integrate_state(fm, x, ti, tf, step, substeps, method="BDF", rtol=1e-4):
     """The state at tf from x at ti with the held controls: BDF (``rtol``; the integrator is
     restarted every interval, where the controls jump), classical Runge-Kutta in ``step`` s steps
     (``method='rk4'``, for a model without muscle states), or linearly implicit Euler in ``step`` s

@@ -108,6 +108,23 @@ def read_control_constraints(path) -> dict[str, tuple[float, float]]:
     return out
 
 
+def read_control_steps(path) -> dict[str, bool]:
+    """{actuator name: use_steps} of a ControlSet: True holds the control over each interval,
+    False interpolates it linearly between the intervals' ends (ControlLinear's default)."""
+    root = _root(path, "control constraints")
+    defaults = {id(e) for d in root.iter("defaults") for e in d.iter("ControlLinear")}
+    out = {}
+    for elem in root.iter("ControlLinear"):
+        if id(elem) in defaults or not elem.get("name"):
+            continue
+        name = elem.get("name").strip()
+        for suffix in (".excitation", ".control"):
+            if name.endswith(suffix):
+                name = name[: -len(suffix)]
+        out[name] = _flag(elem, "use_steps", False)
+    return out
+
+
 def _node_value(elem, tag):
     nodes = elem.find(tag)
     if nodes is None:

@@ -14,7 +14,8 @@ from biomech.inverse.rra import rra as _rra
 from biomech.inverse.tracking import TrackingResult
 from biomech.inverse.tracking import track as _track
 from biomech.inverse.tracking_kinematics import desired_kinematics
-from biomech.io.cmc_setup import read_control_constraints, read_tracking_setup, read_tracking_tasks
+from biomech.io.cmc_setup import (read_control_constraints, read_control_steps, read_tracking_setup,
+                                  read_tracking_tasks)
 from biomech.io.external_loads import read_external_loads
 from biomech.io.osim_adjust import write_adjusted_model
 from biomech.io.storage import read_storage
@@ -55,6 +56,8 @@ def track(model, coordinates, external_loads=None, *, actuators=None, tasks=None
     if _is_path(tasks):
         tasks = read_tracking_tasks(tasks)
     bounds = read_control_constraints(control_constraints) if _is_path(control_constraints) else control_constraints
+    if _is_path(control_constraints):
+        options.setdefault("steps", read_control_steps(control_constraints))
     return _track(model, _table(coordinates), _loads(external_loads), actuators=_actuators(model, actuators),
                   tasks=tasks, control_bounds=bounds, **options)
 
@@ -69,6 +72,8 @@ def rra(model, coordinates, external_loads=None, *, actuators, tasks=None, contr
     if _is_path(tasks):
         tasks = read_tracking_tasks(tasks)
     bounds = read_control_constraints(control_constraints) if _is_path(control_constraints) else control_constraints
+    if _is_path(control_constraints):
+        options.setdefault("steps", read_control_steps(control_constraints))
     kin = desired_kinematics(model, _table(coordinates), lowpass)
     acts = _actuators(model, actuators)
     if acts is None:
