@@ -16,7 +16,8 @@ from biomech.inverse.actuators import read_actuators
 from biomech.inverse.rra import adjust_mass_properties, average_residuals, rra
 from biomech.inverse.tracking import Tracker
 from biomech.inverse.tracking_kinematics import desired_kinematics, lowpass_fir
-from biomech.io.cmc_setup import read_control_constraints, read_tracking_setup, read_tracking_tasks
+from biomech.io.cmc_setup import (read_control_constraints, read_control_steps, read_tracking_setup,
+                                  read_tracking_tasks)
 from biomech.io.external_loads import read_external_loads
 from biomech.io.osim_adjust import write_adjusted_model
 from biomech.io.storage import Table, read_storage
@@ -115,7 +116,8 @@ def test_rra_tracking_short_window_follows_opensim_kinematics(skeleton, loads, r
     acts = read_actuators(GAIT / "gait2392_RRA_Actuators.xml", skeleton)
     out = rra(skeleton, kin, loads, acts, t0=0.5, t1=0.6, com_window=(0.5, 2.0),
               tasks=read_tracking_tasks(GAIT / "gait2392_RRA_Tasks.xml"),
-              control_bounds=read_control_constraints(GAIT / "gait2392_RRA_ControlConstraints.xml"))
+              control_bounds=read_control_constraints(GAIT / "gait2392_RRA_ControlConstraints.xml"),
+              steps=read_control_steps(GAIT / "gait2392_RRA_ControlConstraints.xml"))
     assert not out.tracking.flagged.any()
     sim = out.tracking.simulation
     rms = _rms_by_coordinate(skeleton, sim.time, sim.q, rra_ref["q_full_time"], rra_ref["q_names"],
@@ -144,8 +146,9 @@ def cmc_model(rra_ref, tmp_path_factory):
 def _cmc_tracker(model, rra_ref, loads, **kw):
     kin = desired_kinematics(model, _opensim_rra_kinematics(rra_ref))
     acts = read_actuators(GAIT / "gait2392_CMC_Actuators.xml", model)
+    constraints = GAIT / "gait2392_CMC_ControlConstraints.xml"
     return Tracker(model, kin, loads, actuators=acts, tasks=read_tracking_tasks(GAIT / "gait2392_CMC_Tasks.xml"),
-                   bounds=read_control_constraints(GAIT / "gait2392_CMC_ControlConstraints.xml"), **kw)
+                   bounds=read_control_constraints(constraints), steps=read_control_steps(constraints), **kw)
 
 
 def test_cmc_short_window_tracks_without_flags_and_writes_opensim_files(cmc_model, rra_ref, loads, tmp_path):
@@ -154,7 +157,11 @@ def test_cmc_short_window_tracks_without_flags_and_writes_opensim_files(cmc_mode
     assert not res.flagged.any() and res.violation.max() < 1e-5
     perr = np.abs(res.position_error)
     rot = np.array([cmc_model.coord_motion[cmc_model.coord_index(n)] == "rotational" for n in res.task_names])
-    assert np.rad2deg(perr[:, rot]).max() < 3.0 and perr[:, ~rot].max() < 0.005
+    # the toes (mtp) carry 1 N m reserves and the lightest segment: they are tracked to a few
+    # degrees (see the report); every other coordinate within 2 deg and 5 mm over this window
+    mtp = np.array(["mtp" in n for n in res.task_names])
+    assert np.rad2deg(perr[:, rot & ~mtp]).max() < 2.0 and perr[:, ~rot].max() < 0.005
+    assert np.rad2deg(perr[:, mtp]).max() < 10.0
     assert np.all((res.simulation.activation >= 0) & (res.simulation.activation <= 1))
     paths = res.write(tmp_path, "walk")
     for key in ("states", "controls", "forces", "q", "pErr"):
