@@ -213,3 +213,45 @@ def test_written_states_and_controls_restart_the_forward_simulation(cmc_model, r
             out = integrate(fm, x0, t[0], t[-1], method=method, rtol=tracker.rtol, atol=tracker.rtol * 1e-2, t_eval=t)
         err = np.abs(out.x - res.simulation.x).max()
         assert err < tol, (tendon, method, err)
+
+
+MUSCLE_GROUPS = {
+    "quadriceps": ("rect_fem", "vas_med", "vas_int", "vas_lat"),
+    "hamstrings": ("semimem", "semiten", "bifemlh", "bifemsh"),
+    "triceps surae": ("med_gas", "lat_gas", "soleus"),
+    "tibialis anterior": ("tib_ant",),
+    "gluteals": ("glut_max1", "glut_max2", "glut_max3", "glut_med1", "glut_med2", "glut_med3", "glut_min1",
+                 "glut_min2", "glut_min3"),
+    "iliopsoas": ("iliacus", "psoas"),
+}
+
+
+def compare_with_opensim_cmc(model, res, ref) -> dict:
+    """Per lower-limb group and side: RMS force difference over the window relative to OpenSim's
+    group peak force, and the correlation of the group's summed activations; per coordinate the
+    RMS difference of the kinematics (deg or m) and OpenSim's own pErr RMS."""
+    sim = res.simulation
+    t = np.round(ref["force_time"], 10)
+    keep = t <= sim.time[-1] + 1e-9
+    t = t[keep]
+    k = np.searchsorted(np.round(sim.time, 10), t)
+    assert np.allclose(sim.time[k], t)
+    fnames = [str(n) for n in ref["force_names"]]
+    snames = [str(n) for n in ref["states_names"]]
+    out = {"groups": {}}
+    for group, members in MUSCLE_GROUPS.items():
+        for side in ("r", "l"):
+            names = [f"{m}_{side}" for m in members]
+            idx = [model.muscles.names.index(n) for n in names]
+            ours_f = sim.tendon_force[k][:, idx].sum(axis=1)
+            os_f = ref["force"][keep][:, [fnames.index(n) for n in names]].sum(axis=1)
+            ours_a = sim.activation[k][:, idx].sum(axis=1)
+            os_a = ref["states"][keep][:, [snames.index(f"/forceset/{n}/activation") for n in names]].sum(axis=1)
+            out["groups"][f"{group} {side}"] = (float(np.sqrt(np.mean((ours_f - os_f) ** 2)) / os_f.max()),
+                                                float(np.corrcoef(ours_a, os_a)[0, 1]))
+    qn = [str(n) for n in ref["kin_q_names"]]
+    out["q_rms"] = _rms_by_coordinate(model, sim.time[k], sim.q[k], t, qn, ref["kin_q"][keep])
+    pn = [str(n) for n in ref["perr_names"]]
+    out["opensim_perr_rms"] = {n: float(np.sqrt(np.mean(ref["perr"][:, i] ** 2)))
+                               for i, n in enumerate(pn)}
+    return out

@@ -536,9 +536,14 @@ def track(model, coordinates, external_loads=None, *, t0: float | None = None, t
     lo_t, hi_t = float(np.asarray(table.time)[0]), float(np.asarray(table.time)[-1])
     t0 = lo_t if t0 is None else float(t0)
     t1 = hi_t if t1 is None else float(t1)
-    if not (lo_t - 1e-9 <= t0 < t1 <= hi_t + 1e-9):
-        raise DataError(f"{getattr(table, 'path', 'coordinates')}: tracking window [{t0}, {t1}] s is outside "
-                        f"the data [{lo_t}, {hi_t}] s")
+    where = getattr(table, "path", None) or "coordinates"
+    if t0 < lo_t - 1e-9 or t1 > hi_t + 1e-9:  # OpenSim's CMCTool and RRATool reset the window, and say so
+        import warnings
+        warnings.warn(f"{where}: tracking window [{t0}, {t1}] s reset to the data's [{max(t0, lo_t)}, "
+                      f"{min(t1, hi_t)}] s", stacklevel=2)
+        t0, t1 = max(t0, lo_t), min(t1, hi_t)
+    if not t0 < t1:
+        raise DataError(f"{where}: empty tracking window [{t0}, {t1}] s (the data span [{lo_t}, {hi_t}] s)")
     el = external_loads
     acts = _actuator_set(model, actuators, reserves)
     tracker = Tracker(model, kin, el, tasks=tasks, actuators=acts, tendon=tendon, muscles=model.muscles is not None,
