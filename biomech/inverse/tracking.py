@@ -456,7 +456,7 @@ class Tracker:
 
     def run(self, t0: float, t1: float, x0=None) -> TrackingResult:
         tic = _time.perf_counter()
-        n = max(int(round((t1 - t0) / self.interval)), 1)
+        n = max(int(np.floor((t1 - t0) / self.interval + 1e-6)), 1)  # the intervals that fit in [t0, t1]
         starts = t0 + self.step * self.substeps * np.arange(n)
         x = self.initial_state(t0) if x0 is None else np.asarray(x0, float)
         xs = [x]
