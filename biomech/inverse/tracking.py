@@ -36,7 +36,7 @@ import pinocchio as pin
 import qpsolvers
 
 from biomech.errors import DataError
-from biomech.forward.controls import ControlMap, Controls
+from biomech.forward.controls import Controls
 from biomech.forward.dynamics import ForwardModel
 from biomech.forward.integrate import integrate
 from biomech.forward.results import SimulationResult
@@ -133,16 +133,6 @@ def held_controls(names, starts: np.ndarray, t_end: float, values: np.ndarray, r
         v.append(values[k])
     # the two rows at each interior start: the end of the previous interval, then this start
     return Controls(tuple(names), np.asarray(t, float), np.asarray(v, float), source="tracking")
-
-
-class _Held:
-    """The controls of the interval being integrated (muscles then actuators)."""
-
-    def __init__(self, n):
-        self.value = np.zeros(n)
-
-    def __call__(self, t):
-        return self.value
 
 
 class MusclePredictor:
