@@ -182,11 +182,9 @@ class ForwardModel:
         self._last = None
 
     def set_controls(self, controls) -> None:
-        """Replace the controls (a :class:`Controls`, a controls file, or None) between two
+        """Replace the controls (a :class:`~biomech.forward.controls.Controls` or None) between two
         integrations (a tracking controller does, every interval); the cached evaluation is
         dropped so that no right-hand side uses the old controls."""
-        if isinstance(controls, (str, os.PathLike)):
-            controls = read_controls(controls)
         self.control_map = ControlMap(controls, self.layout.muscle_names, self.actuators.names)
         self._last = None
 

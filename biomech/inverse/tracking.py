@@ -40,7 +40,7 @@ from biomech.forward.controls import Controls
 from biomech.forward.dynamics import ForwardModel
 from biomech.forward.integrate import integrate
 from biomech.forward.results import SimulationResult
-from biomech.inverse.actuators import ActuatorSet, actuator_generalized_forces, reserve_actuators
+from biomech.inverse.actuators import ActuatorSet, actuator_generalized_forces, model_actuators, reserve_actuators
 from biomech.inverse.static_optimization import build_frame_qp, coordinate_reduction, solve_frame_qp
 from biomech.io.cmc_setup import TrackingTask
 from biomech.inverse.tracking_kinematics import DesiredKinematics, desired_kinematics
@@ -265,8 +265,6 @@ class Tracker:
                  interval: float = 0.01, step: float | None = None, target: str = "fast", bounds=None,
                  predictor_substeps: int = 5, method: str = "BDF", rtol: float = 1e-4,
                  prediction: str = "current", steps=None):
-        from biomech.inverse.actuators import model_actuators
-
         if target not in ("fast", "slow"):
             raise DataError(f"target must be 'fast' or 'slow', got {target!r}")
         if not interval > 0:

@@ -8,7 +8,7 @@ import os
 from pathlib import Path
 
 from biomech.errors import DataError
-from biomech.inverse.actuators import ActuatorSet, read_actuators
+from biomech.inverse.actuators import ActuatorSet, model_actuators, read_actuators
 from biomech.inverse.rra import RRAResult
 from biomech.inverse.rra import rra as _rra
 from biomech.inverse.tracking import TrackingResult
@@ -19,6 +19,7 @@ from biomech.io.cmc_setup import (read_control_constraints, read_control_steps, 
 from biomech.io.external_loads import read_external_loads
 from biomech.io.osim_adjust import write_adjusted_model
 from biomech.io.storage import read_storage
+from biomech.model.load import load_model
 
 
 def _is_path(x) -> bool:
@@ -51,7 +52,6 @@ def track(model, coordinates, external_loads=None, *, actuators=None, tasks=None
     ``external_loads`` (ExternalLoads .xml), ``actuators`` (force-set .xml, or several),
     ``tasks`` (CMC tasks .xml), ``control_constraints`` (ControlSet .xml)."""
     if _is_path(model):
-        from biomech.model.load import load_model
         model = load_model(model)
     if _is_path(tasks):
         tasks = read_tracking_tasks(tasks)
@@ -67,7 +67,6 @@ def rra(model, coordinates, external_loads=None, *, actuators, tasks=None, contr
     """:func:`biomech.inverse.rra.rra` with paths accepted (as :func:`track`); ``lowpass``: the
     FIR cut-off (Hz) of the desired kinematics (the shipped setup's 6 Hz)."""
     if _is_path(model):
-        from biomech.model.load import load_model
         model = load_model(model, muscles=False)
     if _is_path(tasks):
         tasks = read_tracking_tasks(tasks)
@@ -85,7 +84,6 @@ def rra(model, coordinates, external_loads=None, *, actuators, tasks=None, contr
 def run_setup(setup, *, out_dir=None, t0: float | None = None, t1: float | None = None, **options):
     """Run a CMCTool or RRATool setup file; writes the results into its ``results_directory``
     (or ``out_dir``) under the tool's name. Returns ``(result, paths)``."""
-    from biomech.model.load import load_model
     s = read_tracking_setup(setup)
     if s.model_file is None or s.desired_kinematics_file is None:
         raise DataError(f"{setup}: model_file and desired_kinematics_file are required")
@@ -96,7 +94,6 @@ def run_setup(setup, *, out_dir=None, t0: float | None = None, t1: float | None 
         model = load_model(s.model_file, muscles=False)
         acts = _actuators(model, list(s.force_set_files))
         if not s.replace_force_set:
-            from biomech.inverse.actuators import model_actuators
             acts = model_actuators(model) + acts
         res = rra(model, s.desired_kinematics_file, s.external_loads_file, actuators=acts, tasks=s.task_set_file,
                   control_constraints=s.constraints_file, t0=t0, t1=t1,
