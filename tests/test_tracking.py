@@ -12,16 +12,16 @@ import numpy as np
 import pytest
 
 from biomech.errors import DataError
-from biomech.inverse.actuators import read_actuators
-from biomech.inverse.rra import adjust_mass_properties, average_residuals, rra
-from biomech.inverse.tracking import Tracker
-from biomech.inverse.tracking_kinematics import desired_kinematics, lowpass_fir
+from biomech.tools.load import read_actuators
+from biomech.tracking.rra import adjust_mass_properties, average_residuals, rra
+from biomech.tracking.cmc import Tracker
+from biomech.tracking.kinematics import desired_kinematics, lowpass_fir
 from biomech.io.cmc_setup import (read_control_constraints, read_control_steps, read_tracking_setup,
                                   read_tracking_tasks)
 from biomech.io.external_loads import read_external_loads
 from biomech.io.osim_adjust import write_adjusted_model
 from biomech.io.storage import Table, read_storage
-from biomech.model.load import load_model
+from biomech.tools.load import load_model
 
 ROOT = Path(__file__).resolve().parents[1]
 GAIT = ROOT / "data" / "gait2392"

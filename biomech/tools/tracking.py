@@ -8,18 +8,19 @@ import os
 from pathlib import Path
 
 from biomech.errors import DataError
-from biomech.inverse.actuators import ActuatorSet, model_actuators, read_actuators
-from biomech.inverse.rra import RRAResult
-from biomech.inverse.rra import rra as _rra
-from biomech.inverse.tracking import TrackingResult
-from biomech.inverse.tracking import track as _track
-from biomech.inverse.tracking_kinematics import desired_kinematics
+from biomech.model.actuators import ActuatorSet, model_actuators
+from biomech.tools.load import read_actuators
+from biomech.tracking.rra import RRAResult
+from biomech.tracking.rra import rra as _rra
+from biomech.tracking.cmc import TrackingResult
+from biomech.tracking.cmc import track as _track
+from biomech.tracking.kinematics import desired_kinematics
 from biomech.io.cmc_setup import (read_control_constraints, read_control_steps, read_tracking_setup,
                                   read_tracking_tasks)
 from biomech.io.external_loads import read_external_loads
 from biomech.io.osim_adjust import write_adjusted_model
 from biomech.io.storage import read_storage
-from biomech.model.load import load_model
+from biomech.tools.load import load_model
 
 
 def _is_path(x) -> bool:
@@ -48,7 +49,7 @@ def _actuators(model, files) -> ActuatorSet | None:
 
 def track(model, coordinates, external_loads=None, *, actuators=None, tasks=None, control_constraints=None,
           **options) -> TrackingResult:
-    """:func:`biomech.inverse.tracking.track` with paths accepted: ``coordinates`` (.mot/.sto),
+    """:func:`biomech.tracking.cmc.track` with paths accepted: ``coordinates`` (.mot/.sto),
     ``external_loads`` (ExternalLoads .xml), ``actuators`` (force-set .xml, or several),
     ``tasks`` (CMC tasks .xml), ``control_constraints`` (ControlSet .xml)."""
     if _is_path(model):
@@ -64,7 +65,7 @@ def track(model, coordinates, external_loads=None, *, actuators=None, tasks=None
 
 def rra(model, coordinates, external_loads=None, *, actuators, tasks=None, control_constraints=None,
         t0: float, t1: float, lowpass: float | None = 6.0, **options) -> RRAResult:
-    """:func:`biomech.inverse.rra.rra` with paths accepted (as :func:`track`); ``lowpass``: the
+    """:func:`biomech.tracking.rra.rra` with paths accepted (as :func:`track`); ``lowpass``: the
     FIR cut-off (Hz) of the desired kinematics (the shipped setup's 6 Hz)."""
     if _is_path(model):
         model = load_model(model, muscles=False)

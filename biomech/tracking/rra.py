@@ -4,7 +4,7 @@ then track the kinematics with joint torques and residual actuators only.
 OpenSim 4.6's RRATool, reproduced:
 
 1. desired kinematics padded, low-passed (FIR, 6 Hz in the shipped setup) and splined
-   (:mod:`biomech.inverse.tracking_kinematics`);
+   (:mod:`biomech.tracking.kinematics`);
 2. inverse dynamics at the samples between the first and last sample at or before t0 and t1,
    with every actuator of the force set solving ``T(q) f = tau_ID`` (the ``InverseDynamics``
    analysis; square for a set of residuals plus one actuator per joint coordinate); the residual
@@ -14,7 +14,7 @@ OpenSim 4.6's RRATool, reproduced:
    mass change ``FY / g_y`` spread over the bodies in proportion to their mass (OpenSim prints
    it; here ``adjust_mass=True`` applies it);
 4. tracking of the kinematics by the adjusted model driven by the force set alone
-   (:class:`~biomech.inverse.tracking.Tracker` with the slow target: stresses plus weighted
+   (:class:`~biomech.tracking.cmc.Tracker` with the slow target: stresses plus weighted
    acceleration errors, 1 ms intervals), whose coordinates are the adjusted kinematics.
 """
 from __future__ import annotations
@@ -25,10 +25,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from biomech.errors import DataError
-from biomech.inverse.actuators import ActuatorSet, actuator_generalized_forces
+from biomech.model.actuators import ActuatorSet, actuator_generalized_forces
 from biomech.inverse.dynamics import generalized_forces
-from biomech.inverse.tracking import Tracker, TrackingResult
-from biomech.inverse.tracking_kinematics import DesiredKinematics
+from biomech.tracking.cmc import Tracker, TrackingResult
+from biomech.tracking.kinematics import DesiredKinematics
 from biomech.model.build import build_model
 from biomech.model.loads import sample_external_loads
 

@@ -40,10 +40,10 @@ from biomech.forward.controls import Controls
 from biomech.forward.dynamics import ForwardModel
 from biomech.forward.integrate import integrate
 from biomech.forward.results import SimulationResult
-from biomech.inverse.actuators import ActuatorSet, actuator_generalized_forces, model_actuators, reserve_actuators
+from biomech.model.actuators import ActuatorSet, actuator_generalized_forces, model_actuators, reserve_actuators
 from biomech.inverse.static_optimization import build_frame_qp, coordinate_reduction, solve_frame_qp
 from biomech.io.cmc_setup import TrackingTask
-from biomech.inverse.tracking_kinematics import DesiredKinematics, desired_kinematics
+from biomech.tracking.kinematics import DesiredKinematics, desired_kinematics
 from biomech.muscle.rigid_tendon_forces import rigid_tendon_active_force_at_full_activation
 
 #: CMC's lowest muscle excitation (``CMC::extendAddToSystem`` raises smaller minimum controls to it).

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from biomech.errors import DataError
-from biomech.inverse.coordinates import coordinate_values, natural_quintic, opensim_pad
+from biomech.numerics.coordinates import coordinate_values, natural_quintic, opensim_pad
 
 #: Samples CMCTool and RRATool pad the desired kinematics with before filtering.
 TOOL_PAD = 60
