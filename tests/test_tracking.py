@@ -202,10 +202,10 @@ def test_written_states_and_controls_restart_the_forward_simulation(cmc_model, r
         states = read_storage(paths["states"])
         fm = ForwardModel(cmc_model, read_controls(paths["controls"]), tendon=tendon, external_loads=loads,
                           actuators=acts)
-        q, v, a, lm, _ = initial_values_from_table(cmc_model, states, 0.5)
+        q, v, a, lm, ft = initial_values_from_table(cmc_model, states, 0.5)
         fa = tendon == "fully-activated"
         x0 = fm.initial_state(q, v, activation=a, fiber_length=None if fa else lm,
-                              tendon_state=res.simulation.tendon_state[0] if fa else None)
+                              tendon_state=ft[fm.muscles.stateful] if fa else None)
         assert np.abs(x0 - res.simulation.x[0]).max() < 1e-9
         t = res.simulation.time
         if method == "semi-implicit":

@@ -129,7 +129,8 @@ def initial_values_from_table(model, table, t0: float):
         i = _lookup(table, f"/forceset/{name}/fiber_length", f"{name}.fiber_length", f"{name}/fiber_length")
         if i is not None:
             lm[m] = row[i]
-        i = _lookup(table, f"/forceset/{name}/normalized_tendon_force", f"{name}/normalized_tendon_force")
+        i = _lookup(table, f"/forceset/{name}/normalized_tendon_force", f"{name}/normalized_tendon_force",
+                    f"/forceset/{name}/fully_activated_tendon_force")  # the state biomech writes for that tendon
         if i is not None:
             ft[m] = row[i]
     if not np.all(np.isfinite(q)):
