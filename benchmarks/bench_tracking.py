@@ -52,10 +52,11 @@ def entries(quick: bool = False) -> list[Entry]:
     for f in RRA_FILES:
         shutil.copy(GAIT / f, rra_dir / f)
     t1 = 0.6 if quick else T1
-    n_ours = int(round((t1 - T0) / 0.01))
+    cmc_t1 = 0.6 if quick else 1.99  # OpenSim 4.6's RRA kinematics end at 1.999 s: 149 whole intervals
+    n_ours = int(round((cmc_t1 - T0) / 0.01))
 
     def ours_cmc():
-        res, _ = run_setup(cmc_dir / "subject01_Setup_CMC.xml", out_dir=cmc_dir / "ours", t1=t1)
+        res, _ = run_setup(cmc_dir / "subject01_Setup_CMC.xml", out_dir=cmc_dir / "ours", t1=cmc_t1)
         return res
 
     def ours_rra():
@@ -85,7 +86,7 @@ def entries(quick: bool = False) -> list[Entry]:
         Entry(name="tracking (CMC): gait2392 walk, 92 Thelen muscles, per 10 ms interval", unit="interval",
               ours=ours_cmc, opensim=theirs_cmc, ours_units=n_ours, opensim_units=int(round((OSIM_CMC_T1 - T0) / 0.01)),
               target_ratio=50.0, target_s=0.01, repeats=1, opensim_repeats=1,
-              notes=note + f"Ours: `biomech.tools.tracking.run_setup` over {T0}-{t1} s (reading the files, "
+              notes=note + f"Ours: `biomech.tools.tracking.run_setup` over {T0}-{cmc_t1} s (reading the files, "
                            "settling the muscles over 0.03 s, every interval's QP, predictor and BDF plant, "
                            "writing the results); OpenSim: `CMCTool(setup).run()` over 0.5-0.6 s, its 0.03 s of "
                            "initial muscle states included. Model: the scaled model with OpenSim 4.6's RRA torso "
