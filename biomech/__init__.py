@@ -20,10 +20,14 @@ from biomech.path.geometry import MuscleGeometry
 from biomech.path.muscle_set import muscle_geometry
 from biomech.pipeline.scale import scale_model
 from biomech.tools.load import load_model
+from biomech.tools.tracking import rra, track
+from biomech.tracking.cmc import TrackingResult
+from biomech.tracking.rra import RRAResult
 from biomech.version import __version__
 
 __all__ = ["BiomechError", "DataError", "ModelError", "SolverError", "load_model", "body_poses",
            "marker_positions", "muscle_geometry", "inverse_dynamics", "generalized_forces",
            "InverseDynamicsResult", "MuscleGeometry", "static_optimization", "compliant_static_optimization",
            "StaticOptimizationResult", "inverse_kinematics", "IKResult", "read_ik_setup", "IKTaskSet",
-           "scale_model", "read_scale_setup", "simulate", "SimulationResult", "__version__"]
+           "scale_model", "read_scale_setup", "simulate", "SimulationResult", "track", "TrackingResult", "rra", "RRAResult",
+           "__version__"]

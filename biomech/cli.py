@@ -147,7 +147,7 @@ def _extra_commands() -> list:
 
     out = []
     for module in ("biomech.cli_convert", "biomech.muscle.cli_mtu", "biomech.forward.cli", "biomech.inverse.cli_ik",
-                   "biomech.pipeline.cli", "biomech.pipeline.cli_scale"):
+                   "biomech.pipeline.cli", "biomech.pipeline.cli_scale", "biomech.cli_tracking"):
         if importlib.util.find_spec(module) is not None:
             out.append(importlib.import_module(module).register)
     return out
