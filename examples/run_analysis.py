@@ -10,13 +10,13 @@ from bundled import RESULTS, bundled_trial
 from biomech.pipeline import analyze_trial
 
 # The fully-activated formulation is left out: its stiff tendon integration stops on this
-# trial shortly after foot strike (biomech.inverse.compliant_static_optimization, SolverError).
+# trial shortly after foot strike (biomech.inverse.so_compliant, SolverError).
 FORMULATIONS = ("rigid", "compliant")
 
 
 def run(out=RESULTS / "examples" / "run", t0: float = 1.05, t1: float = 1.85, formulations=FORMULATIONS,
         report: bool = True) -> dict:
-    config = bundled_trial("run", time_window=[t0, t1], formulations=list(formulations))
+    config = bundled_trial("run", time_window=[t0, t1], tendon=list(formulations))
     summary = analyze_trial(config, out, report=report)
     cycles = summary["cycles"]
     print(f"run: {summary['frames']} frames; cycles: "

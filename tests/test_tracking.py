@@ -187,7 +187,7 @@ def test_written_states_and_controls_restart_the_forward_simulation(cmc_model, r
     """The written controls (held excitations as steps) and the written initial state restart the
     forward simulation to the tracked trajectory: exactly with the fixed-step plant (the same
     step grid), within the integrator's tolerance with the adaptive BDF plant."""
-    from biomech.forward.controls import read_controls
+    from biomech.tools.forward import read_controls
     from biomech.forward.dynamics import ForwardModel
     from biomech.forward.integrate import integrate
     from biomech.forward.state import initial_values_from_table

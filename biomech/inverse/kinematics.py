@@ -52,12 +52,13 @@ import numpy as np
 import pinocchio as pin
 from scipy.linalg import lapack as _lapack
 
+from biomech.dataframe import to_dataframe
 from biomech.errors import DataError
-from biomech.spec import functions as _fn
 from biomech.io.ik_setup import IKSetup, IKTaskSet
-from biomech.io.storage import Table, read_storage
-from biomech.numerics.coordinates import coordinate_label, natural_quintic
 from biomech.io.storage import write_storage
+from biomech.numerics.coordinates import coordinate_label, natural_quintic
+from biomech.options import require_object
+from biomech.spec import functions as _fn
 
 __all__ = ["IKResult", "inverse_kinematics", "marker_jacobians"]
 
@@ -126,7 +127,7 @@ class IKResult:
         rot = np.array([m == "rotational" for m in self.coord_motion], dtype=bool)
         return np.where(rot, np.rad2deg(self.q), self.q)
 
-    def write(self, out_dir, name: str) -> tuple[Path, Path]:
+    def write(self, out_dir, name: str) -> list[Path]:
         """Write ``<out_dir>/<name>_ik.mot`` (coordinates; rotational ones in degrees,
         ``inDegrees=yes``, as OpenSim's InverseKinematicsTool) and
         ``<out_dir>/<name>_ik_marker_errors.sto`` (OpenSim's columns ``total_squared_error``
@@ -153,7 +154,21 @@ class IKResult:
         err = write_storage(out / f"{name}_ik_marker_errors.sto", self.time, labels, data,
                             name="Model Marker Errors from IK", in_degrees=False,
                             header={"missing_markers": "NaN in <marker>_error columns"})
-        return mot, err
+        return [Path(mot), Path(err)]
+
+    def to_pandas(self):
+        """Coordinates (rad or m) as a DataFrame with a time index (s), ``attrs['units']`` and the
+        per-frame marker RMS error (m) in the column ``marker_error_rms`` (needs the optional
+        ``pandas`` extra)."""
+        units = {c: ("rad" if m == "rotational" else "m") for c, m in zip(self.coord_names, self.coord_motion)}
+        df = to_dataframe(self.time, list(self.coord_names), self.q, units, name="inverse kinematics")
+        df["marker_error_rms"] = self.marker_error_rms
+        df.attrs["units"]["marker_error_rms"] = "m"
+        return df
+
+    def __repr__(self) -> str:
+        return (f"IKResult({self.time.size} frames, {len(self.coord_names)} coordinates, {len(self.marker_names)} "
+                f"markers, {int(np.sum(~np.asarray(self.converged, bool)))} not converged)")
 
 
 # ----------------------------------------------------------------------------- fast scalar maps
@@ -531,8 +546,7 @@ def _load_coordinates(model, source):
 
     if source is None:
         raise DataError("coordinate tasks take their value from_file but no coordinate file is given")
-    table = source if isinstance(source, Table) else read_storage(source)
-    return table
+    return require_object(source, "coordinates of the from_file coordinate tasks", "bm.inverse_kinematics")
 
 
 def _interpolate_column(model, table, name, times):
@@ -568,8 +582,8 @@ def _frame_window(time, t0, t1):
 
 
 # Over 100 lines: argument checks, set-up and the frame loop of one solver, in the order OpenSim's IKTool runs them.
-def inverse_kinematics(model, markers, tasks=None, t0: float | None = None, t1: float | None = None,
-                       *, q0: np.ndarray | None = None, bounds: str = "clamped",
+def inverse_kinematics(model, markers, tasks=None, *, t0: float | None = None, t1: float | None = None,
+                       q0: np.ndarray | None = None, bounds: str = "clamped",
                        coordinates=None, tol: float = 1e-8, max_iterations: int = 100,
                        warm_start: str = "extrapolate", newton: bool = True) -> IKResult:
     """Joint coordinates that best fit measured markers, frame by frame (OpenSim's IK).

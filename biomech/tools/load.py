@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import dataclasses
 import os
+import warnings
 from pathlib import Path
 
 from biomech.errors import ModelError
@@ -19,7 +20,8 @@ from biomech.spec.model import ModelSpec
 from biomech.spec.muscle_parameters import MuscleParameters
 
 
-def load_model(path_or_name, *, muscles: bool = True, subject: str | None = None) -> Model:
+def load_model(path_or_name, *, muscles: bool = True, variant: str | None = None,
+               subject: str | None = None) -> Model:
     """Load a model.
 
     Parameters
@@ -30,13 +32,22 @@ def load_model(path_or_name, *, muscles: bool = True, subject: str | None = None
         ``biomech convert`` (URDF + sidecar), or its ``.urdf`` or ``.sidecar.json``.
     muscles : bool
         Import the muscles (paths and properties). False loads the skeleton only.
+    variant : str, optional
+        A bundled model's variant, e.g. ``"subject01"`` (default: the generic model); the same
+        name as the command line's ``--variant`` and the manifests' ``variant``.
     subject : str, optional
-        A bundled model's variant, e.g. ``"subject01"`` (default: the generic model).
+        Deprecated name of ``variant``.
     """
+    if subject is not None:
+        warnings.warn("load_model(subject=) is deprecated: use variant=", DeprecationWarning, stacklevel=2)
+        if variant is not None and variant != subject:
+            raise ModelError(f"give variant= only (subject={subject!r} is its deprecated name)")
+        variant = subject
+    subject = variant
     path = Path(path_or_name)
     if path.suffix.lower() == ".osim":
         if subject is not None:
-            raise ModelError(f"{path}: subject={subject!r} only selects a variant of a bundled model")
+            raise ModelError(f"{path}: variant={subject!r} only selects a variant of a bundled model")
         return _load_osim(path, muscles)
     folder = resolve_model_folder(path_or_name, subject)
     if folder is not None:

@@ -41,7 +41,7 @@ from biomech.forward.dynamics import ForwardModel
 from biomech.forward.integrate import integrate
 from biomech.forward.results import SimulationResult
 from biomech.model.actuators import ActuatorSet, actuator_generalized_forces, model_actuators, reserve_actuators
-from biomech.inverse.static_optimization import build_frame_qp, coordinate_reduction, solve_frame_qp
+from biomech.inverse.so_frames import build_frame_qp, coordinate_reduction, solve_frame_qp
 from biomech.io.cmc_setup import TrackingTask
 from biomech.tracking.kinematics import DesiredKinematics, desired_kinematics
 from biomech.muscle.rigid_tendon_forces import rigid_tendon_active_force_at_full_activation
@@ -99,7 +99,7 @@ class TrackingResult:
 
         from biomech.io.storage import write_storage  # io writes the files; the result is format-neutral
         out = Path(out_dir)
-        paths = self.simulation.write(out, name)
+        paths = self.simulation.write_files(out, name)
         held = self.extras.get("controls")
         if held is not None:  # the controls as the plant saw them (steps and ramps), not samples
             paths["controls"] = write_storage(out / f"{name}_controls.sto", held.time, list(held.names), held.values,
