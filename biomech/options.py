@@ -81,6 +81,7 @@ PASSIVE_CHOICES = ("exclude", "include")
 #: isolated MTU (biomech.muscle.simulate.TENDON_FORMULATIONS, checked by tests/test_option_names.py)
 TENDON_CHOICES_BY_COMMAND = {
     "forward": ("native", "compliant", "rigid", "fully-activated"),
+    "track": ("native", "compliant", "rigid", "fully-activated"),  # its plant is the forward model
     "mtu-simulate": ("compliant", "fully-activated", "rigid", "damped"),
 }
 

@@ -11,6 +11,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from biomech.options import OPTIONS, TENDON_CHOICES_BY_COMMAND
+
 
 def _common(p) -> None:
     p.add_argument("--setup", default=None, help="OpenSim setup .xml (CMCTool or RRATool); the flags below override it")
@@ -82,8 +84,9 @@ def register(subparsers) -> None:
     """Add ``track`` and ``rra`` to ``biomech``'s subparsers."""
     p = subparsers.add_parser("track", help="muscle-driven tracking of a motion (OpenSim CMC)")
     _common(p)
-    p.add_argument("--tendon", default="native", choices=("native", "compliant", "fully-activated", "rigid"),
-                   help="tendon formulation of every muscle (native: its OpenSim class)")
+    OPTIONS["tendon"].add_to(p, default="native", choices=TENDON_CHOICES_BY_COMMAND["track"],
+                             help="tendon of every muscle: native (its OpenSim class), compliant, rigid or "
+                                  "fully-activated")
     p.add_argument("--interval", type=float, default=None, help="control interval, s (default: the setup's, 0.01)")
     p.add_argument("--method", default="BDF", choices=("BDF", "semi-implicit"), help="plant integrator")
     p.add_argument("--rtol", type=float, default=1e-4, help="BDF relative tolerance")
@@ -91,7 +94,8 @@ def register(subparsers) -> None:
     r = subparsers.add_parser("rra", help="residual reduction: adjust the torso COM, track with joint torques "
                                           "(OpenSim RRA)")
     _common(r)
-    r.add_argument("--lowpass", type=float, default=6.0, help="FIR cut-off of the kinematics, Hz (without --setup)")
+    OPTIONS["lowpass"].add_to(r, default=6.0, help="FIR cut-off of the desired kinematics, Hz, or 'none' "
+                                                   "(without --setup; the shipped setup's 6 Hz)")
     r.add_argument("--adjust-body", default="torso", help="body whose mass centre is adjusted ('' for none)")
     r.add_argument("--adjust-mass", action="store_true", help="also apply the recommended mass changes")
     r.set_defaults(func=run_rra)
