@@ -8,7 +8,7 @@ functions import :mod:`biomech.tools` and friends inside, for that reason).
 - :mod:`~biomech.cli.analyses`: kinematics, inverse-dynamics, muscle-analysis, static-optimization
 - :mod:`~biomech.cli.inverse_kinematics`, :mod:`~biomech.cli.scale`, :mod:`~biomech.cli.convert`,
   :mod:`~biomech.cli.c3d`, :mod:`~biomech.cli.forward`, :mod:`~biomech.cli.mtu`,
-  :mod:`~biomech.cli.check_paths`
+  :mod:`~biomech.cli.check_paths`, :mod:`~biomech.cli.tracking` (track, rra)
 - :mod:`~biomech.cli.session`: analyze, batch, report
 """
 from __future__ import annotations
@@ -18,12 +18,12 @@ import sys
 import warnings
 
 from biomech.cli import (analyses, c3d, check_paths, convert, forward, inverse_kinematics, mtu, scale,
-                         session)
+                         session, tracking)
 from biomech.errors import BiomechError
 from biomech.version import __version__
 
 #: the command groups, in the order ``biomech --help`` lists them; each has ``register(subparsers)``
-COMMAND_GROUPS = (analyses, check_paths, c3d, convert, mtu, forward, inverse_kinematics, session, scale)
+COMMAND_GROUPS = (analyses, check_paths, c3d, convert, mtu, forward, tracking, inverse_kinematics, session, scale)
 
 
 def build_parser() -> argparse.ArgumentParser:
