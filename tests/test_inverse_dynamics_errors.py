@@ -36,9 +36,10 @@ def test_load_on_unknown_body(tmp_path):
         bm.inverse_dynamics(load("gait2392", muscles=False), WALK, p, t0=0.5, t1=2.0)
 
 
-@pytest.mark.parametrize("t0, t1", [(10.0, 11.0), (0.0, 1.0), (2.0, 1.0)])
-def test_window_outside_data(t0, t1):
-    with pytest.raises(DataError, match="outside the data"):
+@pytest.mark.parametrize("t0, t1, says", [(10.0, 11.0, "outside the data"), (0.0, 1.0, "outside the data"),
+                                          (2.0, 1.0, "t0 = 2 s is after t1 = 1 s")])
+def test_window_outside_data(t0, t1, says):
+    with pytest.raises(DataError, match=says):
         bm.inverse_dynamics(load("gait2392", muscles=False), WALK, GRF, t0=t0, t1=t1)
 
 

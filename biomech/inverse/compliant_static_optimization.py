@@ -41,6 +41,7 @@ import qpsolvers
 from scipy.integrate import solve_ivp
 from scipy.interpolate import CubicHermiteSpline, CubicSpline
 
+import biomech.validate as validate
 from biomech.errors import DataError, SolverError
 from biomech.inverse.static_optimization import (StaticOptimizationResult, _weights, build_frame_qp,
                                                  free_coordinates, prepare_frames, solve_frame_qp)
@@ -64,6 +65,7 @@ def _prepare(model, coordinates, external_loads, actuators, reserves, t0, t1, lo
     it; ``first`` is the index of the frame at or before t0)."""
     from biomech.io.storage import read_storage
 
+    validate.window_order(t0, t1)
     table = read_storage(coordinates) if not hasattr(coordinates, "labels") else coordinates
     start = table.time[0] if t0 is None else max(float(t0) - lead_in, float(table.time[0]))
     frames = prepare_frames(model, table, external_loads, actuators, reserves, start, t1, lowpass,

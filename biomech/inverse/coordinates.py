@@ -20,6 +20,7 @@ import numpy as np
 from scipy import signal
 from scipy.interpolate import CubicSpline, make_interp_spline
 
+import biomech.validate as validate
 from biomech.errors import DataError
 
 
@@ -140,6 +141,7 @@ def coordinate_values(model, table, missing: str = "error") -> np.ndarray:
     'error' raises a DataError naming the missing coordinates; 'default' holds them at the
     model's default values and warns.
     """
+    where = getattr(table, "path", None) or getattr(table, "name", "the coordinates file")
     by_name = {}
     for i, lab in enumerate(table.labels):
         if lab.endswith("/speed"):
@@ -150,9 +152,18 @@ def coordinate_values(model, table, missing: str = "error") -> np.ndarray:
     # one gather of the file's columns in model order (a missing one takes column 0 for now)
     q = (table.data[:, [by_name.get(name, 0) for name in model.coord_names]] if table.data.shape[1]
          else np.empty((n, model.nq)))
+    present = [c for c, name in enumerate(model.coord_names) if name in by_name]
+    validate.plausible(q[:, present], [model.coord_names[c] for c in present], str(where), "coordinate")
+    rot = [c for c, m in enumerate(model.coord_motion) if m == "rotational" and model.coord_names[c] in by_name]
     if table.in_degrees:
-        rot = [c for c, m in enumerate(model.coord_motion) if m == "rotational" and model.coord_names[c] in by_name]
         q[:, rot] = np.deg2rad(q[:, rot])
+    else:
+        looks = validate.degrees_looking(q[:, rot], [model.coord_names[c] for c in rot], str(where),
+                                         stated=_stated_in_degrees(table))
+        if looks:
+            warnings.warn(f"{where}: rotational column(s) {', '.join(looks[:8])} exceed 2 pi rad although the "
+                          "header says inDegrees=no: if they hold degrees, set 'inDegrees=yes' in the header",
+                          UserWarning, stacklevel=2)
     for name in absent:
         c = model.coord_index(name)
         q[:, c] = model.coord_default[c]
@@ -175,33 +186,49 @@ def coordinate_values(model, table, missing: str = "error") -> np.ndarray:
     return q
 
 
+def _stated_in_degrees(table) -> bool | None:
+    """The header's inDegrees (True/False), or None when the header has no such line."""
+    for key, value in (getattr(table, "header", None) or {}).items():
+        if key.lower() == "indegrees":
+            return str(value).strip().lower() in ("yes", "true", "1")
+    return None
+
+
+def check_columns(model, table, allow_extra: bool = False) -> None:
+    """The file's coordinate columns (speeds ``.../speed`` aside) must be coordinates of the
+    model (:func:`biomech.validate.coordinate_columns`), unless ``allow_extra``."""
+    labels = [coordinate_label(lab) for lab in table.labels if not lab.endswith("/speed")]
+    where = getattr(table, "path", None) or getattr(table, "name", "the coordinates file")
+    validate.coordinate_columns(labels, model.coord_names, str(where), f"{model.name!r} ({model.source})",
+                                allow_extra)
+
+
 #: Samples beyond each end of the time window that the differentiating spline is fitted to.
 SPLINE_MARGIN = 64
 
 
 def prepare_coordinates(model, table, t0: float | None = None, t1: float | None = None,
                         lowpass: float | None = None, differentiator: str = "quintic",
-                        missing: str = "error", return_samples: bool = False):
+                        missing: str = "error", return_samples: bool = False, allow_extra_columns: bool = False):
     """q, v, a at the table's time stamps within [t0, t1], as OpenSim's tools compute them.
 
-    ``lowpass`` is the cut-off in Hz (None or negative: no filtering). A dependent coordinate
+    ``lowpass`` is the cut-off in Hz (None: no filtering; 0, negative, NaN, inf or a cut-off at
+    or above the Nyquist frequency are refused, :func:`biomech.validate.lowpass`). A column
+    that is no coordinate of the model is refused unless ``allow_extra_columns``. A dependent coordinate
     of a CoordinateCouplerConstraint that the file lacks is computed from its independent one.
     Returns a :class:`CoordinateSeries`; with ``return_samples`` also the (padded, resampled,
     filtered) samples ``(t, q)`` (the differentiating spline is fitted to those within
     :data:`SPLINE_MARGIN` samples of the window).
     """
     where = getattr(table, "path", None) or getattr(table, "name", "coordinates")
-    t = np.asarray(table.time, dtype=float)
-    if t.size < 2 or np.any(np.diff(t) <= 0):
-        raise DataError(f"{where}: time must increase strictly")
+    lowpass = validate.lowpass(lowpass)
+    t = validate.time_column(table.time, str(where), minimum_rows=2)
+    check_columns(model, table, allow_extra_columns)
     q = coordinate_values(model, table, missing=missing)
-    lo = t[0] if t0 is None else float(t0)
-    hi = t[-1] if t1 is None else float(t1)
+    lo, hi = validate.window_inside(t, t0, t1, str(where))
     tol = 1e-9 * max(1.0, abs(t[-1]))
-    if lo > hi or lo < t[0] - tol or hi > t[-1] + tol:
-        raise DataError(f"{where}: time window [{lo}, {hi}] s lies outside the data [{t[0]}, {t[-1]}] s")
     ts, qs = t, q
-    if lowpass is not None and lowpass >= 0:
+    if lowpass is not None:
         ts, qs = _pad_resample_filter(t, q, lowpass, where)
     # OpenSim's Storage::findIndex: the last sample at or before each end of the window
     lo, hi = max(lo, ts[0]), min(hi, ts[-1])
@@ -234,8 +261,10 @@ def _pad_resample_filter(t, q, cutoff, where):
     dtmin = float(steps.min())
     if dtmin <= np.finfo(float).eps:
         raise DataError(f"{where}: repeated time stamps; the coordinates cannot be resampled for filtering")
+    validate.lowpass(cutoff, rate=1.0 / dtmin, where=str(where))
     avg = (tp[-1] - tp[0]) / (tp.size - 1)
     if avg - dtmin > np.finfo(float).eps:
+        validate.resample_size(float(tp[0]), float(tp[-1]), dtmin, qp.shape[1] + 1, str(where))
         times = _accumulated_times(tp[0], tp[-1], dtmin)
         qp = natural_quintic(tp, qp)(times)
         tp = times

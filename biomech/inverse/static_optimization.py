@@ -25,6 +25,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import qpsolvers
 
+import biomech.validate as validate
 from biomech.errors import DataError
 from biomech.inverse.actuators import (ActuatorSet, actuator_generalized_forces, read_actuators,
                                       reserve_actuators)
@@ -181,6 +182,7 @@ def prepare_frames(model, coordinates, external_loads, actuators, reserves, t0, 
     from biomech.io.storage import read_storage
     from biomech.model.loads import sample_external_loads
 
+    reserves = validate.reserves(reserves)
     table = read_storage(coordinates) if not hasattr(coordinates, "labels") else coordinates
     kin, (ts, qs) = prepare_coordinates(model, table, t0, t1, lowpass, return_samples=True)
     qdd = opensim_so_accelerations(ts, qs, kin.time) if accelerations == "opensim" else kin.a

@@ -40,6 +40,7 @@ from pathlib import Path
 import numpy as np
 
 from biomech.errors import DataError
+from biomech.io.atomic import atomic_path
 from biomech.io.storage import PathLike, Table, read_storage
 
 __all__ = ["ExternalForce", "ExternalLoads", "read_external_loads", "write_external_loads"]
@@ -364,8 +365,6 @@ def write_external_loads(path: PathLike, forces: list[dict], datafile: PathLike,
     ET.SubElement(loads, "groups")
     ET.SubElement(loads, "datafile").text = str(datafile)
     ET.indent(root, space="    ")
-    try:
-        ET.ElementTree(root).write(p, encoding="UTF-8", xml_declaration=True)
-    except OSError as exc:
-        raise DataError(f"{p}: cannot be written ({exc.strerror or exc})") from None
+    with atomic_path(p) as tmp:
+        ET.ElementTree(root).write(tmp, encoding="UTF-8", xml_declaration=True)
     return p

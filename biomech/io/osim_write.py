@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from biomech.errors import ModelError
+from biomech.io.atomic import atomic_write
 from biomech.io.osim import OsimReader
 from biomech.model.functions import _FUNCTION_TAGS
 
@@ -95,7 +96,7 @@ class OsimDocument:
         """Write the document to ``path`` (folders created); returns the path."""
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text(self.to_string(), encoding="utf-8")
+        atomic_write(path, self.to_string(), error=ModelError)
         return path
 
     def _make_reader(self) -> OsimReader:

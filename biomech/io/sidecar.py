@@ -33,6 +33,7 @@ from pathlib import Path
 import numpy as np
 
 from biomech.errors import ModelError
+from biomech.io.atomic import atomic_write
 from biomech.model.functions import function_from_dict
 from biomech.model.spec import CoordinateSpec, CouplerSpec, MarkerSpec, ModelSpec
 
@@ -243,10 +244,7 @@ def write_converted_model(spec: ModelSpec, out_dir, muscle_paths=None, params=No
     chains = write_urdf(spec, out / urdf_file, sidecar_name=side_file)
     d = sidecar_dict(spec, chains, muscle_paths, params, urdf_file=urdf_file, source=source,
                      locked_coordinates=locked_coordinates)
-    try:
-        (out / side_file).write_text(_dumps(d) + "\n", encoding="utf-8")
-    except OSError as exc:
-        raise ModelError(f"{out / side_file}: cannot be written ({exc.strerror or exc})") from None
+    atomic_write(out / side_file, _dumps(d) + "\n", error=ModelError)
     return out
 
 

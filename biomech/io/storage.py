@@ -33,6 +33,7 @@ from pathlib import Path
 import numpy as np
 
 from biomech.errors import DataError
+from biomech.io.atomic import atomic_write
 
 __all__ = ["Table", "read_storage", "write_storage", "write_table", "coordinates_to_si"]
 
@@ -537,12 +538,8 @@ def write_storage(path: PathLike, time: np.ndarray, labels: list[str], data: np.
 
 
 def _write_text(p: Path, text: str) -> None:
-    """Write ``text`` (UTF-8, newlines as given) to ``p``, replacing its content."""
-    try:
-        with open(p, "w", encoding="utf-8", newline="\n") as fh:
-            fh.write(text)
-    except OSError as exc:
-        raise DataError(f"{p}: cannot be written ({exc.strerror or exc})") from None
+    """Write ``text`` (UTF-8, newlines as given) to ``p`` atomically, replacing its content."""
+    atomic_write(p, text)
 
 
 def write_table(path: PathLike, table: Table) -> Path:

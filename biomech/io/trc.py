@@ -23,6 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from biomech.errors import DataError
+from biomech.io.atomic import atomic_write
 from biomech.io.storage import PathLike, _read_lines
 
 __all__ = ["MarkerTable", "read_trc", "write_trc"]
@@ -323,8 +324,5 @@ def write_trc(path: PathLike, time: np.ndarray, marker_names: list[str], xyz_m: 
             else:
                 cells += [_format_number(float(v)) for v in values[i, k]]
         lines.append("\t".join(cells))
-    try:
-        p.write_text("\n".join(lines) + "\n", encoding="utf-8")
-    except OSError as exc:
-        raise DataError(f"{p}: cannot be written ({exc.strerror or exc})") from None
+    atomic_write(p, "\n".join(lines) + "\n")
     return p

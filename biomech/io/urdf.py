@@ -30,6 +30,7 @@ import numpy as np
 import pinocchio as pin
 
 from biomech.errors import ModelError
+from biomech.io.atomic import atomic_path
 from biomech.model.functions import Constant, Function
 from biomech.model.spec import GROUND, AxisSpec, BodySpec, JointSpec, ModelSpec
 
@@ -241,10 +242,8 @@ def write_urdf(spec: ModelSpec, path, *, sidecar_name: str = "") -> list[tuple[J
                 ET.SubElement(el, "limit", lower=_num(lo), upper=_num(hi), effort="0", velocity="0")
     ET.indent(robot, space="  ")
     tree = ET.ElementTree(robot)
-    try:
-        tree.write(str(path), encoding="utf-8", xml_declaration=True)
-    except OSError as exc:
-        raise ModelError(f"{path}: cannot be written ({exc.strerror or exc})") from None
+    with atomic_path(path, error=ModelError) as tmp:
+        tree.write(str(tmp), encoding="utf-8", xml_declaration=True)
     return chains
 
 

@@ -42,6 +42,7 @@ from pathlib import Path
 import numpy as np
 
 from biomech.errors import DataError
+from biomech.io.atomic import atomic_write
 from biomech.pipeline.config import TrialConfig, fingerprint
 
 SUMMARY_SCHEMA = "biomech.trial-summary/1"
@@ -177,9 +178,7 @@ def _json_safe(x):
 
 def write_json(path: Path, data: dict) -> None:
     """Write ``data`` as JSON atomically (a reader never sees half a file)."""
-    tmp = Path(str(path) + ".tmp")
-    tmp.write_text(json.dumps(_json_safe(data), indent=1, allow_nan=False))
-    os.replace(tmp, path)
+    atomic_write(path, json.dumps(_json_safe(data), indent=1, allow_nan=False))
 
 
 def _static_optimization(model, table, loads, config: TrialConfig, form: str):

@@ -39,6 +39,7 @@ from pathlib import Path
 import numpy as np
 
 from biomech.errors import DataError, ModelError
+from biomech.io.atomic import atomic_write
 from biomech.io.osim_write import OsimDocument
 from biomech.io.scale_setup import ScaleSetup, read_marker_set, read_scale_setup
 from biomech.model import scale as _scale
@@ -317,5 +318,5 @@ def write_scale_set(path, factors: _scale.ScaleFactors, name: str = "scaleSet") 
     lines += ["\t\t</objects>", "\t\t<groups />", "\t</ScaleSet>", "</OpenSimDocument>", ""]
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text("\n".join(lines), encoding="utf-8")
+    atomic_write(path, "\n".join(lines))
     return path

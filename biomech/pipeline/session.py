@@ -46,6 +46,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from biomech.errors import DataError
+from biomech.io.atomic import atomic_write
 from biomech.pipeline.config import TRIAL_KEYS, TrialConfig, read_toml, trial_config
 
 SESSION_KEYS = ("schema_version", "name", "results", "defaults", "subjects", "trial")
@@ -178,5 +179,5 @@ def write_session(session: Session, path) -> Path:
                 value = 0 if key in ("lowpass_hz", "reserves") else value
             lines.append(f"{key} = {_toml_value(value)}")
     path = Path(path)
-    path.write_text("\n".join(lines) + "\n")
+    atomic_write(path, "\n".join(lines) + "\n")
     return path

@@ -40,10 +40,11 @@ def body_kinematics(model, coordinates, out_dir, *, point: str = "com", name: st
     ``point='origin'`` reports the body frame origins instead. Coordinates missing from the
     file take their default values, with a warning naming them.
     """
-    from biomech.inverse.coordinates import coordinate_values
+    from biomech.inverse.coordinates import check_columns, coordinate_values
 
     model = _model(model)
     table = read_storage(coordinates) if isinstance(coordinates, (str, Path)) else coordinates
+    check_columns(model, table)
     q = coordinate_values(model, table, missing="default")
     pos, rot = body_poses(model, q)
     if point == "com":

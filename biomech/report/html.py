@@ -8,6 +8,8 @@ import io
 import math
 from pathlib import Path
 
+from biomech.io.atomic import atomic_write
+
 #: resolution of the embedded figures (dots per inch)
 FIGURE_DPI = 80
 
@@ -116,7 +118,5 @@ class HtmlDocument:
     def write(self, path) -> Path:
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = path.with_name(path.name + ".tmp")
-        tmp.write_text(self.render(), encoding="utf-8")
-        tmp.replace(path)
+        atomic_write(path, self.render())
         return path
