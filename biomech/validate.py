@@ -235,19 +235,25 @@ def coordinate_columns(labels, coord_names, where: str, model: str, allow_extra:
 
 
 def body_inertia(body: str, mass, com, inertia, where: str) -> None:
-    """A body's inertial properties: finite mass > 0 (kg), finite centre of mass, inertia
-    (3, 3) finite, symmetric and positive definite (kg m^2); ModelError naming the body."""
+    """A body's inertial properties: finite mass > 0 (kg; 0 only with zero inertia), finite
+    centre of mass, inertia (3, 3) finite, symmetric, positive semidefinite (kg m^2);
+    ModelError naming the body."""
     m = float(mass) if isinstance(mass, (Real, np.floating, np.integer)) else float("nan")
-    if not math.isfinite(m) or m <= 0:
-        raise ModelError(f"{where}: body {body!r}: mass = {mass!r}: {EXPECT['mass']}")
+    massless = m == 0 and np.all(np.asarray(inertia, dtype=float) == 0)  # a massless frame (allowed)
+    if not math.isfinite(m) or m < 0 or (m == 0 and not massless):
+        raise ModelError(f"{where}: body {body!r}: mass = {mass!r}: {EXPECT['mass']} (or 0 with zero inertia "
+                         "for a massless frame)")
     c = np.asarray(com, dtype=float)
     if not np.all(np.isfinite(c)):
         raise ModelError(f"{where}: body {body!r}: mass_center = {c.tolist()!r}: expected finite values in m")
-    inertia_matrix(body, inertia, where)
+    if not massless:
+        inertia_matrix(body, inertia, where)
 
 
 def inertia_matrix(body: str, inertia, where: str) -> None:
-    """A (3, 3) inertia: finite, symmetric, positive definite; ModelError naming the body."""
+    """A (3, 3) inertia: finite, symmetric, no negative principal moment (OpenSim models have
+    bodies with zero moments, e.g. a toe about two axes, which Simbody accepts); ModelError
+    naming the body."""
     inertia_ = np.asarray(inertia, dtype=float)
     if inertia_.shape != (3, 3) or not np.all(np.isfinite(inertia_)):
         raise ModelError(f"{where}: body {body!r}: inertia {inertia_.tolist()!r}: expected a finite 3x3 matrix "
@@ -255,10 +261,10 @@ def inertia_matrix(body: str, inertia, where: str) -> None:
     if not np.allclose(inertia_, inertia_.T, rtol=1e-9, atol=1e-12):
         raise ModelError(f"{where}: body {body!r}: inertia {inertia_.tolist()!r} is not symmetric")
     eig = np.linalg.eigvalsh(inertia_)
-    if eig[0] <= 0:
-        raise ModelError(f"{where}: body {body!r}: inertia (Ixx Iyy Izz = {np.diag(inertia_).tolist()!r}) is not "
-                         f"positive definite (smallest principal moment {eig[0]:.3g} kg m^2); expected positive "
-                         "moments that satisfy the triangle inequality")
+    if eig[0] < -1e-12 * max(1.0, float(np.abs(eig).max())):
+        raise ModelError(f"{where}: body {body!r}: inertia (Ixx Iyy Izz = {np.diag(inertia_).tolist()!r}) has a "
+                         f"negative principal moment ({eig[0]:.3g} kg m^2); expected a positive (semi)definite "
+                         "inertia in kg m^2")
 
 
 def unique_names(names, what: str, where: str, cls=ModelError) -> None:

@@ -148,7 +148,8 @@ def _walk_with_locked_at_defaults(m2, m3):
 
 def test_2d_equals_3d_on_the_walk():
     m2, m3 = bundled("lowerlimb43-2d", "subject01"), osim("subject01")
-    r2 = bm.inverse_dynamics(m2, WALK[0], WALK[1], t0=0.5, t1=2.0, lowpass=6.0)  # the 3D IK file, extra columns ignored
+    r2 = bm.inverse_dynamics(m2, WALK[0], WALK[1], t0=0.5, t1=2.0, lowpass=6.0,
+                             allow_extra_columns=True)  # the 3D IK file, extra columns ignored
     r3 = bm.inverse_dynamics(m3, _walk_with_locked_at_defaults(m2, m3), WALK[1], t0=0.5, t1=2.0, lowpass=6.0)
     idx = [m3.coord_index(c) for c in m2.coord_names]
     assert r2.labels == tuple(r3.labels[i] for i in idx) and r2.tau.shape == (91, 10)
@@ -167,7 +168,8 @@ def test_2d_static_optimization_runs_on_the_walk():
     assert list(free_coordinates(m2)) == list(range(10))
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        so = static_optimization(m2, WALK[0], WALK[1], t0=0.6, t1=0.9, lowpass=6.0, reserves=100.0)
+        so = static_optimization(m2, WALK[0], WALK[1], t0=0.6, t1=0.9, lowpass=6.0, reserves=100.0,
+                                 allow_extra_columns=True)
     assert so.activation.shape == (so.time.size, 92)
     assert np.all(so.status == "optimal")
     assert so.violation.max() < 1e-6

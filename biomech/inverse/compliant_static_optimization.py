@@ -60,7 +60,8 @@ GN_TRUST_ACTIVATION = 0.3  # largest activation change per SQP step
 MERIT_PENALTY = 1e3  # weight of the (relative) equality violation in the step acceptance
 
 
-def _prepare(model, coordinates, external_loads, actuators, reserves, t0, t1, lowpass, simbody_compat, lead_in):
+def _prepare(model, coordinates, external_loads, actuators, reserves, t0, t1, lowpass, simbody_compat, lead_in,
+             allow_extra_columns=False):
     """The frames of the trial with an optional lead-in before t0 (the returned frames include
     it; ``first`` is the index of the frame at or before t0)."""
     from biomech.io.storage import read_storage
@@ -69,7 +70,7 @@ def _prepare(model, coordinates, external_loads, actuators, reserves, t0, t1, lo
     table = read_storage(coordinates) if not hasattr(coordinates, "labels") else coordinates
     start = table.time[0] if t0 is None else max(float(t0) - lead_in, float(table.time[0]))
     frames = prepare_frames(model, table, external_loads, actuators, reserves, start, t1, lowpass,
-                            simbody_compat=simbody_compat)
+                            simbody_compat=simbody_compat, allow_extra_columns=allow_extra_columns)
     kin = frames.kinematics
     # the reported frames start where OpenSim's would: the last sample at or before t0
     first = 0 if t0 is None else max(int(np.searchsorted(kin.time, float(t0) + 1e-9, side="right")) - 1, 0)
@@ -462,7 +463,7 @@ def compliant_static_optimization(model, coordinates, external_loads=None, *, ac
                                   lowpass=None, tendon: str = "compliant", solver: str = "daqp", weights=None,
                                   reserves: float | None = None, curves: str = "native", lead_in: float = 0.05,
                                   simbody_compat: bool = False, activation_rate_weight: float = 0.0,
-                                  substeps: int = 1) -> StaticOptimizationResult:
+                                  substeps: int = 1, allow_extra_columns: bool = False) -> StaticOptimizationResult:
     """Static optimization with tendon dynamics (``tendon='compliant'`` or ``'fully-activated'``).
 
     Arguments as :func:`biomech.inverse.static_optimization.static_optimization`; ``lead_in``
@@ -489,7 +490,7 @@ def compliant_static_optimization(model, coordinates, external_loads=None, *, ac
     if solver not in qpsolvers.available_solvers:
         raise DataError(f"QP solver {solver!r} is not installed (available: {', '.join(qpsolvers.available_solvers)})")
     kin, tau, acts, geo, T, first = _prepare(model, coordinates, external_loads, actuators, reserves, t0, t1,
-                                             lowpass, simbody_compat, lead_in)
+                                             lowpass, simbody_compat, lead_in, allow_extra_columns)
     p = model.muscles.params
     nm, na, n = model.nm, acts.n, kin.time.size
     free = free_coordinates(model)

@@ -192,21 +192,23 @@ def _read(path_or_obj, reader):
 
 def inverse_dynamics(model, coordinates, external_loads=None, *, t0: float | None = None,
                          t1: float | None = None, lowpass: float | None = None,
-                         differentiator: str = "quintic", simbody_compat: bool = False) -> InverseDynamicsResult:
+                         differentiator: str = "quintic", simbody_compat: bool = False,
+                         allow_extra_columns: bool = False) -> InverseDynamicsResult:
     """Inverse dynamics of a trial, as OpenSim's InverseDynamicsTool runs it.
 
     ``coordinates``: a .mot/.sto path or a :class:`~biomech.io.storage.Table`;
     ``external_loads``: an ExternalLoads .xml path or an
     :class:`~biomech.io.external_loads.ExternalLoads`; ``lowpass`` in Hz. ``simbody_compat``
     reproduces OpenSim's approximate velocity terms for coupled CustomJoints (the walker knee);
-    the default is the exact dynamics.
+    the default is the exact dynamics. A coordinates column that is no coordinate of the model
+    is refused unless ``allow_extra_columns`` (a 2D model on a 3D trial's IK).
     """
     from biomech.io.external_loads import read_external_loads
     from biomech.io.storage import read_storage
 
     tic = _time.perf_counter()
     table = _read(coordinates, read_storage)
-    kin = prepare_coordinates(model, table, t0, t1, lowpass, differentiator)
+    kin = prepare_coordinates(model, table, t0, t1, lowpass, differentiator, allow_extra_columns=allow_extra_columns)
     loads = None
     if external_loads is not None:
         if isinstance(external_loads, (str, os.PathLike)):

@@ -168,7 +168,7 @@ class Frames:
 
 def prepare_frames(model, coordinates, external_loads, actuators, reserves, t0, t1, lowpass,
                    accelerations: str = "opensim", simbody_compat: bool = False,
-                   clamp: bool = False) -> Frames:
+                   clamp: bool = False, allow_extra_columns: bool = False) -> Frames:
     """Read and process a trial for static optimization: OpenSim's coordinate processing,
     target accelerations (``'opensim'``: derivative of the speeds' spline; ``'spline'``: the
     coordinates' second derivative), inverse dynamics with the external loads, actuators
@@ -184,7 +184,8 @@ def prepare_frames(model, coordinates, external_loads, actuators, reserves, t0, 
 
     reserves = validate.reserves(reserves)
     table = read_storage(coordinates) if not hasattr(coordinates, "labels") else coordinates
-    kin, (ts, qs) = prepare_coordinates(model, table, t0, t1, lowpass, return_samples=True)
+    kin, (ts, qs) = prepare_coordinates(model, table, t0, t1, lowpass, return_samples=True,
+                                        allow_extra_columns=allow_extra_columns)
     qdd = opensim_so_accelerations(ts, qs, kin.time) if accelerations == "opensim" else kin.a
     if clamp and np.any(model.coord_clamped):
         import dataclasses
@@ -212,7 +213,7 @@ def static_optimization(model, coordinates, external_loads=None, *, actuators=No
                         lowpass=None, tendon: str = "rigid", passive: str = "exclude", solver: str = "daqp",
                         weights=None, reserves: float | None = None, simbody_compat: bool = False,
                         accelerations: str = "opensim", model_actuators: bool = True,
-                        clamp: bool = True) -> StaticOptimizationResult:
+                        clamp: bool = True, allow_extra_columns: bool = False) -> StaticOptimizationResult:
     """Static optimization of a trial.
 
     ``actuators``: an OpenSim force-set XML path or an :class:`ActuatorSet` (reserves and
@@ -248,7 +249,8 @@ def static_optimization(model, coordinates, external_loads=None, *, actuators=No
                 actuators = read_actuators(actuators, model)
             actuators = own + actuators if actuators is not None else own
     frames = prepare_frames(model, coordinates, external_loads, actuators, reserves, t0, t1, lowpass,
-                            accelerations=accelerations, simbody_compat=simbody_compat, clamp=clamp)
+                            accelerations=accelerations, simbody_compat=simbody_compat, clamp=clamp,
+                            allow_extra_columns=allow_extra_columns)
     kin, tau, acts, geo, T = frames.kinematics, frames.tau, frames.actuators, frames.geometry, frames.actuator_columns
     p = model.muscles.params
     fmax = rigid_tendon_active_force_at_full_activation(p, geo.lengths, geo.speeds)

@@ -12,6 +12,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
+import biomech.validate as validate
 from biomech.errors import ModelError
 from biomech.model.coordinate_map import CoordinateMap
 from biomech.model.model import Model
@@ -33,6 +34,9 @@ def build_model(spec: ModelSpec, muscles=None) -> Model:
     m.gravity = pin.Motion(np.asarray(spec.gravity, dtype=float), np.zeros(3))
     coord_names = [c.name for c in spec.coordinates]
     cindex = {n: i for i, n in enumerate(coord_names)}
+    validate.unique_names([b.name for b in spec.bodies], "body", spec.source)
+    for b in spec.bodies:
+        validate.body_inertia(b.name, b.mass, b.com, b.inertia, spec.source)
 
     body_joint = {GROUND: 0}
     body_place = {GROUND: pin.SE3.Identity()}

@@ -86,13 +86,8 @@ def check_coordinate_columns(model, table, allow_extra: bool = False) -> None:
     """The coordinates file must be the model's: a column that is no coordinate of the model
     (speeds ``.../speed`` aside) is an error unless ``allow_extra`` — a file from another model
     would otherwise run silently with part of its motion ignored."""
-    from biomech.inverse.coordinates import coordinate_label
-    names = set(model.coord_names)
-    extra = [lab for lab in table.labels if not lab.endswith("/speed") and coordinate_label(lab) not in names]
-    if extra and not allow_extra:
-        raise DataError(f"{table.path}: column(s) {', '.join(extra)} are not coordinates of model {model.name!r} "
-                        f"({model.source}); is the file from another model? (allow_extra_columns = true ignores "
-                        "them)")
+    from biomech.inverse.coordinates import check_columns
+    check_columns(model, table, allow_extra)
 
 
 def _root_coordinates(model) -> set:
@@ -183,7 +178,8 @@ def write_json(path: Path, data: dict) -> None:
 
 def _static_optimization(model, table, loads, config: TrialConfig, form: str):
     kw = dict(actuators=config.actuators, t0=config.t0, t1=config.t1, lowpass=config.lowpass_hz,
-              solver=config.solver, reserves=config.reserves, simbody_compat=config.simbody_compat)
+              solver=config.solver, reserves=config.reserves, simbody_compat=config.simbody_compat,
+              allow_extra_columns=config.allow_extra_columns)
     if form == "rigid":
         from biomech.inverse.static_optimization import static_optimization
         return static_optimization(model, table, loads, passive=config.passive, **kw)
@@ -281,6 +277,7 @@ def analyze_trial(config: TrialConfig, out_dir, *, report: bool = True) -> dict:
         # inverse dynamics
         tic = _time.perf_counter()
         ids = inverse_dynamics(model, table, loads, t0=config.t0, t1=config.t1, lowpass=config.lowpass_hz,
+                               allow_extra_columns=config.allow_extra_columns,
                                simbody_compat=config.simbody_compat)
         files["id"] = Path(ids.write(out / f"{name}_id.sto")).name
         files["id_residuals"] = _write_table(out / f"{name}_id_residuals.sto", ids.time,
@@ -315,7 +312,8 @@ def analyze_trial(config: TrialConfig, out_dir, *, report: bool = True) -> dict:
         # muscle analysis (geometry)
         if config.muscle_analysis:
             tic = _time.perf_counter()
-            ma = muscle_analysis(model, table, out, t0=config.t0, t1=config.t1, lowpass=config.lowpass_hz, name=name)
+            ma = muscle_analysis(model, table, out, t0=config.t0, t1=config.t1, lowpass=config.lowpass_hz, name=name,
+                                 allow_extra_columns=config.allow_extra_columns)
             files["muscle_analysis"] = {k: Path(v).name for k, v in ma.items() if not k.startswith("moment_arm_")}
             files["muscle_analysis"]["moment_arms"] = sorted(Path(v).name for k, v in ma.items()
                                                              if k.startswith("moment_arm_"))

@@ -89,7 +89,7 @@ def inverse_dynamics_tool(model, coordinates, external_loads, out_dir, *, t0=Non
 
 
 def muscle_analysis(model, coordinates, out_dir, *, speeds=None, t0=None, t1=None, lowpass=None,
-                    name: str | None = None) -> dict:
+                    name: str | None = None, allow_extra_columns: bool = False) -> dict:
     """OpenSim's MuscleAnalysis geometry outputs: ``<name>_MuscleAnalysis_Length.sto`` (m),
     ``<name>_MuscleAnalysis_MomentArm_<coord>.sto`` for every coordinate (m), and
     ``<name>_MuscleAnalysis_Speed.sto`` (m/s) from the given speeds file or from the quintic
@@ -99,7 +99,7 @@ def muscle_analysis(model, coordinates, out_dir, *, speeds=None, t0=None, t1=Non
 
     model = _model(model)
     table = read_storage(coordinates) if isinstance(coordinates, (str, Path)) else coordinates
-    kin = prepare_coordinates(model, table, t0, t1, lowpass)
+    kin = prepare_coordinates(model, table, t0, t1, lowpass, allow_extra_columns=allow_extra_columns)
     v = kin.v
     if speeds is not None:
         st = read_storage(speeds) if isinstance(speeds, (str, Path)) else speeds
