@@ -19,7 +19,7 @@ WALK = {"name": "w", "model": "lowerlimb43", "variant": "subject01",
 @pytest.mark.parametrize("change, message", [
     ({"formulation": ["rigid"]}, "unknown key\\(s\\) formulation"),
     ({"formulations": ["rigid", "elastic"]}, "unknown formulation\\(s\\) elastic"),
-    ({"time_window": [2.0, 1.0]}, "time_window must be \\[t0, t1\\]"),
+    ({"time_window": [2.0, 1.0]}, "time_window = \\[2.0, 1.0\\]: t0 = 2 s is not before t1 = 1 s"),
     ({"task": "swim"}, "task 'swim' is not one of"),
     ({"name": "../x"}, "cannot name a results folder"),
 ])

@@ -43,7 +43,8 @@ from biomech.errors import DataError
 from biomech.io.atomic import atomic_path
 from biomech.io.storage import PathLike, Table, read_storage
 
-__all__ = ["ExternalForce", "ExternalLoads", "read_external_loads", "write_external_loads"]
+__all__ = ["ExternalForce", "ExternalLoads", "external_loads_datafiles", "read_external_loads",
+           "write_external_loads"]
 
 # Properties of old OpenSim versions that this reader does not apply.
 _IGNORED_PROPERTIES = ("external_loads_model_kinematics_file",
@@ -185,6 +186,35 @@ def _resolve_datafile(loads: ET.Element, xml_path: Path,
     if candidate.is_absolute():
         return candidate
     return Path(os.path.normpath(xml_path.parent / candidate))
+
+
+def external_loads_datafiles(xml_path: PathLike) -> list[str]:
+    """Every data file an ExternalLoads .xml makes the reader depend on, resolved as
+    :func:`read_external_loads` resolves them: ``<datafile>``, else the forces' shared
+    ``<data_source_name>``, plus any other ``data_source_name`` that names an existing file
+    (for a fingerprint: a change in any of them must rerun the trial). [] when the XML
+    cannot be read (the reader says why)."""
+    xml_path = Path(xml_path)
+    try:
+        root = _parse_xml(xml_path)
+    except DataError:
+        return []
+    loads = root if root.tag == "ExternalLoads" else root.find(".//ExternalLoads")
+    if loads is None:
+        return []
+    forces = list(loads.iter("ExternalForce"))
+    out = []
+    try:
+        out.append(str(_resolve_datafile(loads, xml_path, forces, None)))
+    except DataError:
+        pass
+    for f in forces:
+        name = _text(f, "data_source_name")
+        if name and name != "Unassigned":
+            p = Path(name) if Path(name).is_absolute() else Path(os.path.normpath(xml_path.parent / name))
+            if p.is_file() and str(p) not in out:
+                out.append(str(p))
+    return out
 
 
 #: Data rows read beyond each end of a ``window``: the natural cubic spline's end conditions

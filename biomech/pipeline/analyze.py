@@ -44,6 +44,7 @@ import numpy as np
 from biomech.errors import DataError
 from biomech.io.atomic import atomic_write
 from biomech.pipeline.config import TrialConfig, fingerprint
+from biomech.pipeline.folder import commit, folder_lock, relocate, staged_run
 
 SUMMARY_SCHEMA = "biomech.trial-summary/1"
 SUMMARY_FILE = "summary.json"
@@ -191,9 +192,28 @@ def analyze_trial(config: TrialConfig, out_dir, *, report: bool = True) -> dict:
     """Analyse one trial into ``out_dir`` (created) and return its summary (also written to
     ``out_dir/summary.json``). See the module docstring for the files.
 
+    The folder is locked for the run (a second writer gets a DataError) and the run is staged
+    (:mod:`biomech.pipeline.folder`): its files replace the previous run's only when it
+    completes, the previous run's files it did not write again are removed, and a run that
+    fails or is interrupted leaves the previous results (``summary.json`` included) intact.
+
     Raises :class:`~biomech.errors.BiomechError` when the trial cannot be analysed at all
     (missing or malformed input, coordinates from another model, inverse dynamics failing);
     a static optimization formulation or the report failing is recorded instead."""
+    final = Path(out_dir)
+    with folder_lock(final), staged_run(final) as stage:
+        summary = _analyze_into(config, stage, report=report)
+        summary = relocate(summary, str(stage), str(final))
+        write_json(stage / SUMMARY_FILE, summary)
+        commit(stage, final, last=(SUMMARY_FILE,),
+               manifest={"name": config.name, "fingerprint": summary.get("fingerprint")})
+        (final / ERROR_FILE).unlink(missing_ok=True)
+    return summary
+
+
+def _analyze_into(config: TrialConfig, out_dir, *, report: bool = True) -> dict:
+    """The analysis of :func:`analyze_trial`, every file written into ``out_dir`` (the staging
+    folder); returns the summary (plain JSON values), not yet written."""
     from biomech.inverse.dynamics import inverse_dynamics
     from biomech.io.external_loads import read_external_loads
     from biomech.io.storage import read_storage
@@ -202,9 +222,6 @@ def analyze_trial(config: TrialConfig, out_dir, *, report: bool = True) -> dict:
 
     tic0 = _time.perf_counter()
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    for stale in (SUMMARY_FILE, ERROR_FILE):
-        (out / stale).unlink(missing_ok=True)
     name = config.name
     timings = {}
     summary = {"schema": SUMMARY_SCHEMA, "name": name, "task": config.task, "subject": config.subject,
@@ -387,7 +404,6 @@ def analyze_trial(config: TrialConfig, out_dir, *, report: bool = True) -> dict:
             summary["status"] = "partial"
         timings["report_s"] = _time.perf_counter() - tic
     timings["total_s"] = _time.perf_counter() - tic0
-    write_json(out / SUMMARY_FILE, summary)
     return _plain(summary)
 
 

@@ -43,7 +43,9 @@ import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import biomech.validate as validate
 from biomech.errors import DataError
+from biomech.io.external_loads import external_loads_datafiles
 
 try:
     import tomllib
@@ -189,29 +191,15 @@ class TrialConfig:
             files["scale_setup_files"] = _scale_setup_files(self.scale_setup)
         if self.external_loads:
             files["external_loads"] = [self.external_loads]
-            data = _external_loads_datafile(self.external_loads)
+            data = external_loads_datafiles(self.external_loads)
             if data:
-                files["external_loads_data"] = [data]
+                files["external_loads_data"] = data
         if self.actuators:
             files["actuators"] = [self.actuators]
         for key in ("reference_id", "reference_so_activation", "reference_so_force"):
             if getattr(self, key):
                 files[key] = [getattr(self, key)]
         return files
-
-
-def _external_loads_datafile(xml_path: str) -> str | None:
-    """The data file an ExternalLoads .xml names (resolved as the reader resolves it), or None."""
-    import xml.etree.ElementTree as ET
-    try:
-        root = ET.parse(xml_path).getroot()
-    except (OSError, ET.ParseError):
-        return None
-    node = root.find(".//datafile")
-    if node is None or not (node.text or "").strip():
-        return None
-    p = Path(node.text.strip())
-    return str(p if p.is_absolute() else Path(xml_path).parent / p)
 
 
 def _scale_setup_files(xml_path: str) -> list[str]:
@@ -244,7 +232,7 @@ def trial_config(values: dict, base: str | os.PathLike | None = None, where: str
     Relative paths are taken relative to ``base`` (a folder); a ``model`` that is neither an
     .osim path nor a bundled name is an error."""
     _check_keys(values, where, extra=("subject",))
-    v = {k: x for k, x in values.items() if x is not None}
+    v = _typed({k: x for k, x in values.items() if x is not None}, where)
     for key in ("name", "model"):
         if key not in v:
             raise DataError(f"{where}: missing key '{key}' ({TRIAL_KEYS[key]})")
@@ -284,18 +272,6 @@ def trial_config(values: dict, base: str | os.PathLike | None = None, where: str
     if bad:
         raise DataError(f"{where}: unknown formulation(s) {', '.join(map(str, bad))} (use {', '.join(FORMULATIONS)})")
     v["formulations"] = tuple(dict.fromkeys(forms))
-    if "time_window" in v:
-        tw = v["time_window"]
-        if len(tw) != 2 or not float(tw[0]) < float(tw[1]):
-            raise DataError(f"{where}: time_window must be [t0, t1] with t0 < t1, got {tw!r}")
-        v["time_window"] = (float(tw[0]), float(tw[1]))
-    if "reserves" in v:
-        v["reserves"] = float(v["reserves"]) or None
-    for key in ("mass", "event_threshold_n"):
-        if key in v:
-            v[key] = float(v[key])
-    if "lowpass_hz" in v:  # TOML has no null: 0 means no filter
-        v["lowpass_hz"] = float(v["lowpass_hz"]) if float(v["lowpass_hz"]) > 0 else None
     if v.get("passive", "exclude") not in ("exclude", "include"):
         raise DataError(f"{where}: passive must be 'exclude' or 'include', got {v['passive']!r}")
     if v.get("cycle_side", "r") not in ("r", "l"):
@@ -306,6 +282,41 @@ def trial_config(values: dict, base: str | os.PathLike | None = None, where: str
     v["subject"] = str(v.get("subject", ""))
     _check_marker_keys(v, where)
     return TrialConfig(**v)
+
+
+_BOOL_KEYS = ("simbody_compat", "muscle_analysis", "allow_extra_columns")
+_STRING_KEYS = ("name", "model", "task", "variant", "passive", "solver", "cycle_side", "c3d_rotation", "subject")
+
+
+def _typed(v: dict, where: str) -> dict:
+    """The values with their types checked (:mod:`biomech.validate`): booleans are booleans
+    (``simbody_compat = "no"`` is refused, not true), numbers finite and in range, strings
+    strings, ``time_window`` two numbers in order; ``lowpass_hz`` 0 or false: no filter."""
+    v = dict(v)
+    for key in _BOOL_KEYS:
+        if key in v:
+            v[key] = validate.boolean(v[key], f"{where}: {key}")
+    for key in _STRING_KEYS + _PATH_KEYS:
+        if key in v and not (key == "name" and isinstance(v[key], int) and not isinstance(v[key], bool)):
+            validate.string(v[key], f"{where}: {key}")
+    if "mass" in v:
+        v["mass"] = validate.positive(v["mass"], f"{where}: mass", "mass")
+    if "event_threshold_n" in v:
+        v["event_threshold_n"] = validate.nonnegative(v["event_threshold_n"], f"{where}: event_threshold_n")
+    if "reserves" in v:
+        v["reserves"] = validate.reserves(v["reserves"], f"{where}: reserves")
+    if "time_window" in v:
+        v["time_window"] = validate.time_window(v["time_window"], f"{where}: time_window")
+    if "lowpass_hz" in v:  # TOML has no null: 0 or false means no filter
+        x = v["lowpass_hz"]
+        off = x is False or (isinstance(x, (int, float)) and not isinstance(x, bool) and x == 0)
+        v["lowpass_hz"] = None if off else validate.lowpass(x, f"{where}: lowpass_hz")
+    forms = v.get("formulations")
+    if forms is not None and not (isinstance(forms, str) or (isinstance(forms, (list, tuple))
+                                                            and all(isinstance(f, str) for f in forms))):
+        raise DataError(f"{where}: formulations = {forms!r}: expected a list of names "
+                        f"({', '.join(FORMULATIONS)})")
+    return v
 
 
 def _check_marker_keys(v: dict, where: str) -> None:

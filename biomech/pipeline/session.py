@@ -45,6 +45,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import biomech.validate as validate
 from biomech.errors import DataError
 from biomech.io.atomic import atomic_write
 from biomech.pipeline.config import TRIAL_KEYS, TrialConfig, read_toml, trial_config
@@ -98,13 +99,20 @@ def session_from_dict(d: dict, base=None, where: str = "session") -> Session:
     entries = d.get("trial", [])
     if not entries:
         raise DataError(f"{where}: no [[trial]] entries")
-    trials, invalid, seen = [], [], set()
+    if not isinstance(entries, list) or not all(isinstance(e, dict) for e in entries):
+        raise DataError(f"{where}: 'trial' must be [[trial]] tables")
+    session_name = validate.safe_name(d.get("name", "session"), "name", where)
+    if d.get("results") is not None:
+        validate.string(d["results"], f"{where}: results")
+    entry_names = [str(entry.get("name", f"trial{k + 1}")) for k, entry in enumerate(entries)]
+    dup = {n: [k + 1 for k, m in enumerate(entry_names) if m == n] for n in entry_names if entry_names.count(n) > 1}
+    if dup:  # one folder for two trials: which results would it hold? Refused before any runs
+        raise DataError(f"{where}: trial name(s) used more than once: " + "; ".join(
+            f"{n!r} (entries {', '.join(map(str, ks))})" for n, ks in dup.items()) + " (names are results folders)")
+    trials, invalid = [], []
     for k, entry in enumerate(entries):
-        name = str(entry.get("name", f"trial{k + 1}"))
+        name = entry_names[k]
         try:
-            if name in seen:
-                raise DataError(f"{where}: trial name {name!r} is used twice (names are results folders)")
-            seen.add(name)
             values = dict(defaults)
             sid = entry.get("subject")
             if sid is not None:
@@ -117,11 +125,13 @@ def session_from_dict(d: dict, base=None, where: str = "session") -> Session:
             trials.append(trial_config(values, base, where=f"{where}: trial {name!r}"))
         except DataError as exc:
             invalid.append(InvalidTrial(name, str(exc)))
+        except (TypeError, ValueError, AttributeError) as exc:  # a value of the wrong type the checks missed
+            invalid.append(InvalidTrial(name, f"{where}: trial {name!r}: {type(exc).__name__}: {exc}"))
     results = d.get("results")
     if results is not None:
         p = Path(results)
         results = str(p if p.is_absolute() else (base / p).resolve())
-    return Session(name=str(d.get("name", "session")), trials=tuple(trials), invalid=tuple(invalid),
+    return Session(name=session_name, trials=tuple(trials), invalid=tuple(invalid),
                    results=results, subjects={k: dict(v) for k, v in subjects.items()})
 
 
