@@ -31,3 +31,20 @@ class SolverError(BiomechError):
         super().__init__(f"{message} ({', '.join(where)})" if where else message)
         self.frame = frame
         self.time = time
+
+
+class Interrupted(KeyboardInterrupt):
+    """The run was stopped by SIGINT (Ctrl-C) or SIGTERM; ``signal`` is the signal number.
+    Long runs (``biomech batch``) stop their workers before raising it."""
+
+    def __init__(self, signal: int, message: str = ""):
+        super().__init__(message or f"interrupted by signal {signal}")
+        self.signal = signal
+
+
+#: Exit codes of every ``biomech`` command (README "Exit codes"):
+EXIT_OK = 0          #: every frame and every trial fine
+EXIT_ERROR = 2       #: an error: bad input or option, a failed trial, a write that failed (argparse's code too)
+EXIT_FLAGGED = 3     #: completed, but frames or trials are flagged (infeasible SO frames, IK not converged, ...)
+#: interrupted: 128 + the signal (130 for SIGINT, 143 for SIGTERM), as shells report it
+EXIT_INTERRUPTED_BASE = 128

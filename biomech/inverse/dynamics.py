@@ -227,12 +227,22 @@ def inverse_dynamics(model, coordinates, external_loads=None, *, t0: float | Non
         labels=tuple(generalized_force_labels(model)), kinematics=kin,
         residual_force=rf, residual_moment=rm,
         root_body=model.body_names[root_b] if root_b >= 0 else "",
-        body_weight=bw, com_height=_mean_height(model, com),
+        body_weight=bw, com_height=standing_com_height(model),
         timings={"prepare_s": toc - tic, "solve_s": done - toc})
 
 
-def _mean_height(model, com: np.ndarray) -> float:
-    """Mean height along -gravity of centres of mass (k, 3) (m); 1 m without any."""
+def standing_com_height(model) -> float:
+    """The subject's COM height (m) that normalises the residual moment (Hicks et al. 2015):
+    the whole-body centre of mass above the lowest body origin (the feet) along -gravity, in
+    the model's default pose. A property of the subject, not of the trial's lab frame (the
+    height above the lab origin would change with the origin: 4.56 % above the limit becoming
+    -10 % 'ok' for the same moment when the origin moves 1.5 m)."""
     up = -model.gravity / np.linalg.norm(model.gravity)
-    h = [float(up @ c) for c in com]
-    return float(np.mean(h)) if h else 1.0
+    d = model.data()
+    qp = np.asarray(model.cmap.q_pin(np.asarray(model.coord_default, dtype=float)), dtype=float)
+    pin.forwardKinematics(model.pin, d, qp)
+    pin.updateFramePlacements(model.pin, d)
+    com = pin.centerOfMass(model.pin, d, qp)
+    lowest = min(float(up @ d.oMf[int(f)].translation) for f in model.body_frame_ids)
+    h = float(up @ com) - lowest
+    return h if np.isfinite(h) and h > 0.05 else 1.0

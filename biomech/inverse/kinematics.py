@@ -627,6 +627,10 @@ def inverse_kinematics(model, markers, tasks=None, t0: float | None = None, t1: 
     wp = np.where(present, w[None, :], 0.0)
     wsum = wp.sum(axis=1)
     sw_all = np.sqrt(np.divide(wp, wsum[:, None], out=np.zeros_like(wp), where=wsum[:, None] > 0))
+    if frames.size and not present.any():  # the default pose for every frame would be no result at all
+        raise DataError(f"{markers.path or 'the marker table'}: no tracked marker has data in the window "
+                        f"[{times[0]:g}, {times[-1]:g}] s (every value of the {len(file_idx)} markers in use is "
+                        "missing); choose a window with marker data")
 
     if q0 is None:
         x = prob.q_fixed[prob.free].copy()
@@ -679,6 +683,7 @@ def inverse_kinematics(model, markers, tasks=None, t0: float | None = None, t1: 
     emax = np.where(npres > 0, err[np.arange(n), worst], np.nan)
     names = tuple(model.marker_names[i] for i in model_idx)
     worst_names = np.array([names[j] if npres[k] else "" for k, j in enumerate(worst)], dtype=object)
+    conv &= npres > 0  # a frame without any marker is flagged: its pose was not measured
     if (npres == 0).any():
         warnings.warn(f"{int((npres == 0).sum())} frame(s) have none of the tracked markers; "
                       f"their marker errors are NaN and their pose is the previous frame's "

@@ -52,6 +52,7 @@ module turns what the file holds into SI quantities in a chosen frame:
 """
 from __future__ import annotations
 
+import struct
 import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -541,6 +542,31 @@ def _rotate_plate(p: ForcePlate, R: np.ndarray) -> ForcePlate:
 # --------------------------------------------------------------------------- reading
 
 
+def _declared_frames(path: str, params: dict) -> int | None:
+    """The number of frames a C3D declares, from the raw file header (ezc3d reports the frames
+    it could read), or TRIAL:ACTUAL_START/END_FIELD for long files; None when unknown."""
+    trial = params.get("TRIAL", {})
+    try:
+        s = [int(x) for x in trial["ACTUAL_START_FIELD"]["value"]]
+        e = [int(x) for x in trial["ACTUAL_END_FIELD"]["value"]]
+        start = s[0] + 65536 * (s[1] if len(s) > 1 else 0)
+        end = e[0] + 65536 * (e[1] if len(e) > 1 else 0)
+        if end >= start > 0:
+            return end - start + 1
+    except (KeyError, IndexError, TypeError, ValueError):
+        pass
+    try:
+        with open(path, "rb") as fh:
+            head = fh.read(512)
+            fh.seek(512 * (head[0] - 1))
+            processor = fh.read(4)[3] - 83  # 1 Intel, 2 DEC (little endian), 3 MIPS (big endian)
+    except (OSError, IndexError):
+        return None
+    order = ">" if processor == 3 else "<"
+    first, last = struct.unpack(order + "HH", head[6:10])
+    return last - first + 1 if last >= first > 0 else None
+
+
 def read_c3d(path: PathLike, *, rotation: str | np.ndarray = "identity",
              cop_threshold: float = 20.0, skip_bad_plates: bool = False) -> C3DTrial:
     """Read a C3D file's markers and force plates (see the module docstring).
@@ -591,6 +617,10 @@ def read_c3d(path: PathLike, *, rotation: str | np.ndarray = "identity",
         raise DataError(f"{path_str}: point rate {rate!r} Hz, expected a positive rate")
     first = int(header["points"]["first_frame"])
     n = points.shape[2]
+    declared = _declared_frames(path_str, params)
+    if declared is not None and n < declared:
+        raise DataError(f"{path_str}: truncated: the header declares {declared} frames but the file holds only "
+                        f"{n} ({100 * n / declared:.0f} %); the file was cut short (copy or export it again)")
     t0 = first / rate
     time = t0 + np.arange(n) / rate
 

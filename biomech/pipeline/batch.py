@@ -27,6 +27,7 @@ import contextlib
 import json
 import multiprocessing
 import os
+import signal
 import time as _time
 import traceback
 import uuid
@@ -35,9 +36,11 @@ from pathlib import Path
 
 import numpy as np
 
-from biomech.errors import DataError
+import biomech.validate as validate
+from biomech.errors import EXIT_ERROR, EXIT_FLAGGED, EXIT_OK, BiomechError, DataError, Interrupted
 from biomech.pipeline.analyze import ERROR_FILE, analyze_trial, up_to_date, write_json
 from biomech.pipeline.config import TrialConfig, fingerprint
+from biomech.pipeline.folder import folder_lock, make_folder
 from biomech.pipeline.progress import Progress
 
 SESSION_SCHEMA = "biomech.session-summary/1"
@@ -70,10 +73,26 @@ class BatchResult:
         return [r for r in self.records if r["status"] == "partial"]
 
     @property
+    def flagged(self) -> list[dict]:
+        """Trials that completed with flagged frames (infeasible or failed SO frames, IK
+        frames not converged) or with a part that failed (status partial)."""
+        return [r for r in self.records if r["status"] == "partial"
+                or (r["status"] in ("ok", "skipped") and r.get("flagged_frames"))]
+
+    def exit_status(self, strict: bool = False) -> int:
+        """:data:`~biomech.errors.EXIT_ERROR` when a trial failed (or, with ``strict``, is
+        flagged), :data:`~biomech.errors.EXIT_FLAGGED` when trials are flagged, else
+        :data:`~biomech.errors.EXIT_OK`."""
+        if self.failed:
+            return EXIT_ERROR
+        if self.flagged:
+            return EXIT_ERROR if strict else EXIT_FLAGGED
+        return EXIT_OK
+
+    @property
     def exit_code(self) -> int:
-        """0 when every trial is ok or skipped, else the number of failed and partial trials
-        (at most 100)."""
-        return min(len(self.failed) + len(self.partial), 100)
+        """:meth:`exit_status` without ``strict``: 0 ok, 3 flagged trials, 2 failed trials."""
+        return self.exit_status()
 
     def table(self) -> str:
         return summary_table(self.records)
@@ -88,7 +107,10 @@ def record_from_summary(summary: dict, folder: Path, status: str | None = None, 
                      "reserves_ok": r["reserves_ok"]} if r.get("status") == "ok" else
                     {"status": "failed", "error": r.get("error", "")})
     errors = [f"{k}: {v['type']}: {v['message']}" for k, v in summary.get("errors", {}).items()]
-    return {"name": summary.get("name", folder.name), "status": status or summary.get("status", "unknown"),
+    flagged = sum(int(r.get("infeasible_frames") or 0) + int(r.get("failed_frames") or 0)
+                  for r in summary.get("static_optimization", {}).values() if r.get("status") == "ok")
+    flagged += int(summary.get("inverse_kinematics", {}).get("unconverged_frames") or 0)
+    return {"flagged_frames": flagged, "name": summary.get("name", folder.name), "status": status or summary.get("status", "unknown"),
             "folder": folder.name, "task": summary.get("task"), "subject": summary.get("subject", ""),
             "fingerprint": summary.get("fingerprint"), "frames": summary.get("frames"),
             "residual_force_pct_bw": res.get("force_peak_pct_bw"), "residual_moment_pct_bw_h": res.get("moment_peak_pct_bw_h"),
@@ -186,7 +208,8 @@ class _Backend:
                 self._own_client = True
             self.workers = len(self.client.scheduler_info().get("workers", {}))
         elif kind == "pool":
-            self.pool = cf.ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"))
+            self.pool = cf.ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"),
+                                               initializer=_worker_signals)
 
     def submit(self, config, folder, report):
         if self.kind == "dask":
@@ -208,11 +231,79 @@ class _Backend:
             return {name for name, f in futures.items() if f.key in keys}
         return {name for name, f in futures.items() if f.running()}
 
-    def close(self):
+    def close(self, stop: bool = False):
+        """Shut down; with ``stop`` (an interruption) the workers are terminated first (then
+        killed if they do not exit within 5 s) so none is left running or writing."""
         if self.pool is not None:
+            if stop:
+                procs = list((getattr(self.pool, "_processes", None) or {}).values())
+                self.pool.shutdown(wait=False, cancel_futures=True)
+                _stop_processes(procs)
             self.pool.shutdown(wait=True, cancel_futures=True)
         if self.client is not None and self._own_client:
             self.client.close()
+
+
+def _worker_signals() -> None:
+    """In each worker: Ctrl-C (sent to the whole process group) is the parent's to handle; the
+    parent stops the workers itself (SIGTERM), without a traceback from each."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+
+
+def _stop_processes(procs, timeout: float = 5.0) -> None:
+    for p in procs:
+        with contextlib.suppress(Exception):
+            p.terminate()
+    deadline = _time.monotonic() + timeout
+    for p in procs:
+        with contextlib.suppress(Exception):
+            p.join(max(deadline - _time.monotonic(), 0.0))
+            if p.is_alive():
+                p.kill()
+                p.join(1.0)
+
+
+@contextlib.contextmanager
+def _interruptible():
+    """SIGTERM (and SIGINT) raise :class:`~biomech.errors.Interrupted` in the main thread for
+    the block, so the batch stops its workers and says so instead of dying with orphans. Off
+    the main thread (signals cannot be caught there) nothing changes."""
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    hit = []
+
+    def handler(signum, frame):
+        if hit:  # a second signal while the workers are being stopped: let the stopping finish
+            return
+        hit.append(signum)
+        raise Interrupted(signum, f"stopped by {signal.Signals(signum).name}")
+
+    saved = {s: signal.signal(s, handler) for s in (signal.SIGTERM, signal.SIGINT)}
+    try:
+        yield
+    finally:
+        for s, h in saved.items():
+            signal.signal(s, h)
+
+
+def _invalid_entry(bad, out: Path) -> dict:
+    """A failed record for a manifest entry that is not valid, with its ``error.json`` when
+    its name can name a folder."""
+    try:
+        validate.safe_name(bad.name, "name", "trial")
+    except DataError:
+        return failed_record(bad.name, out, "DataError", bad.message)
+    folder = out / bad.name
+    with contextlib.suppress(BiomechError):
+        make_folder(folder)
+        write_json(folder / ERROR_FILE, {"name": bad.name, "status": "failed", "type": "DataError",
+                                         "message": bad.message, "traceback": ""})
+    return failed_record(bad.name, folder, "DataError", bad.message)
 
 
 def _scale_subjects(trials, folder: Path, records: dict, prog) -> list:
@@ -280,13 +371,19 @@ def run_batch(session, out_dir=None, *, workers: int | None = None, scheduler=No
     if not isinstance(session, Session):
         session = load_session(session)
     out = Path(out_dir) if out_dir is not None else Path(session.results or Path("results") / session.name)
-    out.mkdir(parents=True, exist_ok=True)
+    with folder_lock(out), _interruptible():
+        return _run_locked(session, out, tic0, workers=workers, scheduler=scheduler, force=force, report=report,
+                           progress=progress, poll_s=poll_s)
+
+
+def _run_locked(session, out: Path, tic0: float, *, workers, scheduler, force, report, progress,
+                poll_s) -> BatchResult:  # the body of run_batch, over ~100 lines: one flow, kept together
     names = session.names
     stream = progress if progress not in (True, False, None) else None
     prog = Progress(names, stream=stream, enabled=bool(progress))
     records: dict = {}
     for bad in session.invalid:
-        records[bad.name] = failed_record(bad.name, out / bad.name, "DataError", bad.message)
+        records[bad.name] = _invalid_entry(bad, out)
         prog.update(bad.name, "failed", bad.message)
     trials = _scale_subjects(session.trials, out / SCALED_DIR, records, prog)
     todo = []
@@ -309,6 +406,7 @@ def run_batch(session, out_dir=None, *, workers: int | None = None, scheduler=No
     if todo:
         with _single_threaded_blas():
             backend = _Backend(kind, workers or 1, scheduler)
+            stopped = False
             try:
                 futures = {}
                 configs = {c.name: c for c in todo}
@@ -328,8 +426,19 @@ def run_batch(session, out_dir=None, *, workers: int | None = None, scheduler=No
                         prog.update(name, rec["status"], _detail(rec))
                     if futures and not finished:
                         _time.sleep(poll_s)
+            except BaseException as exc:
+                stopped = True
+                if isinstance(exc, KeyboardInterrupt) and not isinstance(exc, Interrupted):
+                    exc = Interrupted(signal.SIGINT, "stopped by SIGINT")
+                prog.close()
+                done = sum(1 for n in names if n in records and records[n]["status"] in ("ok", "partial", "skipped"))
+                if isinstance(exc, Interrupted):
+                    raise Interrupted(exc.signal, f"{exc}: {done} of {len(names)} trials finished and kept in {out}; "
+                                                  "the others were stopped. Rerun the same command to finish them "
+                                                  "(finished trials are skipped)") from None
+                raise
             finally:
-                backend.close()
+                backend.close(stop=stopped)
     prog.close()
     ordered = [records[n] for n in names]
     wall = _time.perf_counter() - tic0
