@@ -184,16 +184,17 @@ def window_inside(t, t0, t1, where: str) -> tuple[float, float]:
     return lo, hi
 
 
-def plausible(data, labels, where: str, kind: str = "coordinate") -> None:
+def plausible(data, labels, where: str, kind: str = "coordinate", allow_nan: bool = False) -> None:
     """Every value finite and below :data:`PLAUSIBLE` ``[kind]`` in magnitude; the message
-    names the column and the row. ``data`` (n, m), ``labels`` m names."""
+    names the column and the row. ``data`` (n, m), ``labels`` m names. ``allow_nan``: NaN
+    (a gap) passes, inf and huge values do not."""
     a = np.asarray(data, dtype=float)
     if a.size == 0:
         return
     a2 = a.reshape(a.shape[0], -1)
     limit = PLAUSIBLE[kind]
     with np.errstate(invalid="ignore"):
-        bad = ~np.isfinite(a2) | (np.abs(a2) > limit)
+        bad = (np.isinf(a2) if allow_nan else ~np.isfinite(a2)) | (np.abs(a2) > limit)
     if bad.any():
         row, col = (int(i) for i in np.argwhere(bad)[0])
         labels = list(labels)

@@ -39,6 +39,7 @@ from pathlib import Path
 
 import numpy as np
 
+import biomech.validate as validate
 from biomech.errors import DataError
 from biomech.io.atomic import atomic_path
 from biomech.io.storage import PathLike, Table, read_storage
@@ -324,6 +325,11 @@ def read_external_loads(xml_path: PathLike, datafile: PathLike | None = None, *,
             torque = table.columns(list(torque_cols))
             if scale != 1.0:
                 torque = torque * scale
+        for kind, values, cols in (("force", force, force_cols), ("point", point, point_cols),
+                                   ("torque", torque, torque_cols)):
+            if values is not None and len(cols):
+                validate.plausible(values, cols, f"{data_path} (ExternalForce '{name}' of {xml_path})", kind,
+                                   allow_nan=True)
         forces.append(ExternalForce(
             name=name, applied_to_body=body,
             force_expressed_in_body=_text(element, "force_expressed_in_body") or "ground",
