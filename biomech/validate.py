@@ -199,7 +199,7 @@ def plausible(data, labels, where: str, kind: str = "coordinate", allow_nan: boo
         row, col = (int(i) for i in np.argwhere(bad)[0])
         labels = list(labels)
         label = labels[col] if col < len(labels) else f"column {col + 1}"
-        raise DataError(f"{where}: {label} = {a2[row, col]!r} in row {row + 1} ({int(bad.sum())} such value(s)): "
+        raise DataError(f"{where}: {label} = {float(a2[row, col])!r} in row {row + 1} ({int(bad.sum())} such value(s)): "
                         f"a {kind} value must be finite (no NaN or inf) and below {limit:g} in magnitude")
 
 

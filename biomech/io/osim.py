@@ -135,6 +135,8 @@ class OsimReader:
             name = body.get("name")
             if not name:
                 raise self.err("a <Body> in the BodySet has no name")
+            if name in self.body_elems:
+                raise self.err(f"two bodies are called {name!r} in the BodySet; each body needs its own name")
             self.body_elems[name] = body
             self.frames[f"/bodyset/{name}"] = ("body", body, "/bodyset")
             self._index_offset_frames(body.find("components"), f"/bodyset/{name}")

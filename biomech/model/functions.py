@@ -457,11 +457,11 @@ def parse_function(elem: ET.Element, where: str) -> Function:
             for axis, values in (("x", x), ("y", y)):
                 if not np.all(np.isfinite(values)):
                     k = int(np.flatnonzero(~np.isfinite(values))[0])
-                    raise ModelError(f"{label}: {axis} value {k + 1} is {values[k]!r}; expected finite numbers")
+                    raise ModelError(f"{label}: {axis} value {k + 1} is {float(values[k])!r}; expected finite numbers")
             if np.any(np.diff(x) <= 0):
                 k = int(np.flatnonzero(np.diff(x) <= 0)[0])
-                raise ModelError(f"{label}: x must increase strictly; x[{k + 2}] = {x[k + 1]!r} after "
-                                 f"x[{k + 1}] = {x[k]!r}")
+                raise ModelError(f"{label}: x must increase strictly; x[{k + 2}] = {float(x[k + 1])!r} after "
+                                 f"x[{k + 1}] = {float(x[k])!r}")
             if x.size == 1:  # OpenSim pads a single point to a constant two-point spline
                 x, y = np.array([x[0], x[0] + 1.0]), np.array([y[0], y[0]])
             cls = {"SimmSpline": SimmSpline, "NaturalCubicSpline": NaturalCubicSpline,
