@@ -141,7 +141,10 @@ def time_window(value, name: str = "time_window") -> tuple[float, float]:
     """``[t0, t1]`` as two floats with t0 < t1."""
     if isinstance(value, (str, bytes)) or not hasattr(value, "__len__") or len(value) != 2:
         _refuse(name, value, "time_window")
-    t0, t1 = (number(v, name, "time_window") for v in value)
+    try:
+        t0, t1 = (number(v, name, "time_window") for v in value)
+    except DataError:
+        _refuse(name, list(value), "time_window")
     if not t0 < t1:
         raise DataError(f"{name} = {list(value)!r}: t0 = {t0:g} s is not before t1 = {t1:g} s; "
                         f"{EXPECT['time_window']}")
