@@ -3,10 +3,11 @@ a function of :mod:`biomech.pipeline.tools` (or the module named in its help).""
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
 import warnings
 
-from biomech.errors import BiomechError
+from biomech.errors import EXIT_ERROR, EXIT_INTERRUPTED_BASE, BiomechError, Interrupted
 
 
 def _kinematics(a):
@@ -155,13 +156,29 @@ def _extra_commands() -> list:
 
 def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
+    return run_command(args.func, args, args.command)
+
+
+def run_command(func, args, command: str) -> int:
+    """Run a command's function and turn every outcome into a message and an exit code
+    (README "Exit codes"): its own code (0 ok, 3 flagged), 2 for a biomech error or a file
+    that cannot be written, 128 + signal for Ctrl-C / SIGTERM. No traceback for any of them."""
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("default")
-            rc = args.func(args)
+            rc = func(args)
     except BiomechError as exc:
-        print(f"biomech {args.command}: error: {exc}", file=sys.stderr)
-        return 2
+        print(f"biomech {command}: error: {exc}", file=sys.stderr)
+        return EXIT_ERROR
+    except OSError as exc:  # a file or folder that cannot be read or written (permissions, disk full, ...)
+        where = f"{exc.filename}: " if exc.filename else ""
+        print(f"biomech {command}: error: {where}{exc.strerror or exc}", file=sys.stderr)
+        return EXIT_ERROR
+    except KeyboardInterrupt as exc:
+        signum = getattr(exc, "signal", signal.SIGINT)
+        detail = str(exc) if isinstance(exc, Interrupted) else "stopped by SIGINT (Ctrl-C)"
+        print(f"biomech {command}: interrupted: {detail}", file=sys.stderr)
+        return EXIT_INTERRUPTED_BASE + int(signum)
     return int(rc or 0)
 
 
