@@ -7,7 +7,7 @@ import signal
 import sys
 import warnings
 
-from biomech.errors import EXIT_ERROR, EXIT_INTERRUPTED_BASE, BiomechError, Interrupted
+from biomech.errors import EXIT_ERROR, EXIT_INTERRUPTED_BASE, BiomechError, Interrupted, exit_status
 
 
 def _kinematics(a):
@@ -52,7 +52,10 @@ def _static_optimization(a):
     print(f"wrote {', '.join(str(p) for p in r['paths'].values())}")
     print(f"{res.time.size} frames, {int(res.flagged.sum())} flagged, max equality violation "
           f"{res.violation.max():.2e}, solve time {1e3 * res.solve_time.sum():.1f} ms ({res.solver})")
-    return 1 if res.flagged.any() and a.strict else 0
+    if res.flagged.any():
+        print(f"{int(res.flagged.sum())} of {res.time.size} frames flagged (infeasible or failed): exit code "
+              f"{exit_status(True, a.strict)}", file=sys.stderr)
+    return exit_status(bool(res.flagged.any()), a.strict)
 
 
 def _c3d_convert(a):
@@ -115,7 +118,7 @@ def build_parser() -> argparse.ArgumentParser:
     so.add_argument("--solver", default="daqp")
     so.add_argument("--substeps", type=int, default=1,
                     help="compliant: tendon-dynamics sub-intervals per frame (2 for running)")
-    so.add_argument("--strict", action="store_true", help="exit 1 when any frame is flagged")
+    so.add_argument("--strict", action="store_true", help="exit 2 (error) instead of 3 when any frame is flagged")
     so.add_argument("--out", required=True)
     window(so)
     so.set_defaults(func=_static_optimization)

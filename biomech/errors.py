@@ -48,3 +48,11 @@ EXIT_ERROR = 2       #: an error: bad input or option, a failed trial, a write t
 EXIT_FLAGGED = 3     #: completed, but frames or trials are flagged (infeasible SO frames, IK not converged, ...)
 #: interrupted: 128 + the signal (130 for SIGINT, 143 for SIGTERM), as shells report it
 EXIT_INTERRUPTED_BASE = 128
+
+
+def exit_status(flagged: bool, strict: bool = False) -> int:
+    """A command's exit code once it completed: :data:`EXIT_FLAGGED` when frames or trials are
+    flagged (:data:`EXIT_ERROR` with ``--strict``), else :data:`EXIT_OK`."""
+    if flagged:
+        return EXIT_ERROR if strict else EXIT_FLAGGED
+    return EXIT_OK

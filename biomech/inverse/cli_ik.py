@@ -1,9 +1,12 @@
 """``biomech inverse-kinematics``: marker-based IK written as OpenSim's ``_ik.mot``."""
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 
 import numpy as np
+
+from biomech.errors import exit_status
 
 
 def _run(a):
@@ -26,6 +29,10 @@ def _run(a):
     print(f"wrote {mot} and {errors}")
     print(f"{res.time.size} frames; marker RMS error median {1e3 * float(np.nanmedian(res.marker_error_rms)):.2f} mm, "
           f"largest marker error {1e3 * float(np.nanmax(res.marker_error_max)):.2f} mm")
+    flagged = int((~res.converged).sum())
+    if flagged:
+        print(f"{flagged} of {res.time.size} frames flagged (not converged or without markers)", file=sys.stderr)
+    return exit_status(flagged > 0, a.strict)
 
 
 def register(subparsers) -> None:
@@ -36,4 +43,5 @@ def register(subparsers) -> None:
     p.add_argument("--t0", type=float, default=None)
     p.add_argument("--t1", type=float, default=None)
     p.add_argument("--out", required=True)
+    p.add_argument("--strict", action="store_true", help="exit 2 (error) instead of 3 when any frame is flagged")
     p.set_defaults(func=_run)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from biomech.errors import DataError
+from biomech.errors import DataError, exit_status
 
 
 def _analyze(a) -> int:
@@ -82,7 +82,9 @@ def _analyze(a) -> int:
         print(f"  reference {kind}: " + (e["error"] if "error" in e else
                                          f"largest RMS {e['max_rms']:.3g} ({e['worst']}), median r {e['median_r']:.3f}"))
     print(f"wrote {out}/ (summary.json{', report.html' if not a.no_report else ''}) in {s['timings']['total_s']:.1f} s")
-    return 0 if s["status"] == "ok" else 1
+    flagged = s["status"] != "ok" or bool(s.get("inverse_kinematics", {}).get("unconverged_frames")) or any(
+        rec.get("infeasible_frames") or rec.get("failed_frames") for rec in s["static_optimization"].values())
+    return exit_status(flagged, a.strict)
 
 
 def _batch(a) -> int:
@@ -98,9 +100,13 @@ def _batch(a) -> int:
           f"results in {res.out_dir}")
     if "report_error" in res.files:
         print(f"session report not written: {res.files['report_error']}", file=sys.stderr)
-    if res.exit_code:
-        print(f"{len(res.failed) + len(res.partial)} trial(s) failed (exit code {res.exit_code})", file=sys.stderr)
-    return res.exit_code
+    code = res.exit_status(a.strict)
+    if res.failed:
+        print(f"{len(res.failed)} trial(s) failed (exit code {code})", file=sys.stderr)
+    elif res.flagged:
+        print(f"{len(res.flagged)} trial(s) completed with flagged frames or failed parts (exit code {code})",
+              file=sys.stderr)
+    return code
 
 
 def _report(a) -> int:
@@ -164,6 +170,7 @@ def register(sub) -> None:
     an.add_argument("--reference-so-activation", help="reference SO activation .sto")
     an.add_argument("--reference-so-force", help="reference SO force .sto")
     an.add_argument("--no-report", action="store_true")
+    an.add_argument("--strict", action="store_true", help="exit 2 (error) instead of 3 when frames are flagged")
     an.set_defaults(func=_analyze)
 
     b = sub.add_parser("batch", help="a session manifest's trials in parallel (local pool or Dask), resumable",
@@ -180,6 +187,7 @@ def register(sub) -> None:
     b.add_argument("--force", action="store_true", help="rerun trials that are up to date")
     b.add_argument("--no-report", action="store_true")
     b.add_argument("--quiet", action="store_true", help="no progress display")
+    b.add_argument("--strict", action="store_true", help="exit 2 (error) instead of 3 when trials are flagged")
     b.set_defaults(func=_batch)
 
     r = sub.add_parser("report", help="HTML report from saved results (a trial folder, several, or a session folder)")
