@@ -5,6 +5,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
+import biomech.validate as validate
 from biomech.errors import DataError, exit_status
 
 
@@ -13,7 +14,7 @@ def _analyze(a) -> int:
     from biomech.pipeline.config import load_trial_config, read_toml, trial_config
 
     flags = {"name": a.name, "task": a.task, "model": a.model, "variant": a.variant, "mass": a.mass,
-             "coordinates": a.coordinates, "external_loads": a.external_loads, "lowpass_hz": a.lowpass,
+             "coordinates": a.coordinates, "external_loads": a.external_loads, "lowpass_hz": validate.lowpass(a.lowpass),
              "formulations": a.formulation, "actuators": a.actuators, "reserves": a.reserves,
              "reference_id": a.reference_id, "reference_so_activation": a.reference_so_activation,
              "reference_so_force": a.reference_so_force, "solver": a.solver, "passive": a.passive,
@@ -154,7 +155,7 @@ def register(sub) -> None:
     an.add_argument("--external-loads", help="ExternalLoads .xml (with --c3d: instead of the converted one)")
     an.add_argument("--t0", type=float)
     an.add_argument("--t1", type=float)
-    an.add_argument("--lowpass", type=float, help="Hz (0: no filter)")
+    an.add_argument("--lowpass", type=float, help="low-pass cut-off of the coordinates, Hz (default: the trial's, else 6 Hz)")
     an.add_argument("--formulation", action="append", choices=["rigid", "fully-activated", "compliant"],
                     help="repeatable; default all three")
     an.add_argument("--actuators", help="OpenSim force-set XML of residual/reserve actuators")
