@@ -328,3 +328,18 @@ def test_the_fingerprint_covers_a_data_file_named_by_data_source_name(tmp_path):
     g = read_storage(tmp_path / "grf_data.mot")
     write_storage(tmp_path / "grf_data.mot", g.time, g.labels, 2.0 * g.data)  # doubled GRF
     assert fingerprint(cfg) != before
+
+
+def test_no_raw_numpy_warning_from_an_analysis_with_infeasible_frames(tmp_path):
+    """No reserves: frames are infeasible (least squares), yet neither the engine nor the report
+    emits a raw numpy RuntimeWarning ('invalid value encountered in ...')."""
+    import warnings
+
+    from biomech.pipeline.analyze import analyze_trial
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        s = analyze_trial(_config(reserves=0, time_window=[0.6, 0.7], task="walk"), tmp_path / "w", report=True)
+    assert s["static_optimization"]["rigid"]["infeasible_frames"] > 0
+    raw = [str(w.message) for w in caught if issubclass(w.category, RuntimeWarning)]
+    raw += [w for w in s["warnings"] if w.startswith("RuntimeWarning")]
+    assert raw == []

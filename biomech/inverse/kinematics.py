@@ -51,6 +51,7 @@ import numpy as np
 import pinocchio as pin
 from scipy.linalg import lapack as _lapack
 
+import biomech.validate as validate
 from biomech.errors import DataError
 from biomech.model import functions as _fn
 
@@ -622,6 +623,9 @@ def inverse_kinematics(model, markers, tasks=None, t0: float | None = None, t1: 
     prob = _Problem(model, model_idx, task_coord, task_weight, bounds)
 
     obs_all = np.asarray(markers.xyz, dtype=float)[frames][:, file_idx, :]  # (n, nm, 3)
+    validate.plausible(obs_all.reshape(obs_all.shape[0], -1),
+                       [f"{markers.marker_names[i]}_{ax}" for i in file_idx for ax in "XYZ"],
+                       str(markers.path or "the marker table"), "marker", allow_nan=True)
     present = np.isfinite(obs_all).all(axis=2)
     obs_all = np.where(present[..., None], obs_all, 0.0)
     wp = np.where(present, w[None, :], 0.0)
