@@ -340,3 +340,10 @@ def test_unsafe_names_are_refused(name):
     with pytest.raises(DataError, match="name"):
         validate.safe_name(name, "name", "session.toml")
 
+
+
+@pytest.mark.parametrize("entry", ["inverse_dynamics", "static_optimization"])
+@pytest.mark.parametrize("key", ["simbody_compat", "allow_extra_columns"])
+def test_facade_booleans_are_booleans(entry, key, tmp_path):
+    with pytest.raises(DataError, match=rf"^{key} = 'no': expected true or false"):
+        ENTRY[entry](tmp_path, **{key: "no"})

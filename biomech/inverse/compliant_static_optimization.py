@@ -67,6 +67,7 @@ def _prepare(model, coordinates, external_loads, actuators, reserves, t0, t1, lo
     from biomech.io.storage import read_storage
 
     validate.window_order(t0, t1)
+    validate.nonnegative(lead_in, "lead_in")
     table = read_storage(coordinates) if not hasattr(coordinates, "labels") else coordinates
     start = table.time[0] if t0 is None else max(float(t0) - lead_in, float(table.time[0]))
     frames = prepare_frames(model, table, external_loads, actuators, reserves, start, t1, lowpass,

@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import pinocchio as pin
 
+import biomech.validate as validate
 from biomech.errors import DataError
 from biomech.inverse.coordinates import CoordinateSeries, prepare_coordinates
 from biomech.model.loads import SampledLoad, _cross, body_support, sample_external_loads, world_wrench
@@ -207,6 +208,8 @@ def inverse_dynamics(model, coordinates, external_loads=None, *, t0: float | Non
     from biomech.io.storage import read_storage
 
     tic = _time.perf_counter()
+    simbody_compat = validate.boolean(simbody_compat, "simbody_compat")
+    allow_extra_columns = validate.boolean(allow_extra_columns, "allow_extra_columns")
     table = _read(coordinates, read_storage)
     kin = prepare_coordinates(model, table, t0, t1, lowpass, differentiator, allow_extra_columns=allow_extra_columns)
     loads = None

@@ -183,6 +183,8 @@ def prepare_frames(model, coordinates, external_loads, actuators, reserves, t0, 
     from biomech.model.loads import sample_external_loads
 
     reserves = validate.reserves(reserves)
+    simbody_compat = validate.boolean(simbody_compat, "simbody_compat")
+    allow_extra_columns = validate.boolean(allow_extra_columns, "allow_extra_columns")
     table = read_storage(coordinates) if not hasattr(coordinates, "labels") else coordinates
     kin, (ts, qs) = prepare_coordinates(model, table, t0, t1, lowpass, return_samples=True,
                                         allow_extra_columns=allow_extra_columns)
