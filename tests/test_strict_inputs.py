@@ -347,3 +347,29 @@ def test_unsafe_names_are_refused(name):
 def test_facade_booleans_are_booleans(entry, key, tmp_path):
     with pytest.raises(DataError, match=rf"^{key} = 'no': expected true or false"):
         ENTRY[entry](tmp_path, **{key: "no"})
+
+
+def test_implausible_marker_value_is_named(tmp_path):
+    from biomech.io.trc import read_trc
+    trc = read_trc(DATA / "gait2392/subject01_walk1.trc")
+    trc.xyz[40, 3, 1] = 1e300
+    with pytest.raises(DataError, match=rf"subject01_walk1.trc: {re.escape(trc.marker_names[3])}_Y = 1e\+300 in row"):
+        bm.inverse_kinematics(load("gait2392", muscles=False), trc, None, t0=0.6, t1=0.7)
+
+
+@pytest.mark.parametrize("value", [0, 1.5, True, -2])
+def test_substeps_must_be_a_positive_integer(value, tmp_path):
+    with pytest.raises(DataError, match="substeps must be a positive integer"):
+        _cso(tendon="compliant", substeps=value)
+
+
+def test_infinite_grf_torque_is_named(tmp_path):
+    import shutil
+    g = read_storage(GRF_MOT)
+    data = g.data.copy()
+    torque = [j for j, lab in enumerate(g.labels) if "torque" in lab][0]
+    data[int(np.searchsorted(g.time, 0.63)), torque] = np.inf
+    write_storage(tmp_path / "subject01_walk1_grf.mot", g.time, g.labels, data)
+    shutil.copy(GRF, tmp_path / "grf.xml")
+    with pytest.raises(DataError, match=rf"{g.labels[torque]} = inf in row \d+ .*torque value must be finite"):
+        _id(loads=tmp_path / "grf.xml")
