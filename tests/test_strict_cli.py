@@ -130,13 +130,18 @@ def test_report_out_folder_semantics(tmp_path, capsys):
 
 
 def test_ctrl_c_is_a_message_not_a_traceback(tmp_path):
+    """Ctrl-C during an analyze: a message, exit 130, and the staged run leaves nothing behind."""
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
-    argv = [sys.executable, "-m", "biomech.cli", "static-optimization", "--model", MODEL, "--coordinates", WALK,
-            "--external-loads", GRF, "--tendon", "fully-activated", "--reserves", "100", "--t0", "0.5", "--t1", "2.0",
-            "--out", str(tmp_path)]
+    out = tmp_path / "walk"
+    argv = [sys.executable, "-m", "biomech.cli", "analyze", "--model", MODEL, "--coordinates", WALK,
+            "--external-loads", GRF, "--reserves", "100", "--t0", "0.5", "--t1", "2.0", "--no-report",
+            "--out", str(out)]
     proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
-    time.sleep(12.0)  # past the imports (a few s on a busy machine), inside the load or the solve
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and not list(out.glob(".staging-*/*_id.sto")):
+        time.sleep(0.2)  # until the run is under way (past the imports and the model load)
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 130, err
-    assert "biomech static-optimization: interrupted: stopped by SIGINT (Ctrl-C)" in err and "Traceback" not in err
+    assert "biomech analyze: interrupted: stopped by SIGINT (Ctrl-C)" in err and "Traceback" not in err
+    assert sorted(p.name for p in out.iterdir()) == [".biomech.lock"]

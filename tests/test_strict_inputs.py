@@ -6,7 +6,6 @@ tests/test_strict_outputs.py for writes, locks and reruns and tests/test_batch_s
 SIGINT/SIGTERM)."""
 from __future__ import annotations
 
-import math
 import re
 import warnings
 
