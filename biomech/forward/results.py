@@ -22,6 +22,8 @@ from pathlib import Path
 import numpy as np
 
 from biomech.forward.state import coordinate_state_labels, tendon_state_name
+from biomech.path.muscle_set import muscle_geometry
+from biomech.io.storage import write_storage
 
 
 @dataclass
@@ -97,8 +99,7 @@ class SimulationResult:
         lm = np.zeros((n, nm))
         lmn = np.zeros((n, nm))
         if fm.has_muscles and n:
-            import biomech as bm
-            geo = bm.muscle_geometry(model, q, u)
+            geo = muscle_geometry(model, q, u)
             d = fm.muscles.details(np.atleast_2d(geo.lengths), np.atleast_2d(geo.speeds), act, x[:, L.s])
             ft, lm, lmn = d["tendon_force"], d["fiber_length"], d["normalized_fiber_length"]
         classes = tuple(str(c) for c in model.muscles.params.osim_class) if fm.has_muscles else ()
@@ -137,7 +138,6 @@ class SimulationResult:
 
     def write(self, out_dir, name: str = "forward") -> dict:
         """Write the files listed in the module docstring into ``out_dir``; returns their paths."""
-        from biomech.io.storage import write_storage
 
         out = Path(out_dir)
         out.mkdir(parents=True, exist_ok=True)
