@@ -24,7 +24,7 @@ from biomech.errors import DataError, ModelError
 
 #: What each option must be, word for word the same in every entry point's message.
 EXPECT = {
-    "lowpass": "expected a cut-off frequency in Hz, finite and > 0 (leave it out for no filter)",
+    "lowpass": "expected a cut-off frequency in Hz, finite and > 0 (none or left out: no filter)",
     "reserves": "expected an optimal force (N m or N), finite and >= 0 (0 or leave it out: no reserves)",
     "mass": "expected a body mass in kg, finite and > 0",
     "height": "expected a subject height in m, finite and > 0",
@@ -57,13 +57,7 @@ def _refuse(name: str, value, what: str, cls=DataError):
 def number(value, name: str, what: str = "finite") -> float:
     """``value`` as a finite float; strings, booleans and non-numbers refused."""
     if isinstance(value, bool) or not isinstance(value, (Real, np.floating, np.integer)):
-        if isinstance(value, str):
-            try:
-                value = float(value)  # a command-line string
-            except ValueError:
-                _refuse(name, value, what)
-        else:
-            _refuse(name, value, what)
+        _refuse(name, value, what)  # a string too: the command line converts its text first
     x = float(value)
     if not math.isfinite(x):
         _refuse(name, value, what)
@@ -88,7 +82,7 @@ def nonnegative(value, name: str, what: str = "nonnegative") -> float:
 
 def integer(value, name: str, minimum: int | None = None) -> int:
     """A whole number (>= ``minimum``)."""
-    if isinstance(value, bool):
+    if isinstance(value, (bool, str)):
         _refuse(name, value, "integer")
     try:
         x = float(value)

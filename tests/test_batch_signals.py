@@ -24,7 +24,7 @@ N_TRIALS = 5
 
 def _manifest(tmp_path: Path) -> Path:
     lines = ['name = "kill"', "[defaults]", f'model = "{OSIM}"', f'coordinates = "{WALK}"',
-             f'external_loads = "{GRF}"', 'formulations = ["rigid"]', "reserves = 100.0", "muscle_analysis = false"]
+             f'external_loads = "{GRF}"', 'tendon = ["rigid"]', "reserves = 100.0", "muscle_analysis = false"]
     for k in range(N_TRIALS):
         t0 = 0.6 + 0.1 * k
         lines += ["[[trial]]", f'name = "t{k}"', f"time_window = [{t0:.2f}, {t0 + 0.15:.2f}]"]

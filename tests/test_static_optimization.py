@@ -4,8 +4,9 @@ import numpy as np
 import pytest
 import qpsolvers
 
+from biomech.inverse.static_optimization import build_frame_qp
 from biomech.tools.load import read_actuators
-from biomech.inverse.static_optimization import build_frame_qp, static_optimization
+from biomech.tools.static_optimization import static_optimization
 from biomech.io.storage import read_storage
 from conftest import DATA, REF, load
 
@@ -55,7 +56,9 @@ def test_too_weak_model_is_flagged_not_hidden(tmp_path):
     assert np.all(np.isfinite(res.activation))
     assert res.flagged.all()  # pelvis residual forces cannot come from muscles
     assert np.all(res.violation > 1.0)
-    paths = res.write(tmp_path, "weak")
+    written = res.write(tmp_path, "weak")
+    paths = res.output_files(tmp_path, "weak")
+    assert written == list(paths.values()) and all(p.is_file() for p in written)
     status = read_storage(paths["status"])
     np.testing.assert_array_equal(status.column("status"), 1.0)
     np.testing.assert_allclose(status.column("equality_violation"), res.violation, rtol=1e-12)

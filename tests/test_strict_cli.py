@@ -33,14 +33,17 @@ def _args(command, out, coords=WALK):
         "muscle-analysis": ["muscle-analysis", "--model", MODEL, "--coordinates", coords, "--out", out, *WIN],
         "static-optimization": ["static-optimization", "--model", MODEL, "--coordinates", coords, "--external-loads",
                                 GRF, "--reserves", "100", "--out", out, *WIN],
-        "analyze": ["analyze", "--model", MODEL, "--coordinates", coords, "--external-loads", GRF, "--formulation",
+        "analyze": ["analyze", "--model", MODEL, "--coordinates", coords, "--external-loads", GRF, "--tendon",
                     "rigid", "--reserves", "100", "--no-report", "--no-muscle-analysis", "--out", out, *WIN],
         "kinematics": ["kinematics", "--model", MODEL, "--coordinates", coords, "--out", out],
     }[command]
 
 
 def _run(argv, capsys):
-    rc = main(argv)
+    try:
+        rc = main(argv)
+    except SystemExit as exc:  # argparse refuses a value while parsing
+        rc = exc.code
     cap = capsys.readouterr()
     assert "Traceback" not in cap.err
     return rc, cap.out, cap.err

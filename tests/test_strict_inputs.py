@@ -35,12 +35,12 @@ def _so(coords=WALK, **kw):
 
 
 def _cso(coords=WALK, **kw):
-    return bm.compliant_static_optimization(load("gait2392"), coords, GRF,
-                                            **{**W, "reserves": 100.0, "tendon": "fully-activated", **kw})
+    return bm.static_optimization(load("gait2392"), coords, GRF,
+                                  **{**W, "reserves": 100.0, "tendon": "fully-activated", **kw})
 
 
 def _ma(tmp_path, coords=WALK, **kw):
-    from biomech.pipeline.tools import muscle_analysis
+    from biomech.tools.analyses import muscle_analysis
     return muscle_analysis(load("gait2392"), coords, tmp_path / "ma", **{**W, **kw})
 
 
@@ -81,7 +81,7 @@ def test_coordinates_of_another_model_are_refused(entry, tmp_path):
 
 
 def test_body_kinematics_refuses_another_models_coordinates(tmp_path):
-    from biomech.pipeline.tools import body_kinematics
+    from biomech.tools.analyses import body_kinematics
     with pytest.raises(DataError, match=r"DJ1_ik.mot: column\(s\).*another model"):
         body_kinematics(load("gait2392", muscles=False), DJ_IK, tmp_path)
     assert not list(tmp_path.iterdir())
@@ -221,7 +221,7 @@ def test_bad_inertial_properties_name_the_body(tmp_path, tag, value, says):
 
 
 def test_convert_does_not_write_mass_nan(tmp_path):
-    from biomech.cli_convert import convert_model
+    from biomech.tools.convert import convert_model
     p = _osim_with(tmp_path, "femur_r", "mass", "nan")
     with pytest.raises(ModelError, match="body 'femur_r': mass = nan"):
         convert_model(p, tmp_path / "out")
@@ -318,7 +318,7 @@ def test_residual_moment_check_does_not_depend_on_the_lab_origin(tmp_path):
     (validate.number, [1.0]), (validate.positive, 0.0), (validate.positive, -1), (validate.nonnegative, -1e-9),
     (validate.time_window, ["a", 0.5]), (validate.time_window, [0.5]), (validate.time_window, "0.5, 1"),
     (validate.time_window, [1.0, 0.5]), (validate.time_window, [0.0, float("inf")]),
-    (validate.integer, 1.5), (validate.integer, True),
+    (validate.integer, 1.5), (validate.integer, True), (validate.number, "2.5"), (validate.integer, "3"),
 ])
 def test_validators_refuse(check, value):
     with pytest.raises(DataError, match=r"^opt = "):
@@ -326,7 +326,7 @@ def test_validators_refuse(check, value):
 
 
 @pytest.mark.parametrize("check, value, expected", [
-    (validate.boolean, True, True), (validate.boolean, np.bool_(False), False), (validate.number, "2.5", 2.5),
+    (validate.boolean, True, True), (validate.boolean, np.bool_(False), False), (validate.number, np.float32(2.5), 2.5),
     (validate.lowpass, None, None), (validate.lowpass, 6, 6.0), (validate.reserves, 0, None),
     (validate.reserves, None, None), (validate.time_window, (0, 1), (0.0, 1.0)), (validate.integer, 3.0, 3),
 ])

@@ -195,7 +195,7 @@ def test_an_out_folder_that_cannot_be_created_is_a_message(tmp_path):
 def _config(**kw):
     from biomech.pipeline.config import trial_config
     values = {"name": "walk", "model": str(OSIM), "coordinates": str(WALK), "external_loads": str(GRF),
-              "time_window": [0.6, 0.66], "formulations": ["rigid"], "reserves": 100.0, **kw}
+              "time_window": [0.6, 0.66], "tendon": ["rigid"], "reserves": 100.0, **kw}
     return trial_config(values)
 
 
@@ -276,12 +276,13 @@ def test_duplicate_trial_names_are_refused_before_anything_runs(tmp_path):
     ('mass = "heavy"', r"mass = 'heavy': expected a body mass in kg"),
     ("mass = nan", r"mass = nan: expected a body mass in kg"),
     ("mass = -70.0", r"mass = -70.0: expected a body mass in kg"),
-    ('lowpass_hz = "fast"', r"lowpass_hz = 'fast': expected a cut-off frequency"),
-    ("lowpass_hz = -6.0", r"lowpass_hz = -6.0: expected a cut-off frequency"),
-    ("lowpass_hz = inf", r"lowpass_hz = inf: expected a cut-off frequency"),
+    ('lowpass = "fast"', r"lowpass = 'fast': expected a cut-off frequency"),
+    ("lowpass = -6.0", r"lowpass = -6.0: expected a cut-off frequency"),
+    ("lowpass = 0", r"lowpass = 0: expected a cut-off frequency"),
+    ("lowpass = inf", r"lowpass = inf: expected a cut-off frequency"),
     ("reserves = nan", r"reserves = nan: expected an optimal force"),
     ("event_threshold_n = -5.0", r"event_threshold_n = -5.0: expected a finite number >= 0"),
-    ("formulations = [1, 2]", r"formulations = \[1, 2\]: expected a list of names"),
+    ("tendon = [1, 2]", r"tendon = \[1, 2\]: expected a list of names"),
     ("solver = 3", r"solver = 3: expected a string"),
     ('external_loads = ["a.xml"]', r"external_loads = \['a.xml'\]: expected a string"),
 ])
@@ -297,10 +298,12 @@ def re_search(pattern, text):
     return re.search(pattern, text)
 
 
-def test_lowpass_zero_or_false_in_a_manifest_means_no_filter(tmp_path):
-    s = _session(tmp_path, f'[[trial]]\nname = "a"\n{TRIAL}lowpass_hz = 0\n[[trial]]\nname = "b"\n{TRIAL}'
-                           f'lowpass_hz = false\n')
-    assert [t.lowpass_hz for t in s.trials] == [None, None]
+def test_lowpass_false_in_a_manifest_means_no_filter(tmp_path):
+    """false (TOML has no null) is no filter; the deprecated lowpass_hz = 0 keeps its old meaning."""
+    with pytest.warns(DeprecationWarning, match="lowpass_hz"):
+        s = _session(tmp_path, f'[[trial]]\nname = "a"\n{TRIAL}lowpass = false\n[[trial]]\nname = "b"\n{TRIAL}'
+                               f'lowpass_hz = 0\n')
+    assert [t.lowpass for t in s.trials] == [None, None]
 
 
 def test_invalid_entries_get_error_json_and_the_batch_says_so(tmp_path):
