@@ -11,16 +11,20 @@ The command line passes the flag (``"--lowpass"``) as ``name``, Python the keywo
 (``"lowpass"``) and a manifest ``"<file>: trial 'x': lowpass_hz"``: the rest of the message
 (:data:`EXPECT`) is the same.
 
-This module is a leaf: it imports only :mod:`biomech.errors` and numpy.
+This module is a leaf: it imports only :mod:`biomech.errors` and (in the array checks) numpy,
+imported there: the command line's parser imports this module through :mod:`biomech.options`
+and ``biomech --help`` must not pay for numpy.
 """
 from __future__ import annotations
 
 import math
 from numbers import Real
-
-import numpy as np
+from typing import TYPE_CHECKING
 
 from biomech.errors import DataError, ModelError
+
+if TYPE_CHECKING:
+    import numpy as np
 
 #: What each option must be, word for word the same in every entry point's message.
 EXPECT = {
@@ -50,13 +54,18 @@ RESAMPLE_BUDGET = 512 * 2 ** 20
 DEGREES_LOOK = 2.0 * math.pi
 
 
+def _numpy():
+    import numpy  # deferred: see the module docstring (biomech --help without numpy)
+    return numpy
+
+
 def _refuse(name: str, value, what: str, cls=DataError):
     raise cls(f"{name} = {value!r}: {EXPECT.get(what, what)}")
 
 
 def number(value, name: str, what: str = "finite") -> float:
     """``value`` as a finite float; strings, booleans and non-numbers refused."""
-    if isinstance(value, bool) or not isinstance(value, (Real, np.floating, np.integer)):
+    if isinstance(value, bool) or not isinstance(value, Real):  # numpy's scalars are Reals
         _refuse(name, value, what)  # a string too: the command line converts its text first
     x = float(value)
     if not math.isfinite(x):
@@ -98,7 +107,7 @@ def integer(value, name: str, minimum: int | None = None) -> int:
 def boolean(value, name: str) -> bool:
     """A real boolean: ``"no"``, ``"false"``, 0 and 1 are refused (a manifest string
     ``"no"`` would otherwise count as true)."""
-    if isinstance(value, (bool, np.bool_)):
+    if isinstance(value, bool) or type(value).__name__ == "bool_":  # numpy's bool without importing numpy
         return bool(value)
     _refuse(name, value, "boolean")
 
@@ -153,6 +162,7 @@ def window_order(t0, t1, name: str = "t0, t1") -> None:
 
 def time_column(t, where: str, minimum_rows: int = 2) -> np.ndarray:
     """A time column: finite, plausible, strictly increasing, at least ``minimum_rows`` rows."""
+    np = _numpy()
     t = np.asarray(t, dtype=float).reshape(-1)
     if t.size < minimum_rows:
         raise DataError(f"{where}: {t.size} row(s) of data; at least {minimum_rows} time samples are needed")
@@ -170,6 +180,7 @@ def time_column(t, where: str, minimum_rows: int = 2) -> np.ndarray:
 
 def window_inside(t, t0, t1, where: str) -> tuple[float, float]:
     """The window [t0, t1] (None: the data's ends), inside the data's time span."""
+    np = _numpy()
     t = np.asarray(t, dtype=float)
     lo = float(t[0]) if t0 is None else number(t0, "t0")
     hi = float(t[-1]) if t1 is None else number(t1, "t1")
@@ -185,6 +196,7 @@ def plausible(data, labels, where: str, kind: str = "coordinate", allow_nan: boo
     """Every value finite and below :data:`PLAUSIBLE` ``[kind]`` in magnitude; the message
     names the column and the row. ``data`` (n, m), ``labels`` m names. ``allow_nan``: NaN
     (a gap) passes, inf and huge values do not."""
+    np = _numpy()
     a = np.asarray(data, dtype=float)
     if a.size == 0:
         return
@@ -206,6 +218,7 @@ def degrees_looking(data, labels, where: str, stated: bool | None) -> list[str]:
     ``stated``: the header's inDegrees (False: says radians) or None (says nothing). When the
     header says nothing this is an error with the fix; when it says radians the columns are
     returned for a loud warning (a subject may turn around more than once)."""
+    np = _numpy()
     a = np.asarray(data, dtype=float)
     if a.size == 0:
         return []
@@ -236,7 +249,8 @@ def body_inertia(body: str, mass, com, inertia, where: str) -> None:
     """A body's inertial properties: finite mass > 0 (kg; 0 only with zero inertia), finite
     centre of mass, inertia (3, 3) finite, symmetric, positive semidefinite (kg m^2);
     ModelError naming the body."""
-    m = float(mass) if isinstance(mass, (Real, np.floating, np.integer)) else float("nan")
+    np = _numpy()
+    m = float(mass) if isinstance(mass, Real) and not isinstance(mass, bool) else float("nan")
     massless = m == 0 and np.all(np.asarray(inertia, dtype=float) == 0)  # a massless frame (allowed)
     if not math.isfinite(m) or m < 0 or (m == 0 and not massless):
         raise ModelError(f"{where}: body {body!r}: mass = {mass!r}: {EXPECT['mass']} (or 0 with zero inertia "
@@ -252,6 +266,7 @@ def inertia_matrix(body: str, inertia, where: str) -> None:
     """A (3, 3) inertia: finite, symmetric, no negative principal moment (OpenSim models have
     bodies with zero moments, e.g. a toe about two axes, which Simbody accepts); ModelError
     naming the body."""
+    np = _numpy()
     inertia_ = np.asarray(inertia, dtype=float)
     if inertia_.shape != (3, 3) or not np.all(np.isfinite(inertia_)):
         raise ModelError(f"{where}: body {body!r}: inertia {inertia_.tolist()!r}: expected a finite 3x3 matrix "
