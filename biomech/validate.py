@@ -107,7 +107,7 @@ def integer(value, name: str, minimum: int | None = None) -> int:
 def boolean(value, name: str) -> bool:
     """A real boolean: ``"no"``, ``"false"``, 0 and 1 are refused (a manifest string
     ``"no"`` would otherwise count as true)."""
-    if isinstance(value, bool) or type(value).__name__ == "bool_":  # numpy's bool without importing numpy
+    if isinstance(value, bool) or (type(value).__module__ == "numpy" and type(value).__name__ in ("bool", "bool_")):
         return bool(value)
     _refuse(name, value, "boolean")
 
