@@ -237,6 +237,15 @@ def test_a_rerun_with_other_settings_removes_the_old_runs_files(analysed, tmp_pa
     assert ".staging-" not in json.dumps(summary) and ".staging-" not in (out / "summary.json").read_text()
 
 
+def test_a_folder_from_before_run_manifests_is_cleaned_from_its_summary(analysed, tmp_path):
+    from biomech.pipeline.analyze import analyze_trial
+    out = tmp_path / "walk"
+    shutil.copytree(analysed, out)
+    (out / RUN_MANIFEST).unlink()
+    analyze_trial(_config(muscle_analysis=False), out, report=False)
+    assert not any("MuscleAnalysis_Length" in n for n in _listing(out))
+
+
 def test_analyze_into_a_locked_folder_is_refused(analysed, tmp_path):
     from biomech.pipeline.analyze import analyze_trial
     with folder_lock(tmp_path / "walk"):

@@ -95,11 +95,31 @@ def staged_run(folder):
 
 
 def previous_files(folder) -> list[str]:
-    """The files (relative paths) the folder's last committed run wrote, from its manifest."""
+    """The files (relative paths) the folder's last committed run wrote, from its manifest, or
+    (a folder written before manifests existed) the files its ``summary.json`` lists."""
+    folder = Path(folder)
     try:
-        return list(json.loads((Path(folder) / RUN_MANIFEST).read_text()).get("files", []))
+        return list(json.loads((folder / RUN_MANIFEST).read_text()).get("files", []))
+    except (OSError, ValueError, AttributeError):
+        pass
+    try:
+        listed = json.loads((folder / "summary.json").read_text()).get("files", {})
     except (OSError, ValueError, AttributeError):
         return []
+    out: list[str] = []
+
+    def names(x):
+        if isinstance(x, dict):
+            for v in x.values():
+                names(v)
+        elif isinstance(x, list):
+            for v in x:
+                names(v)
+        elif isinstance(x, str) and "/" not in x and x not in out:
+            out.append(x)
+
+    names(listed)
+    return out + (["summary.json"] if out else [])
 
 
 def commit(stage, folder, last: tuple = (), manifest: dict | None = None) -> list[str]:
@@ -109,12 +129,13 @@ def commit(stage, folder, last: tuple = (), manifest: dict | None = None) -> lis
     stage, folder = Path(stage), Path(folder)
     files = sorted(str(p.relative_to(stage)) for p in stage.rglob("*") if p.is_file())
     order = [f for f in files if f not in last] + [f for f in last if f in files]
+    previous = previous_files(folder)  # before the new summary replaces the old one
     for rel in order:
         dest = folder / rel
         dest.parent.mkdir(parents=True, exist_ok=True)
         os.replace(stage / rel, dest)
     keep = set(files) | {RUN_MANIFEST, LOCK_FILE}
-    for rel in previous_files(folder):
+    for rel in previous:
         if rel not in keep and ".." not in Path(rel).parts and not Path(rel).is_absolute():
             with contextlib.suppress(OSError):
                 (folder / rel).unlink()
