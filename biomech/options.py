@@ -11,30 +11,20 @@ This is a leaf module: it imports nothing of biomech but :mod:`biomech.errors`.
 """
 from __future__ import annotations
 
-import math
 import warnings
 from dataclasses import dataclass, field
 from typing import Callable
 
+import biomech.validate as validate
 from biomech.errors import DataError
 
 
 def check_lowpass(value, sample_rate: float | None = None, where: str = "lowpass") -> float | None:
-    """The low-pass cut-off in Hz, checked: None means no filter; a number must be finite, > 0
-    and, when the data's ``sample_rate`` (Hz) is known, below its Nyquist frequency. Anything
-    else (0, a negative value, NaN, inf, a string, a boolean) is refused with a DataError."""
-    if value is None:
-        return None
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise DataError(f"{where}: expected a cut-off frequency in Hz (a number > 0) or none, got {value!r}")
-    value = float(value)
-    if not math.isfinite(value) or value <= 0:
-        raise DataError(f"{where}: the cut-off frequency must be a finite number of Hz > 0 (none: no filter), "
-                        f"got {value!r}")
-    if sample_rate is not None and math.isfinite(sample_rate) and value >= 0.5 * sample_rate:
-        raise DataError(f"{where}: the cut-off {value:g} Hz is at or above the Nyquist frequency "
-                        f"{0.5 * sample_rate:g} Hz of the data (sampled at {sample_rate:g} Hz)")
-    return value
+    """The low-pass cut-off in Hz, checked by :func:`biomech.validate.lowpass`: None means no
+    filter; a number must be finite, > 0 and, when the data's ``sample_rate`` (Hz) is known,
+    below its Nyquist frequency. Anything else (0, a negative value, NaN, inf, a string, a
+    boolean) is refused with a DataError, in the same words everywhere."""
+    return validate.lowpass(value, where, rate=sample_rate)
 
 
 def require_object(value, what: str, tool: str):
@@ -54,17 +44,17 @@ def check_choice(value, choices, where: str):
 
 
 def check_bool(value, where: str) -> bool:
-    if not isinstance(value, bool):
-        raise DataError(f"{where}: expected true or false, got {value!r}")
-    return value
+    return validate.boolean(value, where)
 
 
 def check_nonnegative(value, where: str) -> float | None:
     if value is None:
         return None
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value < 0:
-        raise DataError(f"{where}: expected a finite number >= 0, got {value!r}")
-    return float(value)
+    return validate.nonnegative(value, where)
+
+
+def check_reserves(value, where: str) -> float | None:
+    return validate.reserves(value, where)
 
 
 def check_positive_int(value, where: str) -> int:
@@ -157,26 +147,34 @@ def _lowpass(value, where):
     return check_lowpass(value, None, where)
 
 
-def parse_lowpass(text: str) -> float | None:
-    """--lowpass on the command line: a number of Hz, checked, or 'none' (no filter)."""
+def _parse(check, text: str, flag: str):
+    """A command-line value through ``check`` (the same words as Python's DataError), as
+    argparse wants its errors."""
     import argparse  # the command line's module (this runs only when it parses)
 
+    try:
+        value = float(text)
+    except ValueError:
+        value = text
+    try:
+        return check(value, flag)
+    except DataError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
+def parse_lowpass(text: str) -> float | None:
+    """--lowpass on the command line: a number of Hz, checked, or 'none' (no filter)."""
     if text.strip().lower() in ("none", "off"):
         return None
-    try:
-        return check_lowpass(float(text), None, "--lowpass")
-    except (ValueError, DataError) as exc:
-        raise argparse.ArgumentTypeError(str(exc) if isinstance(exc, DataError) else
-                                         f"expected a cut-off in Hz or 'none', got {text!r}") from None
+    return _parse(validate.lowpass, text, "--lowpass")
 
 
 def parse_nonnegative(text: str) -> float:
-    import argparse  # see parse_lowpass
+    return _parse(validate.nonnegative, text, "value")
 
-    try:
-        return check_nonnegative(float(text), "value")
-    except (ValueError, DataError):
-        raise argparse.ArgumentTypeError(f"expected a finite number >= 0, got {text!r}") from None
+
+def parse_reserves(text: str) -> float | None:
+    return _parse(validate.reserves, text, "--reserves")
 
 
 #: every shared option, by its Python name
@@ -195,7 +193,7 @@ OPTIONS: dict[str, Option] = {o.name: o for o in (
            choices=TENDON_CHOICES, flag_aliases=("--formulation",), key_aliases=("formulations",)),
     Option("reserves", "--reserves", "reserves", float,
            "add a reserve actuator of this optimal force on every free coordinate (N m or N)",
-           check=check_nonnegative, parse=parse_nonnegative),
+           check=check_reserves, parse=parse_reserves),
     Option("passive", "--passive", "passive", str,
            "rigid tendon: passive fiber forces excluded (OpenSim) or included as known terms",
            choices=PASSIVE_CHOICES),

@@ -3,6 +3,9 @@ BodyKinematics, InverseDynamicsTool, MuscleAnalysis and StaticOptimization on on
 the functions of :mod:`biomech.tools`."""
 from __future__ import annotations
 
+import sys
+
+from biomech.errors import exit_status
 from biomech.options import OPTIONS
 
 
@@ -40,7 +43,10 @@ def _static_optimization(a):
     print(f"wrote {', '.join(str(p) for p in r['paths'])}")
     print(f"{res.time.size} frames, {int(res.flagged.sum())} flagged, max equality violation "
           f"{res.violation.max():.2e}, solve time {1e3 * res.solve_time.sum():.1f} ms ({res.solver})")
-    return 1 if res.flagged.any() and a.strict else 0
+    if res.flagged.any():
+        print(f"{int(res.flagged.sum())} of {res.time.size} frames flagged (infeasible or failed): exit code "
+              f"{exit_status(True, a.strict)}", file=sys.stderr)
+    return exit_status(bool(res.flagged.any()), a.strict)
 
 
 def add_window(sp, lowpass: bool = True) -> None:
@@ -89,7 +95,7 @@ def register(sub) -> None:
     OPTIONS["solver"].add_to(so, default="daqp")
     OPTIONS["substeps"].add_to(so, default=1)
     OPTIONS["simbody_compat"].add_to(so)
-    so.add_argument("--strict", action="store_true", help="exit 1 when any frame is flagged")
+    so.add_argument("--strict", action="store_true", help="exit 2 (error) instead of 3 when any frame is flagged")
     so.add_argument("--out", required=True)
     add_window(so)
     so.set_defaults(func=_static_optimization)

@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
+import biomech.validate as validate
 from biomech.errors import DataError
 from biomech.dataframe import to_dataframe
 from biomech.io.storage import write_storage
@@ -210,19 +211,24 @@ def _solve(model, q, v, a, loads, data, with_residuals: bool, simbody_compat: bo
 
 def inverse_dynamics(model, coordinates, external_loads=None, *, t0: float | None = None,
                          t1: float | None = None, lowpass: float | None = None,
-                         differentiator: str = "quintic", simbody_compat: bool = False) -> InverseDynamicsResult:
+                         differentiator: str = "quintic", simbody_compat: bool = False,
+                         allow_extra_columns: bool = False) -> InverseDynamicsResult:
     """Inverse dynamics of a trial, as OpenSim's InverseDynamicsTool runs it.
 
     ``coordinates``: a :class:`~biomech.io.storage.Table`; ``external_loads``: an
     :class:`~biomech.io.external_loads.ExternalLoads` or None (files: :func:`biomech.tools.inverse_dynamics.inverse_dynamics`,
     ``bm.inverse_dynamics``); ``lowpass`` in Hz (None: no filter). ``simbody_compat``
     reproduces OpenSim's approximate velocity terms for coupled CustomJoints (the walker knee);
-    the default is the exact dynamics.
+    the default is the exact dynamics. A coordinates column that is no coordinate of the model
+    is refused unless ``allow_extra_columns`` (a 2D model on a 3D trial's IK).
     """
     tic = _time.perf_counter()
+    simbody_compat = validate.boolean(simbody_compat, "simbody_compat")
+    allow_extra_columns = validate.boolean(allow_extra_columns, "allow_extra_columns")
     require_object(coordinates, "coordinates", "bm.inverse_dynamics")
     require_object(external_loads, "external_loads", "bm.inverse_dynamics")
-    kin = prepare_coordinates(model, coordinates, t0, t1, lowpass, differentiator)
+    kin = prepare_coordinates(model, coordinates, t0, t1, lowpass, differentiator,
+                              allow_extra_columns=allow_extra_columns)
     loads = None
     if external_loads is not None:
         loads = sample_external_loads(model, external_loads, kin.time)
@@ -238,12 +244,22 @@ def inverse_dynamics(model, coordinates, external_loads=None, *, t0: float | Non
         labels=tuple(generalized_force_labels(model)), kinematics=kin,
         residual_force=rf, residual_moment=rm,
         root_body=model.body_names[root_b] if root_b >= 0 else "",
-        body_weight=bw, com_height=_mean_height(model, com),
+        body_weight=bw, com_height=standing_com_height(model),
         timings={"prepare_s": toc - tic, "solve_s": done - toc})
 
 
-def _mean_height(model, com: np.ndarray) -> float:
-    """Mean height along -gravity of centres of mass (k, 3) (m); 1 m without any."""
+def standing_com_height(model) -> float:
+    """The subject's COM height (m) that normalises the residual moment (Hicks et al. 2015):
+    the whole-body centre of mass above the lowest body origin (the feet) along -gravity, in
+    the model's default pose. A property of the subject, not of the trial's lab frame (the
+    height above the lab origin would change with the origin: 4.56 % above the limit becoming
+    -10 % 'ok' for the same moment when the origin moves 1.5 m)."""
     up = -model.gravity / np.linalg.norm(model.gravity)
-    h = [float(up @ c) for c in com]
-    return float(np.mean(h)) if h else 1.0
+    d = model.data()
+    qp = np.asarray(model.cmap.q_pin(np.asarray(model.coord_default, dtype=float)), dtype=float)
+    pin.forwardKinematics(model.pin, d, qp)
+    pin.updateFramePlacements(model.pin, d)
+    com = pin.centerOfMass(model.pin, d, qp)
+    lowest = min(float(up @ d.oMf[int(f)].translation) for f in model.body_frame_ids)
+    h = float(up @ com) - lowest
+    return h if np.isfinite(h) and h > 0.05 else 1.0

@@ -45,8 +45,8 @@ def compliant_static_optimization(model, coordinates, external_loads=None, *, ac
                                   lowpass=None, solver: str = "daqp", weights=None,
                                   reserves: float | None = None, curves: str = "native", lead_in: float = 0.05,
                                   simbody_compat: bool = False, activation_rate_weight: float = 0.0,
-                                  substeps: int = 1, tracking=None, tracking_weight: float = 1.0
-                                  ) -> StaticOptimizationResult:
+                                  substeps: int = 1, tracking=None, tracking_weight: float = 1.0,
+                                  allow_extra_columns: bool = False) -> StaticOptimizationResult:
     """Static optimization with compliant tendons (``tendon='compliant'``).
 
     ``coordinates`` a Table, ``external_loads`` an ExternalLoads or None, ``actuators`` an
@@ -66,7 +66,7 @@ def compliant_static_optimization(model, coordinates, external_loads=None, *, ac
     """
     check_tendon_options(model, substeps, solver)
     frames = frames_with_lead_in(model, coordinates, external_loads, actuators, reserves, t0, t1, lowpass,
-                                 simbody_compat, lead_in)
+                                 simbody_compat, lead_in, allow_extra_columns)
     kin, tau, acts, geo, T, first = frames
     p = model.muscles.params
     nm, na, n = model.nm, acts.n, kin.time.size

@@ -16,6 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 import qpsolvers
 
+import biomech.validate as validate
 from biomech.errors import DataError
 from biomech.model.actuators import ActuatorSet, actuator_generalized_forces, reserve_actuators
 from biomech.numerics.coordinates import natural_quintic, prepare_coordinates
@@ -160,7 +161,7 @@ class Frames:
 
 def prepare_frames(model, coordinates, external_loads, actuators, reserves, t0, t1, lowpass,
                    accelerations: str = "opensim", simbody_compat: bool = False,
-                   clamp: bool = False) -> Frames:
+                   clamp: bool = False, allow_extra_columns: bool = False) -> Frames:
     """Read and process a trial for static optimization: OpenSim's coordinate processing,
     target accelerations (``'opensim'``: derivative of the speeds' spline; ``'spline'``: the
     coordinates' second derivative), inverse dynamics with the external loads, actuators
@@ -171,7 +172,11 @@ def prepare_frames(model, coordinates, external_loads, actuators, reserves, t0, 
     require_object(coordinates, "coordinates", "bm.static_optimization")
     require_object(external_loads, "external_loads", "bm.static_optimization")
     require_object(actuators, "actuators", "bm.static_optimization")
-    kin, (ts, qs) = prepare_coordinates(model, coordinates, t0, t1, lowpass, return_samples=True)
+    reserves = validate.reserves(reserves)
+    simbody_compat = validate.boolean(simbody_compat, "simbody_compat")
+    allow_extra_columns = validate.boolean(allow_extra_columns, "allow_extra_columns")
+    kin, (ts, qs) = prepare_coordinates(model, coordinates, t0, t1, lowpass, return_samples=True,
+                                        allow_extra_columns=allow_extra_columns)
     qdd = opensim_so_accelerations(ts, qs, kin.time) if accelerations == "opensim" else kin.a
     if clamp and np.any(model.coord_clamped):
         c = np.asarray(model.coord_clamped, bool)
@@ -192,13 +197,16 @@ def prepare_frames(model, coordinates, external_loads, actuators, reserves, t0, 
     return Frames(kin, tau, acts, geo, T)
 
 
-def frames_with_lead_in(model, coordinates, external_loads, actuators, reserves, t0, t1, lowpass, simbody_compat, lead_in):
+def frames_with_lead_in(model, coordinates, external_loads, actuators, reserves, t0, t1, lowpass, simbody_compat, lead_in,
+                        allow_extra_columns: bool = False):
     """The frames of the trial with an optional lead-in before t0 (the returned frames include
     it; ``first`` is the index of the frame at or before t0)."""
     table = require_object(coordinates, "coordinates", "bm.static_optimization")
+    validate.window_order(t0, t1)
+    validate.nonnegative(lead_in, "lead_in")
     start = table.time[0] if t0 is None else max(float(t0) - lead_in, float(table.time[0]))
     frames = prepare_frames(model, table, external_loads, actuators, reserves, start, t1, lowpass,
-                            simbody_compat=simbody_compat)
+                            simbody_compat=simbody_compat, allow_extra_columns=allow_extra_columns)
     kin = frames.kinematics
     # the reported frames start where OpenSim's would: the last sample at or before t0
     first = 0 if t0 is None else max(int(np.searchsorted(kin.time, float(t0) + 1e-9, side="right")) - 1, 0)

@@ -96,8 +96,8 @@ def fully_activated_static_optimization(model, coordinates, external_loads=None,
                                         reserves: float | None = None, curves: str = "native",
                                         lead_in: float = 0.05, simbody_compat: bool = False,
                                         activation_rate_weight: float = 0.0,
-                                        substeps: int = 1, tracking=None,
-                                        tracking_weight: float = 1.0) -> StaticOptimizationResult:
+                                        substeps: int = 1, tracking=None, tracking_weight: float = 1.0,
+                                        allow_extra_columns: bool = False) -> StaticOptimizationResult:
     """Static optimization with the fully activated tendon state (``tendon='fully-activated'``).
 
     Arguments as :func:`biomech.inverse.so_compliant.compliant_static_optimization` (objects:
@@ -108,7 +108,7 @@ def fully_activated_static_optimization(model, coordinates, external_loads=None,
     """
     check_tendon_options(model, substeps, solver)
     frames = frames_with_lead_in(model, coordinates, external_loads, actuators, reserves, t0, t1, lowpass,
-                                 simbody_compat, lead_in)
+                                 simbody_compat, lead_in, allow_extra_columns)
     kin, tau, acts, geo, T, first = frames
     p = model.muscles.params
     nm, na, n = model.nm, acts.n, kin.time.size

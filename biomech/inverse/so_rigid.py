@@ -26,7 +26,6 @@ from biomech.model.actuators import model_actuators as actuators_of_model
 from biomech.inverse.so_frames import (activation_weights, build_frame_qp, coordinate_reduction, free_coordinates,
                                        prepare_frames, solve_frame_qp, tracking_terms)
 from biomech.inverse.so_result import RigidDetails, StaticOptimizationResult
-from biomech.options import require_object
 from biomech.muscle.rigid_tendon_forces import (rigid_tendon_active_force_at_full_activation,
                                                 rigid_tendon_passive_force)
 
@@ -35,8 +34,8 @@ def rigid_static_optimization(model, coordinates, external_loads=None, *, actuat
                               lowpass=None, passive: str = "exclude", solver: str = "daqp",
                               weights=None, reserves: float | None = None, simbody_compat: bool = False,
                               accelerations: str = "opensim", model_actuators: bool = True,
-                              clamp: bool = True, tracking=None, tracking_weight: float = 1.0
-                              ) -> StaticOptimizationResult:
+                              clamp: bool = True, tracking=None, tracking_weight: float = 1.0,
+                              allow_extra_columns: bool = False) -> StaticOptimizationResult:
     """Static optimization of a trial with rigid tendons (OpenSim's StaticOptimization).
 
     ``coordinates``: a Table; ``external_loads``: an ExternalLoads or None; ``actuators``: an
@@ -62,13 +61,13 @@ def rigid_static_optimization(model, coordinates, external_loads=None, *, actuat
         raise DataError(f"passive must be 'exclude' or 'include', got {passive!r}")
     if solver not in qpsolvers.available_solvers:
         raise DataError(f"QP solver {solver!r} is not installed (available: {', '.join(qpsolvers.available_solvers)})")
-    require_object(actuators, "actuators", "bm.static_optimization")
     if model_actuators:
         own = actuators_of_model(model)
         if own.n:
             actuators = own + actuators if actuators is not None else own
     frames = prepare_frames(model, coordinates, external_loads, actuators, reserves, t0, t1, lowpass,
-                            accelerations=accelerations, simbody_compat=simbody_compat, clamp=clamp)
+                            accelerations=accelerations, simbody_compat=simbody_compat, clamp=clamp,
+                            allow_extra_columns=allow_extra_columns)
     kin, tau, acts, geo, T = frames.kinematics, frames.tau, frames.actuators, frames.geometry, frames.actuator_columns
     p = model.muscles.params
     fmax = rigid_tendon_active_force_at_full_activation(p, geo.lengths, geo.speeds)

@@ -39,10 +39,13 @@ from pathlib import Path
 
 import numpy as np
 
+import biomech.validate as validate
 from biomech.errors import DataError
+from biomech.io.atomic import atomic_path
 from biomech.io.storage import PathLike, Table, read_storage
 
-__all__ = ["ExternalForce", "ExternalLoads", "read_external_loads", "write_external_loads"]
+__all__ = ["ExternalForce", "ExternalLoads", "external_loads_datafiles", "read_external_loads",
+           "write_external_loads"]
 
 # Properties of old OpenSim versions that this reader does not apply.
 _IGNORED_PROPERTIES = ("external_loads_model_kinematics_file",
@@ -186,6 +189,35 @@ def _resolve_datafile(loads: ET.Element, xml_path: Path,
     return Path(os.path.normpath(xml_path.parent / candidate))
 
 
+def external_loads_datafiles(xml_path: PathLike) -> list[str]:
+    """Every data file an ExternalLoads .xml makes the reader depend on, resolved as
+    :func:`read_external_loads` resolves them: ``<datafile>``, else the forces' shared
+    ``<data_source_name>``, plus any other ``data_source_name`` that names an existing file
+    (for a fingerprint: a change in any of them must rerun the trial). [] when the XML
+    cannot be read (the reader says why)."""
+    xml_path = Path(xml_path)
+    try:
+        root = _parse_xml(xml_path)
+    except DataError:
+        return []
+    loads = root if root.tag == "ExternalLoads" else root.find(".//ExternalLoads")
+    if loads is None:
+        return []
+    forces = list(loads.iter("ExternalForce"))
+    out = []
+    try:
+        out.append(str(_resolve_datafile(loads, xml_path, forces, None)))
+    except DataError:
+        pass
+    for f in forces:
+        name = _text(f, "data_source_name")
+        if name and name != "Unassigned":
+            p = Path(name) if Path(name).is_absolute() else Path(os.path.normpath(xml_path.parent / name))
+            if p.is_file() and str(p) not in out:
+                out.append(str(p))
+    return out
+
+
 #: Data rows read beyond each end of a ``window``: the natural cubic spline's end conditions
 #: reach into the data by a factor 2 - sqrt(3) ~ 0.27 per sample, so 32 samples away they
 #: move the values by ~5e-19 relative, far below rounding.
@@ -293,6 +325,11 @@ def read_external_loads(xml_path: PathLike, datafile: PathLike | None = None, *,
             torque = table.columns(list(torque_cols))
             if scale != 1.0:
                 torque = torque * scale
+        for kind, values, cols in (("force", force, force_cols), ("point", point, point_cols),
+                                   ("torque", torque, torque_cols)):
+            if values is not None and len(cols):
+                validate.plausible(values, cols, f"{data_path} (ExternalForce '{name}' of {xml_path})", kind,
+                                   allow_nan=True)
         forces.append(ExternalForce(
             name=name, applied_to_body=body,
             force_expressed_in_body=_text(element, "force_expressed_in_body") or "ground",
@@ -364,8 +401,6 @@ def write_external_loads(path: PathLike, forces: list[dict], datafile: PathLike,
     ET.SubElement(loads, "groups")
     ET.SubElement(loads, "datafile").text = str(datafile)
     ET.indent(root, space="    ")
-    try:
-        ET.ElementTree(root).write(p, encoding="UTF-8", xml_declaration=True)
-    except OSError as exc:
-        raise DataError(f"{p}: cannot be written ({exc.strerror or exc})") from None
+    with atomic_path(p) as tmp:
+        ET.ElementTree(root).write(tmp, encoding="UTF-8", xml_declaration=True)
     return p

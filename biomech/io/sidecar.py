@@ -45,6 +45,7 @@ from biomech.spec.muscle_parameters import MuscleParameters
 from biomech.spec.paths import MusclePathSpec, PathPointSpec, WrapRef
 from biomech.spec.wrap_surfaces import PathWrapSpec, WrapSurface
 from biomech.version import __version__
+from biomech.io.atomic import atomic_write
 
 FORMAT = "biomech-model-sidecar"
 SCHEMA_VERSION = 1
@@ -279,10 +280,7 @@ def write_converted_model(spec: ModelSpec, out_dir, muscle_paths=None, params=No
     chains = write_urdf(spec, out / urdf_file, sidecar_name=side_file)
     d = sidecar_dict(spec, chains, muscle_paths, params, urdf_file=urdf_file, source=source,
                      locked_coordinates=locked_coordinates)
-    try:
-        (out / side_file).write_text(_dumps(d) + "\n", encoding="utf-8")
-    except OSError as exc:
-        raise ModelError(f"{out / side_file}: cannot be written ({exc.strerror or exc})") from None
+    atomic_write(out / side_file, _dumps(d) + "\n", error=ModelError)
     return out
 
 

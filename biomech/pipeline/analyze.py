@@ -43,10 +43,11 @@ import numpy as np
 
 from biomech.errors import DataError
 from biomech.pipeline.config import TrialConfig, fingerprint
+from biomech.pipeline.folder import commit, folder_lock, relocate, staged_run
 from biomech.io.external_loads import read_external_loads
 from biomech.io.storage import read_storage, write_storage
 from biomech.muscle.tendon import rigid_tendon
-from biomech.numerics.coordinates import coordinate_label
+from biomech.numerics.coordinates import check_columns
 from biomech.path.muscle_set import muscle_geometry
 from biomech.pipeline.events import task_cycles
 from biomech.pipeline.json_files import json_safe, write_json
@@ -98,12 +99,7 @@ def check_coordinate_columns(model, table, allow_extra: bool = False) -> None:
     """The coordinates file must be the model's: a column that is no coordinate of the model
     (speeds ``.../speed`` aside) is an error unless ``allow_extra`` — a file from another model
     would otherwise run silently with part of its motion ignored."""
-    names = set(model.coord_names)
-    extra = [lab for lab in table.labels if not lab.endswith("/speed") and coordinate_label(lab) not in names]
-    if extra and not allow_extra:
-        raise DataError(f"{table.path}: column(s) {', '.join(extra)} are not coordinates of model {model.name!r} "
-                        f"({model.source}); is the file from another model? (allow_extra_columns = true ignores "
-                        "them)")
+    check_columns(model, table, allow_extra)
 
 
 def _root_coordinates(model) -> set:
@@ -169,26 +165,43 @@ def _write_table(path: Path, time, labels, data, name: str) -> str:
 
 def _static_optimization(model, table, loads, config: TrialConfig, form: str):
     kw = dict(actuators=config.actuators, t0=config.t0, t1=config.t1, lowpass=config.lowpass,
-              solver=config.solver, reserves=config.reserves, simbody_compat=config.simbody_compat)
+              solver=config.solver, reserves=config.reserves, simbody_compat=config.simbody_compat,
+              allow_extra_columns=config.allow_extra_columns)
     if form == "rigid":
         kw["passive"] = config.passive
     return static_optimization(model, table, loads, tendon=form, **kw)
 
 
-# Over 100 lines: the trial's steps in order (scale, IK, ID, SO per formulation, comparisons, report), each with its error record.
 def analyze_trial(config: TrialConfig, out_dir, *, report: bool = True) -> dict:
     """Analyse one trial into ``out_dir`` (created) and return its summary (also written to
     ``out_dir/summary.json``). See the module docstring for the files.
 
+    The folder is locked for the run (a second writer gets a DataError) and the run is staged
+    (:mod:`biomech.pipeline.folder`): its files replace the previous run's only when it
+    completes, the previous run's files it did not write again are removed, and a run that
+    fails or is interrupted leaves the previous results (``summary.json`` included) intact.
+
     Raises :class:`~biomech.errors.BiomechError` when the trial cannot be analysed at all
     (missing or malformed input, coordinates from another model, inverse dynamics failing);
     a static optimization formulation or the report failing is recorded instead."""
+    final = Path(out_dir)
+    with folder_lock(final), staged_run(final) as stage:
+        summary = _analyze_into(config, stage, report=report)
+        summary = relocate(summary, str(stage), str(final))
+        write_json(stage / SUMMARY_FILE, summary)
+        commit(stage, final, last=(SUMMARY_FILE,),
+               manifest={"name": config.name, "fingerprint": summary.get("fingerprint")})
+        (final / ERROR_FILE).unlink(missing_ok=True)
+    return summary
+
+
+# Over 100 lines: the trial's steps in order (scale, IK, ID, SO per formulation, comparisons, report), each with its error record.
+def _analyze_into(config: TrialConfig, out_dir, *, report: bool = True) -> dict:
+    """The analysis of :func:`analyze_trial`, every file written into ``out_dir`` (the staging
+    folder); returns the summary (plain JSON values), not yet written."""
 
     tic0 = _time.perf_counter()
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    for stale in (SUMMARY_FILE, ERROR_FILE):
-        (out / stale).unlink(missing_ok=True)
     name = config.name
     timings = {}
     summary = {"schema": SUMMARY_SCHEMA, "name": name, "task": config.task, "subject": config.subject,
@@ -256,6 +269,7 @@ def analyze_trial(config: TrialConfig, out_dir, *, report: bool = True) -> dict:
         # inverse dynamics
         tic = _time.perf_counter()
         ids = inverse_dynamics(model, table, loads, t0=config.t0, t1=config.t1, lowpass=config.lowpass,
+                               allow_extra_columns=config.allow_extra_columns,
                                simbody_compat=config.simbody_compat)
         id_file, residuals_file = ids.write(out, name)
         files["id"], files["id_residuals"] = id_file.name, residuals_file.name
@@ -288,7 +302,8 @@ def analyze_trial(config: TrialConfig, out_dir, *, report: bool = True) -> dict:
         # muscle analysis (geometry)
         if config.muscle_analysis:
             tic = _time.perf_counter()
-            ma = muscle_analysis(model, table, out, t0=config.t0, t1=config.t1, lowpass=config.lowpass, name=name)
+            ma = muscle_analysis(model, table, out, t0=config.t0, t1=config.t1, lowpass=config.lowpass, name=name,
+                                 allow_extra_columns=config.allow_extra_columns)
             files["muscle_analysis"] = {k: Path(v).name for k, v in ma.items() if not k.startswith("moment_arm_")}
             files["muscle_analysis"]["moment_arms"] = sorted(Path(v).name for k, v in ma.items()
                                                              if k.startswith("moment_arm_"))
@@ -384,7 +399,6 @@ def analyze_trial(config: TrialConfig, out_dir, *, report: bool = True) -> dict:
             summary["status"] = "partial"
         timings["report_s"] = _time.perf_counter() - tic
     timings["total_s"] = _time.perf_counter() - tic0
-    write_json(out / SUMMARY_FILE, summary)
     return _plain(summary)
 
 

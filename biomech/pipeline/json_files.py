@@ -2,10 +2,11 @@
 from __future__ import annotations
 
 import json
-import os
 from pathlib import Path
 
 import numpy as np
+
+from biomech.io.atomic import atomic_write
 
 
 def json_safe(x):
@@ -27,6 +28,4 @@ def json_safe(x):
 
 def write_json(path: Path, data: dict) -> None:
     """Write ``data`` as JSON atomically (a reader never sees half a file)."""
-    tmp = Path(str(path) + ".tmp")
-    tmp.write_text(json.dumps(json_safe(data), indent=1, allow_nan=False))
-    os.replace(tmp, path)
+    atomic_write(path, json.dumps(json_safe(data), indent=1, allow_nan=False))

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-from biomech.numerics.coordinates import coordinate_values, prepare_coordinates
+from biomech.numerics.coordinates import check_columns, coordinate_values, prepare_coordinates
 from biomech.io.storage import write_storage
 from biomech.model.kinematics import body_fixed_xyz, body_poses
 from biomech.path.muscle_set import muscle_geometry
@@ -45,6 +45,7 @@ def body_kinematics(model, coordinates, out_dir, *, point: str = "com", name: st
     """
     model = _model(model)
     table = inputs.table(coordinates)
+    check_columns(model, table)
     q = coordinate_values(model, table, missing="default")
     pos, rot = body_poses(model, q)
     if point == "com":
@@ -84,7 +85,7 @@ def inverse_dynamics_tool(model, coordinates, external_loads, out_dir, *, t0=Non
 
 
 def muscle_analysis(model, coordinates, out_dir, *, speeds=None, t0=None, t1=None, lowpass=None,
-                    name: str | None = None) -> dict:
+                    name: str | None = None, allow_extra_columns: bool = False) -> dict:
     """OpenSim's MuscleAnalysis geometry outputs: ``<name>_MuscleAnalysis_Length.sto`` (m),
     ``<name>_MuscleAnalysis_MomentArm_<coord>.sto`` for every coordinate (m: OpenSim's
     computeMomentArm, with the coupler constraints enforced, see :mod:`biomech.path.constrained`;
@@ -93,7 +94,7 @@ def muscle_analysis(model, coordinates, out_dir, *, speeds=None, t0=None, t1=Non
     spline derivative of the coordinates, as OpenSim's AnalyzeTool does."""
     model = _model(model)
     table = inputs.table(coordinates)
-    kin = prepare_coordinates(model, table, t0, t1, lowpass)
+    kin = prepare_coordinates(model, table, t0, t1, lowpass, allow_extra_columns=allow_extra_columns)
     v = kin.v
     if speeds is not None:
         st = inputs.table(speeds)

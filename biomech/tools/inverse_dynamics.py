@@ -10,7 +10,7 @@ from biomech.tools import inputs
 
 def inverse_dynamics(model, coordinates, external_loads=None, *, t0: float | None = None, t1: float | None = None,
                      lowpass: float | None = None, differentiator: str = "quintic",
-                     simbody_compat: bool = False) -> InverseDynamicsResult:
+                     simbody_compat: bool = False, allow_extra_columns: bool = False) -> InverseDynamicsResult:
     """Inverse dynamics of a trial, as OpenSim's InverseDynamicsTool runs it.
 
     ``coordinates``: a .mot/.sto path or a Table; ``external_loads``: an ExternalLoads .xml path,
@@ -22,4 +22,4 @@ def inverse_dynamics(model, coordinates, external_loads=None, *, t0: float | Non
         # only the rows the frames need (the spline's end effects do not reach them)
         loads = inputs.external_loads(external_loads, window=inputs.frame_window(table, t0, t1))
     return _solve(model, table, loads, t0=t0, t1=t1, lowpass=lowpass, differentiator=differentiator,
-                  simbody_compat=simbody_compat)
+                  simbody_compat=simbody_compat, allow_extra_columns=allow_extra_columns)
