@@ -8,15 +8,15 @@ body's velocity there relative to the half-space's body, ``v_n = -v . n`` (posit
 approaching), ``v_t`` its tangential part.
 
 ``HuntCrossleyForce`` (Simbody ``HuntCrossleyForceImpl::calcForce``): for surfaces with
-stiffnesses k1, k2 and dissipations c1, c2, ``s1 = k2/(k1 + k2)``, ``k = k1 s1``,
+stiffnesses K1, K2 (as in the .osim file; Simbody keeps ``k_i = K_i^(2/3)``) and dissipations
+c1, c2, ``s1 = k2/(k1 + k2)``, ``k = k1 s1``,
 ``c = c1 s1 + c2 (1 - s1)``; Hertz ``f_H = 4/3 k d sqrt(R k d)`` (d > 0), ``f = f_H (1 + 3/2 c v_n)``,
-normal force ``max(f, 0)``; friction with the harmonic means of the coefficients
+normal force f, where Simbody stops at the first touching pair with ``f <= 0`` (in the order
+of the force's geometry list) and applies neither it nor the later pairs of that force; friction with the harmonic means of the coefficients
 ``mu = 2 m1 m2/(m1 + m2)``, ``v_r = |v_t|/v_trans``,
 ``f_f = f (min(v_r, 1)(mu_d + 2(mu_s - mu_d)/(1 + v_r^2)) + mu_v |v_t|)`` opposing the slip.
 Every sphere of a contact set touches every half-space of the same set (sphere-sphere pairs are
-not evaluated). One difference from Simbody: the friction here uses ``max(f, 0)`` where
-Simbody uses ``f``, which can be negative while surfaces separate fast (friction would then
-push along the slip).
+not evaluated).
 
 ``SmoothSphereHalfSpaceForce`` (Simbody ``SmoothSphereHalfSpaceForceImpl::calcForce``, Serrancoli
 & Falisse): ``k = 1/2 stiffness^(2/3)``, ``f_H = 4/3 k sqrt(R k) (d^2 + cf)^(3/4)
@@ -46,6 +46,7 @@ class ContactModel:
     def __init__(self, model, forces):
         geom = forces.geometry
         self.names = []
+        self.group_names = []  # one per HuntCrossleyForce (its pairs are evaluated in order)
         rows = []  # (name, kind, sphere geometry, half-space geometry, params...)
         for hc in forces.hunt_crossley:
             members = []
@@ -58,15 +59,19 @@ class ContactModel:
                 for gh, ph in planes:
                     if geom[gs].body == geom[gh].body:
                         continue
-                    s1 = ph.stiffness / (ps.stiffness + ph.stiffness) if (ps.stiffness + ph.stiffness) > 0 else 0.5
+                    # Simbody stores stiffness^(2/3) per surface (HuntCrossleyForceImpl::Parameters)
+                    ks, kh = ps.stiffness ** (2.0 / 3.0), ph.stiffness ** (2.0 / 3.0)
+                    s1 = kh / (ks + kh) if (ks + kh) > 0 else 0.5
                     rows.append(dict(name=f"{hc.name}.{gs}.{gh}", smooth=False, sphere=geom[gs], plane=geom[gh],
-                                     k=ps.stiffness * s1, c=ps.dissipation * s1 + ph.dissipation * (1 - s1),
+                                     group=len(self.group_names),
+                                     k=ks * s1, c=ps.dissipation * s1 + ph.dissipation * (1 - s1),
                                      us=_harmonic(ps.static_friction, ph.static_friction),
                                      ud=_harmonic(ps.dynamic_friction, ph.dynamic_friction),
                                      uv=_harmonic(ps.viscous_friction, ph.viscous_friction),
                                      vt=hc.transition_velocity, cf=0.0, bd=0.0, bv=0.0))
+            self.group_names.append(hc.name)
         for sm in forces.smooth_contacts:
-            rows.append(dict(name=sm.name, smooth=True, sphere=geom[sm.sphere], plane=geom[sm.half_space],
+            rows.append(dict(name=sm.name, smooth=True, group=-1, sphere=geom[sm.sphere], plane=geom[sm.half_space],
                              k=0.5 * sm.stiffness ** (2.0 / 3.0), c=sm.dissipation, us=sm.static_friction,
                              ud=sm.dynamic_friction, uv=sm.viscous_friction, vt=sm.transition_velocity,
                              cf=sm.constant_contact_force, bd=sm.hertz_smoothing, bv=sm.hunt_crossley_smoothing))
@@ -88,6 +93,10 @@ class ContactModel:
         for key in ("k", "c", "us", "ud", "uv", "vt", "cf", "bd", "bv"):
             setattr(self, key, np.array([float(r[key]) for r in rows], dtype=float))
         self.smooth = np.array([r["smooth"] for r in rows], dtype=bool)
+        self.group = np.array([r["group"] for r in rows], dtype=int)
+        # the pairs of each HuntCrossleyForce after the first (k, later) mask
+        self._later = (self.group[:, None] == self.group[None, :]) & (self.group[:, None] >= 0) & (
+            np.arange(self.n)[None, :] > np.arange(self.n)[:, None])
         self.any_smooth = bool(self.smooth.any())
         self.all_on_ground = bool(np.all(self.plane_slot == 0))
         self.empty = self.n == 0
@@ -117,7 +126,13 @@ class ContactModel:
             hc = ~self.smooth
             d = np.maximum(depth, 0.0)
             fh = (4.0 / 3.0) * self.k * d * np.sqrt(self.radius * self.k * d)
-            f = np.where(hc, np.maximum(fh * (1.0 + 1.5 * self.c * vn), 0.0), f)
+            fhc = fh * (1.0 + 1.5 * self.c * vn)
+            # Simbody's calcForce *returns* at the first touching pair whose force is not
+            # positive (a sphere leaving fast): that pair and every later pair of the same
+            # HuntCrossleyForce apply nothing
+            stop = hc & (depth > 0) & (fhc <= 0)
+            dead = stop | (self._later[stop].any(axis=0) if stop.any() else False)
+            f = np.where(hc & ~dead, np.maximum(fhc, 0.0), f)
         if self.any_smooth:
             sm = self.smooth
             fh = ((4.0 / 3.0) * self.k * np.sqrt(self.radius * self.k)
