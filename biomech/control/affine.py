@@ -61,7 +61,7 @@ from biomech.muscle.curves import get_curves
 from biomech.muscle.geometry import (fiber_length_from_along_tendon, pennation_angle,
                                      pennation_minimum_fiber_length)
 from biomech.muscle.tendon import (STIFFNESS_FLOOR_FORCE, _broadcast, _damped_beta, _damping,
-                                   _fl_floor, _slack_extension, _tendon_from_state,
+                                   _fl_floor, slack_extension, tendon_from_state,
                                    clamp_activation, compliant_tendon, linear_force_velocity_fit)
 
 __all__ = ["ClosedFormAffine", "closed_form_affine", "CompliantLinearization",
@@ -97,10 +97,10 @@ def _state_geometry(c, p, l_mt, ft_norm) -> _StateGeometry:
     """The first half of the MTU layer's ``_fiber_state`` (biomech.muscle.tendon), verbatim."""
     lts = np.asarray(p.tendon_slack_length, float)
     lopt = np.asarray(p.optimal_fiber_length, float)
-    slack = (ft_norm < 0.0) & _slack_extension(c, p)
+    slack = (ft_norm < 0.0) & slack_extension(c, p)
     state = ft_norm
     ft = np.where(slack, 0.0, ft_norm)
-    l_t, k_t = _tendon_from_state(c, p, ft)
+    l_t, k_t = tendon_from_state(c, p, ft)
     l_t = np.where(slack, l_t + lts * state / k_t, l_t)
     lat = l_mt - l_t
     l_m, clamped = fiber_length_from_along_tendon(p, lat)

@@ -381,7 +381,14 @@ class MuscleDynamics:
                 from biomech.muscle.geometry import pennation_angle
                 lm = np.where(given, l_m[g.idx], g.lopt)
                 l_t = l_mt[g.idx] - lm * np.cos(pennation_angle(g.p, lm))
-                val = get_curves("native").tendon_force_length(l_t / g.lts, g.p)[0]
+                curves = get_curves("native")
+                val = curves.tendon_force_length(l_t / g.lts, g.p)[0]
+                # a slack tendon: the continuation of the state below zero that
+                # biomech.muscle.tendon._fiber_state reads back (l_t = l_t(0) + l_s F~ / k~0)
+                slack = mtu.slack_extension(curves, g.p) & (l_t < g.lts)
+                if np.any(slack):
+                    l_t0, k_t0 = mtu.tendon_from_state(curves, g.p, np.zeros(g.idx.size))
+                    val = np.where(slack, k_t0 * (l_t - l_t0) / g.lts, val)
             out[g.sidx] = np.where(given, val, np.nan)  # the curves map NaN to 0: keep "not given"
         return out
 

@@ -49,7 +49,7 @@ from biomech.muscle.curves import get_curves
 from biomech.muscle.fast_compliant import CompliantDerivative
 from biomech.muscle.geometry import minimum_fiber_length
 from biomech.muscle.parameters import MuscleParameters, with_curve_family
-from biomech.muscle.tendon import (_slack_extension, _tendon_from_state, clamp_activation,
+from biomech.muscle.tendon import (slack_extension, tendon_from_state, clamp_activation,
                                    compliant_tendon, damped_tendon, fully_activated_tendon,
                                    linear_force_velocity_fit, rigid_tendon,
                                    static_equilibrium_tendon_force)
@@ -252,7 +252,7 @@ class _ClampModes:
         self.lopt = np.asarray(self.q.optimal_fiber_length, float)
         self.lts = np.asarray(self.q.tendon_slack_length, float)
         self.lat_clamp = np.sqrt(np.maximum(lmin * lmin - w * w, 0.0)) * (1.0 - self.MARGIN)
-        self.slack = _slack_extension(curves, self.q)
+        self.slack = slack_extension(curves, self.q)
         self.held = np.zeros(idx.size, dtype=bool)
         self._rates = {}
         self._key = None
@@ -276,7 +276,7 @@ class _ClampModes:
             l_mt = np.asarray(self.length(t), float)[k]
             slack = self.slack & (f < 0)
             if np.any(slack):
-                l_t, k_t = _tendon_from_state(self.c, self.q, np.where(slack, 0.0, f))
+                l_t, k_t = tendon_from_state(self.c, self.q, np.where(slack, 0.0, f))
                 l_t = np.where(slack, l_t + self.lts * f / k_t, l_t)
             else:
                 l_t = self.lts * self.c.tendon_force_length_inverse(f, self.q)[0]

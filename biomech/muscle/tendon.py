@@ -205,7 +205,7 @@ def rigid_tendon(p, l_mt, v_mt, activation, curves="native") -> MuscleTendonResu
 # =========================================================================================
 # compliant
 # =========================================================================================
-def _tendon_from_state(c, p, ft_norm):
+def tendon_from_state(c, p, ft_norm):
     """Tendon length [m] and normalized stiffness df_T/dl~T for normalized tendon force."""
     lts = np.asarray(p.tendon_slack_length, float)
     l_tn, _ = c.tendon_force_length_inverse(ft_norm, p)
@@ -243,7 +243,7 @@ def _damped_velocity(c, p, a, fl, fpe, target, beta, fv_guess_inv):
     return v
 
 
-def _slack_extension(c, p):
+def slack_extension(c, p):
     """Where the tendon-force state continues below zero as a slack tendon: every family but
     degroote2016, whose tendon curve itself goes negative below the slack length."""
     name = getattr(c, "name", "")
@@ -272,14 +272,14 @@ def _fiber_state(c, p, l_mt, v_mt, a, ft_norm, velocity_law, fl_floor, hold=None
     lts = np.asarray(p.tendon_slack_length, float)
     lopt = np.asarray(p.optimal_fiber_length, float)
     vmax = np.asarray(p.max_contraction_velocity, float) * lopt
-    slack = (ft_norm < 0.0) & _slack_extension(c, p)
+    slack = (ft_norm < 0.0) & slack_extension(c, p)
     if np.any(slack):
         state = ft_norm
         ft_norm = np.where(slack, 0.0, ft_norm)
-        l_t, k_t = _tendon_from_state(c, p, ft_norm)
+        l_t, k_t = tendon_from_state(c, p, ft_norm)
         l_t = np.where(slack, l_t + lts * state / k_t, l_t)
     else:
-        l_t, k_t = _tendon_from_state(c, p, ft_norm)
+        l_t, k_t = tendon_from_state(c, p, ft_norm)
     l_m, clamped_len = fiber_length_from_along_tendon(p, l_mt - l_t)
     cos = np.cos(pennation_angle(p, l_m))
     l_mn = l_m / lopt
