@@ -28,7 +28,8 @@ def jumper():
 
 def test_hunt_crossley_sphere_on_ground(jumper):
     """One sphere pressed into the platform by d at normal and tangential speeds: Simbody's
-    Hertz-Hunt-Crossley law with the stiffness/dissipation blend of two equal surfaces."""
+    Hertz-Hunt-Crossley law with the stiffness/dissipation blend of two equal surfaces (and
+    the 2/3 power Simbody applies to each surface's stiffness)."""
     specs = model_forces(jumper)
     cm = ContactModel(jumper, specs)
     k = cm.names.index("foot_r.r_heel_lat.platform")
@@ -42,7 +43,8 @@ def test_hunt_crossley_sphere_on_ground(jumper):
     twists[slot, :3] = np.array([vt[0], -vn, vt[2]])  # a translating body: point velocity = linear part
     slots, W, F = cm.evaluate(X, twists)
     Fk = F[k]
-    kk, c = 1e8 / 2, 0.5  # k1 s1 with s1 = 1/2; c1 s1 + c2 s2
+    # Simbody keeps stiffness^(2/3) per surface (HuntCrossleyForceImpl::Parameters); k1 s1 with s1 = 1/2
+    kk, c = 1e8 ** (2.0 / 3.0) / 2, 0.5  # c1 s1 + c2 s2
     f = 4.0 / 3.0 * kk * d * np.sqrt(R * kk * d) * (1 + 1.5 * c * vn)
     us = ud = 0.9
     uv = 0.6
@@ -126,13 +128,16 @@ def _drop_model(jumper, height):
 
 def test_jumper_dropped_onto_the_ground_comes_to_rest_on_its_weight(jumper):
     fm, x0 = _drop_model(jumper, 0.005)
-    res = integrate(fm, x0, 0.0, 0.8, method="semi-implicit", step=2e-3, jacobian_interval=2,
-                    t_eval=np.linspace(0.6, 0.8, 5))
+    # (with Simbody's effective stiffness, (1e8)^(2/3) / 2 per sphere, the bounce takes about a
+    # second to die out)
+    res = integrate(fm, x0, 0.0, 1.6, method="semi-implicit", step=2e-3, jacobian_interval=2,
+                    t_eval=np.linspace(1.4, 1.6, 5))
     weight = jumper.total_mass * G
     grf = np.array([fm.evaluate(t, x).contact_force[:, 1].sum() for t, x in zip(res.time, res.x)])
     speed = np.abs(res.x[:, fm.layout.w]).max()
     print(f"jumper at rest: vertical GRF / body weight = {grf[-1] / weight:.6f}, largest speed {speed:.1e}")
-    assert speed < 1e-3
+    # what is left is the creep of Simbody's friction law below its transition velocity (0.1 m/s)
+    assert speed < 2e-3
     np.testing.assert_allclose(grf, weight, rtol=0.01)
 
 

@@ -89,7 +89,9 @@ def test_forward_command(tmp_path, capsys):
     for suffix in ("states", "Kinematics_q", "Kinematics_u", "Actuation_force", "controls"):
         assert (tmp_path / f"forward_gait2392_{suffix}.sto").exists()
     states = read_storage(tmp_path / "forward_gait2392_states.sto")
-    np.testing.assert_allclose(states.time, np.linspace(0, 0.02, 3))
+    np.testing.assert_allclose(states.time, np.linspace(0, 0.02, 21))  # the default 1 kHz output
+    assert run_cli(argv + ["--sample-rate", "250", "--name", "at250"] + sum((["--lock", c] for c in PELVIS), [])) == 0
+    np.testing.assert_allclose(read_storage(tmp_path / "at250_states.sto").time, np.linspace(0, 0.02, 6))
 
 
 def test_forward_command_from_coordinates(tmp_path):

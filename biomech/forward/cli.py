@@ -11,6 +11,8 @@ from pathlib import Path
 
 import numpy as np
 
+from biomech.forward.defaults import DEFAULT_SAMPLE_RATE
+
 
 def _name(args) -> str:
     if args.name:
@@ -37,9 +39,10 @@ def run(args) -> int:
                             "CorrectionController reads the ForwardTool's states file)")
         kp, kv = args.correction
         correction = CorrectionController.from_states(model, args.initial_states, kp, kv)
-    t_eval = None
-    if args.sample_rate:
-        t_eval = np.unique(np.append(np.arange(args.t0, args.t1, 1.0 / args.sample_rate), args.t1))
+    if not (args.sample_rate > 0 and np.isfinite(args.sample_rate)):
+        from biomech.errors import DataError
+        raise DataError(f"--sample-rate {args.sample_rate}: expected a positive number of samples per second")
+    t_eval = np.unique(np.append(np.arange(args.t0, args.t1, 1.0 / args.sample_rate), args.t1))
     if init_coords:
         from biomech.forward.simulation import coordinates_at
         q, v = coordinates_at(model, init_coords, args.t0 if args.at is None else args.at)
@@ -49,10 +52,13 @@ def run(args) -> int:
     res = simulate(model, args.controls, initial, t0=args.t0, t1=args.t1, external_loads=args.external_loads,
                    actuators=args.actuators, tendon=args.tendon, locked=args.lock or None, method=args.method,
                    rtol=args.rtol, atol=args.atol, step=args.step, t_eval=t_eval,
-                   model_forces=not args.no_model_forces, correction=correction)
+                   model_forces=not args.no_model_forces, correction=correction, max_steps=args.max_steps,
+                   max_wall_time=args.max_wall_time)
     paths = res.write(args.out, _name(args))
     span = res.time[-1] - res.time[0]
     print(f"wrote {', '.join(str(p) for p in paths.values())}")
+    if res.status == 2:
+        print(f"STOPPED EARLY: {res.message}")
     print(f"simulated {span:.3f} s in {res.wall_time:.2f} s ({res.real_time_factor:.2f}x real time; "
           f"{res.n_rhs} right-hand sides, {res.n_jac} Jacobians, {res.method}); {res.message}")
     return 0
@@ -80,7 +86,14 @@ def register(subparsers) -> None:
     p.add_argument("--rtol", type=float, default=1e-4)
     p.add_argument("--atol", type=float, default=1e-5)
     p.add_argument("--step", type=float, default=1e-3, help="step of the fixed-step methods, s")
-    p.add_argument("--sample-rate", type=float, default=100.0, help="output samples per second")
+    p.add_argument("--sample-rate", type=float, default=DEFAULT_SAMPLE_RATE,
+                   help=f"output samples per second (default {DEFAULT_SAMPLE_RATE:g}: a 1 ms interval, so that fast "
+                        "motions such as a toe at 30 rad/s are resolved; the integrator's own steps are "
+                        "independent of it)")
+    p.add_argument("--max-wall-time", type=float, default=None,
+                   help="stop (flagged in the output message) after this many seconds of computation")
+    p.add_argument("--max-steps", type=int, default=1_000_000,
+                   help="stop (flagged) after this many integrator steps (default 1000000)")
     p.add_argument("--correction", type=float, nargs=2, metavar=("KP", "KV"), default=None,
                    help="OpenSim CorrectionController gains toward the trajectory of --initial-states")
     p.add_argument("--no-model-forces", action="store_true",

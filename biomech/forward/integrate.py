@@ -20,11 +20,12 @@ from __future__ import annotations
 import time as _time
 
 import numpy as np
-from scipy.integrate import solve_ivp
 
 from biomech.errors import SolverError
+from biomech.forward.defaults import DEFAULT_SAMPLE_RATE
 from biomech.forward.linear_solve import BlockLU, StructuredBDF
 from biomech.forward.results import SimulationResult
+from biomech.numerics.hybrid import Guards, Modes, integrate_hybrid
 
 FIXED_STEP_METHODS = ("semi-implicit",)
 
@@ -44,15 +45,26 @@ def state_atol(layout, atol) -> np.ndarray:
     return out
 
 
+#: Largest |state component| before a simulation counts as diverged (angles in rad, speeds in
+#: rad/s, normalized muscle states: far beyond anything physical).
+MAX_ABS_STATE = 1e6
+
+
 def integrate(fm, x0, t0: float, t1: float, *, method: str = "BDF", rtol: float = 1e-4, atol=1e-5,
               t_eval=None, events=(), max_step: float = np.inf, first_step=None, step: float = 1e-3,
-              jacobian_interval: int = 10) -> SimulationResult:
+              jacobian_interval: int = 10, max_steps: int | None = 1_000_000, max_wall_time: float | None = None,
+              max_abs_state: float | None = MAX_ABS_STATE) -> SimulationResult:
     """Integrate ``fm`` from state ``x0`` (n,) over [t0, t1] s.
 
-    ``t_eval``: output times (default: every step for fixed-step methods, 100 Hz otherwise, plus
-    t1). ``rtol``/``atol``: solve_ivp tolerances (``atol`` a scalar, see :func:`state_atol`, or
-    (n,)). ``step`` and
-    ``jacobian_interval``: the fixed-step methods' step [s] and Jacobian refresh period."""
+    ``t_eval``: output times (default: every step for fixed-step methods, ``DEFAULT_SAMPLE_RATE``
+    otherwise, plus t1). ``rtol``/``atol``: solve_ivp tolerances (``atol`` a scalar, see
+    :func:`state_atol`, or (n,)). ``step`` and ``jacobian_interval``: the fixed-step methods'
+    step [s] and Jacobian refresh period.
+
+    Resource guards: ``max_steps`` accepted steps, ``max_wall_time`` seconds of computation,
+    ``max_abs_state`` the divergence bound on every state component (None disables one). When
+    one trips the result has ``status == 2``, ``message`` naming the guard, and the outputs up to
+    the last accepted step (no exception, no hang)."""
     x0 = np.asarray(x0, dtype=float)
     if x0.shape != (fm.layout.n,):
         raise SolverError(f"initial state has shape {x0.shape}, expected ({fm.layout.n},) (see biomech.forward.state)")
@@ -60,18 +72,18 @@ def integrate(fm, x0, t0: float, t1: float, *, method: str = "BDF", rtol: float 
         raise SolverError(f"the end time t1 = {t1} s must come after t0 = {t0} s")
     if fm.loads is not None:
         fm.loads.check_window(t0, t1)
+    guards = Guards(max_steps=max_steps, max_wall_time=max_wall_time, max_abs_state=max_abs_state)
     fm.n_rhs = fm.n_jac = 0
     fm.rhs_time = fm.jac_time = 0.0
     tic = _time.perf_counter()
     if method in FIXED_STEP_METHODS:
-        out = _fixed_step(fm, x0, t0, t1, step, method, jacobian_interval, t_eval, events)
+        out = _fixed_step(fm, x0, t0, t1, step, method, jacobian_interval, t_eval, events, guards)
     else:
         if t_eval is None:
-            t_eval = np.unique(np.append(np.arange(t0, t1, 0.01), t1))
+            t_eval = np.unique(np.append(np.arange(t0, t1, 1.0 / DEFAULT_SAMPLE_RATE), t1))
         t_eval = np.asarray(t_eval, dtype=float)
         out = _solve_ivp_with_switches(fm, x0, t0, t1, method, rtol, state_atol(fm.layout, atol), t_eval,
-                                       list(events), max_step,
-                                       first_step)
+                                       list(events), max_step, first_step, guards)
     wall = _time.perf_counter() - tic
     if out["status"] < 0:
         raise SolverError(f"forward integration ({method}) failed: {out['message']}",
@@ -79,9 +91,30 @@ def integrate(fm, x0, t0: float, t1: float, *, method: str = "BDF", rtol: float 
     return SimulationResult.from_integration(fm, method=method, wall_time=wall, **out)
 
 
-def _solve_ivp_with_switches(fm, x0, t0, t1, method, rtol, atol, t_eval, events, max_step, first_step):
-    """solve_ivp, stopped at every conditional-path-point switch to carry the tendon states
-    across the jump in MTU length (:meth:`ForwardModel.remap_tendon_states`), then resumed."""
+class _PathSwitches(Modes):
+    """The conditional path points as the hybrid system's switches: at each, the tendon states
+    are carried across the jump in MTU length (:meth:`ForwardModel.remap_tendon_states`), and
+    the state is stepped off the switching surface before the events are armed again."""
+
+    def __init__(self, fm, t1):
+        self.fm, self.t1 = fm, t1
+        self.switches = fm.path_switch_events()
+
+    def events(self, mode):
+        return self.switches
+
+    def switch(self, t, y, fired, mode):
+        fm = self.fm
+        x = fm.remap_tendon_states(t, y)
+        if t >= self.t1:
+            return t, x, mode
+        step = min(1e-9 * max(1.0, abs(t)), 0.5 * (self.t1 - t))
+        return t + step, x + step * fm(t, x), mode
+
+
+def _solve_ivp_with_switches(fm, x0, t0, t1, method, rtol, atol, t_eval, events, max_step, first_step, guards):
+    """solve_ivp through :func:`biomech.numerics.hybrid.integrate_hybrid`, stopped at every
+    conditional-path-point switch to carry the tendon states across the jump in MTU length."""
     implicit = method in ("BDF", "Radau", "LSODA")
     kw = dict(jac=fm.jacobian) if implicit else {}
     solver = method
@@ -90,62 +123,11 @@ def _solve_ivp_with_switches(fm, x0, t0, t1, method, rtol, atol, t_eval, events,
         kw["layout"] = fm.layout
     if first_step is not None:
         kw["first_step"] = first_step
-    switches = fm.path_switch_events()
-    all_events = list(events) + switches
-    n_user = len(events)
-    times, states = [], []
-    t_events = [[] for _ in events]
-    y_events = [[] for _ in events]
-    t, x = t0, np.asarray(x0, dtype=float)
-    status, message = 0, "reached the end time"
-    n_switch = 0
-    while True:
-        seg_eval = t_eval[(t_eval >= t) & (t_eval <= t1)]
-        try:
-            sol = solve_ivp(fm, (t, t1), x, method=solver, t_eval=seg_eval, rtol=rtol, atol=atol,
-                            events=all_events or None, max_step=max_step, **kw)
-        except SolverError:
-            raise
-        except (ValueError, np.linalg.LinAlgError) as exc:
-            raise SolverError(f"forward integration ({method}) failed: {exc}", time=t) from None
-        st, sy = np.asarray(sol.t, dtype=float), np.asarray(sol.y, dtype=float).reshape(x.size, -1)
-        if st.size:
-            last = max((tt[-1] for tt in times if tt.size), default=-np.inf)
-            keep = st > last
-            times.append(st[keep])
-            states.append(sy.T[keep])
-        if sol.status < 0:
-            return dict(time=np.concatenate(times) if times else np.zeros(0),
-                        x=np.concatenate(states) if states else np.zeros((0, x.size)),
-                        status=-1, message=str(sol.message), t_events=t_events, y_events=y_events, steps=None)
-        for i in range(n_user):
-            t_events[i] += list(sol.t_events[i])
-            y_events[i] += list(sol.y_events[i])
-        if sol.status == 0:
-            break
-        user_hit = [i for i in range(n_user) if len(sol.t_events[i]) and getattr(events[i], "terminal", False)]
-        hits = [(sol.t_events[n_user + j][-1], j) for j in range(len(switches)) if len(sol.t_events[n_user + j])]
-        if user_hit and (not hits or min(sol.t_events[i][-1] for i in user_hit) <= min(h for h, _ in hits)):
-            status, message = 1, "a termination event occurred"
-            break
-        t_sw = min(h for h, _ in hits)
-        j = min(hits)[1]
-        x = fm.remap_tendon_states(t_sw, sol.y_events[n_user + j][-1])
-        t = t_sw
-        n_switch += 1
-        if n_switch > 10000:
-            raise SolverError("forward integration: more than 10000 path switches; a coordinate is chattering "
-                              "across a conditional path point's range limit", time=t)
-        # leave the switching surface before the event functions are armed again
-        if t >= t1:
-            break
-        step = min(1e-9 * max(1.0, abs(t)), 0.5 * (t1 - t))
-        x = x + step * fm(t, x)
-        t = t + step
-    return dict(time=np.concatenate(times) if times else np.zeros(0),
-                x=np.concatenate(states) if states else np.zeros((0, x.size)), status=status, message=message,
-                t_events=[np.array(v) for v in t_events],
-                y_events=[np.array(v).reshape(-1, x.size) for v in y_events], steps=None)
+    res = integrate_hybrid(fm, (t0, t1), x0, t_eval, method=solver, modes=_PathSwitches(fm, t1), events=events,
+                           guards=guards, label=f"forward integration ({method})", rtol=rtol, atol=atol,
+                           max_step=max_step, **kw)
+    return dict(time=res.t, x=res.y, status=res.status, message=res.message, t_events=res.t_events,
+                y_events=res.y_events, steps=None)
 
 
 #: Largest change of a tendon state or activation in one fixed step before the step is redone in
@@ -183,7 +165,18 @@ def _substeps(fm, I, t, x, h, scheme, h_nominal, depth=1):
     return x
 
 
-def _fixed_step(fm, x0, t0, t1, h, scheme, jacobian_interval, t_eval, events):
+def _guard_message(guards, x, t, k, tic):
+    """The tripped guard of the fixed-step loop after step k, or None."""
+    if guards.max_abs_state is not None and not (np.all(np.isfinite(x)) and np.abs(x).max() <= guards.max_abs_state):
+        return f"divergence guard: a state component left +-{guards.max_abs_state:g} at t = {t:.6g} s"
+    if guards.max_steps is not None and k + 1 >= guards.max_steps:
+        return f"step guard: {guards.max_steps} steps (t = {t:.6g} s)"
+    if guards.max_wall_time is not None and _time.perf_counter() - tic > guards.max_wall_time:
+        return f"wall-time guard: more than {guards.max_wall_time:g} s of computation (t = {t:.6g} s)"
+    return None
+
+
+def _fixed_step(fm, x0, t0, t1, h, scheme, jacobian_interval, t_eval, events, guards):
     n_steps = max(int(np.ceil((t1 - t0) / h - 1e-9)), 1)
     times = t0 + h * np.arange(n_steps + 1)
     times[-1] = t1
@@ -200,6 +193,7 @@ def _fixed_step(fm, x0, t0, t1, h, scheme, jacobian_interval, t_eval, events):
     y_events = [[] for _ in events]
     status, message = 0, "reached the end time"
     last = n_steps
+    tic = _time.perf_counter()
     for k in range(n_steps):
         t, hk = times[k], times[k + 1] - times[k]
         if lu is None or k % jacobian_interval == 0:
@@ -233,6 +227,10 @@ def _fixed_step(fm, x0, t0, t1, h, scheme, jacobian_interval, t_eval, events):
             ev_vals[i] = g
         if stop:
             status, message, last = 1, "a termination event occurred", k + 1
+            break
+        tripped = _guard_message(guards, x, float(times[k + 1]), k, tic) if k + 1 < n_steps else None
+        if tripped:
+            status, message, last = 2, tripped, k + 1
             break
     times, xs = times[:last + 1], xs[:last + 1]
     if t_eval is not None:

@@ -31,7 +31,8 @@ class SimulationResult:
     ``x`` (n, nx) the states (layout: ``layout``); ``q``, ``u`` (n, nq) every user coordinate
     and speed (rad, m; rad/s, m/s); ``activation``, ``excitation``, ``tendon_force`` [N],
     ``fiber_length`` [m], ``normalized_fiber_length`` (n, nm); ``tendon_state`` (n, ns);
-    ``actuator_controls`` (n, na). ``status`` 0: reached t1, 1: a terminal event; ``t_events``
+    ``actuator_controls`` (n, na). ``status`` 0: reached t1, 1: a terminal event, 2: stopped by a
+    resource guard (``message`` names it; see :func:`~biomech.forward.integrate.integrate`); ``t_events``
     per event; counters ``n_rhs``, ``n_jac``; timings ``wall_time``, ``rhs_time``, ``jac_time`` [s].
     """
 

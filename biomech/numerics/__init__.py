@@ -1,0 +1,1 @@
+"""Shared numerical machinery: the hybrid (events, held modes) integrator of :mod:`biomech.numerics.hybrid`."""
