@@ -180,12 +180,16 @@ def entries(quick: bool = False) -> list[Entry]:
               "1 ms is real time.")
     return [
         Entry(name=f"forward simulation: gait2392, 92 compliant muscles, measured GRFs, semi-implicit Euler "
-                   f"{STEP * 1e3:.0f} ms", unit="simulated ms",
+                   f"{STEP * 1e3:.0f} ms (fixed step, low accuracy) vs OpenSim adaptive", unit="simulated ms",
               ours=lambda: run_ours("semi-implicit"), opensim=theirs, ours_units=span_ms, opensim_units=span_osim_ms,
               target_s=1e-3, target_ratio=10.0, check=checks.get("semi-implicit"), repeats=5 if quick else 9,
               opensim_repeats=1 if quick else 2,
               notes=common + f" Ours: `simulate(..., method='semi-implicit', step={STEP}, jacobian_interval="
-                             f"{JACOBIAN_INTERVAL})`. **The real-time and 10x targets are judged on this row.**"),
+                             f"{JACOBIAN_INTERVAL})`. **Not matched accuracy:** a first-order fixed step of "
+                             f"{STEP * 1e3:.0f} ms (no error control) against OpenSim's adaptive Runge-Kutta-Merson "
+                             f"at tolerance {OSIM_TOLERANCE:g}; the agreement line says how far apart they end. "
+                             "The real-time target is judged on this row; the matched-accuracy comparisons are "
+                             "the rows of bench_forward_free."),
         Entry(name="forward simulation: the same, BDF (rtol 1e-3)", unit="simulated ms",
               ours=lambda: run_ours("BDF"), opensim=None, ours_units=span_ms, check=None,
               repeats=3 if quick else 5,

@@ -20,12 +20,12 @@ import warnings
 
 import numpy as np
 import pytest
+from conftest import REF, ROOT
 
 import biomech as bm
 from biomech.forward.dynamics import ForwardModel
 from biomech.forward.simulation import simulate
 from biomech.forward.state import coordinate_state_labels
-from conftest import REF, ROOT
 
 MODEL_FILES = {"jumper": ROOT / "data" / "jumper" / "DynamicJumperModel.osim",
                "gait10dof": ROOT / "data" / "gait10dof18musc" / "gait10dof18musc.osim",

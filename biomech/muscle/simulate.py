@@ -39,7 +39,6 @@ from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
-from scipy.integrate import solve_ivp
 from scipy.interpolate import CubicSpline
 from scipy.sparse import bmat, csr_matrix, diags
 
@@ -49,10 +48,18 @@ from biomech.muscle.curves import get_curves
 from biomech.muscle.fast_compliant import CompliantDerivative
 from biomech.muscle.geometry import minimum_fiber_length
 from biomech.muscle.parameters import MuscleParameters, with_curve_family
-from biomech.muscle.tendon import (slack_extension, tendon_from_state, clamp_activation,
-                                   compliant_tendon, damped_tendon, fully_activated_tendon,
-                                   linear_force_velocity_fit, rigid_tendon,
-                                   static_equilibrium_tendon_force)
+from biomech.muscle.tendon import (
+    clamp_activation,
+    compliant_tendon,
+    damped_tendon,
+    fully_activated_tendon,
+    linear_force_velocity_fit,
+    rigid_tendon,
+    slack_extension,
+    static_equilibrium_tendon_force,
+    tendon_from_state,
+)
+from biomech.numerics.hybrid import Modes, integrate_hybrid
 
 __all__ = ["MTUSimulation", "simulate_mtu", "TENDON_FORMULATIONS", "PiecewiseLinear",
            "MTU_OUTPUTS"]
@@ -323,59 +330,47 @@ class _ClampModes:
 MAX_SEGMENTS = 10000
 
 
-def _integrate(rhs, set_held, modes, times, y0, method, tendon, kw):
-    """solve_ivp segment-wise across the clamp mode switches (:class:`_ClampModes`);
-    returns the states at ``times`` (nt, ny), the held mask of the clampable muscles there
-    (nt, n_clampable), and the solver statistics."""
-    t_end = float(times[-1])
-    t_cur, y_cur = float(times[0]), y0
-    held = modes.initial_modes(t_cur, y_cur) if modes is not None else np.zeros(0, bool)
-    out = np.empty((times.size, y0.size))
-    held_out = np.zeros((times.size, held.size), dtype=bool)
-    done = 0
-    stats = dict(nfev=0, njev=0, nlu=0, message="")
-    short = 0
-    for segment in range(MAX_SEGMENTS):
-        set_held(modes.pos[held] if modes is not None else np.zeros(0, int))
-        events = modes.events(held) if modes is not None else None
-        try:
-            sol = solve_ivp(rhs, (t_cur, t_end), y_cur, method=method, dense_output=True,
-                            events=events, **kw)
-        except (RuntimeError, np.linalg.LinAlgError) as e:  # e.g. a singular Newton matrix
-            raise SolverError(f"simulate_mtu ({tendon}, {method}): integration failed: {e}",
-                              time=t_cur) from e
-        for k in ("nfev", "njev", "nlu"):
-            stats[k] += int(getattr(sol, k))
-        stats["message"] = str(sol.message)
-        if sol.status < 0:
-            t_fail = float(sol.t[-1]) if sol.t.size else t_cur
-            raise SolverError(f"simulate_mtu ({tendon}, {method}): integration failed: "
-                              f"{sol.message}", time=t_fail)
-        t_seg = float(sol.t[-1])
-        stop = int(np.searchsorted(times, t_seg, side="right")) if sol.status == 1 else times.size
-        if stop > done:
-            out[done:stop] = sol.sol(times[done:stop]).T
-            held_out[done:stop] = held
-            if done == 0:
-                out[0] = y0
-            done = stop
-        if sol.status == 0:
-            break
-        fired = [j for j, te in enumerate(sol.t_events) if te.size]
-        y_cur = np.asarray(sol.y_events[fired[0]][-1], float)
-        short = short + 1 if t_seg - t_cur <= 1e-12 * max(1.0, abs(t_seg)) else 0
-        if short > 50:
-            names = [str(modes.q.names[j]) for j in fired]
-            raise SolverError(f"simulate_mtu ({tendon}, {method}): the fiber of {names} keeps "
-                              "switching at its minimum-length clamp without progress", time=t_seg)
+class _HeldFibers(Modes):
+    """:class:`_ClampModes` as the hybrid integrator's modes: a mode is the held mask of the
+    clampable muscles; each switch event flips its muscle's mask."""
+
+    def __init__(self, modes, set_held):
+        self.m, self.set_held = modes, set_held
+
+    def initial(self, t, y):
+        return self.m.initial_modes(t, y) if self.m is not None else np.zeros(0, bool)
+
+    def activate(self, held):
+        self.set_held(self.m.pos[held] if self.m is not None else np.zeros(0, int))
+
+    def events(self, held):
+        return self.m.events(held) if self.m is not None else []
+
+    def switch(self, t, y, fired, held):
         held = held.copy()
         held[fired] = ~held[fired]
-        t_cur = t_seg
-    else:
-        raise SolverError(f"simulate_mtu ({tendon}, {method}): more than {MAX_SEGMENTS} "
-                          "switches at the fibers' minimum-length clamps", time=t_cur)
-    stats["segments"] = segment + 1
-    return out, held_out, stats
+        return t, y, held
+
+
+def _integrate(rhs, set_held, modes, times, y0, method, tendon, kw):
+    """The shared hybrid integrator (:func:`biomech.numerics.hybrid.integrate_hybrid`) across the
+    clamp mode switches (:class:`_ClampModes`); returns the states at ``times`` (nt, ny), the
+    held mask of the clampable muscles there (nt, n_clampable), and the solver statistics."""
+    label = f"simulate_mtu ({tendon}, {method})"
+    try:
+        res = integrate_hybrid(rhs, (float(times[0]), float(times[-1])), y0, times, method=method,
+                               modes=_HeldFibers(modes, set_held), max_segments=MAX_SEGMENTS, label=label, **kw)
+    except SolverError as exc:
+        if "mode switches" in str(exc) and modes is not None:
+            raise SolverError(f"{label}: a fiber keeps switching at its minimum-length clamp without "
+                              f"progress, or more than {MAX_SEGMENTS} switches ({exc})", time=exc.time) from None
+        raise
+    if res.status != 0:
+        t_fail = float(res.t[-1]) if res.t.size else float(times[0])
+        raise SolverError(f"{label}: integration failed: {res.message}", time=t_fail)
+    held_out = np.array(res.modes, dtype=bool).reshape(times.size, -1)
+    stats = dict(nfev=res.nfev, njev=res.njev, nlu=res.nlu, message=res.message, segments=res.segments)
+    return res.y, held_out, stats
 
 
 def simulate_mtu(p: MuscleParameters, l_mt, excitation, times, *, v_mt=None,
