@@ -292,25 +292,16 @@ def _fmm_coefficients(x, y):
     return b, c, d
 
 
-class NaturalCubicSpline(_PiecewiseCubic):
-    """OpenSim NaturalCubicSpline: interpolating cubic with zero end second derivatives,
-    linear extrapolation with the end slopes."""
+class NaturalCubicSpline(SimmSpline):
+    """OpenSim's ``NaturalCubicSpline`` as OpenSim 4.6 evaluates it: a SimmSpline.
+
+    OpenSim 4 registers the name as an alias (``Object::renameType("NaturalCubicSpline",
+    "SimmSpline")`` in RegisterTypes_osimCommon.cpp: the old class was not a natural spline), so a
+    model file's NaturalCubicSpline is the Forsythe-Malcolm-Moler cubic with linear extrapolation
+    (checked against OpenSim in tests/test_out_of_range_opensim.py). The kind is kept so that a
+    written model says what it read."""
 
     kind = "NaturalCubicSpline"
-
-    def __init__(self, x, y):
-        from scipy.interpolate import CubicSpline
-
-        x = np.asarray(x, dtype=float)
-        y = np.asarray(y, dtype=float)
-        if x.size < 2:
-            raise ValueError("NaturalCubicSpline needs at least 2 points")
-        cs = CubicSpline(x, y, bc_type="natural")
-        co = cs.c  # (4, n-1): d, c, b, y
-        b = np.append(co[2], cs(x[-1], 1))
-        c = np.append(co[1], cs(x[-1], 2) / 2.0)
-        d = np.append(co[0], 0.0)
-        self._setup(x, y, b, c, d)
 
     def to_dict(self):
         return {"type": "NaturalCubicSpline", "x": self.x.tolist(), "y": self.y.tolist()}
@@ -329,7 +320,25 @@ class PiecewiseLinear(Function):
         self.slopes = np.diff(self.y) / np.diff(self.x)
 
     def _k(self, xq):
-        return np.clip(np.searchsorted(self.x, xq, side="right") - 1, 0, self.x.size - 2)
+        """Segment of each abscissa as OpenSim's binary search finds it (at an interior knot
+        it may be the segment on either side, which matters to the slope there); outside the
+        knots the end segments."""
+        xq = np.asarray(xq, dtype=float)
+        n = self.x.size
+        i = np.zeros(xq.shape, dtype=int)
+        j = np.full(xq.shape, n)
+        k = np.zeros(xq.shape, dtype=int)
+        open_ = (xq > self.x[0]) & (xq < self.x[-1])
+        for _ in range(int(np.ceil(np.log2(n))) + 2):
+            k = np.where(open_, (i + j) // 2, k)
+            kc = np.minimum(k, n - 2)
+            lower = xq < self.x[kc]
+            upper = ~lower & (xq > self.x[kc + 1])
+            j = np.where(open_ & lower, k, j)
+            i = np.where(open_ & upper, k, i)
+            open_ = open_ & (lower | upper)
+        k = np.where(xq <= self.x[0], 0, np.where(xq >= self.x[-1], n - 2, k))
+        return np.clip(k, 0, n - 2)
 
     def value(self, xq):
         xq = np.asarray(xq, dtype=float)
