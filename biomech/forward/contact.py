@@ -101,11 +101,9 @@ class ContactModel:
         self.all_on_ground = bool(np.all(self.plane_slot == 0))
         self.empty = self.n == 0
 
-    def evaluate(self, X: np.ndarray, twists: np.ndarray):
-        """Contact wrenches at placements X (n_slots, 4, 4) and body twists (n_slots, 6).
-
-        Returns ``(slots, W, normal)``: body slots (k,), wrenches (k, 6) in ground about the
-        origin, and each pair's force on its sphere body in ground (n_pairs, 3)."""
+    def _geometry(self, X, twists):
+        """Depth (k,), contact point (k, 3), outward normal (k, 3) and the sphere body's velocity
+        relative to the half-space's there (k, 3)."""
         Xs = X[self.sphere_slot]
         Xp = X[self.plane_slot]
         c = np.einsum("kij,kj->ki", Xs[:, :3, :3], self.center_local) + Xs[:, :3, 3]
@@ -116,11 +114,16 @@ class ContactModel:
         vs = twists[self.sphere_slot]
         vp = twists[self.plane_slot]
         v = vs[:, :3] + cross(vs[:, 3:], point) - (vp[:, :3] + cross(vp[:, 3:], point))
-        vn_out = np.einsum("ki,ki->k", v, n)
+        return depth, point, n, v
+
+    def _law(self, depth, v, n):
+        """Force (..., k, 3) on the sphere bodies for depths (..., k) and relative velocities
+        (..., k, 3) (leading axes: perturbed copies for the Jacobian)."""
+        vn_out = np.einsum("...i,...i->...", v, n)
         vn = -vn_out  # approach speed
-        vt = v - vn_out[:, None] * n
-        vt2 = np.einsum("ki,ki->k", vt, vt)
-        f = np.zeros(self.n)
+        vt = v - vn_out[..., None] * n
+        vt2 = np.einsum("...i,...i->...", vt, vt)
+        f = np.zeros(depth.shape)
         vslip = np.sqrt(vt2)
         if np.any(~self.smooth):
             hc = ~self.smooth
@@ -131,7 +134,7 @@ class ContactModel:
             # positive (a sphere leaving fast): that pair and every later pair of the same
             # HuntCrossleyForce apply nothing
             stop = hc & (depth > 0) & (fhc <= 0)
-            dead = stop | (self._later[stop].any(axis=0) if stop.any() else False)
+            dead = stop | ((stop.astype(float) @ self._later.astype(float)) > 0)
             f = np.where(hc & ~dead, np.maximum(fhc, 0.0), f)
         if self.any_smooth:
             sm = self.smooth
@@ -145,9 +148,36 @@ class ContactModel:
         vrel = vslip / self.vt
         ff = f * (np.minimum(vrel, 1.0) * (self.ud + 2.0 * (self.us - self.ud) / (1.0 + vrel * vrel))
                   + self.uv * vslip)
-        tdir = vt / np.where(vslip > 0, vslip, 1.0)[:, None]
-        F = f[:, None] * n - ff[:, None] * tdir  # on the sphere's body
+        tdir = vt / np.where(vslip > 0, vslip, 1.0)[..., None]
+        return f[..., None] * n - ff[..., None] * tdir
+
+    def evaluate(self, X: np.ndarray, twists: np.ndarray):
+        """Contact wrenches at placements X (n_slots, 4, 4) and body twists (n_slots, 6).
+
+        Returns ``(slots, W, normal)``: body slots (k,), wrenches (k, 6) in ground about the
+        origin, and each pair's force on its sphere body in ground (n_pairs, 3)."""
+        depth, point, n, v = self._geometry(X, twists)
+        F = self._law(depth, v, n)  # on the sphere's body
         W = np.concatenate([F, cross(point, F)], axis=1)
         if self.all_on_ground:
             return self.sphere_slot, W, F
         return np.concatenate([self.sphere_slot, self.plane_slot]), np.concatenate([W, -W]), F
+
+    def derivatives(self, X: np.ndarray, twists: np.ndarray):
+        """For the Jacobian: contact points (k, 3), dF/dc (k, 3, 3) (the force's change with the
+        sphere centre, through the depth: -dF/dd n^T) and dF/dv (k, 3, 3), by central
+        differences of the contact law alone (one batched call)."""
+        depth, point, n, v = self._geometry(X, twists)
+        hd = 1e-9
+        hv = 1e-7 * np.maximum(1.0, np.abs(v).max())
+        D = np.tile(depth, (8, 1))
+        V = np.tile(v, (8, 1, 1))
+        D[0] += hd
+        D[1] -= hd
+        for i in range(3):
+            V[2 + 2 * i, :, i] += hv
+            V[3 + 2 * i, :, i] -= hv
+        F = self._law(D, V, n)
+        dF_dd = (F[0] - F[1]) / (2 * hd)
+        dF_dv = np.stack([(F[2 + 2 * i] - F[3 + 2 * i]) / (2 * hv) for i in range(3)], axis=-1)
+        return point, -dF_dd[:, :, None] * n[:, None, :], dF_dv

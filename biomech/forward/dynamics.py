@@ -52,6 +52,14 @@ from biomech.forward.muscles import MuscleDynamics
 from biomech.forward.state import StateLayout
 
 
+def _skew(p):
+    """(k, 3, 3) matrices [p]x with [p]x a = p x a."""
+    S = np.zeros(p.shape[:-1] + (3, 3))
+    S[..., 0, 1], S[..., 0, 2], S[..., 1, 2] = -p[..., 2], p[..., 1], -p[..., 0]
+    S[..., 1, 0], S[..., 2, 0], S[..., 2, 1] = p[..., 2], -p[..., 1], p[..., 0]
+    return S
+
+
 @dataclass
 class Evaluation:
     """Everything one right-hand side computed (kept for the Jacobian and for outputs)."""
@@ -308,6 +316,19 @@ class ForwardModel:
         slots, W, _ = self.contact.evaluate(X, self.frames.twists(J, cs.v_pin))
         return self.coords.H(cs).T @ self.frames.generalized(slots, W, J)
 
+    def _contact_stiffness(self, ev):
+        """d tau_pin / d(q_pin, v_pin) (npin, npin) each of contact with the ground:
+        ``sum_k Jp_k^T (dF_k/dc) Jp_k`` and ``sum_k Jp_k^T (dF_k/dv) Jp_k`` with Jp_k the Jacobian
+        of the contact point on its sphere body (the change of the Jacobians themselves, a
+        geometric stiffness of the order of F, is left out; the contact law's is of the order of
+        its stiffness)."""
+        point, dF_dc, dF_dv = self.contact.derivatives(ev.X, self.frames.twists(ev.J, ev.cs.v_pin))
+        Js = ev.J[None] * self.frames.support[self.contact.sphere_slot][:, None, :]  # (k, 6, npin)
+        Jp = Js[:, :3] - np.einsum("kij,kjn->kin", _skew(point), Js[:, 3:])  # v_p = v_o + w x p
+        K = np.einsum("kin,kij,kjm->nm", Jp, dF_dc, Jp)
+        C = np.einsum("kin,kij,kjm->nm", Jp, dF_dv, Jp)
+        return K, C
+
     def _fixed_wrench_stiffness(self, J, slots, W) -> np.ndarray:
         """d tau_pin / d q_pin (npin, npin) of wrenches W (k, 6) fixed in ground (about the ground
         origin) on body slots: tau_j = S_j . W, and a world joint axis S_j moves with every joint
@@ -356,7 +377,11 @@ class ForwardModel:
             Cw -= self.correction.kv * (G.T @ (self._free_user[:, None] * G))
         if ev.fixed_wrenches is not None:
             Kz += H.T @ self._fixed_wrench_stiffness(ev.J, *ev.fixed_wrenches) @ H
-        if not self.contact.empty:
+        if not self.contact.empty and self.contact.all_on_ground:
+            Kc, Cc = self._contact_stiffness(ev)
+            Kz += H.T @ Kc @ H
+            Cw += H.T @ Cc @ H
+        elif not self.contact.empty:
             hz = 1e-7 * np.maximum(1.0, np.abs(z))
             hw = 1e-6 * np.maximum(1.0, np.abs(w))
             for i in range(nz):
