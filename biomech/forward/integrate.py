@@ -229,8 +229,8 @@ def _fixed_step(fm, x0, t0, t1, h, scheme, jacobian_interval, t_eval, events, gu
             status, message, last = 1, "a termination event occurred", k + 1
             break
         tripped = _guard_message(guards, x, float(times[k + 1]), k, tic) if k + 1 < n_steps else None
-        if tripped:
-            status, message, last = 2, tripped, k + 1
+        if tripped:  # a diverged state is not returned (as the adaptive methods do)
+            status, message, last = 2, tripped, k if tripped.startswith("divergence") else k + 1
             break
     times, xs = times[:last + 1], xs[:last + 1]
     if t_eval is not None:

@@ -119,6 +119,18 @@ class HybridResult:
     nlu: int = 0
 
 
+def _terminal(event):
+    """A switch event as solve_ivp needs it: terminal, with its direction."""
+    if getattr(event, "terminal", False) is True:
+        return event
+
+    def ev(t, y):
+        return event(t, y)
+    ev.terminal = True
+    ev.direction = getattr(event, "direction", 0.0)
+    return ev
+
+
 def _segment(fun, t, t1, y, method, t_eval, events, kw, label):
     try:
         return solve_ivp(fun, (t, t1), y, method=method, t_eval=t_eval, events=events, **kw)
@@ -163,7 +175,7 @@ def integrate_hybrid(fun, t_span, y0, t_eval, *, method="BDF", modes: Modes | No
 
     for segment in range(1, max_segments + 1):
         modes.activate(mode)
-        switches = modes.events(mode)
+        switches = [_terminal(e) for e in modes.events(mode)]
         all_events = list(events) + list(switches) + [watch]
         seg_eval = t_eval[(t_eval >= t) & (t_eval <= t1)]
         try:
