@@ -119,8 +119,8 @@ def _case(case, quick, osim):
         res = last.get("res") or ours()
         mine = _errors(model, ref, res.time, res.q, list(values))
         line = (f"errors against OpenSim at accuracy 1e-10 - ours (rtol {rtol:g}): {mine}; real-time factor "
-                f"{res.real_time_factor:.3f}; cost: {res.n_rhs} right-hand sides ({res.rhs_time:.1f} s), "
-                f"{res.n_jac} Jacobians ({res.jac_time:.1f} s), rest {res.wall_time - res.rhs_time - res.jac_time:.1f} s")
+                f"{res.real_time_factor:.3f}; cost of its {res.wall_time:.1f} s: {res.n_rhs} right-hand sides "
+                f"({res.rhs_time:.1f} s), {res.n_jac} Jacobians ({res.jac_time:.1f} s)")
         if theirs is not None:
             if "q" not in result:
                 theirs()

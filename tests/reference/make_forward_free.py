@@ -144,34 +144,43 @@ def run(name: str, accuracy: float) -> dict:
     return out
 
 
-def main() -> None:
-    args = [a for a in sys.argv[1:] if not a.startswith("--")]
-    accuracy = 1e-10
-    for a in sys.argv[1:]:
-        if a.startswith("--accuracy="):
-            accuracy = float(a.split("=", 1)[1])
-    walls = {}
-    for name in args or list(CASES):
-        walls[name] = run(name, accuracy)["wall_time"]
-    lines = "\n".join(f"- `forward_free_{n}.npz`: Manager.integrate wall time {w:.1f} s" for n, w in walls.items())
+def write_readme() -> None:
+    """The README section, from every forward_free_*.npz present (cases run separately)."""
+    lines = []
+    for path in sorted(OUT.glob("forward_free_*.npz")):
+        with np.load(path) as ref:
+            lines.append(f"- `{path.name}`: accuracy {float(ref['accuracy']):g}, Manager.integrate wall time "
+                         f"{float(ref['wall_time']):.0f} s (niced, on a loaded 2-core machine)")
     body = f"""
 Tool: OpenSim {opensim_version()} `Manager` (Python bindings). Script: `tests/reference/make_forward_free.py`
-(`/work/osimvenv/bin/python tests/reference/make_forward_free.py [case ...]`).
+(`/work/osimvenv/bin/python tests/reference/make_forward_free.py [case ...] [--accuracy=A]`).
 
 Cases: `jumper` (data/jumper/DynamicJumperModel.osim as it is: free pelvis, crouched on both feet, two
 HuntCrossleyForces, couplers, three CoordinateLimitForces), `gait10dof`
 (data/gait10dof18musc/gait10dof18musc.osim, pelvis locked, right knee swung into extension at 14 rad/s
 from -0.8 rad so it leaves its range [-2.09, 0.17] rad), `gait2392` (data/gait2392/subject01_simbody.osim,
 pelvis locked, the same swing). Every muscle's activation 0.05, no controller (zero excitation),
-`Model.equilibrateMuscles`. RungeKuttaMerson, accuracy {accuracy:g}, maximum step 1 ms, 0.5 s integrated in
-1 ms `Manager.integrate` calls; after each: every state variable (`state_names`, `states`), their
-derivatives (`derivatives`), `getUDot` after `realizeAcceleration` (`udot`, mobility order),
-HuntCrossleyForce `getRecordValues` (`contact`, `contact_labels`), `CoordinateLimitForce.calcLimitForce`
+`Model.equilibrateMuscles`. RungeKuttaMerson at the accuracy named in the file (1e-10 unless the name
+says otherwise), maximum step 1 ms, 0.5 s integrated in 1 ms `Manager.integrate` calls; after each: every
+state variable (`state_names`, `states`), their derivatives (`derivatives`), `getUDot` after
+`realizeAcceleration` (`udot`, mobility order), HuntCrossleyForce `getRecordValues` (`contact`,
+`contact_labels`: per geometry, the total force and torque on its body), `CoordinateLimitForce.calcLimitForce`
 (`limit`), tendon forces (`tendon_force`, float32). Row 0 is the initial state.
-{lines}
+{chr(10).join(lines)}
 """
-    if accuracy == 1e-10:
-        append_readme("Forward simulations, free and hanging (make_forward_free.py)", body)
+    append_readme("Forward simulations, free and hanging (make_forward_free.py)", body)
+
+
+def main() -> None:
+    args = [a for a in sys.argv[1:] if not a.startswith("--")]
+    accuracy = 1e-10
+    for a in sys.argv[1:]:
+        if a.startswith("--accuracy="):
+            accuracy = float(a.split("=", 1)[1])
+    if "--readme-only" not in sys.argv:
+        for name in args or list(CASES):
+            run(name, accuracy)
+    write_readme()
 
 
 if __name__ == "__main__":
