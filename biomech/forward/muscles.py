@@ -49,6 +49,12 @@ MAX_FIBER_LENGTH = 5.0
 #: the slack the same way (the fiber must shorten to take it up before force builds); without the
 #: continuation a force state forgets it and the force would rebuild at once.
 SLACK_CONTINUATION = ("thelen2003", "millard2012")
+#: Normalized tendon force below which dF~/dt takes the stiffness at this force (the muscle
+#: layer's STIFFNESS_FLOOR_FORCE is 1e-3). Below the floor the rate is not the chain rule of the
+#: state's map to tendon length, so each slack-to-taut crossing shifts the fiber length: on the
+#: gait10dof hanging leg (Millard tendons, toe slope ~0 at zero force) 1e-3 left the ankle 0.19 deg
+#: (max) off OpenSim's converged trajectory, 1e-6 0.02 deg.
+TENDON_STIFFNESS_FLOOR = 1e-6
 _EPS = float(np.finfo(float).eps)
 
 
@@ -160,7 +166,7 @@ class _Group:
         pennation_angle, active/passive fiber force, tendon_force)."""
         c = self.curves
         a = np.clip(a, self.amin, 1.0)
-        floor = mtu.STIFFNESS_FLOOR_FORCE
+        floor = TENDON_STIFFNESS_FLOOR
         low = ft < floor
         th = self.thelen
         if th is not None:
@@ -219,7 +225,7 @@ class _Group:
         l_t = l_mt - l_m * np.cos(pennation_angle(self.p, l_m))
         ft, _ = self.curves.tendon_force_length(l_t / self.lts, self.p)
         if self.slack_continuation:
-            _, d0 = self.curves.tendon_force_length_inverse(np.full(np.shape(ft), mtu.STIFFNESS_FLOOR_FORCE), self.p)
+            _, d0 = self.curves.tendon_force_length_inverse(np.full(np.shape(ft), TENDON_STIFFNESS_FLOOR), self.p)
             ft = np.where(l_t < self.lts, (l_t / self.lts - 1.0) / d0, ft)
         return ft
 
@@ -336,7 +342,7 @@ class MuscleDynamics:
                 if g.lean:
                     d, fo = g.compliant(lm, vm, am, sg)
                 else:
-                    d, res = mtu.compliant_tendon(g.p, lm, vm, am, sg)
+                    d, res = mtu.compliant_tendon(g.p, lm, vm, am, sg, floor=TENDON_STIFFNESS_FLOOR)
                     fo = res.tendon_force * g.applies
             else:
                 d, res = mtu.fully_activated_tendon(g.p, lm, vm, am, sg)
@@ -387,7 +393,7 @@ class MuscleDynamics:
                 # biomech.muscle.tendon._fiber_state reads back (l_t = l_t(0) + l_s F~ / k~0)
                 slack = mtu.slack_extension(curves, g.p) & (l_t < g.lts)
                 if np.any(slack):
-                    l_t0, k_t0 = mtu.tendon_from_state(curves, g.p, np.zeros(g.idx.size))
+                    l_t0, k_t0 = mtu.tendon_from_state(curves, g.p, np.zeros(g.idx.size), TENDON_STIFFNESS_FLOOR)
                     val = np.where(slack, k_t0 * (l_t - l_t0) / g.lts, val)
             out[g.sidx] = np.where(given, val, np.nan)  # the curves map NaN to 0: keep "not given"
         return out
@@ -412,7 +418,7 @@ class MuscleDynamics:
                 res = mtu.rigid_tendon(g.p, lm, vm, am)
                 ft = res.tendon_force
             elif g.formulation == "compliant":
-                _, res = mtu.compliant_tendon(g.p, lm, vm, am, s[..., g.sidx])
+                _, res = mtu.compliant_tendon(g.p, lm, vm, am, s[..., g.sidx], floor=TENDON_STIFFNESS_FLOOR)
                 ft = res.tendon_force
             else:
                 _, fa = mtu.fully_activated_tendon(g.p, lm, vm, am, s[..., g.sidx])

@@ -205,11 +205,12 @@ def rigid_tendon(p, l_mt, v_mt, activation, curves="native") -> MuscleTendonResu
 # =========================================================================================
 # compliant
 # =========================================================================================
-def tendon_from_state(c, p, ft_norm):
-    """Tendon length [m] and normalized stiffness df_T/dl~T for normalized tendon force."""
+def tendon_from_state(c, p, ft_norm, floor: float = STIFFNESS_FLOOR_FORCE):
+    """Tendon length [m] and normalized stiffness df_T/dl~T for normalized tendon force (the
+    stiffness taken at ``floor`` below it)."""
     lts = np.asarray(p.tendon_slack_length, float)
     l_tn, _ = c.tendon_force_length_inverse(ft_norm, p)
-    _, dl_df = c.tendon_force_length_inverse(np.maximum(ft_norm, STIFFNESS_FLOOR_FORCE), p)
+    _, dl_df = c.tendon_force_length_inverse(np.maximum(ft_norm, floor), p)
     return lts * l_tn, 1.0 / dl_df
 
 
@@ -252,7 +253,8 @@ def slack_extension(c, p):
     return name != "degroote2016"
 
 
-def _fiber_state(c, p, l_mt, v_mt, a, ft_norm, velocity_law, fl_floor, hold=None, stop=None):
+def _fiber_state(c, p, l_mt, v_mt, a, ft_norm, velocity_law, fl_floor, hold=None, stop=None,
+                 floor: float = STIFFNESS_FLOOR_FORCE):
     """Shared core of the tendon-force-state formulations.
 
     ``hold``: None (OpenSim: a fiber at its minimum length does not shorten) or a boolean mask
@@ -276,10 +278,10 @@ def _fiber_state(c, p, l_mt, v_mt, a, ft_norm, velocity_law, fl_floor, hold=None
     if np.any(slack):
         state = ft_norm
         ft_norm = np.where(slack, 0.0, ft_norm)
-        l_t, k_t = tendon_from_state(c, p, ft_norm)
+        l_t, k_t = tendon_from_state(c, p, ft_norm, floor)
         l_t = np.where(slack, l_t + lts * state / k_t, l_t)
     else:
-        l_t, k_t = tendon_from_state(c, p, ft_norm)
+        l_t, k_t = tendon_from_state(c, p, ft_norm, floor)
     l_m, clamped_len = fiber_length_from_along_tendon(p, l_mt - l_t)
     cos = np.cos(pennation_angle(p, l_m))
     l_mn = l_m / lopt
@@ -304,12 +306,13 @@ def _fiber_state(c, p, l_mt, v_mt, a, ft_norm, velocity_law, fl_floor, hold=None
 
 
 def compliant_tendon(p, l_mt, v_mt, activation, normalized_tendon_force, curves="native", *,
-                     hold=None, stop=None):
+                     hold=None, stop=None, floor: float = STIFFNESS_FLOOR_FORCE):
     """Compliant tendon with the normalized tendon force as state.
 
     ``hold``: None, or a boolean mask (nm,) of the muscles to which the minimum-length rule
     (a clamped fiber does not shorten) applies; ``stop``: None or a mask of fibers held
-    whatever their state; see :func:`_fiber_state`.
+    whatever their state; see :func:`_fiber_state`. ``floor``: the normalized force below which
+    the stiffness in dF~/dt is taken at ``floor`` (see STIFFNESS_FLOOR_FORCE).
 
     Returns ``(dF/dt, result)``: the state derivative [1/s], shape (..., nm), and a
     :class:`MuscleTendonResult`.
@@ -341,7 +344,7 @@ def compliant_tendon(p, l_mt, v_mt, activation, normalized_tendon_force, curves=
         # DeGroote keeps beta out of the velocity solve but in the fiber force (OpenSim)
         return vn, fv, fpe + beta * vn
 
-    dft, res = _fiber_state(c, p, l_mt, v_mt, a, ft, law, _fl_floor(c, p), hold, stop)
+    dft, res = _fiber_state(c, p, l_mt, v_mt, a, ft, law, _fl_floor(c, p), hold, stop, floor)
     _check_finite("compliant_tendon", p, fiber_velocity=res.fiber_velocity, state_derivative=dft)
     return dft, res
 
