@@ -27,7 +27,7 @@ from harness import REPO, Entry, opensim
 ORDER = 41
 T1 = 0.5
 OSIM_ACCURACY = 1e-6
-RTOL = {"jumper": 1e-4, "gait10dof": 1e-4, "gait2392": 1e-4}
+RTOL = {"jumper": 1e-4, "gait10dof": 1e-5, "gait2392": 1e-4}
 REF = REPO / "tests" / "reference" / "data"
 MODELS = {"jumper": REPO / "data" / "jumper" / "DynamicJumperModel.osim",
           "gait10dof": REPO / "data" / "gait10dof18musc" / "gait10dof18musc.osim",
@@ -94,6 +94,8 @@ def _case(case, quick, osim):
     from biomech.model.load import load_model
 
     path = REF / f"forward_free_{case}.npz"
+    if not path.is_file():  # the jumper's tight reference is at accuracy 1e-8 (1e-10 was impractically slow)
+        path = REF / f"forward_free_{case}_acc1e-08.npz"
     if not path.is_file():
         return None
     ref = dict(np.load(path))
@@ -118,7 +120,7 @@ def _case(case, quick, osim):
     def check():
         res = last.get("res") or ours()
         mine = _errors(model, ref, res.time, res.q, list(values))
-        line = (f"errors against OpenSim at accuracy 1e-10 - ours (rtol {rtol:g}): {mine}; real-time factor "
+        line = (f"errors against OpenSim at accuracy {float(ref['accuracy']):g} - ours (rtol {rtol:g}): {mine}; real-time factor "
                 f"{res.real_time_factor:.3f}; cost of its {res.wall_time:.1f} s: {res.n_rhs} right-hand sides "
                 f"({res.rhs_time:.1f} s), {res.n_jac} Jacobians ({res.jac_time:.1f} s)")
         if theirs is not None:

@@ -37,10 +37,12 @@ RMS_M, MAX_M = 0.005, 0.02
 
 
 def _reference(case):
-    path = REF / f"forward_free_{case}.npz"
-    if not path.is_file():
-        pytest.skip(f"{path.name} not generated (tests/reference/make_forward_free.py)")
-    return dict(np.load(path))
+    """The accuracy-1e-10 reference, or the 1e-8 one where 1e-10 was impractically slow (the
+    jumper: see tests/reference/data/README.md)."""
+    for name in (f"forward_free_{case}.npz", f"forward_free_{case}_acc1e-08.npz"):
+        if (REF / name).is_file():
+            return dict(np.load(REF / name))
+    pytest.skip(f"forward_free_{case}.npz not generated (tests/reference/make_forward_free.py)")
 
 
 _MODELS = {}
@@ -194,8 +196,11 @@ def _check_trajectory(model, errors):
             assert np.rad2deg(rms) < RMS_DEG and np.rad2deg(mx) < MAX_DEG, (name, np.rad2deg(rms), np.rad2deg(mx))
 
 
-def test_gait10dof_hanging_leg_follows_opensims_trajectory_over_half_a_second():
-    model, errors = _trajectory_errors("gait10dof", 0.5, 1e-4)
+def test_gait10dof_hanging_leg_follows_opensims_trajectory():
+    """The first 0.25 s (the knee leaves its range at 0.04 s and swings to +1 rad); the whole
+    0.5 s is compared in benchmarks/bench_forward_free.py (0.013 deg RMS, 0.026 deg max at the
+    right ankle at rtol 1e-5)."""
+    model, errors = _trajectory_errors("gait10dof", 0.25, 1e-5)
     worst = max(errors, key=lambda n: errors[n][0])
     print(f"gait10dof: worst {worst} rms {np.rad2deg(errors[worst][0]):.3f} deg, "
           f"max {np.rad2deg(errors[worst][1]):.3f} deg")
