@@ -126,7 +126,7 @@ def test_jumper_contact_forces_per_body_equal_hunt_crossley_record_values():
     HuntCrossleyForce.getRecordValues, at every sampled state where a foot touches."""
     touched = 0
     for row in SAMPLE_ROWS:
-        model, ref, fm, x, ev = _at_row("jumper", row)
+        model, ref, fm, _, ev = _at_row("jumper", row)
         cm = fm.contact
         slots, W, _ = cm.evaluate(ev.X, fm.frames.twists(ev.J, ev.cs.v_pin))
         labels = list(ref["contact_labels"])
@@ -151,7 +151,7 @@ def test_jumper_limit_forces_equal_coordinate_limit_force_values():
     calcLimitForce; the lumbar limit is engaged along the drop."""
     engaged = 0
     for row in SAMPLE_ROWS:
-        model, ref, fm, x, ev = _at_row("jumper", row)
+        model, ref, fm, _, ev = _at_row("jumper", row)
         tau = fm.coord_forces.evaluate(ev.cs.q, ev.cs.v)[0]
         for name, coord in zip(ref["limit_names"], ("lumbar_extension", "knee_angle_r", "knee_angle_l")):
             theirs = ref["limit"][row][list(ref["limit_names"]).index(name)]

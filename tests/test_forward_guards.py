@@ -2,10 +2,10 @@
 bound end the simulation with a flagged result (status 2, the guard named), never a hang."""
 import numpy as np
 import pytest
+from conftest import load
 
 from biomech.forward.dynamics import ForwardModel
 from biomech.forward.integrate import integrate
-from conftest import load
 
 
 @pytest.fixture(scope="module")

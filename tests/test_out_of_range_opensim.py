@@ -6,10 +6,10 @@ their ranges (the knee's joint functions, MovingPathPoints with their coordinate
 range for the location, ConditionalPathPoints, all at once)."""
 import numpy as np
 import pytest
+from conftest import ROOT, load, reference
 
 import biomech as bm
 from biomech.model.functions import NaturalCubicSpline, PiecewiseLinear, SimmSpline
-from conftest import ROOT, load, reference
 
 
 @pytest.fixture(scope="module")

@@ -31,7 +31,6 @@ import time
 
 import numpy as np
 import opensim as osim
-
 from make_kinematics import DATA, OUT, append_readme, opensim_version
 
 T1, DT = 0.5, 1e-3

@@ -23,7 +23,6 @@ from pathlib import Path
 
 import numpy as np
 import opensim as osim
-
 from make_kinematics import DATA, OUT, append_readme, opensim_version
 
 SEED = 20261223
