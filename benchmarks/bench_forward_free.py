@@ -90,7 +90,7 @@ def _errors(model, ref, time, values, value_names):
 def _case(case, quick, osim):
     from biomech.forward.simulation import simulate
     from biomech.forward.state import coordinate_state_labels
-    from biomech.model.load import load_model
+    from biomech.tools.load import load_model
 
     path = REF / f"forward_free_{case}.npz"
     if not path.is_file():  # the jumper's tight reference is at accuracy 1e-8 (1e-10 was impractically slow)

@@ -9,7 +9,7 @@ import pytest
 from conftest import ROOT, load, reference
 
 import biomech as bm
-from biomech.model.functions import NaturalCubicSpline, PiecewiseLinear, SimmSpline
+from biomech.spec.functions import NaturalCubicSpline, PiecewiseLinear, SimmSpline
 
 
 @pytest.fixture(scope="module")

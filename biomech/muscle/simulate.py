@@ -47,18 +47,12 @@ from biomech.muscle import activation as _activation
 from biomech.muscle.curves import get_curves
 from biomech.muscle.fast_compliant import CompliantDerivative
 from biomech.muscle.geometry import minimum_fiber_length
-from biomech.muscle.parameters import MuscleParameters, with_curve_family
-from biomech.muscle.tendon import (
-    clamp_activation,
-    compliant_tendon,
-    damped_tendon,
-    fully_activated_tendon,
-    linear_force_velocity_fit,
-    rigid_tendon,
-    slack_extension,
-    static_equilibrium_tendon_force,
-    tendon_from_state,
-)
+from biomech.io.osim_muscle_properties import with_curve_family
+from biomech.spec.muscle_parameters import MuscleParameters
+from biomech.muscle.tendon import (slack_extension, tendon_from_state, clamp_activation,
+                                   compliant_tendon, damped_tendon, fully_activated_tendon,
+                                   linear_force_velocity_fit, rigid_tendon,
+                                   static_equilibrium_tendon_force)
 from biomech.numerics.hybrid import Modes, integrate_hybrid
 
 __all__ = ["MTUSimulation", "simulate_mtu", "TENDON_FORMULATIONS", "PiecewiseLinear",
@@ -198,7 +192,7 @@ class _ActivationRate:
     the muscles by activation model done once."""
 
     def __init__(self, p, model):
-        which = _activation._models(p, model)
+        which = _activation.activation_models(p, model)
         self.nm = p.n_muscles
         self.groups = [(which == name, p.select(which == name), _activation._RATE[str(name)])
                        for name in np.unique(which)]
@@ -403,7 +397,7 @@ def simulate_mtu(p: MuscleParameters, l_mt, excitation, times, *, v_mt=None,
         :mod:`biomech.muscle.tendon`).
     curves
         Curve family name or 'native' (each muscle's OpenSim class). Missing curve properties
-        are filled by :func:`~biomech.muscle.parameters.with_curve_family`.
+        are filled by :func:`~biomech.io.osim_muscle_properties.with_curve_family`.
     activation_dynamics, activation_model
         Integrate da/dt (:func:`~biomech.muscle.activation.activation_derivative` with this
         model) or take a = u.

@@ -2,7 +2,7 @@
 
 Every function is vectorized: ``l_mt`` [m], ``v_mt`` [m/s] (lengthening positive),
 ``activation`` and the states have shape ``(..., nm)`` (muscles last) and broadcast together;
-``p`` is a :class:`~biomech.muscle.parameters.MuscleParameters`; ``curves`` a curve family or
+``p`` is a :class:`~biomech.spec.muscle_parameters.MuscleParameters`; ``curves`` a curve family or
 its name (default 'native': each muscle's own OpenSim family).
 
 Formulations
@@ -31,7 +31,7 @@ Formulations
     linear equation, v~ = (F~/cos alpha - f_PE - a f_L c0)/(a f_L c1 + beta), finite at a = 0.
 
 Common details: a curve family other than 'native' needs that family's curve properties for
-every muscle (see :func:`~biomech.muscle.parameters.with_curve_family`). The formulation applies
+every muscle (see :func:`~biomech.io.osim_muscle_properties.with_curve_family`). The formulation applies
 to every muscle passed, whatever its file's ``ignore_tendon_compliance``. Activation is clamped
 to [minimum_activation, 1] as OpenSim's
 clampActivation does; a fiber at its minimum length that would shorten is held (v_M = 0,
@@ -127,7 +127,7 @@ def clamp_activation(p, activation):
     return np.clip(np.asarray(activation, dtype=float), amin, 1.0)
 
 
-def _damping(p):
+def fiber_damping_or_zero(p):
     return np.nan_to_num(np.asarray(p.fiber_damping, dtype=float), nan=0.0)
 
 
@@ -142,7 +142,7 @@ def _check_finite(what: str, p, **arrays) -> None:
                               "and tendon force; f_V^-1 is singular where a f_L = 0)")
 
 
-def _fl_floor(curves, p):
+def active_force_length_floor(curves, p):
     name = getattr(curves, "name", "")
     if name == "native":
         fam = np.asarray(p.family)
@@ -168,7 +168,7 @@ def _result(p, l_m, clamped, l_t, v_m, v_t, fl, fpe, fv, a, active, passive, f_t
     )
 
 
-def _broadcast(p, *arrays):
+def broadcast_to_muscles(p, *arrays):
     shape = np.broadcast_shapes(*(np.shape(a) for a in arrays), (p.n_muscles,))
     return [np.broadcast_to(np.asarray(a, dtype=float), shape) for a in arrays]
 
@@ -181,7 +181,7 @@ def rigid_tendon(p, l_mt, v_mt, activation, curves="native") -> MuscleTendonResu
     minimum length, with f_V = 1). Fiber force includes parallel damping beta v~ where the
     muscle has ``fiber_damping``."""
     c = get_curves(curves)
-    l_mt, v_mt, activation = _broadcast(p, l_mt, v_mt, activation)
+    l_mt, v_mt, activation = broadcast_to_muscles(p, l_mt, v_mt, activation)
     a = clamp_activation(p, activation)
     lts = np.asarray(p.tendon_slack_length, float)
     lopt = np.asarray(p.optimal_fiber_length, float)
@@ -195,7 +195,7 @@ def rigid_tendon(p, l_mt, v_mt, activation, curves="native") -> MuscleTendonResu
     fv = np.where(clamped, 1.0, fv)
     f0 = np.asarray(p.max_isometric_force, float)
     active = f0 * a * fl * fv
-    passive = f0 * (fpe + _damping(p) * v_m / vmax)
+    passive = f0 * (fpe + fiber_damping_or_zero(p) * v_m / vmax)
     f_t = (active + passive) * cos
     res = _result(p, l_m, clamped, lts + 0 * l_m, v_m, 0 * v_m, fl, fpe, fv, a, active, passive, f_t)
     _check_finite("rigid_tendon", p, tendon_force=f_t)
@@ -318,9 +318,9 @@ def compliant_tendon(p, l_mt, v_mt, activation, normalized_tendon_force, curves=
     :class:`MuscleTendonResult`.
     """
     c = get_curves(curves)
-    l_mt, v_mt, activation, ft = _broadcast(p, l_mt, v_mt, activation, normalized_tendon_force)
+    l_mt, v_mt, activation, ft = broadcast_to_muscles(p, l_mt, v_mt, activation, normalized_tendon_force)
     a = clamp_activation(p, activation)
-    beta = _damping(p)
+    beta = fiber_damping_or_zero(p)
     damped = np.asarray(p.use_fiber_damping, dtype=bool) & (beta > 0)
 
     def law(fl, fpe, fiber_force_n):
@@ -344,7 +344,7 @@ def compliant_tendon(p, l_mt, v_mt, activation, normalized_tendon_force, curves=
         # DeGroote keeps beta out of the velocity solve but in the fiber force (OpenSim)
         return vn, fv, fpe + beta * vn
 
-    dft, res = _fiber_state(c, p, l_mt, v_mt, a, ft, law, _fl_floor(c, p), hold, stop, floor)
+    dft, res = _fiber_state(c, p, l_mt, v_mt, a, ft, law, active_force_length_floor(c, p), hold, stop, floor)
     _check_finite("compliant_tendon", p, fiber_velocity=res.fiber_velocity, state_derivative=dft)
     return dft, res
 
@@ -363,10 +363,10 @@ def fully_activated_tendon(p, l_mt, v_mt, activation, max_normalized_tendon_forc
     """
     c = get_curves(curves)
     if activation is None:
-        l_mt, v_mt, fmax = _broadcast(p, l_mt, v_mt, max_normalized_tendon_force)
+        l_mt, v_mt, fmax = broadcast_to_muscles(p, l_mt, v_mt, max_normalized_tendon_force)
         act = None
     else:
-        l_mt, v_mt, fmax, act = _broadcast(p, l_mt, v_mt, max_normalized_tendon_force, activation)
+        l_mt, v_mt, fmax, act = broadcast_to_muscles(p, l_mt, v_mt, max_normalized_tendon_force, activation)
     one = np.ones_like(fmax)
 
     def law(fl, fpe, fiber_force_n):
@@ -375,7 +375,7 @@ def fully_activated_tendon(p, l_mt, v_mt, activation, max_normalized_tendon_forc
         vn, _ = c.force_velocity_inverse(fv_req, p, one)
         return vn, fv_req, fpe
 
-    dft, full = _fiber_state(c, p, l_mt, v_mt, one, fmax, law, _fl_floor(c, p), hold, stop)
+    dft, full = _fiber_state(c, p, l_mt, v_mt, one, fmax, law, active_force_length_floor(c, p), hold, stop)
     rigid = (np.asarray(p.tendon_slack_length, float) / np.asarray(p.optimal_fiber_length, float)
              <= 1.0) & np.ones(np.shape(fmax), dtype=bool)
     if np.any(rigid):
@@ -409,10 +409,10 @@ def linear_force_velocity_fit(p, curves="native", v_limit: float = 0.5, n: int =
     return c1, c0
 
 
-def _damped_beta(p, damping):
+def damped_beta(p, damping):
     if damping is not None:
         return np.broadcast_to(np.asarray(damping, dtype=float), (p.n_muscles,))
-    beta = _damping(p)
+    beta = fiber_damping_or_zero(p)
     return np.where(beta > 0, beta, DEFAULT_DAMPING)
 
 
@@ -426,16 +426,16 @@ def damped_tendon(p, l_mt, v_mt, activation, normalized_tendon_force, curves="na
     :func:`compliant_tendon`.
     """
     c = get_curves(curves)
-    l_mt, v_mt, activation, ft = _broadcast(p, l_mt, v_mt, activation, normalized_tendon_force)
+    l_mt, v_mt, activation, ft = broadcast_to_muscles(p, l_mt, v_mt, activation, normalized_tendon_force)
     a = clamp_activation(p, activation)
     c1, c0 = linear_force_velocity_fit(p, c) if fit is None else fit
-    beta = _damped_beta(p, damping)
+    beta = damped_beta(p, damping)
 
     def law(fl, fpe, fiber_force_n):
         vn = (fiber_force_n - fpe - a * fl * c0) / (a * fl * c1 + beta)
         return vn, c1 * vn + c0, fpe + beta * vn
 
-    dft, res = _fiber_state(c, p, l_mt, v_mt, a, ft, law, _fl_floor(c, p), hold, stop)
+    dft, res = _fiber_state(c, p, l_mt, v_mt, a, ft, law, active_force_length_floor(c, p), hold, stop)
     _check_finite("damped_tendon", p, fiber_velocity=res.fiber_velocity, state_derivative=dft)
     return dft, res
 
@@ -454,7 +454,7 @@ def static_equilibrium_tendon_force(p, l_mt, activation=1.0, formulation="compli
     it. Shape (..., nm).
     """
     c = get_curves(curves)
-    l_mt, activation = _broadcast(p, l_mt, activation)
+    l_mt, activation = broadcast_to_muscles(p, l_mt, activation)
     if formulation == "fully-activated":
         a = np.ones_like(activation)
     elif formulation in ("compliant", "damped"):
