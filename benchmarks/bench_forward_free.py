@@ -26,7 +26,7 @@ from harness import REPO, Entry, opensim
 ORDER = 41
 T1 = 0.5
 OSIM_ACCURACY = 1e-6
-RTOL = {"jumper": 1e-4, "gait10dof": 1e-5, "gait2392": 1e-5}
+RTOL = {"jumper": 1e-5, "gait10dof": 1e-5, "gait2392": 1e-5}
 REF = REPO / "tests" / "reference" / "data"
 MODELS = {"jumper": REPO / "data" / "jumper" / "DynamicJumperModel.osim",
           "gait10dof": REPO / "data" / "gait10dof18musc" / "gait10dof18musc.osim",
