@@ -211,9 +211,9 @@ def test_gait10dof_hanging_leg_follows_opensims_trajectory():
     _check_trajectory(model, errors)
 
 
-def test_jumper_follows_opensims_trajectory_over_the_first_100_ms():
-    """The first 0.1 s (the full 0.5 s comparison is benchmarks/bench_forward_free.py)."""
-    model, errors = _trajectory_errors("jumper", 0.1, 1e-4)
+def test_jumper_follows_opensims_trajectory_over_half_a_second():
+    """All 0.5 s at rtol 1e-4 (about 6 s; benchmarks/bench_forward_free.py runs rtol 1e-5)."""
+    model, errors = _trajectory_errors("jumper", 0.5, 1e-4)
     worst = max(errors, key=lambda n: errors[n][0])
-    print(f"jumper 0.1 s: worst {worst} rms {errors[worst][0]:.2e}, max {errors[worst][1]:.2e}")
+    print(f"jumper 0.5 s: worst {worst} rms {errors[worst][0]:.2e}, max {errors[worst][1]:.2e}")
     _check_trajectory(model, errors)
