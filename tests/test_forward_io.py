@@ -97,6 +97,16 @@ def test_forward_command(tmp_path, capsys):
     np.testing.assert_allclose(read_storage(tmp_path / "at250_states.sto").time, np.linspace(0, 0.02, 6))
 
 
+def test_forward_command_guard_exit_codes(tmp_path, capsys):
+    """A run stopped by a guard is a flagged result: exit 3 (2 with --strict), never 0."""
+    argv = ["forward", "--model", str(DATA / "gait2392" / "subject01_simbody.osim"), "--controls", str(CONTROLS),
+            "--initial-states", str(INITIAL), "--t0", "0", "--t1", "0.02", "--out", str(tmp_path),
+            "--max-steps", "3"] + sum((["--lock", c] for c in PELVIS), [])
+    assert run_cli(argv) == 3
+    assert "STOPPED EARLY" in capsys.readouterr().out
+    assert run_cli(argv + ["--strict", "--name", "strict"]) == 2
+
+
 def test_forward_command_default_sample_rate_is_the_librarys():
     from biomech.cli import forward as cli_forward
     from biomech.forward.defaults import DEFAULT_SAMPLE_RATE

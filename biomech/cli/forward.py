@@ -30,7 +30,7 @@ def run(args) -> int:
     """Run ``biomech forward`` with parsed ``args``."""
     import numpy as np  # the command's own import cost, paid when it runs
 
-    from biomech.errors import DataError  # paid when the command runs (with the rest)
+    from biomech.errors import DataError, exit_status  # paid when the command runs (with the rest)
     from biomech.tools.forward import coordinates_at, correction_from_states, simulate  # paid when the command runs
     from biomech.tools.load import load_model  # paid when the command runs
 
@@ -63,7 +63,7 @@ def run(args) -> int:
         print(f"STOPPED EARLY: {res.message}")
     print(f"simulated {span:.3f} s in {res.wall_time:.2f} s ({res.real_time_factor:.2f}x real time; "
           f"{res.n_rhs} right-hand sides, {res.n_jac} Jacobians, {res.method}); {res.message}")
-    return 0
+    return exit_status(res.status == 2, args.strict)  # a guard that stopped the run is a flagged result
 
 
 def register(subparsers) -> None:
@@ -100,6 +100,8 @@ def register(subparsers) -> None:
                    help="stop (flagged) after this many integrator steps (default 1000000)")
     p.add_argument("--correction", type=float, nargs=2, metavar=("KP", "KV"), default=None,
                    help="OpenSim CorrectionController gains toward the trajectory of --initial-states")
+    p.add_argument("--strict", action="store_true",
+                   help="exit with the error code (2) instead of the flagged code (3) when a guard stops the run")
     p.add_argument("--no-model-forces", action="store_true",
                    help="ignore the model's non-muscle forces (limit forces, contact, springs, actuators)")
     p.add_argument("--t0", type=float, required=True, help="start time, s")
