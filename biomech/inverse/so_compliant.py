@@ -191,8 +191,11 @@ def _compliant_trial(p, ts, L, V, MA, TAU, TT, f_prev, w_act, lb_a, ub_a, lb_u, 
         iters[k] = it
         resid = A_k[:, :nm] @ f + A_k[:, nm:] @ u - TAU[k]
         viol[k] = float(np.abs(resid).max())
-        status[k] = "optimal" if ok and it < GN_MAX_ITER and viol[k] < 1e-6 * (1 + np.abs(TAU[k]).max()) \
-            else "least-squares"
+        # a frame whose activations leave their bounds (a(F) of a clamped fiber can blow up) is no
+        # feasible optimum either: flagged, never reported as optimal
+        in_bounds = bool(np.all(a >= lb_k - 1e-6) and np.all(a <= ub_k + 1e-6))
+        status[k] = "optimal" if ok and in_bounds and it < GN_MAX_ITER and \
+            viol[k] < 1e-6 * (1 + np.abs(TAU[k]).max()) else "least-squares"
         act[k], ctl[k], force_n[k] = a, u, f
         cost[k] = float(w_act @ a ** 2 + u @ u)
         fiber_len[k], fiber_vel[k] = l_m, v_m
