@@ -130,6 +130,7 @@ def _solve(model, q, v, a, loads, data, with_residuals: bool, simbody_compat: bo
     vc = v[..., cmap.pin_coord]
     vp = d1 * vc
     ap = d1 * a[..., cmap.pin_coord] + d2 * vc * vc
+    cmap.apply_blocks(q, v, a, vp, ap, compat=simbody_compat)
     if simbody_compat:
         from biomech.model.simbody_compat import simbody_acceleration_correction
         ap = ap + simbody_acceleration_correction(model, q, v)
@@ -181,6 +182,8 @@ def _solve(model, q, v, a, loads, data, with_residuals: bool, simbody_compat: bo
     res_f = root_w[:, :3]
     res_m = root_w[:, 3:] - _cross(root_c, res_f)
     tau = (d1 * tau_pin) @ cmap.selection
+    if cmap.blocks:
+        tau = tau + cmap.block_tau(q, tau_pin, compat=simbody_compat)
     return tau, res_f, res_m, root_b, com
 
 

@@ -18,6 +18,7 @@ import xml.etree.ElementTree as ET
 import numpy as np
 
 from biomech.errors import ModelError
+from biomech.io.osim_joints import BLOCK_JOINTS, block_joint
 from biomech.model.functions import Constant, Linear, find_function_element, parse_function
 from biomech.model.spec import (GROUND, AxisSpec, BodySpec, CoordinateSpec, CouplerSpec,
                                 JointSpec, MarkerSpec, ModelSpec)
@@ -25,7 +26,7 @@ from biomech.model.spec import (GROUND, AxisSpec, BodySpec, CoordinateSpec, Coup
 _SCOPED_TAG = re.compile(rb"<(/?)([A-Za-z_][\w.]*)::([\w.:]+)")
 
 SUPPORTED_JOINTS = ("CustomJoint", "PinJoint", "WeldJoint", "SliderJoint", "BallJoint",
-                    "FreeJoint", "UniversalJoint", "GimbalJoint", "PlanarJoint")
+                    "FreeJoint", "UniversalJoint", "GimbalJoint", "PlanarJoint") + BLOCK_JOINTS
 
 
 
@@ -231,8 +232,13 @@ class OsimReader:
                 raise self.err(f"{who}: ground cannot be a joint's child")
             coords = self._coordinates_of(joint, jname)
             cnames = [c.get("name") for c in coords]
-            axes = self._axes(joint, jtype, who, cnames)
-            motions = self._motion_types(jtype, axes, cnames)
+            block = None
+            if jtype in BLOCK_JOINTS:
+                axes, block, X_P_F, X_C_M = block_joint(self, joint, jtype, who, cnames, X_P_F, X_C_M)
+                motions = {cn: "rotational" for cn in cnames}
+            else:
+                axes = self._axes(joint, jtype, who, cnames)
+                motions = self._motion_types(jtype, axes, cnames)
             for c in coords:
                 cn = c.get("name")
                 cwho = f"Coordinate {cn!r} of {who}"
@@ -246,7 +252,7 @@ class OsimReader:
                     range=(float(rng[0]), float(rng[1])),
                     locked=self._bool(c, "locked"), clamped=self._bool(c, "clamped"))
                 coord_order.append(cn)
-            joints.append(JointSpec(jname, jtype, parent, child, X_P_F, X_C_M, tuple(axes), tuple(cnames)))
+            joints.append(JointSpec(jname, jtype, parent, child, X_P_F, X_C_M, tuple(axes), tuple(cnames), block))
         joints = self._topological(joints)
         return joints, [coord_specs[n] for n in self._coordinate_order(joints, coord_order)]
 

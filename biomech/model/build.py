@@ -14,6 +14,7 @@ import pinocchio as pin
 
 from biomech.errors import ModelError
 from biomech.model.coordinate_map import CoordinateMap
+from biomech.model.joint_blocks import BlockDof, JointBlock
 from biomech.model.model import Model
 from biomech.model.spec import GROUND, ModelSpec
 
@@ -40,6 +41,7 @@ def build_model(spec: ModelSpec, muscles=None) -> Model:
     pin_coord: list[int] = []
     functions = []
     bodies = {b.name: b for b in spec.bodies}
+    blocks: list[JointBlock] = []
 
     for j in spec.joints:
         if j.parent not in body_joint:
@@ -47,6 +49,10 @@ def build_model(spec: ModelSpec, muscles=None) -> Model:
         parent_jid = body_joint[j.parent]
         parent_frame = body_frame[j.parent]
         P = body_place[j.parent] * _se3(j.X_P_F)
+        if j.block is not None:
+            parent_jid, parent_frame = _add_block(m, j, P, parent_jid, parent_frame, cindex, pin_coord,
+                                                  functions, blocks)
+            P = _se3(j.block.X_after)
         ordered = [a for a in j.axes if a.kind == "translation"] + [a for a in j.axes if a.kind == "rotation"]
         for a in ordered:
             if a.coordinate is None:
@@ -84,7 +90,7 @@ def build_model(spec: ModelSpec, muscles=None) -> Model:
     cs = spec.coordinates
     return Model(
         name=spec.name, source=spec.source, pin=m,
-        cmap=CoordinateMap(pin_coord, functions, len(coord_names)),
+        cmap=CoordinateMap(pin_coord, functions, len(coord_names), blocks=tuple(blocks)),
         coord_names=tuple(coord_names),
         coord_motion=tuple(c.motion for c in cs),
         coord_joint=tuple(c.joint for c in cs),
@@ -103,3 +109,26 @@ def build_model(spec: ModelSpec, muscles=None) -> Model:
         marker_location=np.array(marker_locs, dtype=float).reshape(-1, 3),
         gravity=np.asarray(spec.gravity, dtype=float),
         spec=spec, muscles=muscles)
+
+
+def _add_block(m: pin.Model, j, P: pin.SE3, parent_jid: int, parent_frame: int, cindex, pin_coord, functions,
+               blocks) -> tuple[int, int]:
+    """Six Pinocchio dofs for a multi-coordinate joint: prismatic x, y, z in F, then the
+    revolutes of ``j.block.order`` (see :mod:`biomech.model.joint_blocks`)."""
+    b = j.block
+    first = m.nv
+    eye = np.eye(3)
+    dofs = [("tx", pin.JointModelPrismaticUnaligned(eye[0])), ("ty", pin.JointModelPrismaticUnaligned(eye[1])),
+            ("tz", pin.JointModelPrismaticUnaligned(eye[2]))]
+    dofs += [(f"r{k + 1}{ax}", pin.JointModelRevoluteUnaligned(eye["xyz".index(ax)])) for k, ax in enumerate(b.order)]
+    coords = np.array([cindex[c] for c in b.coordinates], dtype=int)
+    for label, jm in dofs:
+        jid = m.addJoint(parent_jid, jm, P, f"{j.name}_{label}")
+        parent_frame = m.addJointFrame(jid, parent_frame)
+        parent_jid = jid
+        P = pin.SE3.Identity()
+        pin_coord.append(int(coords[0]))
+        functions.append(BlockDof(j.name))
+    blocks.append(JointBlock(j.name, b.kind, np.arange(first, first + 6), coords, b.order,
+                             tuple(np.asarray(x, dtype=float) if np.ndim(x) else float(x) for x in b.params)))
+    return parent_jid, parent_frame

@@ -58,6 +58,22 @@ class AxisSpec:
 
 
 @dataclass(frozen=True)
+class JointBlockSpec:
+    """The multi-coordinate part of a joint (OpenSim's ConstantCurvatureJoint and
+    EllipsoidJoint, the ellipsoid of a ScapulothoracicJoint), applied at F before the
+    joint's ``axes``: ``kind`` 'constant_curvature' (``params`` = (neutral angles (3,) rad,
+    length m)) or 'ellipsoid' (``params`` = (radii (3,) m,)); ``coordinates`` its three
+    coordinates; ``order`` the Euler sequence of R_FM; ``X_after`` (4, 4) a fixed placement
+    after it (identity but for the ScapulothoracicJoint). See :mod:`biomech.model.joint_blocks`."""
+
+    kind: str
+    coordinates: tuple
+    order: str
+    params: tuple
+    X_after: np.ndarray
+
+
+@dataclass(frozen=True)
 class JointSpec:
     """A joint: X_P_F places the joint frame F in the parent body, X_C_M the frame M in the
     child body; ``axes`` are applied as OpenSim's SpatialTransform does (translations in F,
@@ -71,6 +87,7 @@ class JointSpec:
     X_C_M: np.ndarray
     axes: tuple
     coordinates: tuple
+    block: JointBlockSpec | None = None
 
 
 @dataclass(frozen=True)
