@@ -91,3 +91,36 @@ def test_exact_mode_is_the_derivative_of_the_pose(case):
         assert np.abs(m[1] - v_fd).max() < 1e-6
         assert np.abs(m[0] - w_fd).max() < 1e-6
         assert np.abs(m[3] - a_fd).max() < 1e-4
+
+
+def test_ja1_spine_inverse_dynamics_matches_opensim_tool():
+    """InverseDynamicsTool on the JA1 spine model (three ConstantCurvatureJoints, two
+    EllipsoidJoints, walker knees) with its IK and the sprint's GRF, 6 Hz low-pass."""
+    from biomech.inverse.dynamics import inverse_dynamics
+    from biomech.io.storage import read_storage
+
+    import dataclasses
+
+    sprint = REPO / "data" / "c3d-sprinter"
+    model = load_model(CASES["ja1spine"], muscles=False)
+    table = read_storage(sprint / "JA1Gait35_ik_withspine.mot")
+    # The IK file lacks the walker knees' knee_angle_*_beta (coupler-dependent): OpenSim's tool
+    # holds a missing coordinate at its default value (InverseDynamicsTool.cpp: Constant(default)),
+    # biomech follows the coupler; give both the same motion.
+    beta = [c for c in model.coord_names if c.endswith("_beta")]
+    assert beta and not set(beta) & set(table.labels)
+    table = dataclasses.replace(table, labels=table.labels + beta, data=np.column_stack(
+        [table.data] + [np.full(table.time.size, model.coord_default[model.coord_index(c)]) for c in beta]))
+    args = (model, table, sprint / "JA1Gait35_external_forces.xml")
+    res = inverse_dynamics(*args, lowpass=6.0, simbody_compat=True)
+    ref = read_storage(REF / "id_ja1spine.sto")
+    assert res.time.size == ref.time.size
+    assert np.abs(res.time - ref.time).max() < 1e-7
+    diff = {lab: float(np.abs(ref.column(lab) - res.tau[:, i]).max()) for i, lab in enumerate(res.labels)}
+    worst = max(diff, key=diff.get)
+    exact = inverse_dynamics(*args, lowpass=6.0)
+    spine = [model.coord_index(c) for c in model.coord_names if c.startswith(("lumbar", "thorax", "head", "scapula"))]
+    gap = np.sqrt(np.mean((exact.tau - res.tau)[:, spine] ** 2, axis=0))
+    print(f"JA1 spine ID: worst max difference {diff[worst]:.2e} ({worst}); exact vs OpenSim terms on the "
+          f"spine/scapula coordinates, RMS up to {gap.max():.3g} N m")
+    assert diff[worst] < 1e-6

@@ -18,6 +18,7 @@ import xml.etree.ElementTree as ET
 import numpy as np
 
 from biomech.errors import ModelError
+from biomech.io.osim_constraints import BODY_CONSTRAINTS, body_constraint
 from biomech.io.osim_joints import BLOCK_JOINTS, block_joint
 from biomech.model.functions import Constant, Linear, find_function_element, parse_function
 from biomech.model.spec import (GROUND, AxisSpec, BodySpec, CoordinateSpec, CouplerSpec,
@@ -392,9 +393,11 @@ class OsimReader:
             enforced = self._bool(c, "isEnforced", default=True) and not self._bool(c, "isDisabled", default=False)
             if not enforced:
                 continue
+            if c.tag in BODY_CONSTRAINTS:
+                continue  # body_constraints()
             if c.tag != "CoordinateCouplerConstraint":
                 raise self.err(f"{who}: constraint type {c.tag} is not supported "
-                               "(supported: CoordinateCouplerConstraint)")
+                               f"(supported: CoordinateCouplerConstraint, {', '.join(BODY_CONSTRAINTS)})")
             ind = (c.findtext("independent_coordinate_names") or "").split()
             dep = (c.findtext("dependent_coordinate_name") or "").strip()
             if len(ind) != 1:
@@ -408,6 +411,15 @@ class OsimReader:
             fn = parse_function(fe, f"{self.fname}: {who}")
             out.append(CouplerSpec(c.get("name", ""), dep, ind[0], fn,
                                    self._float(c, "scale_factor", default=1.0, owner=who)))
+        return out
+
+    def body_constraints(self):
+        """The enforced PointOnLine, Point, Weld and ConstantDistance constraints."""
+        out = []
+        for c in self.model.findall("ConstraintSet/objects/*"):
+            enforced = self._bool(c, "isEnforced", default=True) and not self._bool(c, "isDisabled", default=False)
+            if enforced and c.tag in BODY_CONSTRAINTS:
+                out.append(body_constraint(self, c))
         return out
 
     # ----------------------------------------------------------------- markers
@@ -436,6 +448,7 @@ def read_osim(path) -> ModelSpec:
     spec = ModelSpec(name=r.name, source=r.path, gravity=r.gravity(), bodies=r.bodies(),
                      joints=joints, coordinates=coords,
                      couplers=r.couplers({c.name for c in coords}), markers=r.markers(),
+                     constraints=r.body_constraints(),
                      credits=(r.model.findtext("credits") or "").strip())
     spec._reader = r  # kept for the muscle and force importers
     return spec

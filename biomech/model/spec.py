@@ -102,6 +102,28 @@ class CouplerSpec:
 
 
 @dataclass(frozen=True)
+class BodyConstraintSpec:
+    """An OpenSim 4.6 constraint between two bodies (frames ``X1`` in ``body1``, ``X2`` in
+    ``body2``, 4x4, each placing the constraint frame in its body):
+
+    - 'point_on_line' (PointOnLineConstraint): body1 carries the line (``direction`` unit (3,)
+      and ``point`` (3,), in frame 1), body2 the follower point ``follower`` (3,) in frame 2;
+    - 'point' (PointConstraint): ``location1`` in frame 1 coincides with ``location2`` in frame 2;
+    - 'weld' (WeldConstraint): frame 1 and frame 2 coincide;
+    - 'constant_distance' (ConstantDistanceConstraint): ``location1`` and ``location2`` stay
+      ``distance`` m apart.
+    ``params`` holds those named arrays/values."""
+
+    name: str
+    kind: str
+    body1: str
+    X1: np.ndarray
+    body2: str
+    X2: np.ndarray
+    params: dict
+
+
+@dataclass(frozen=True)
 class MarkerSpec:
     """A marker fixed in ``body`` at ``location`` (3,) metres in the body frame."""
 
@@ -123,5 +145,6 @@ class ModelSpec:
     coordinates: list[CoordinateSpec] = field(default_factory=list)
     couplers: list[CouplerSpec] = field(default_factory=list)
     markers: list[MarkerSpec] = field(default_factory=list)
+    constraints: list[BodyConstraintSpec] = field(default_factory=list)  # other than couplers
     muscles: object = None  # biomech.path.spec.MusclePathSpec list + parameters, filled by the importer
     credits: str = ""

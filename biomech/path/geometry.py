@@ -207,6 +207,8 @@ class CompiledPaths:
                 if s > 0:
                     support[slot, pm.joints[s].idx_v] = True
         self.support = support
+        self._blocks = tuple(model.cmap.blocks)
+        self._block_dofs = set(model.cmap.block_dofs.tolist())
         # (muscle, dof) pairs z with a possibly non-zero moment arm: the dof moves some but not
         # all of the muscle's bodies (path points' and wrap surfaces')
         ni = self.wraps.ni
@@ -217,6 +219,8 @@ class CompiledPaths:
             bodies = np.unique(np.r_[self.pt_body[self.pt_muscle == m], inst_body[inst_muscle == m]])
             moved = support[bodies].sum(axis=0)
             for j in np.flatnonzero((moved > 0) & (moved < bodies.size)):
+                if j in self._block_dofs:  # multi-coordinate joints: see _block_moment_arms
+                    continue
                 z_m.append(m)
                 z_j.append(j)
         self._z_m = np.array(z_m, dtype=int)
@@ -352,7 +356,21 @@ class CompiledPaths:
             qp[:, self._cmap_nonident] = val.T
         else:
             d1 = np.zeros((0, q.shape[0]))
+        for b in self._blocks:
+            qp[:, b.pin_dofs] = b.q_pin(q[:, b.coords])
         return qp, d1
+
+    def _block_moment_arms(self, q: np.ndarray, r: np.ndarray) -> None:
+        """Moment arms about the coordinates of multi-coordinate joints, ``-dL/dq`` by central
+        differences of the lengths (h = 1e-6 rad: about 1e-10 m), written into r (n, nm, nq)."""
+        h = 1e-6
+        for b in self._blocks:
+            for c in b.coords:
+                qq = np.concatenate([q, q])
+                qq[:q.shape[0], c] += h
+                qq[q.shape[0]:, c] -= h
+                L = self._evaluate(qq, None, lengths_only=True)
+                r[:, :, c] = -(L[:q.shape[0]] - L[q.shape[0]:]) / (2 * h)
 
     def _kinematics(self, qp: np.ndarray):
         """Body slot poses ``T`` (slots, 4, 3, n) and world joint Jacobians ``J6`` (npin, 6, n)
@@ -435,7 +453,7 @@ class CompiledPaths:
                                np.column_stack([self.cond_coord[on], self.cond_hi[on]])])
         return np.unique(rows, axis=0) if rows.size else np.zeros((0, 2))
 
-    def _evaluate(self, q, v, status: bool = False):
+    def _evaluate(self, q, v, status: bool = False, lengths_only: bool = False):
         q = np.asarray(q, dtype=float)
         single = q.ndim == 1
         q = q.reshape(-1, self._nq)
@@ -481,10 +499,14 @@ class CompiledPaths:
             bad = ~np.isfinite(lengths)
             np.logical_or.at(bad, self._out_muscle, ~np.isfinite(out))
             self._degenerate(bad)
+        if lengths_only:
+            return lengths.T
         r = np.zeros((n, self.nm * self._nq))
         r[:, self._out_flat] = out.T
         r = r.reshape(n, self.nm, self._nq)
         lengths = lengths.T
+        if self._blocks:
+            self._block_moment_arms(q, r)
         speeds = None if v is None else -np.einsum("nmc,nc->nm", r, v)
         if single:
             return MuscleGeometry(lengths[0], None if speeds is None else speeds[0], r[0]), None
@@ -517,6 +539,10 @@ class CompiledPaths:
         derivative of the length lacks that term; ``with_kinematic`` also returns those
         moment arms, ``(lengths, r, r_kinematic)`` (the same array where no point is held).
         ``active`` (n_points,) overrides which conditional points are in the path (default: from q)."""
+        if self._blocks:
+            raise ModelError(f"{self.source}: moment arms from the caller's kinematics do not support "
+                             "multi-coordinate joints (ConstantCurvatureJoint, EllipsoidJoint, "
+                             "ScapulothoracicJoint) yet")
         q = np.asarray(q, dtype=float)
         Tb = np.empty((X.shape[0], 4, 3, 1))
         Tb[:, :, :, 0] = X[:, :3, :].transpose(0, 2, 1)

@@ -99,7 +99,8 @@ def states(path: Path, rng, special=()) -> dict:
     bodies = [bs.get(i) for i in range(bs.getSize())]
     rngs = np.array([[max(c.getRangeMin(), -1.0), min(c.getRangeMax(), 1.0)] for c in coords])
     solver = osim.InverseDynamicsSolver(m)
-    out = {k: [] for k in ("q", "u", "udot", "p", "R", "w", "v", "alpha", "acc", "tau")}
+    out = {k: [] for k in ("q", "u", "udot", "p", "R", "w", "v", "alpha", "acc", "tau", "mtu_length")}
+    muscles = [m.getMuscles().get(i) for i in range(m.getMuscles().getSize())]
     matter = m.getMatterSubsystem()
     for k in range(N_STATES):
         q = rng.uniform(rngs[:, 0], rngs[:, 1])
@@ -117,6 +118,7 @@ def states(path: Path, rng, special=()) -> dict:
         A = osim.VectorOfSpatialVec()
         matter.calcBodyAccelerationFromUDot(s, udot, A)
         tau = solver.solve(s, udot)
+        out["mtu_length"].append([mu.getLength(s) for mu in muscles])
         out["q"].append(q)
         out["u"].append(u)
         out["udot"].append(ud)
@@ -136,6 +138,7 @@ def states(path: Path, rng, special=()) -> dict:
     res = {k: np.array(v) for k, v in out.items()}
     res["coord_names"] = np.array(names)
     res["body_names"] = np.array([b.getName() for b in bodies])
+    res["muscle_names"] = np.array([mu.getName() for mu in muscles])
     return res
 
 
@@ -184,7 +187,8 @@ OpenSim {osim.GetVersionAndDate()}; script tests/reference/make_joints.py, seed 
   and `joints_testmodel.npz`: {N_STATES} random states each: q in the ranges (clipped to +-1),
   u and udot uniform in [-2, 2] (OpenSim's generalized speeds, set with setSpeedValue); body
   origins/rotations, velocities (getVelocityInGround), accelerations from udot
-  (calcBodyAccelerationFromUDot) and InverseDynamicsSolver.solve(s, udot) (gravity only).
+  (calcBodyAccelerationFromUDot), InverseDynamicsSolver.solve(s, udot) (gravity only) and the
+  muscles' MTU lengths (getLength).
   States 0 and 1 of the test model are on the ConstantCurvatureJoint's straight branch.
 - `id_ja1spine.sto`: InverseDynamicsTool on JA1_withspine_optimized.osim with
   JA1Gait35_ik_withspine.mot and JA1Gait35_external_forces.xml, 6 Hz low-pass, whole trial,
