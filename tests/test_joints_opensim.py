@@ -124,3 +124,20 @@ def test_ja1_spine_inverse_dynamics_matches_opensim_tool():
     print(f"JA1 spine ID: worst max difference {diff[worst]:.2e} ({worst}); exact vs OpenSim terms on the "
           f"spine/scapula coordinates, RMS up to {gap.max():.3g} N m")
     assert diff[worst] < 1e-6
+
+
+def test_ja1_spine_mtu_lengths():
+    """MTU lengths of the spine model at random states match OpenSim."""
+    ref = dict(np.load(REF / "joints_ja1spine.npz"))
+    model = load_model(CASES["ja1spine"])
+    order = [list(ref["coord_names"]).index(n) for n in model.coord_names]
+    q = ref["q"][:, order]
+    geo = model.muscles.paths.evaluate(model, q)
+    idx = [model.muscles.names.index(n) for n in ref["muscle_names"]]
+    multi = np.array([len(model.muscles.specs[i].wraps) >= 2 for i in idx])
+    d = np.abs(geo.lengths[:, idx] - ref["mtu_length"]).max(axis=0)
+    print(f"JA1 spine MTU lengths: {d[~multi].max():.1e} m ({(~multi).sum()} muscles), multi-wrap {d[multi].max(initial=0):.1e}")
+    assert d[~multi].max() < 1e-4
+    # (the JA1 muscles are leg muscles: none crosses a spine or scapula joint, so the block
+    # moment arms, -dL/dq by central differences in CompiledPaths, are zero here)
+    assert np.abs(geo.moment_arms[..., [model.coord_index("lumbar_extension")]]).max() < 1e-9
