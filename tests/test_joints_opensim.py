@@ -18,7 +18,8 @@ from biomech.model.simbody_compat import simbody_acceleration_correction
 REPO = Path(__file__).resolve().parents[1]
 REF = REPO / "tests" / "reference" / "data"
 CASES = {"ja1spine": REPO / "data" / "c3d-sprinter" / "JA1_withspine_optimized.osim",
-         "testmodel": REF / "joints_test_model.osim"}
+         "testmodel": REF / "joints_test_model.osim",
+         "othermodel": REF / "joints_other_model.osim"}
 
 
 def _load(case):

@@ -182,7 +182,7 @@ def _solve(model, q, v, a, loads, data, with_residuals: bool, simbody_compat: bo
     res_f = root_w[:, :3]
     res_m = root_w[:, 3:] - _cross(root_c, res_f)
     tau = (d1 * tau_pin) @ cmap.selection
-    if cmap.blocks:
+    if cmap.blocks or (simbody_compat and cmap.angular):
         tau = tau + cmap.block_tau(q, tau_pin, compat=simbody_compat)
     return tau, res_f, res_m, root_b, com
 

@@ -14,7 +14,7 @@ import pinocchio as pin
 
 from biomech.errors import ModelError
 from biomech.model.coordinate_map import CoordinateMap
-from biomech.model.joint_blocks import BlockDof, JointBlock
+from biomech.model.joint_blocks import AngularVelocitySpeeds, BlockDof, JointBlock
 from biomech.model.model import Model
 from biomech.model.spec import GROUND, ModelSpec
 
@@ -78,6 +78,13 @@ def build_model(spec: ModelSpec, muscles=None) -> Model:
         body_joint[j.child] = parent_jid
         body_place[j.child] = place
 
+    angular = []  # OpenSim's Ball/Free speeds are angular velocities (compat only)
+    for j in spec.joints:
+        if j.osim_type in ("BallJoint", "FreeJoint"):
+            rots = [a for a in j.axes if a.kind == "rotation"]
+            angular.append(AngularVelocitySpeeds(
+                j.name, np.array([m.joints[m.getJointId(f"{j.name}_{a.label}")].idx_v for a in rots]),
+                np.array([cindex[a.coordinate] for a in rots])))
     body_names = tuple(b.name for b in spec.bodies)  # OpenSim BodySet order
     marker_frames, marker_locs, marker_names = [], [], []
     for mk in spec.markers:
@@ -90,7 +97,8 @@ def build_model(spec: ModelSpec, muscles=None) -> Model:
     cs = spec.coordinates
     return Model(
         name=spec.name, source=spec.source, pin=m,
-        cmap=CoordinateMap(pin_coord, functions, len(coord_names), blocks=tuple(blocks)),
+        cmap=CoordinateMap(pin_coord, functions, len(coord_names), blocks=tuple(blocks),
+                           angular=tuple(angular)),
         coord_names=tuple(coord_names),
         coord_motion=tuple(c.motion for c in cs),
         coord_joint=tuple(c.joint for c in cs),

@@ -39,13 +39,16 @@ class CoordinateMap:
         Number of user coordinates.
     """
 
-    def __init__(self, pin_coord, functions: list[Function], nq: int, blocks: tuple = ()):
+    def __init__(self, pin_coord, functions: list[Function], nq: int, blocks: tuple = (), angular: tuple = ()):
         self.pin_coord = np.asarray(pin_coord, dtype=int)
         self.functions = list(functions)
         self.nq = int(nq)
         self.npin = self.pin_coord.size
         #: multi-coordinate joints (biomech.model.joint_blocks.JointBlock)
         self.blocks = tuple(blocks)
+        #: Ball/Free joint rotations whose OpenSim speeds are angular velocities (compat only;
+        #: biomech.model.joint_blocks.AngularVelocitySpeeds)
+        self.angular = tuple(angular)
         in_block = np.zeros(self.npin, dtype=bool)
         for b in self.blocks:
             in_block[b.pin_dofs] = True
@@ -136,10 +139,17 @@ class CoordinateMap:
     def apply_blocks(self, q, v, a, vp, ap, compat: bool = False) -> None:
         """Write the multi-coordinate joints' ``v_pin = G v`` into vp and (if ``a`` given)
         ``a_pin = G a + b`` into ap, in place; arrays (..., nq) and (..., npin)."""
-        if not self.blocks:
+        if not self.blocks and not (compat and self.angular):
             return
         q, v = np.asarray(q, dtype=float), np.asarray(v, dtype=float)
         lead = q.shape[:-1]
+        for g in self.angular if compat else ():
+            qb, ub = q[..., g.coords].reshape(-1, 3), v[..., g.coords].reshape(-1, 3)
+            G, bias = g.velocity_map(qb, ub)
+            vp[..., g.pin_dofs] = np.einsum("nij,nj->ni", G, ub).reshape(lead + (3,))
+            if a is not None and ap is not None:
+                ab = np.asarray(a, dtype=float)[..., g.coords].reshape(-1, 3)
+                ap[..., g.pin_dofs] = (np.einsum("nij,nj->ni", G, ab) + bias).reshape(lead + (3,))
         for b in self.blocks:
             k = b.coords.size
             qb, ub = q[..., b.coords].reshape(-1, k), v[..., b.coords].reshape(-1, k)
@@ -153,6 +163,10 @@ class CoordinateMap:
         """The multi-coordinate joints' generalized forces ``G^T tau_pin`` (..., nq)."""
         q, tau_pin = np.asarray(q, dtype=float), np.asarray(tau_pin, dtype=float)
         out = np.zeros(q.shape[:-1] + (self.nq,))
+        for g in self.angular if compat else ():  # G^T replaces the identity of the diagonal map
+            G, _ = g.velocity_map(q[..., g.coords].reshape(-1, 3), np.zeros((int(np.prod(q.shape[:-1])), 3)))
+            tb = tau_pin[..., g.pin_dofs].reshape(-1, 3)
+            out[..., g.coords] += (np.einsum("nij,ni->nj", G, tb) - tb).reshape(q.shape[:-1] + (3,))
         for b in self.blocks:
             k = b.coords.size
             qb = q[..., b.coords].reshape(-1, k)
@@ -165,6 +179,6 @@ class CoordinateMap:
         """Generalized forces on the user coordinates: J^T tau_pin, (..., nq)."""
         d1, _ = self.derivatives(q)
         tau = (d1 * np.asarray(tau_pin, dtype=float)) @ self.selection
-        if self.blocks:
+        if self.blocks or (compat and self.angular):
             tau = tau + self.block_tau(q, tau_pin, compat)
         return tau

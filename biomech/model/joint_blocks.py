@@ -246,3 +246,24 @@ class BlockDof(Function):
 
     def to_dict(self):
         self._refuse()
+
+
+@dataclass(frozen=True)
+class AngularVelocitySpeeds:
+    """A BallJoint's or FreeJoint's rotation (three identity dofs, body-fixed X-Y-Z): its pose
+    is in the one-coordinate map, but OpenSim's generalized speeds are Simbody's (``Ball``,
+    ``Free`` mobilizers): the angular velocity of M in F expressed in F, not the angle rates.
+    With ``compat=True`` the rates are ``E^-1 u`` and the accelerations ``E^-1 (udot - Edot
+    theta_dot)``; without, the speeds are the rates (exact for ``u = dq/dt``)."""
+
+    name: str
+    pin_dofs: np.ndarray  # (3,)
+    coords: np.ndarray  # (3,)
+
+    def velocity_map(self, q: np.ndarray, u: np.ndarray):
+        """``G`` (n, 3, 3) and bias (n, 3) of the OpenSim speeds: rates = G u, rate
+        accelerations = G udot + b."""
+        _, E = euler_chain("xyz", q)
+        Ei = np.linalg.inv(E)
+        rates = np.einsum("nij,nj->ni", Ei, u)
+        return Ei, -np.einsum("nij,nj->ni", Ei, euler_velocity_product(E, rates))

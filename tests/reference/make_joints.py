@@ -69,6 +69,33 @@ def build_test_model(path: Path) -> None:
     m.printToXML(str(path))
 
 
+def build_other_joints_model(path: Path) -> None:
+    """Ground -Free-> c1 -Ball-> c2 -Gimbal-> c3 -Universal-> c4 -Planar-> c5 -Pin-> c6
+    -Slider-> c7 -Weld-> c8, every joint with rotated, offset frames."""
+    m = osim.Model()
+    m.setName("other_joints_model")
+    m.setGravity(osim.Vec3(0.1, -9.81, -0.2))
+    kinds = [osim.FreeJoint, osim.BallJoint, osim.GimbalJoint, osim.UniversalJoint, osim.PlanarJoint,
+             osim.PinJoint, osim.SliderJoint, osim.WeldJoint]
+    parent = m.getGround()
+    rng = np.random.default_rng(7)
+    for k, kind in enumerate(kinds):
+        b = osim.Body(f"c{k + 1}", 1.0 + 0.3 * k, osim.Vec3(*rng.uniform(-0.05, 0.05, 3)),
+                      osim.Inertia(0.02 + 0.01 * k, 0.03, 0.025, 0.001, -0.002, 0.0015))
+        m.addBody(b)
+        j = kind(f"j{k + 1}_{kind.__name__}", parent, osim.Vec3(*rng.uniform(-0.1, 0.1, 3)),
+                 osim.Vec3(*rng.uniform(-0.5, 0.5, 3)), b, osim.Vec3(*rng.uniform(-0.1, 0.1, 3)),
+                 osim.Vec3(*rng.uniform(-0.5, 0.5, 3)))
+        m.addJoint(j)
+        parent = b
+    m.finalizeConnections()
+    for i in range(m.getCoordinateSet().getSize()):
+        c = m.getCoordinateSet().get(i)
+        c.setRangeMin(-1.0)
+        c.setRangeMax(1.0)
+    m.printToXML(str(path))
+
+
 def load(path: Path):
     m = osim.Model(str(path))
     for i in range(m.getForceSet().getSize()):
@@ -168,10 +195,13 @@ def main() -> None:
     rng = np.random.default_rng(SEED)
     model_path = OUT / "joints_test_model.osim"
     build_test_model(model_path)
+    other_path = OUT / "joints_other_model.osim"
+    build_other_joints_model(other_path)
     # states 0-1 of the test model put the ConstantCurvatureJoint on OpenSim's straight branch
     # (sin(theta) < 0.001: x + neutral_x = 0 and z + neutral_z = 0)
     special = ([("cc_coord_0", -0.1), ("cc_coord_1", -0.3)], [("cc_coord_0", -0.1), ("cc_coord_1", -0.3)])
-    cases = {"ja1spine": (SPRINT / "JA1_withspine_optimized.osim", ()), "testmodel": (model_path, special)}
+    cases = {"ja1spine": (SPRINT / "JA1_withspine_optimized.osim", ()), "testmodel": (model_path, special),
+             "othermodel": (other_path, ())}
     for case, (path, sp) in cases.items():
         res = states(path, rng, sp)
         np.savez_compressed(OUT / f"joints_{case}.npz", **res)
@@ -190,6 +220,8 @@ OpenSim {osim.GetVersionAndDate()}; script tests/reference/make_joints.py, seed 
   (calcBodyAccelerationFromUDot), InverseDynamicsSolver.solve(s, udot) (gravity only) and the
   muscles' MTU lengths (getLength).
   States 0 and 1 of the test model are on the ConstantCurvatureJoint's straight branch.
+- `joints_other_model.osim` / `joints_othermodel.npz`: the same for a chain of every other
+  joint type (Free, Ball, Gimbal, Universal, Planar, Pin, Slider, Weld).
 - `id_ja1spine.sto`: InverseDynamicsTool on JA1_withspine_optimized.osim with
   JA1Gait35_ik_withspine.mot and JA1Gait35_external_forces.xml, 6 Hz low-pass, whole trial,
   Muscles excluded.
