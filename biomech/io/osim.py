@@ -143,6 +143,8 @@ class OsimReader:
         for joint in self.model.findall("JointSet/objects/*"):
             jname = joint.get("name", "")
             self._index_offset_frames(joint.find("frames"), f"/jointset/{jname}")
+        for constraint in self.model.findall("ConstraintSet/objects/*"):  # WeldConstraint's frames
+            self._index_offset_frames(constraint.find("frames"), f"/constraintset/{constraint.get('name', '')}")
         self._index_offset_frames(self.model.find("components"), "")
 
     def _index_offset_frames(self, container: ET.Element | None, owner: str):

@@ -1,0 +1,124 @@
+"""Reference assembly, constrained accelerations and inverse dynamics of OpenSim 4.6's body
+constraints (PointOnLineConstraint, PointConstraint, WeldConstraint, ConstantDistanceConstraint).
+
+Run with the OpenSim environment (never imported by tests or the package):
+
+    /work/osimvenv/bin/python tests/reference/make_constraints.py
+
+Models: ``BouncingBlock/bouncing_block.osim`` of opensim-models (two PointOnLineConstraints,
+data/opensim-models-zoo/) and ``constraints_test_model.osim`` built here: ground -Ball-> l1
+-Pin-> l2, ground -Ball-> l3, ground -Free-> f; PointConstraint l2 tip = l3 tip,
+ConstantDistanceConstraint l1 - ground, WeldConstraint f - l3 (3 degrees of freedom left).
+
+Writes ``tests/reference/data/constraints_<case>.npz``: per random state, the coordinates
+drawn (``q0``; uniform in [-0.6, 0.6], setValue without enforcing constraints), the
+coordinates after ``Model.assemble`` (``q``), speeds drawn then projected onto the velocity
+constraints (``u``; least change with ``G u = 0``, matter.calcG), every force disabled but gravity: the constrained
+accelerations of ``realizeAcceleration`` (``udot``, OpenSim's u-space) and
+``InverseDynamicsSolver.solve(s, udot)`` (``tau``: OpenSim ignores constraints there).
+"""
+from __future__ import annotations
+
+import gzip
+import sys
+import tempfile
+from pathlib import Path
+
+import numpy as np
+import opensim as osim
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from make_joints import u_indices  # noqa: E402
+from make_kinematics import DATA, OUT, append_readme  # noqa: E402
+
+SEED = 20261225
+N_STATES = 12
+
+
+def build_test_model(path: Path) -> None:
+    m = osim.Model()
+    m.setName("constraints_test_model")
+    m.setGravity(osim.Vec3(0, -9.81, 0))
+    g = m.getGround()
+    mk = lambda n, mass: osim.Body(n, mass, osim.Vec3(0, -0.2, 0.01), osim.Inertia(0.02, 0.005, 0.02, 0.001, 0, 0))  # noqa: E731
+    l1, l2, l3, f = mk("l1", 1.0), mk("l2", 0.8), mk("l3", 1.2), mk("f", 0.5)
+    for b in (l1, l2, l3, f):
+        m.addBody(b)
+    V = osim.Vec3
+    m.addJoint(osim.BallJoint("b1", g, V(0, 1, 0), V(0, 0, 0), l1, V(0, 0, 0), V(0, 0, 0)))
+    m.addJoint(osim.PinJoint("p2", l1, V(0, -0.4, 0), V(0.2, 0, 0), l2, V(0, 0, 0), V(0, 0, 0)))
+    m.addJoint(osim.BallJoint("b3", g, V(0.5, 1, 0.1), V(0, 0, 0), l3, V(0, 0, 0), V(0, 0, 0)))
+    m.addJoint(osim.FreeJoint("free", g, V(0, 0, 0), V(0, 0, 0), f, V(0, 0, 0), V(0, 0, 0)))
+    pc = osim.PointConstraint(l2, V(0, -0.4, 0), l3, V(0, -0.45, 0))
+    pc.setName("tips")
+    cd = osim.ConstantDistanceConstraint(l1, V(0.05, -0.3, 0.02), g, V(-0.2, 0.8, 0.1), 0.35)
+    cd.setName("rod")
+    wc = osim.WeldConstraint("weld", f, V(0.01, 0.02, 0.03), V(0.1, 0.2, 0.3), l3, V(0.0, -0.2, 0.05), V(-0.2, 0.1, 0.0))
+    for c in (pc, cd, wc):
+        m.addConstraint(c)
+    m.finalizeConnections()
+    m.printToXML(str(path))
+
+
+def states(path: Path, rng) -> dict:
+    m = osim.Model(str(path))
+    for i in range(m.getForceSet().getSize()):
+        m.getForceSet().get(i).set_appliesForce(False)
+    s = m.initSystem()
+    cs = m.getCoordinateSet()
+    coords = [cs.get(i) for i in range(cs.getSize())]
+    ui = u_indices(m, s, coords)
+    solver = osim.InverseDynamicsSolver(m)
+    q_ref = np.array([c.getValue(s) for c in coords])
+    out = {k: [] for k in ("q0", "q", "u", "udot", "tau")}
+    for _ in range(N_STATES):
+        q0 = q_ref + rng.uniform(-0.6, 0.6, len(coords))
+        for c, v in zip(coords, q0):
+            c.setValue(s, float(v), False)
+        m.assemble(s)
+        u = rng.uniform(-1, 1, len(coords))
+        for c, v in zip(coords, u):
+            c.setSpeedValue(s, float(v))
+        m.realizeVelocity(s)
+        G = osim.Matrix()
+        m.getMatterSubsystem().calcG(s, G)
+        Gn = np.array([[G.get(i, j) for j in range(G.ncol())] for i in range(G.nrow())])
+        U = np.array([s.getU().get(i) for i in range(s.getNU())])
+        U = U - np.linalg.pinv(Gn) @ (Gn @ U)  # the nearest speeds with G u = 0
+        s.setU(osim.Vector(U.tolist()))
+        m.realizeAcceleration(s)
+        udot = s.getUDot()
+        tau = solver.solve(s, udot)
+        out["q0"].append(q0)
+        out["q"].append([c.getValue(s) for c in coords])
+        out["u"].append([c.getSpeedValue(s) for c in coords])
+        out["udot"].append([udot.get(i) for i in ui])
+        out["tau"].append([tau.get(i) for i in ui])
+    res = {k: np.array(v) for k, v in out.items()}
+    res["coord_names"] = np.array([c.getName() for c in coords])
+    return res
+
+
+def main() -> None:
+    rng = np.random.default_rng(SEED)
+    model_path = OUT / "constraints_test_model.osim"
+    build_test_model(model_path)
+    with tempfile.TemporaryDirectory() as tmp:
+        bb = Path(tmp) / "bouncing_block.osim"
+        bb.write_bytes(gzip.decompress((DATA / "opensim-models-zoo/BouncingBlock/bouncing_block.osim.gz").read_bytes()))
+        for case, path in (("bouncingblock", bb), ("testmodel", model_path)):
+            res = states(path, rng)
+            np.savez_compressed(OUT / f"constraints_{case}.npz", **res)
+            print(case, res["q"].shape, np.abs(res["q"] - res["q0"]).max())
+    append_readme("Body constraints (make_constraints.py)", f"""
+OpenSim {osim.GetVersionAndDate()}; script tests/reference/make_constraints.py, seed {SEED}.
+`constraints_bouncingblock.npz` (opensim-models BouncingBlock, two PointOnLineConstraints) and
+`constraints_testmodel.npz` (`constraints_test_model.osim`: Point, ConstantDistance and Weld
+constraints on Ball/Pin/Free joints): {N_STATES} states each: drawn coordinates, Model.assemble
+result, speeds projected onto G u = 0 (matter.calcG, least change), constrained udot of realizeAcceleration
+(gravity only), InverseDynamicsSolver.solve(s, udot).
+""")
+
+
+if __name__ == "__main__":
+    main()
