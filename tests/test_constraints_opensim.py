@@ -7,11 +7,12 @@ import gzip
 from pathlib import Path
 
 import numpy as np
+import pinocchio as pin
 import pytest
 
 from biomech.forward.constraints import constrained_accelerations
 from biomech.inverse.dynamics import generalized_forces
-from biomech.model.constraints import assemble, constraint_terms
+from biomech.model.constraints import assemble, constraint_terms, velocity_jacobian
 from biomech.model.load import load_model
 
 REPO = Path(__file__).resolve().parents[1]
@@ -80,3 +81,85 @@ def test_constraint_jacobian_and_bias_are_derivatives(case):
     _, G, b = constraint_terms(model, q, v)
     assert np.abs((e_p - e_m) / (2 * h) - G @ v).max() < 1e-7
     assert np.abs((G_p @ v - G_m @ v) / (2 * h) - b).max() < 1e-5
+
+
+def _arm26_with_rod(tmp_path):
+    """arm26 with a ConstantDistanceConstraint from the hand to a ground point (one dof left)."""
+    from biomech.model.kinematics import body_poses
+
+    text = gzip.decompress((REPO / "data/opensim-models-zoo/Arm26/arm26.osim.gz").read_bytes()).decode()
+    plain = tmp_path / "arm26.osim"
+    plain.write_text(text)
+    arm = load_model(plain, muscles=False)
+    q = np.zeros(arm.nq)
+    q[arm.coord_index("r_shoulder_elev")], q[arm.coord_index("r_elbow_flex")] = 0.6, 1.2
+    p, R = body_poses(arm, q)
+    b = arm.body_index("r_ulna_radius_hand")
+    x = p[b] + R[b] @ np.array([0.0, -0.25, 0.05])
+    ground = x + 0.35 * np.array([1.0, 0.2, 0.4]) / np.linalg.norm([1.0, 0.2, 0.4])
+    rod = """<ConstraintSet name="constraintset"><objects>
+      <ConstantDistanceConstraint name="hand_rod"><isEnforced>true</isEnforced>
+        <socket_body_1>/bodyset/r_ulna_radius_hand</socket_body_1><socket_body_2>/ground</socket_body_2>
+        <location_body_1>0.0 -0.25 0.05</location_body_1><location_body_2>{} {} {}</location_body_2>
+        <constant_distance>0.35</constant_distance></ConstantDistanceConstraint></objects></ConstraintSet>""".format(*ground)
+    import re
+    text = re.sub(r"<ConstraintSet[^>]*>.*?</ConstraintSet>|<ConstraintSet[^>]*/>", "", text, flags=re.S)
+    text = text.replace("</ForceSet>", "</ForceSet>" + rod, 1)
+    path = tmp_path / "arm26_rod.osim"
+    path.write_text(text)
+    return load_model(path)
+
+
+def test_static_optimization_leaves_the_constraint_force_free(tmp_path):
+    """Rigid SO on a constrained motion: the muscles' and reserves' generalized forces differ
+    from ID's by a constraint force G^T lambda only, and replaying them through the constrained
+    forward dynamics gives the motion's accelerations."""
+    from biomech.inverse.static_optimization import static_optimization
+    from biomech.io.storage import Table
+
+    model = _arm26_with_rod(tmp_path)
+    s_i, e_i = model.coord_index("r_shoulder_elev"), model.coord_index("r_elbow_flex")
+    t = np.linspace(0, 1, 201)
+    q = np.zeros((t.size, model.nq))
+    q[:, s_i] = 0.7 + 0.1 * np.sin(2 * np.pi * t)
+    e = 1.2
+    for k in range(t.size):  # elbow from the rod by Newton
+        for _ in range(30):
+            q[k, e_i] = e
+            r, G, _ = constraint_terms(model, q[k])
+            e -= r[0] / G[0, e_i]
+        q[k, e_i] = e
+        assert abs(constraint_terms(model, q[k])[0][0]) < 1e-12
+    table = Table(None, "rod", t, list(model.coord_names), q)
+    res = static_optimization(model, table, reserves=1.0, t0=0.2, t1=0.8, accelerations="spline")
+    assert (res.status == "optimal").all()
+    kin = res.extras["kinematics"]
+    geo = model.muscles.paths.evaluate(model, kin.q, kin.v)
+    worst_rod, worst_acc, load, incons = 0.0, 0.0, 0.0, 0.0
+    for k in range(0, kin.time.size, 10):
+        tau_m = geo.moment_arms[k].T @ res.muscle_force[k]
+        tau_r = np.zeros(model.nq)
+        for j, name in enumerate(res.actuator_names):
+            tau_r[model.coord_index(name.replace("reserve_", "").split("/")[-1])] += res.actuator_force[k, j]
+        r = res.extras["tau_id"][k] - tau_m - tau_r
+        _, G, _ = constraint_terms(model, kin.q[k])
+        lam = np.linalg.lstsq(G.T, r, rcond=None)[0]
+        worst_rod = max(worst_rod, float(np.abs(r - G.T @ lam).max()))
+        load = max(load, float(np.abs(r).max()))
+        a, _ = constrained_accelerations(model, kin.q[k], kin.v[k], tau_m + tau_r)
+        # the target accelerations (splines) keep the rod only approximately: the replay must give
+        # their M-orthogonal projection onto G a + b = 0
+        qp = model.cmap.q_pin(kin.q[k])
+        J = velocity_jacobian(model, kin.q[k])
+        Mp = pin.crba(model.pin, model.data(), qp)
+        M = J.T @ (np.triu(Mp) + np.triu(Mp, 1).T) @ J
+        _, Gv, bv = constraint_terms(model, kin.q[k], kin.v[k])
+        Mi_Gt = np.linalg.solve(M, Gv.T)
+        a_proj = kin.a[k] - Mi_Gt @ np.linalg.solve(Gv @ Mi_Gt, Gv @ kin.a[k] + bv)
+        worst_acc = max(worst_acc, float(np.abs(a - a_proj).max()))
+        incons = max(incons, float(np.abs(a - kin.a[k]).max()))
+    print(f"SO with a rod: residual outside G^T lambda {worst_rod:.1e} N m (constraint force up to {load:.2f} N m); "
+          f"replayed accelerations within {worst_acc:.1e} rad/s^2 of the constraint-consistent targets "
+          f"(targets off the constraint by up to {incons:.1e})")
+    assert load > 0.1 and worst_rod < 1e-6 * load
+    assert worst_acc < 1e-8

@@ -30,6 +30,7 @@ from biomech.inverse.actuators import (ActuatorSet, actuator_generalized_forces,
                                       reserve_actuators)
 from biomech.inverse.actuators import model_actuators as _model_actuators
 from biomech.inverse.coordinates import natural_quintic
+from biomech.model.constraints import constraint_terms
 
 #: weight of the equality slacks when a frame is infeasible (relative to unit activation cost)
 SLACK_WEIGHT = 1e6
@@ -143,6 +144,21 @@ def coordinate_reduction(model, q: np.ndarray, free: np.ndarray) -> np.ndarray:
     return phi
 
 
+def constraint_reduction(model, q: np.ndarray, phi: np.ndarray) -> np.ndarray:
+    """(n, nq, nfree - m) ``phi N``: the coupler reduction times an orthonormal basis N of the
+    speeds that keep the body constraints (PointOnLine, Point, Weld, ConstantDistance; the null
+    space of ``G phi``). The frame equations ``(phi N)^T (tau - R F - T u) = 0`` leave the
+    constraint forces ``G^T lambda`` free, which is what OpenSim's StaticOptimization gets by
+    solving the constrained forward dynamics for the accelerations."""
+    out = []
+    for qk, pk in zip(np.atleast_2d(q), phi):
+        _, G, _ = constraint_terms(model, qk)
+        _, sv, Vt = np.linalg.svd(G @ pk)
+        rank = int(np.sum(sv > 1e-10 * max(1.0, sv.max(initial=0.0))))
+        out.append(pk @ Vt[rank:].T)
+    return np.array(out)
+
+
 def opensim_so_accelerations(ts, qs, at):
     """OpenSim's StaticOptimization takes the target accelerations as the derivative of a
     quintic spline fitted to the speeds (themselves the derivative of the coordinates' spline)."""
@@ -252,7 +268,9 @@ def static_optimization(model, coordinates, external_loads=None, *, actuators=No
     fmax = rigid_tendon_active_force_at_full_activation(p, geo.lengths, geo.speeds)
     fpass = rigid_tendon_passive_force(p, geo.lengths, geo.speeds) if passive == "include" else None
     free = free_coordinates(model)
-    phi = coordinate_reduction(model, kin.q, free) if model.couplers else None
+    phi = coordinate_reduction(model, kin.q, free) if model.couplers or model.spec.constraints else None
+    if model.spec.constraints:  # body constraints: the equations along the constrained motions
+        phi = constraint_reduction(model, kin.q, phi)
     nm, na = model.nm, acts.n
     w_act = _weights(model, weights)
     wts = np.concatenate([w_act, np.ones(na)])
