@@ -163,3 +163,26 @@ def test_static_optimization_leaves_the_constraint_force_free(tmp_path):
           f"(targets off the constraint by up to {incons:.1e})")
     assert load > 0.1 and worst_rod < 1e-6 * load
     assert worst_acc < 1e-8
+
+
+def test_forward_simulation_with_constraints_matches_opensim(case):
+    """Gravity only, from OpenSim's first state: biomech's simulate (DOP853, rtol 1e-11) against
+    OpenSim's Manager (accuracy 1e-10) over 0.5 s; the constraints hold along the way."""
+    from biomech.forward.simulation import simulate
+
+    name, model, ref = case
+    q0, u0 = ref["q"][0], ref["u"][0].copy()
+    v0 = u0.copy()
+    for g in model.cmap.angular:  # OpenSim's Ball/Free speeds are angular velocities; biomech's are rates
+        G, _ = g.velocity_map(q0[g.coords][None], u0[g.coords][None])
+        v0[g.coords] = G[0] @ u0[g.coords]
+    res = simulate(model, initial_state={"q": q0, "v": v0}, t1=0.5, method="DOP853", rtol=1e-11, atol=1e-12,
+                   t_eval=ref["sim_t"], model_forces=False, muscles=False)
+    order = [list(ref["coord_names"]).index(n) for n in model.coord_names]
+    sim_q = np.load(REF / f"constraints_{name}.npz")["sim_q"][:, order]
+    dq = np.abs(res.q - sim_q).max()
+    drift = max(np.abs(constraint_terms(model, qk)[0]).max() for qk in res.q)
+    print(f"{name}: forward simulation vs OpenSim over 0.5 s, max coordinate difference {dq:.1e}; "
+          f"constraint drift {drift:.1e}")
+    assert dq < 1e-6
+    assert drift < 1e-7

@@ -38,3 +38,16 @@ def constrained_accelerations(model, q, v, tau=None, compat: bool = False):
     rhs = np.concatenate([tau - h, -b])
     sol = np.linalg.lstsq(K, rhs, rcond=None)[0]
     return sol[:model.nq], sol[model.nq:]
+
+
+def constrained_free_accelerations(model, q, v, dq_dz, a_bias_user, M, rhs):
+    """The forward model's free accelerations ``wdot`` (nz,) with the body constraints:
+    ``M wdot = rhs + Gz^T lambda``, ``Gz wdot + Gc a_bias_user + b = 0``, where
+    ``Gz = Gc dq/dz`` and ``a_bias_user`` (nq,) the user accelerations at ``wdot = 0``
+    (couplers' curvature). Exact speeds (``u = dq/dt``), as forward dynamics integrates."""
+    _, Gc, b = constraint_terms(model, q, v)
+    Gz = Gc @ dq_dz
+    m = Gz.shape[0]
+    K = np.block([[M, -Gz.T], [Gz, np.zeros((m, m))]])
+    sol = np.linalg.lstsq(K, np.concatenate([rhs, -(b + Gc @ a_bias_user)]), rcond=None)[0]
+    return sol[:M.shape[0]]

@@ -42,6 +42,7 @@ import pinocchio as pin
 
 from biomech.errors import DataError, SolverError
 from biomech.forward.bodies import BodyFrames, cross
+from biomech.forward.constraints import constrained_free_accelerations
 from biomech.forward.contact import ContactModel
 from biomech.forward.controls import ControlMap, read_controls
 from biomech.forward.coordinates import FreeCoordinates
@@ -163,7 +164,9 @@ class ForwardModel:
         self.control_map = ControlMap(controls, muscle_names, self.actuators.names)
         self.need_frames = bool(self.has_muscles or self.loads is not None or not self.contact.empty
                                 or not self.point_springs.empty or self.actuators.spatial)
-        self.use_aba = self.coords.is_identity
+        #: body constraints (PointOnLine, Point, Weld, ConstantDistance): wdot from the KKT system
+        self.constrained = bool(model.spec.constraints)
+        self.use_aba = self.coords.is_identity and not self.constrained
         pm = self.pm
         anc = np.zeros((self.coords.npin, self.coords.npin))
         for j in range(1, pm.njoints):  # strict ancestors (in the kinematic tree) of each dof
@@ -287,6 +290,9 @@ class ForwardModel:
             except np.linalg.LinAlgError:
                 raise SolverError("forward dynamics: the mass matrix of the free coordinates is singular "
                                   "(a coordinate that moves no mass?)", time=t) from None
+            if self.constrained:
+                wdot = constrained_free_accelerations(self.model, cs.q, cs.v, G, self.coords.accelerations(
+                    cs, np.zeros(self.nz)), M, tau_m + tau_o - bias)
         xdot = np.concatenate([w, wdot, ds, adot])
         if not np.all(np.isfinite(xdot)):
             raise SolverError("forward dynamics: non-finite state derivative", time=t)

@@ -480,6 +480,9 @@ def compliant_static_optimization(model, coordinates, external_loads=None, *, ac
     """
     if model.muscles is None:
         raise DataError(f"model {model.name!r} has no muscles to optimize")
+    if model.spec.constraints:  # rigid SO projects its equations (static_optimization.constraint_reduction)
+        raise DataError(f"model {model.name!r} has body constraints ({', '.join(c.name for c in model.spec.constraints)}), "
+                        "which the compliant and fully-activated formulations do not support yet")
     if tendon not in ("compliant", "fully-activated"):
         raise DataError(f"tendon must be 'compliant' or 'fully-activated', got {tendon!r}")
     if isinstance(substeps, bool) or not isinstance(substeps, (int, np.integer)) or substeps < 1:

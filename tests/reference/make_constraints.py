@@ -15,7 +15,9 @@ drawn (``q0``; uniform in [-0.6, 0.6], setValue without enforcing constraints), 
 coordinates after ``Model.assemble`` (``q``), speeds drawn then projected onto the velocity
 constraints (``u``; least change with ``G u = 0``, matter.calcG), every force disabled but gravity: the constrained
 accelerations of ``realizeAcceleration`` (``udot``, OpenSim's u-space) and
-``InverseDynamicsSolver.solve(s, udot)`` (``tau``: OpenSim ignores constraints there).
+``InverseDynamicsSolver.solve(s, udot)`` (``tau``: OpenSim ignores constraints there); and a
+forward simulation (``osim.Manager``, accuracy 1e-10) from the first state: coordinates at
+``SIM_TIMES`` (``sim_t``, ``sim_q``).
 """
 from __future__ import annotations
 
@@ -33,6 +35,7 @@ from make_kinematics import DATA, OUT, append_readme  # noqa: E402
 
 SEED = 20261225
 N_STATES = 12
+SIM_TIMES = (0.1, 0.2, 0.3, 0.4, 0.5)
 
 
 def build_test_model(path: Path) -> None:
@@ -96,6 +99,20 @@ def states(path: Path, rng) -> dict:
         out["tau"].append([tau.get(i) for i in ui])
     res = {k: np.array(v) for k, v in out.items()}
     res["coord_names"] = np.array([c.getName() for c in coords])
+    # forward simulation from the first state (gravity only), Manager with accuracy 1e-10
+    for c, qv, uv in zip(coords, res["q"][0], res["u"][0]):
+        c.setValue(s, float(qv), False)
+        c.setSpeedValue(s, float(uv))
+    s.setTime(0.0)
+    manager = osim.Manager(m)
+    manager.setIntegratorAccuracy(1e-10)
+    manager.initialize(s)
+    sim_t, sim_q = [], []
+    for t in SIM_TIMES:
+        s = manager.integrate(t)
+        sim_t.append(s.getTime())
+        sim_q.append([c.getValue(s) for c in coords])
+    res["sim_t"], res["sim_q"] = np.array(sim_t), np.array(sim_q)
     return res
 
 
@@ -116,7 +133,8 @@ OpenSim {osim.GetVersionAndDate()}; script tests/reference/make_constraints.py, 
 `constraints_testmodel.npz` (`constraints_test_model.osim`: Point, ConstantDistance and Weld
 constraints on Ball/Pin/Free joints): {N_STATES} states each: drawn coordinates, Model.assemble
 result, speeds projected onto G u = 0 (matter.calcG, least change), constrained udot of realizeAcceleration
-(gravity only), InverseDynamicsSolver.solve(s, udot).
+(gravity only), InverseDynamicsSolver.solve(s, udot); `sim_t`, `sim_q`: Manager (accuracy 1e-10)
+from the first state, coordinates at 0.1-0.5 s (gravity only).
 """)
 
 
