@@ -37,14 +37,22 @@ def test_model_matches_opensim(key, tmp_path):
         assert model.muscles is not None and set(model.muscles.names) == set(names)
         L = model.muscles.paths.evaluate(model, q).lengths
         idx = [model.muscles.names.index(n) for n in names]
-        d = np.abs(L[:, idx] - REF[f"{key}:length"]).max(axis=0)
-        multi = np.array([len(model.muscles.specs[i].wraps) >= 2 for i in idx])
-        worst = float(d[~multi].max(initial=0.0))
-        # Muscles over two or more wrap objects (arm26 TRIlong; the Rajagopal gastrocnemii) differ
-        # at some random poses by up to 6 mm: a known multi-wrap disagreement (not history: OpenSim
-        # gives the same length from a fresh state), not yet shown to be OpenSim's path bookkeeping.
-        assert d[multi].max(initial=0.0) < 1e-2
-        print(f"{key}: multi-wrap muscles {d[multi].max(initial=0.0):.1e} m over {multi.sum()}")
+        diff = np.abs(L[:, idx] - REF[f"{key}:length"])
+        multi = np.zeros(len(names), dtype=bool)
+        multi[REF[f"{key}:multiwrap"]] = True
+        assert all((len(model.muscles.specs[i].wraps) >= 2) == m for i, m in zip(idx, multi))
+        worst = float(diff[:, ~multi].max(initial=0.0))
+        if multi.any():
+            # Over two or more wrap objects, OpenSim's reported length is at some poses shorter than
+            # the polyline through the points of its own current path (recomputed in the reference
+            # script): it is off its path there, and ours is the converged path.
+            dm = diff[:, multi]
+            off = REF[f"{key}:length"][:, multi] < REF[f"{key}:multiwrap_chords"] - 1e-9
+            bad = dm > 1e-4
+            print(f"{key}: multi-wrap poses off by > 0.1 mm: {int(bad.sum())}, of which OpenSim is off its own "
+                  f"path {int((bad & off).sum())}; the others up to {dm[bad & ~off].max(initial=0) * 1e3:.2f} mm")
+            assert dm[bad & ~off].max(initial=0.0) < 5e-3
+            assert dm.max() < 1e-2
     print(f"{key}: body origins {dp:.1e} m, MTU lengths {worst:.1e} m")
     assert dp < 1e-6
     assert worst < 1e-4
