@@ -51,7 +51,7 @@ import numpy as np
 import pinocchio as pin
 from scipy.linalg import lapack as _lapack
 
-from biomech.errors import DataError
+from biomech.errors import DataError, ModelError
 from biomech.model import functions as _fn
 
 __all__ = ["IKResult", "inverse_kinematics", "marker_jacobians"]
@@ -255,6 +255,10 @@ class _Problem:
                          for c in couplers]
         # --- coordinate map: pin dof k = f_k(q[pin_coord[k]])
         self.pin_coord = cmap.pin_coord.copy()
+        if cmap.blocks:
+            raise ModelError(f"{model.source}: inverse kinematics does not support multi-coordinate joints yet "
+                             f"({', '.join(b.name for b in cmap.blocks)}: ConstantCurvatureJoint, EllipsoidJoint or "
+                             "ScapulothoracicJoint)")
         self.nonident = [(k, int(cmap.pin_coord[k]), _scalar_function(f))
                          for k, f in enumerate(cmap.functions) if not f.is_identity]
         self.npin = cmap.npin
