@@ -186,3 +186,27 @@ def test_forward_simulation_with_constraints_matches_opensim(case):
           f"constraint drift {drift:.1e}")
     assert dq < 1e-6
     assert drift < 1e-7
+
+
+def test_static_optimization_with_a_constraint_matches_opensim():
+    """arm26 with a hand rod (one degree of freedom left), a motion that keeps it: rigid SO
+    against OpenSim's StaticOptimization (AnalyzeTool, its constrained forward dynamics)."""
+    from biomech.inverse.static_optimization import static_optimization
+    from biomech.io.storage import read_storage
+
+    model = load_model(REF / "constraints_arm26_rod.osim")
+    res = static_optimization(model, REF / "constraints_arm26_rod_motion.mot", t0=0.2, t1=0.8)
+    ref = read_storage(REF / "so_arm26_rod_activation.sto")
+    assert (res.status == "optimal").all()
+    assert res.time.size == ref.time.size and np.abs(res.time - ref.time).max() < 1e-9
+    A = np.column_stack([ref.column(n) for n in res.muscle_names])
+    d = np.abs(res.activation - A)
+    import dataclasses
+    free = dataclasses.replace(model, spec=dataclasses.replace(model.spec, constraints=[]))
+    d_free = np.abs(static_optimization(free, REF / "constraints_arm26_rod_motion.mot", t0=0.2, t1=0.8).activation - A)
+    print(f"arm26 rod SO vs OpenSim: activations max {d.max():.1e}, RMS {np.sqrt(np.mean(d ** 2)):.1e} "
+          f"(ignoring the rod: max {d_free.max():.2f})")
+    # the level of the unconstrained gait2392 parity (max 7e-3, RMS 2e-3: OpenSim's optimizer);
+    # TRIlong crosses three wrap objects
+    assert d.max() < 5e-3 and np.sqrt(np.mean(d ** 2)) < 1e-3
+    assert d_free.max() > 0.1

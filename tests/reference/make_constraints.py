@@ -22,6 +22,7 @@ forward simulation (``osim.Manager``, accuracy 1e-10) from the first state: coor
 from __future__ import annotations
 
 import gzip
+import shutil
 import sys
 import tempfile
 from pathlib import Path
@@ -116,6 +117,82 @@ def states(path: Path, rng) -> dict:
     return res
 
 
+def write_mot(path: Path, t, names, q) -> None:
+    lines = ["Coordinates", "version=1", f"nRows={len(t)}", f"nColumns={len(names) + 1}", "inDegrees=no",
+             "endheader", "\t".join(["time"] + list(names))]
+    lines += ["\t".join(f"{v:.17g}" for v in [tk] + list(qk)) for tk, qk in zip(t, q)]
+    path.write_text("\n".join(lines) + "\n")
+
+
+def arm26_rod(tmp: Path):
+    """arm26 (opensim-models) with a ConstantDistanceConstraint from a hand point to a ground
+    point, 0.35 m away at shoulder 0.6, elbow 1.2 rad; a motion that keeps it (shoulder
+    0.7 + 0.1 sin(2 pi t), elbow by assembly with the shoulder locked); and OpenSim's
+    StaticOptimization of that motion."""
+    src = tmp / "arm26.osim"
+    src.write_bytes(gzip.decompress((DATA / "opensim-models-zoo/Arm26/arm26.osim.gz").read_bytes()))
+    m = osim.Model(str(src))
+    s = m.initSystem()
+    cs = m.getCoordinateSet()
+    sh, el = cs.get("r_shoulder_elev"), cs.get("r_elbow_flex")
+    sh.setValue(s, 0.6, False)
+    el.setValue(s, 1.2, False)
+    m.realizePosition(s)
+    hand = m.getBodySet().get("r_ulna_radius_hand")
+    x = hand.findStationLocationInGround(s, osim.Vec3(0.0, -0.25, 0.05))
+    d = np.array([1.0, 0.2, 0.4]) / np.linalg.norm([1.0, 0.2, 0.4])
+    ground = [x.get(i) + 0.35 * d[i] for i in range(3)]
+    rod = osim.ConstantDistanceConstraint(hand, osim.Vec3(0.0, -0.25, 0.05), m.getGround(), osim.Vec3(*ground), 0.35)
+    rod.setName("hand_rod")
+    m.addConstraint(rod)
+    m.finalizeConnections()
+    model_path = OUT / "constraints_arm26_rod.osim"
+    m.printToXML(str(model_path))
+    m = osim.Model(str(model_path))
+    s = m.initSystem()
+    cs = m.getCoordinateSet()
+    names = [cs.get(i).getName() for i in range(cs.getSize())]
+    t = np.linspace(0.0, 1.0, 201)
+    q = np.zeros((t.size, len(names)))
+    sh, el = cs.get("r_shoulder_elev"), cs.get("r_elbow_flex")
+    guess = 1.4
+    for k, tk in enumerate(t):
+        sh.setLocked(s, False)
+        sh.setValue(s, 0.7 + 0.1 * np.sin(2 * np.pi * tk), False)
+        el.setValue(s, guess, False)
+        sh.setLocked(s, True)
+        m.assemble(s)
+        guess = el.getValue(s)
+        q[k] = [cs.get(i).getValue(s) for i in range(cs.getSize())]
+    motion = OUT / "constraints_arm26_rod_motion.mot"
+    write_mot(motion, t, names, q)
+    tool = osim.AnalyzeTool()
+    tool.setName("arm26_rod")
+    tool.setModelFilename(str(model_path))
+    tool.setCoordinatesFileName(str(motion))
+    tool.setLowpassCutoffFrequency(-1)
+    tool.setInitialTime(0.2)
+    tool.setFinalTime(0.8)
+    tool.setSolveForEquilibrium(False)
+    tool.setResultsDir(str(tmp))
+    so = osim.StaticOptimization()
+    so.setName("StaticOptimization")
+    so.setStartTime(0.2)
+    so.setEndTime(0.8)
+    so.setStepInterval(1)
+    so.setUseModelForceSet(True)
+    so.setActivationExponent(2.0)
+    so.setUseMusclePhysiology(True)
+    so.setConvergenceCriterion(1e-8)
+    so.setMaxIterations(200)
+    tool.getAnalysisSet().cloneAndAppend(so)
+    setup = tmp / "setup.xml"
+    tool.printToXML(str(setup))
+    assert osim.AnalyzeTool(str(setup)).run()
+    shutil.copy(tmp / "arm26_rod_StaticOptimization_activation.sto", OUT / "so_arm26_rod_activation.sto")
+    print("arm26 rod: motion", q.shape, "SO written")
+
+
 def main() -> None:
     rng = np.random.default_rng(SEED)
     model_path = OUT / "constraints_test_model.osim"
@@ -127,6 +204,7 @@ def main() -> None:
             res = states(path, rng)
             np.savez_compressed(OUT / f"constraints_{case}.npz", **res)
             print(case, res["q"].shape, np.abs(res["q"] - res["q0"]).max())
+        arm26_rod(Path(tmp))
     append_readme("Body constraints (make_constraints.py)", f"""
 OpenSim {osim.GetVersionAndDate()}; script tests/reference/make_constraints.py, seed {SEED}.
 `constraints_bouncingblock.npz` (opensim-models BouncingBlock, two PointOnLineConstraints) and
@@ -135,6 +213,11 @@ constraints on Ball/Pin/Free joints): {N_STATES} states each: drawn coordinates,
 result, speeds projected onto G u = 0 (matter.calcG, least change), constrained udot of realizeAcceleration
 (gravity only), InverseDynamicsSolver.solve(s, udot); `sim_t`, `sim_q`: Manager (accuracy 1e-10)
 from the first state, coordinates at 0.1-0.5 s (gravity only).
+`constraints_arm26_rod.osim`: arm26 with a ConstantDistanceConstraint (hand point - ground
+point, 0.35 m); `constraints_arm26_rod_motion.mot`: shoulder 0.7 + 0.1 sin(2 pi t), elbow from
+Model.assemble (201 rows, 0-1 s); `so_arm26_rod_activation.sto`: AnalyzeTool StaticOptimization
+of it, 0.2-0.8 s, no low-pass, model force set, activation exponent 2, muscle physiology,
+convergence 1e-8.
 """)
 
 
