@@ -53,6 +53,9 @@ def test_model_matches_opensim(key, tmp_path):
                   f"path {int((bad & off).sum())}; the others up to {dm[bad & ~off].max(initial=0) * 1e3:.2f} mm")
             assert dm[bad & ~off].max(initial=0.0) < 5e-3
             assert dm.max() < 1e-2
+    if f"{key}:q_assembled" in REF:  # OpenSim's initSystem assembles the defaults
+        qa = REF[f"{key}:q_assembled"][order]
+        assert np.abs(model.default_q() - qa).max() < 1e-8
     print(f"{key}: body origins {dp:.1e} m, MTU lengths {worst:.1e} m")
     assert dp < 1e-6
     assert worst < 1e-4

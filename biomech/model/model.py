@@ -11,6 +11,7 @@ import numpy as np
 import pinocchio as pin  # noqa: F401  (annotations: the Model holds a pin.Model and makes pin.Data)
 
 from biomech.errors import DataError
+from biomech.model.constraints import assemble
 from biomech.model.coordinate_map import CoordinateMap
 from biomech.model.spec import ModelSpec
 
@@ -89,8 +90,12 @@ class Model:
                             f"(has: ground, {', '.join(self.body_names)})") from None
 
     def default_q(self) -> np.ndarray:
-        """(nq,) default coordinate values with couplers applied."""
-        return self.apply_couplers(self.coord_default.copy())
+        """(nq,) default coordinate values with couplers applied and, if the model has body
+        constraints, assembled as OpenSim's initSystem does (:func:`biomech.model.constraints.assemble`)."""
+        q = self.apply_couplers(self.coord_default.copy())
+        if self.spec.constraints:
+            q = assemble(self, q)
+        return q
 
     def apply_couplers(self, q: np.ndarray) -> np.ndarray:
         """Set every dependent coordinate of a CoordinateCouplerConstraint from its
