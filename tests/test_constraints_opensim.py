@@ -66,7 +66,7 @@ def test_constrained_accelerations_match_opensim(case):
 
 def test_inverse_dynamics_ignores_constraints_as_opensim(case):
     """OpenSim's InverseDynamicsSolver (and Tool) ignore constraints: so does biomech's ID."""
-    name, model, ref = case
+    _, model, ref = case
     tau = generalized_forces(model, ref["q"], ref["u"], ref["udot"], simbody_compat=True)
     assert np.abs(tau - ref["tau"]).max() < 1e-8
 
@@ -103,7 +103,7 @@ def _arm26_with_rod(tmp_path):
         <location_body_1>0.0 -0.25 0.05</location_body_1><location_body_2>{} {} {}</location_body_2>
         <constant_distance>0.35</constant_distance></ConstantDistanceConstraint></objects></ConstraintSet>""".format(*ground)
     import re
-    text = re.sub(r"<ConstraintSet[^>]*>.*?</ConstraintSet>|<ConstraintSet[^>]*/>", "", text, flags=re.S)
+    text = re.sub(r"<ConstraintSet[^>]*>.*?</ConstraintSet>|<ConstraintSet[^>]*/>", "", text, flags=re.DOTALL)
     text = text.replace("</ForceSet>", "</ForceSet>" + rod, 1)
     path = tmp_path / "arm26_rod.osim"
     path.write_text(text)

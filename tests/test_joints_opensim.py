@@ -78,7 +78,7 @@ def test_velocities_accelerations_and_id_match_opensim(case):
 def test_exact_mode_is_the_derivative_of_the_pose(case):
     """compat=False: body velocities and accelerations are the time derivatives of the poses
     along q(t) = q + t u + t^2/2 udot (central differences)."""
-    model, ref, bodies = _load(case)
+    model, ref, _ = _load(case)
     h = 1e-4
     for k in range(5):
         q, u, ud = ref["q"][k], ref["u"][k] * 0.5, ref["udot"][k] * 0.5
@@ -97,10 +97,10 @@ def test_exact_mode_is_the_derivative_of_the_pose(case):
 def test_ja1_spine_inverse_dynamics_matches_opensim_tool():
     """InverseDynamicsTool on the JA1 spine model (three ConstantCurvatureJoints, two
     EllipsoidJoints, walker knees) with its IK and the sprint's GRF, 6 Hz low-pass."""
+    import dataclasses
+
     from biomech.inverse.dynamics import inverse_dynamics
     from biomech.io.storage import read_storage
-
-    import dataclasses
 
     sprint = REPO / "data" / "c3d-sprinter"
     model = load_model(CASES["ja1spine"], muscles=False)

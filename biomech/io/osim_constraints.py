@@ -33,7 +33,7 @@ def body_constraint(reader, c) -> BodyConstraintSpec:
     b2, X2 = _frame(reader, c, s2, who)
     if b1 == b2:
         raise reader.err(f"{who}: both frames are on body {b1!r}")
-    vec = lambda tag: reader._vec(c, tag, 3, default=(0, 0, 0), owner=who)  # noqa: E731
+    vec = lambda tag: reader._vec(c, tag, 3, default=(0, 0, 0), owner=who)
     if kind == "point_on_line":
         d = reader._vec(c, "line_direction_vec", 3, owner=who)
         if np.linalg.norm(d) == 0:

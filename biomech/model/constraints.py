@@ -119,8 +119,8 @@ def constraint_terms(model, q, v=None, compat: bool = False):
         elif c.kind == "weld":
             R1, _ = fr.pose(c.body1, c.X1)
             R2, _ = fr.pose(c.body2, c.X2)
-            x1, J1, v1, a1, Jw1, w1, al1 = fr.point(c.body1, c.X1[:3, 3])
-            x2, J2, v2, a2, Jw2, w2, al2 = fr.point(c.body2, c.X2[:3, 3])
+            x1, J1, _, a1, Jw1, _, al1 = fr.point(c.body1, c.X1[:3, 3])
+            x2, J2, _, a2, Jw2, _, al2 = fr.point(c.body2, c.X2[:3, 3])
             E.append(x1 - x2), G.append(J1 - J2), B.append(a1 - a2)
             E.append(R1 @ pin.log3(R1.T @ R2)), G.append(Jw2 - Jw1), B.append(al2 - al1)
     if not E:

@@ -31,8 +31,8 @@ import numpy as np
 import opensim as osim
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from make_joints import u_indices  # noqa: E402
-from make_kinematics import DATA, OUT, append_readme  # noqa: E402
+from make_joints import u_indices
+from make_kinematics import DATA, OUT, append_readme
 
 SEED = 20261225
 N_STATES = 12
@@ -44,7 +44,7 @@ def build_test_model(path: Path) -> None:
     m.setName("constraints_test_model")
     m.setGravity(osim.Vec3(0, -9.81, 0))
     g = m.getGround()
-    mk = lambda n, mass: osim.Body(n, mass, osim.Vec3(0, -0.2, 0.01), osim.Inertia(0.02, 0.005, 0.02, 0.001, 0, 0))  # noqa: E731
+    mk = lambda n, mass: osim.Body(n, mass, osim.Vec3(0, -0.2, 0.01), osim.Inertia(0.02, 0.005, 0.02, 0.001, 0, 0))
     l1, l2, l3, f = mk("l1", 1.0), mk("l2", 0.8), mk("l3", 1.2), mk("f", 0.5)
     for b in (l1, l2, l3, f):
         m.addBody(b)

@@ -26,7 +26,7 @@ import numpy as np
 import opensim as osim
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from make_kinematics import DATA, OUT, append_readme  # noqa: E402
+from make_kinematics import DATA, OUT, append_readme
 
 ZOO = DATA / "opensim-models-zoo"
 SEED = 20261224
