@@ -13,7 +13,7 @@ import pytest
 from biomech.forward.constraints import constrained_accelerations
 from biomech.inverse.dynamics import generalized_forces
 from biomech.model.constraints import assemble, constraint_terms, velocity_jacobian
-from biomech.model.load import load_model
+from biomech.tools.load import load_model
 
 REPO = Path(__file__).resolve().parents[1]
 REF = REPO / "tests" / "reference" / "data"

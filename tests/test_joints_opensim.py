@@ -12,7 +12,7 @@ import pytest
 
 from biomech.inverse.dynamics import generalized_forces
 from biomech.model.kinematics import body_poses
-from biomech.model.load import load_model
+from biomech.tools.load import load_model
 from biomech.model.simbody_compat import simbody_acceleration_correction
 
 REPO = Path(__file__).resolve().parents[1]

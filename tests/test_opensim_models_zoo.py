@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from biomech.model.kinematics import body_poses
-from biomech.model.load import load_model
+from biomech.tools.load import load_model
 
 REPO = Path(__file__).resolve().parents[1]
 ZOO = REPO / "data" / "opensim-models-zoo"

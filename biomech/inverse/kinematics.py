@@ -1,3 +1,4 @@
+# Over 600 lines: one solver (problem and Jacobians, set-up, damped Gauss-Newton/Newton per frame) sharing _Problem.
 """Marker-based inverse kinematics: one weighted least-squares problem per frame.
 
 For each frame the coordinates q minimise OpenSim's InverseKinematicsSolver cost (Simbody's
@@ -52,7 +53,11 @@ import pinocchio as pin
 from scipy.linalg import lapack as _lapack
 
 from biomech.errors import DataError, ModelError
-from biomech.model import functions as _fn
+from biomech.spec import functions as _fn
+from biomech.io.ik_setup import IKSetup, IKTaskSet
+from biomech.io.storage import Table, read_storage
+from biomech.numerics.coordinates import coordinate_label, natural_quintic
+from biomech.io.storage import write_storage
 
 __all__ = ["IKResult", "inverse_kinematics", "marker_jacobians"]
 
@@ -132,7 +137,6 @@ class IKResult:
         Returns:
             The two paths written.
         """
-        from biomech.io.storage import write_storage
 
         out = Path(out_dir)
         out.mkdir(parents=True, exist_ok=True)
@@ -159,7 +163,7 @@ def _scalar_function(f):
     """``g(x) -> (f(x), f'(x), f''(x))`` for a Python float x. The coordinate map and the
     couplers are evaluated once per iteration at single points, where numpy's per-call
     overhead dominates; known OpenSim functions are evaluated in plain float arithmetic with
-    the same formulas (and the same extrapolation) as :mod:`biomech.model.functions`."""
+    the same formulas (and the same extrapolation) as :mod:`biomech.spec.functions`."""
     if isinstance(f, _fn.Multiplier):
         inner, s = _scalar_function(f.inner), float(f.scale)
 
@@ -173,7 +177,7 @@ def _scalar_function(f):
     if isinstance(f, _fn.Constant):
         c = float(f.c)
         return lambda x: (c, 0.0, 0.0)
-    if isinstance(f, _fn._PiecewiseCubic):
+    if isinstance(f, _fn.PiecewiseCubic):
         xs, ys, bs, cs, ds = (np.asarray(a, dtype=float).tolist() for a in (f.x, f.y, f.b, f.c, f.d))
         x0, xn, kmax = xs[0], xs[-1], max(len(xs) - 2, 0)
         roundoff = _fn._SIMM_ROUNDOFF
@@ -456,7 +460,6 @@ def marker_jacobians(model, q, marker_names=None) -> np.ndarray:
 
 def _task_lists(model, markers, tasks):
     """(marker weights dict or {}, applied coordinate tasks, coordinate file, setup)."""
-    from biomech.io.ik_setup import IKSetup, IKTaskSet
 
     if tasks is None:
         return {}, (), None, None
@@ -529,7 +532,6 @@ def _coordinate_targets(model, ctasks, coordinate_file, coordinates, times):
 
 
 def _load_coordinates(model, source):
-    from biomech.io.storage import Table, read_storage
 
     if source is None:
         raise DataError("coordinate tasks take their value from_file but no coordinate file is given")
@@ -540,7 +542,6 @@ def _load_coordinates(model, source):
 def _interpolate_column(model, table, name, times):
     """Coordinate ``name`` of a motion table at ``times`` (rad or m): the natural quintic
     spline through the samples (OpenSim's GCVSplineSet of degree 5, zero error variance)."""
-    from biomech.inverse.coordinates import coordinate_label, natural_quintic
 
     labels = [coordinate_label(lab) for lab in table.labels]
     if name not in labels:
@@ -570,6 +571,7 @@ def _frame_window(time, t0, t1):
 # ----------------------------------------------------------------------------- the solver
 
 
+# Over 100 lines: argument checks, set-up and the frame loop of one solver, in the order OpenSim's IKTool runs them.
 def inverse_kinematics(model, markers, tasks=None, t0: float | None = None, t1: float | None = None,
                        *, q0: np.ndarray | None = None, bounds: str = "clamped",
                        coordinates=None, tol: float = 1e-8, max_iterations: int = 100,

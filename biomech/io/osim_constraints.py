@@ -1,12 +1,12 @@
 """OpenSim 4.6 constraints between bodies (PointOnLineConstraint, PointConstraint,
 WeldConstraint, ConstantDistanceConstraint), read into
-:class:`~biomech.model.spec.BodyConstraintSpec`. CoordinateCouplerConstraint is read by
+:class:`~biomech.spec.model.BodyConstraintSpec`. CoordinateCouplerConstraint is read by
 :meth:`biomech.io.osim.OsimReader.couplers`."""
 from __future__ import annotations
 
 import numpy as np
 
-from biomech.model.spec import BodyConstraintSpec
+from biomech.spec.model import BodyConstraintSpec
 
 BODY_CONSTRAINTS = ("PointOnLineConstraint", "PointConstraint", "WeldConstraint", "ConstantDistanceConstraint")
 
@@ -33,7 +33,9 @@ def body_constraint(reader, c) -> BodyConstraintSpec:
     b2, X2 = _frame(reader, c, s2, who)
     if b1 == b2:
         raise reader.err(f"{who}: both frames are on body {b1!r}")
-    vec = lambda tag: reader._vec(c, tag, 3, default=(0, 0, 0), owner=who)
+    def vec(tag):
+        return reader._vec(c, tag, 3, default=(0, 0, 0), owner=who)
+
     if kind == "point_on_line":
         d = reader._vec(c, "line_direction_vec", 3, owner=who)
         if np.linalg.norm(d) == 0:

@@ -1,6 +1,6 @@
 """OpenSim 4.6 joints whose pose is a nonlinear function of several coordinates:
 ConstantCurvatureJoint, EllipsoidJoint, ScapulothoracicJoint (read into a
-:class:`~biomech.model.spec.JointBlockSpec`; the kinematics are in
+:class:`~biomech.spec.model.JointBlockSpec`; the kinematics are in
 :mod:`biomech.model.joint_blocks`).
 
 - ConstantCurvatureJoint (``ConstantCurvatureJoint.cpp``): coordinates x, z, y rotations;
@@ -17,8 +17,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from biomech.model.functions import Linear
-from biomech.model.spec import AxisSpec, JointBlockSpec
+from biomech.spec.functions import Linear
+from biomech.spec.model import AxisSpec, JointBlockSpec
 
 BLOCK_JOINTS = ("ConstantCurvatureJoint", "EllipsoidJoint", "ScapulothoracicJoint")
 

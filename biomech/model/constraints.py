@@ -1,5 +1,5 @@
 """Body constraints of a model (OpenSim 4.6's PointOnLineConstraint, PointConstraint,
-WeldConstraint, ConstantDistanceConstraint; :class:`~biomech.model.spec.BodyConstraintSpec`):
+WeldConstraint, ConstantDistanceConstraint; :class:`~biomech.spec.model.BodyConstraintSpec`):
 position errors, their Jacobian in the user's coordinates and the acceleration bias, and
 assembly (OpenSim's ``Model::assemble``).
 
@@ -22,7 +22,7 @@ import numpy as np
 import pinocchio as pin
 
 from biomech.errors import SolverError
-from biomech.model.spec import GROUND
+from biomech.spec.model import GROUND
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 

@@ -35,7 +35,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from biomech.errors import ModelError
-from biomech.model.functions import Function
+from biomech.spec.functions import Function
 
 _AXES = {"x": np.array([1.0, 0.0, 0.0]), "y": np.array([0.0, 1.0, 0.0]), "z": np.array([0.0, 0.0, 1.0])}
 

@@ -44,7 +44,9 @@ def build_test_model(path: Path) -> None:
     m.setName("constraints_test_model")
     m.setGravity(osim.Vec3(0, -9.81, 0))
     g = m.getGround()
-    mk = lambda n, mass: osim.Body(n, mass, osim.Vec3(0, -0.2, 0.01), osim.Inertia(0.02, 0.005, 0.02, 0.001, 0, 0))
+    def mk(n, mass):
+        return osim.Body(n, mass, osim.Vec3(0, -0.2, 0.01), osim.Inertia(0.02, 0.005, 0.02, 0.001, 0, 0))
+
     l1, l2, l3, f = mk("l1", 1.0), mk("l2", 0.8), mk("l3", 1.2), mk("f", 0.5)
     for b in (l1, l2, l3, f):
         m.addBody(b)

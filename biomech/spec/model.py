@@ -13,7 +13,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from biomech.model.functions import Function
+from biomech.spec.forces import ForceSpecs
+from biomech.spec.functions import Function
 
 GROUND = "ground"
 
@@ -146,5 +147,11 @@ class ModelSpec:
     couplers: list[CouplerSpec] = field(default_factory=list)
     markers: list[MarkerSpec] = field(default_factory=list)
     constraints: list[BodyConstraintSpec] = field(default_factory=list)  # other than couplers
-    muscles: object = None  # biomech.path.spec.MusclePathSpec list + parameters, filled by the importer
     credits: str = ""
+    #: the muscles' paths (:class:`~biomech.spec.paths.MusclePathSpec`, in file order) and
+    #: parameters (:class:`~biomech.spec.muscle_parameters.MuscleParameters`, same order);
+    #: empty / None for a skeleton-only spec
+    muscle_paths: tuple = ()
+    muscle_parameters: object = None
+    #: non-muscle forces, actuators and contact geometry of the model
+    forces: ForceSpecs = field(default_factory=ForceSpecs)
