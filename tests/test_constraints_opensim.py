@@ -133,7 +133,7 @@ def test_static_optimization_leaves_the_constraint_force_free(tmp_path):
     table = Table(None, "rod", t, list(model.coord_names), q)
     res = static_optimization(model, table, reserves=1.0, t0=0.2, t1=0.8, accelerations="spline")
     assert (res.status == "optimal").all()
-    kin = res.extras["kinematics"]
+    kin = res.details.kinematics
     geo = model.muscles.paths.evaluate(model, kin.q, kin.v)
     worst_rod, worst_acc, load, incons = 0.0, 0.0, 0.0, 0.0
     for k in range(0, kin.time.size, 10):
@@ -141,7 +141,7 @@ def test_static_optimization_leaves_the_constraint_force_free(tmp_path):
         tau_r = np.zeros(model.nq)
         for j, name in enumerate(res.actuator_names):
             tau_r[model.coord_index(name.replace("reserve_", "").split("/")[-1])] += res.actuator_force[k, j]
-        r = res.extras["tau_id"][k] - tau_m - tau_r
+        r = res.details.tau_id[k] - tau_m - tau_r
         _, G, _ = constraint_terms(model, kin.q[k])
         lam = np.linalg.lstsq(G.T, r, rcond=None)[0]
         worst_rod = max(worst_rod, float(np.abs(r - G.T @ lam).max()))
@@ -195,7 +195,8 @@ def test_static_optimization_with_a_constraint_matches_opensim():
     from biomech.io.storage import read_storage
 
     model = load_model(REF / "constraints_arm26_rod.osim")
-    res = static_optimization(model, REF / "constraints_arm26_rod_motion.mot", t0=0.2, t1=0.8)
+    motion = read_storage(REF / "constraints_arm26_rod_motion.mot")
+    res = static_optimization(model, motion, t0=0.2, t1=0.8)
     ref = read_storage(REF / "so_arm26_rod_activation.sto")
     assert (res.status == "optimal").all()
     assert res.time.size == ref.time.size and np.abs(res.time - ref.time).max() < 1e-9
@@ -203,7 +204,7 @@ def test_static_optimization_with_a_constraint_matches_opensim():
     d = np.abs(res.activation - A)
     import dataclasses
     free = dataclasses.replace(model, spec=dataclasses.replace(model.spec, constraints=[]))
-    d_free = np.abs(static_optimization(free, REF / "constraints_arm26_rod_motion.mot", t0=0.2, t1=0.8).activation - A)
+    d_free = np.abs(static_optimization(free, motion, t0=0.2, t1=0.8).activation - A)
     print(f"arm26 rod SO vs OpenSim: activations max {d.max():.1e}, RMS {np.sqrt(np.mean(d ** 2)):.1e} "
           f"(ignoring the rod: max {d_free.max():.2f})")
     # the level of the unconstrained gait2392 parity (max 7e-3, RMS 2e-3: OpenSim's optimizer);

@@ -7,10 +7,11 @@ import numpy as np
 import pytest
 
 from biomech.errors import DataError, ModelError
-from biomech.forward.cli import register
-from biomech.forward.controls import ControlMap, excitations_from_activations, read_controls
+from biomech.cli.forward import register
+from biomech.forward.controls import ControlMap, excitations_from_activations
+from biomech.tools.forward import read_controls
 from biomech.forward.dynamics import ForwardModel
-from biomech.forward.simulation import simulate
+from biomech.tools.forward import simulate
 from biomech.forward.state import initial_values_from_table
 from biomech.io.storage import read_storage, write_storage
 from conftest import DATA, REF, load
@@ -65,12 +66,14 @@ def test_states_file_round_trip(tmp_path):
     where it ended."""
     model = load("gait2392")
     res = simulate(model, CONTROLS, INITIAL, t0=0.0, t1=0.05, locked=PELVIS, t_eval=[0.0, 0.05])
-    paths = res.write(tmp_path, "run")
+    written = res.write(tmp_path, "run")
+    paths = res.write_files(tmp_path, "run")
+    assert written == list(paths.values()) and all(p.is_file() for p in written)
     table = read_storage(paths["states"])
     assert "/jointset/knee_r/knee_angle_r/value" in table.labels
     assert "/forceset/soleus_r/activation" in table.labels and "/forceset/soleus_r/fiber_length" in table.labels
     q, v, act, lm, _ = initial_values_from_table(model, table, 0.05)
-    fm = ForwardModel(model, CONTROLS, q_fixed=q, locked=PELVIS)
+    fm = ForwardModel(model, read_controls(CONTROLS), q_fixed=q, locked=PELVIS)
     x = fm.initial_state(q, v, act, fiber_length=lm)
     np.testing.assert_allclose(x, res.x[-1], rtol=1e-9, atol=1e-9)
     kin = read_storage(paths["q"])

@@ -112,7 +112,9 @@ def test_ja1_spine_inverse_dynamics_matches_opensim_tool():
     assert beta and not set(beta) & set(table.labels)
     table = dataclasses.replace(table, labels=table.labels + beta, data=np.column_stack(
         [table.data] + [np.full(table.time.size, model.coord_default[model.coord_index(c)]) for c in beta]))
-    args = (model, table, sprint / "JA1Gait35_external_forces.xml")
+    from biomech.io.external_loads import read_external_loads
+
+    args = (model, table, read_external_loads(sprint / "JA1Gait35_external_forces.xml"))
     res = inverse_dynamics(*args, lowpass=6.0, simbody_compat=True)
     ref = read_storage(REF / "id_ja1spine.sto")
     assert res.time.size == ref.time.size

@@ -1,6 +1,7 @@
 """The model's muscles: parameters (one array per property) plus their compiled paths."""
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 from biomech.errors import DataError, ModelError
@@ -31,7 +32,9 @@ class MuscleSet:
 def muscle_geometry(model, q, v=None, data=None) -> MuscleGeometry:
     """MTU lengths (…, nm) m, lengthening speeds (…, nm) m/s (with ``v``) and moment arms
     (…, nm, nq) m of every muscle, for q (nq,) or (n_frames, nq) and optional v of the same
-    shape. Moment arms are ``-dl/dq`` (OpenSim's sign), computed analytically."""
+    shape, with the muscle and coordinate names on its axes. Moment arms are ``-dl/dq``
+    (OpenSim's sign), computed analytically."""
     if model.muscles is None:
         raise ModelError(f"model {model.name!r} has no muscles")
-    return model.muscles.paths.evaluate(model, q, v, data)
+    geo = model.muscles.paths.evaluate(model, q, v, data)
+    return dataclasses.replace(geo, muscle_names=tuple(model.muscles.names), coord_names=tuple(model.coord_names))

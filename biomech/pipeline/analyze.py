@@ -43,23 +43,19 @@ import numpy as np
 
 from biomech.errors import DataError
 from biomech.pipeline.config import TrialConfig, fingerprint
-from biomech.pipeline.json_files import json_safe, write_json
-from biomech.tools.load import load_model
-from biomech.numerics.coordinates import coordinate_label
-from biomech.io.storage import write_storage
-from biomech.inverse.compliant_static_optimization import compliant_static_optimization
-from biomech.inverse.dynamics import inverse_dynamics
 from biomech.io.external_loads import read_external_loads
-from biomech.io.storage import read_storage
-from biomech.pipeline.events import task_cycles
-from biomech.pipeline.tools import muscle_analysis
-from biomech.version import __version__
-from biomech.path.muscle_set import muscle_geometry
+from biomech.io.storage import read_storage, write_storage
 from biomech.muscle.tendon import rigid_tendon
-from biomech.inverse.static_optimization import static_optimization
-from biomech.pipeline.markers import scale_subject, scaled_config
-from biomech.pipeline.markers import convert_trial_c3d
-from biomech.pipeline.markers import run_inverse_kinematics
+from biomech.numerics.coordinates import coordinate_label
+from biomech.path.muscle_set import muscle_geometry
+from biomech.pipeline.events import task_cycles
+from biomech.pipeline.json_files import json_safe, write_json
+from biomech.pipeline.markers import convert_trial_c3d, run_inverse_kinematics, scale_subject, scaled_config
+from biomech.tools.analyses import muscle_analysis
+from biomech.tools.inverse_dynamics import inverse_dynamics
+from biomech.tools.load import load_model
+from biomech.tools.static_optimization import static_optimization
+from biomech.version import __version__
 
 SUMMARY_SCHEMA = "biomech.trial-summary/1"
 SUMMARY_FILE = "summary.json"
@@ -81,7 +77,7 @@ RESERVE_FLOOR = 1.0
 def _load_model(config: TrialConfig):
     if config.model.lower().endswith(".osim"):
         return load_model(config.model)
-    return load_model(config.model, subject=config.variant)
+    return load_model(config.model, variant=config.variant)
 
 
 def check_inputs(config: TrialConfig) -> None:
@@ -119,19 +115,19 @@ def _fiber_states(model, res, form: str) -> dict:
     p = model.muscles.params
     lopt = np.asarray(p.optimal_fiber_length, float)
     if form == "rigid":
-        kin = res.extras["kinematics"]
+        kin = res.details.kinematics
         geo = muscle_geometry(model, kin.q, kin.v)
         a = np.nan_to_num(res.activation, nan=0.0)
         r = rigid_tendon(p, geo.lengths, geo.speeds, np.clip(a, 0.0, 1.0))
-        active = res.activation * res.extras["max_force"]
+        active = res.activation * res.details.max_force
         passive = r.passive_fiber_force * r.cos_pennation
         out = {"fiber_length": r.fiber_length, "fiber_velocity": r.fiber_velocity,
                "active_fiber_force": active, "passive_fiber_force": passive, "tendon_force": res.muscle_force}
     else:
-        ex = res.extras
-        out = {"fiber_length": ex["fiber_length"], "fiber_velocity": ex["fiber_velocity"],
-               "active_fiber_force": ex["active_fiber_force"], "passive_fiber_force": ex["passive_fiber_force"],
-               "tendon_force": ex["tendon_force"]}
+        d = res.details
+        out = {"fiber_length": d.fiber_length, "fiber_velocity": d.fiber_velocity,
+               "active_fiber_force": d.active_fiber_force, "passive_fiber_force": d.passive_fiber_force,
+               "tendon_force": d.tendon_force}
     out["normalized_fiber_length"] = out["fiber_length"] / lopt[None, :]
     return out
 
@@ -171,11 +167,11 @@ def _write_table(path: Path, time, labels, data, name: str) -> str:
 
 
 def _static_optimization(model, table, loads, config: TrialConfig, form: str):
-    kw = dict(actuators=config.actuators, t0=config.t0, t1=config.t1, lowpass=config.lowpass_hz,
+    kw = dict(actuators=config.actuators, t0=config.t0, t1=config.t1, lowpass=config.lowpass,
               solver=config.solver, reserves=config.reserves, simbody_compat=config.simbody_compat)
     if form == "rigid":
-        return static_optimization(model, table, loads, passive=config.passive, **kw)
-    return compliant_static_optimization(model, table, loads, tendon=form, **kw)
+        kw["passive"] = config.passive
+    return static_optimization(model, table, loads, tendon=form, **kw)
 
 
 # Over 100 lines: the trial's steps in order (scale, IK, ID, SO per formulation, comparisons, report), each with its error record.
@@ -258,12 +254,10 @@ def analyze_trial(config: TrialConfig, out_dir, *, report: bool = True) -> dict:
 
         # inverse dynamics
         tic = _time.perf_counter()
-        ids = inverse_dynamics(model, table, loads, t0=config.t0, t1=config.t1, lowpass=config.lowpass_hz,
+        ids = inverse_dynamics(model, table, loads, t0=config.t0, t1=config.t1, lowpass=config.lowpass,
                                simbody_compat=config.simbody_compat)
-        files["id"] = Path(ids.write(out / f"{name}_id.sto")).name
-        files["id_residuals"] = _write_table(out / f"{name}_id_residuals.sto", ids.time,
-                                             ["FX", "FY", "FZ", "MX", "MY", "MZ"],
-                                             np.column_stack([ids.residual_force, ids.residual_moment]), "Residuals")
+        id_file, residuals_file = ids.write(out, name)
+        files["id"], files["id_residuals"] = id_file.name, residuals_file.name
         timings["inverse_dynamics_s"] = _time.perf_counter() - tic
         t0, t1 = float(ids.time[0]), float(ids.time[-1])
         summary["window"] = [t0, t1]
@@ -293,7 +287,7 @@ def analyze_trial(config: TrialConfig, out_dir, *, report: bool = True) -> dict:
         # muscle analysis (geometry)
         if config.muscle_analysis:
             tic = _time.perf_counter()
-            ma = muscle_analysis(model, table, out, t0=config.t0, t1=config.t1, lowpass=config.lowpass_hz, name=name)
+            ma = muscle_analysis(model, table, out, t0=config.t0, t1=config.t1, lowpass=config.lowpass, name=name)
             files["muscle_analysis"] = {k: Path(v).name for k, v in ma.items() if not k.startswith("moment_arm_")}
             files["muscle_analysis"]["moment_arms"] = sorted(Path(v).name for k, v in ma.items()
                                                              if k.startswith("moment_arm_"))
@@ -302,19 +296,20 @@ def analyze_trial(config: TrialConfig, out_dir, *, report: bool = True) -> dict:
         # static optimization, one formulation at a time
         summary["static_optimization"] = {}
         files["static_optimization"] = {}
-        for form in config.formulations:
+        for form in config.tendon:
             tic = _time.perf_counter()
             try:
                 res = _static_optimization(model, table, loads, config, form)
                 prefix = f"{name}_{form}"
-                so_files = {k: Path(v).name for k, v in res.write(out, prefix).items()}
+                res.write(out, prefix)
+                so_files = {k: Path(v).name for k, v in res.output_files(out, prefix).items()}
                 states = _fiber_states(model, res, form)
                 for key, label in FIBER_FILES.items():
                     so_files[key] = _write_table(out / f"{prefix}_MuscleAnalysis_{label}.sto", res.time,
                                                  res.muscle_names, states[key], label)
-                if "excitation" in res.extras:
+                if getattr(res.details, "excitation", None) is not None:
                     so_files["excitation"] = _write_table(out / f"{prefix}_StaticOptimization_excitation.sto",
-                                                          res.time, res.muscle_names, res.extras["excitation"],
+                                                          res.time, res.muscle_names, res.details.excitation,
                                                           "Excitation")
             except Exception as exc:  # recorded: the other formulations still run
                 summary["errors"][f"static_optimization:{form}"] = {
@@ -335,8 +330,8 @@ def analyze_trial(config: TrialConfig, out_dir, *, report: bool = True) -> dict:
                    "activation_peak": float(np.nanmax(res.activation)) if res.activation.size else 0.0,
                    "reserves": _reserves(model, res, tau_id, list(model.coord_names))}
             rec["reserves_ok"] = all(r.get("ok", True) for r in rec["reserves"].values())
-            if "excitation_out_of_range" in res.extras:
-                rec["excitation_out_of_range_frames"] = int(np.any(res.extras["excitation_out_of_range"], axis=1).sum())
+            if getattr(res.details, "excitation_out_of_range", None) is not None:
+                rec["excitation_out_of_range_frames"] = int(np.any(res.details.excitation_out_of_range, axis=1).sum())
             summary["static_optimization"][form] = rec
             timings[f"so_{form}_s"] = _time.perf_counter() - tic
             del res, states

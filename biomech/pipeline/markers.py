@@ -49,7 +49,7 @@ from biomech.pipeline.json_files import write_json
 from biomech.pipeline.scale import scale_model
 from biomech.io.c3d_convert import convert_c3d
 from biomech.io.external_loads import read_external_loads
-from biomech.inverse.kinematics import inverse_kinematics
+from biomech.tools.inverse_kinematics import inverse_kinematics  # the tools front door: reads from_file coordinate files
 from biomech.io.ik_setup import read_ik_setup
 
 SCALE_SCHEMA = "biomech.scaling/1"

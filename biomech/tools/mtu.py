@@ -1,4 +1,4 @@
-"""``biomech mtu-simulate``: one muscle of a model as an isolated MTU (the in-silico
+"""One muscle of a model as an isolated MTU (the in-silico
 dynamometer), driven by a prescribed MTU length and excitation read from .sto files.
 
     biomech mtu-simulate --model M.osim --muscle soleus_r --length L.sto --excitation U.sto \\
@@ -17,10 +17,11 @@ import numpy as np
 from scipy.interpolate import CubicSpline
 
 from biomech.errors import DataError
-from biomech.muscle.curves import CURVE_FAMILIES
-from biomech.muscle.simulate import MTU_OUTPUTS, TENDON_FORMULATIONS, PiecewiseLinear, simulate_mtu
+from biomech.io.storage import read_storage, write_storage
+from biomech.muscle.simulate import MTU_OUTPUTS, PiecewiseLinear, simulate_mtu
+from biomech.tools.load import load_model
 
-__all__ = ["register", "run_mtu_simulation"]
+__all__ = ["run_mtu_simulation"]
 
 
 def _muscle_column(table, muscle: str, what: str) -> np.ndarray:
@@ -50,9 +51,6 @@ def run_mtu_simulation(model, muscle: str, length, excitation, out, *, tendon: s
     'native' follows the muscle's OpenSim class. ``max_step`` [s] defaults to the smallest
     excitation sample interval, so that no excitation sample is stepped over.
     """
-    from biomech.io.storage import read_storage, write_storage  # the CLI reads files; the
-    from biomech.tools.load import load_model                  # physics layer does not
-
     m = load_model(model) if isinstance(model, (str, Path)) else model
     p = m.muscles.params.select([m.muscles.index(muscle)])
     lt = read_storage(length)
@@ -90,36 +88,3 @@ def run_mtu_simulation(model, muscle: str, length, excitation, out, *, tendon: s
     return path
 
 
-def _command(a) -> int:
-    path = run_mtu_simulation(a.model, a.muscle, a.length, a.excitation, a.out, tendon=a.tendon,
-                              curves=a.curves, t0=a.t0, t1=a.t1, max_step=a.max_step,
-                              activation_dynamics=not a.no_activation_dynamics)
-    print(f"wrote {path}")
-    return 0
-
-
-def register(subparsers) -> None:
-    """Add ``mtu-simulate`` to the ``biomech`` command line (``subparsers`` from
-    ``argparse.ArgumentParser.add_subparsers``)."""
-    s = subparsers.add_parser(
-        "mtu-simulate", help="one muscle as an isolated MTU under prescribed length and excitation",
-        description="Integrate one muscle of a model (activation and tendon dynamics) under a "
-                    "prescribed MTU length and excitation; writes DIR/<muscle>_mtu.sto.")
-    s.add_argument("--model", required=True, help=".osim model (or a bundled model's name)")
-    s.add_argument("--muscle", required=True)
-    s.add_argument("--length", required=True,
-                   help=".sto with the MTU length [m] (column named after the muscle, or one column)")
-    s.add_argument("--excitation", required=True,
-                   help=".sto with the excitation (column named after the muscle or ending in "
-                        "/<muscle>, or one column)")
-    s.add_argument("--tendon", choices=list(TENDON_FORMULATIONS), default="compliant")
-    s.add_argument("--curves", choices=["native", *CURVE_FAMILIES], default="native",
-                   help="curve family (default: the muscle's OpenSim class)")
-    s.add_argument("--t0", type=float, default=None, help="start time, s")
-    s.add_argument("--t1", type=float, default=None, help="end time, s")
-    s.add_argument("--max-step", type=float, default=None,
-                   help="largest integration step, s (default: the excitation sample interval)")
-    s.add_argument("--no-activation-dynamics", action="store_true",
-                   help="take the excitation file as the activation")
-    s.add_argument("--out", required=True, help="output folder")
-    s.set_defaults(func=_command)
