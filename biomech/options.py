@@ -185,8 +185,9 @@ OPTIONS: dict[str, Option] = {o.name: o for o in (
            "none: no filter; must be > 0 and below the data's Nyquist frequency)",
            key_aliases=("lowpass_hz",), check=_lowpass, parse=parse_lowpass),
     Option("simbody_compat", "--simbody-compat", "simbody_compat", bool,
-           "reproduce Simbody's approximate velocity terms of coupled CustomJoints (walker knee), "
-           "for OpenSim parity", flag_aliases=("--opensim-compat",), check=check_bool),
+           "reproduce OpenSim's velocity terms for OpenSim parity: Simbody's approximation for coupled "
+           "CustomJoints (walker knee), OpenSim's mobilizer speeds of Ball, Free, Ellipsoid, "
+           "Scapulothoracic and ConstantCurvature joints", flag_aliases=("--opensim-compat",), check=check_bool),
     Option("variant", "--variant", "variant", str,
            "a bundled model's variant, e.g. 'subject01' (default: the generic model)"),
     Option("tendon", "--tendon", "tendon", str,

@@ -121,7 +121,8 @@ def generalized_forces(model, q, v, a, loads: list[SampledLoad] | None = None, d
     same frames. With ``with_residuals`` also returns the root wrench (force (n, 3) N,
     moment (n, 3) N m about the root body's COM, ground axes) and the root body index.
     ``simbody_compat`` reproduces Simbody's approximate velocity terms of CustomJoints whose
-    rotations share one coordinate (see :mod:`biomech.model.simbody_compat`)."""
+    rotations share one coordinate (see :mod:`biomech.model.simbody_compat`) and OpenSim's
+    mobilizer speeds of Ball, Free and multi-coordinate joints (:mod:`biomech.model.joint_blocks`)."""
     q = np.asarray(q, dtype=float)
     single = q.ndim == 1
     tau, res_f, res_m, root_b, _ = _solve(model, q, v, a, loads, data, with_residuals, simbody_compat)
@@ -219,8 +220,9 @@ def inverse_dynamics(model, coordinates, external_loads=None, *, t0: float | Non
     ``coordinates``: a :class:`~biomech.io.storage.Table`; ``external_loads``: an
     :class:`~biomech.io.external_loads.ExternalLoads` or None (files: :func:`biomech.tools.inverse_dynamics.inverse_dynamics`,
     ``bm.inverse_dynamics``); ``lowpass`` in Hz (None: no filter). ``simbody_compat``
-    reproduces OpenSim's approximate velocity terms for coupled CustomJoints (the walker knee);
-    the default is the exact dynamics.
+    reproduces OpenSim's approximate velocity terms for coupled CustomJoints (the walker knee)
+    and its mobilizer speeds of Ball, Free and multi-coordinate joints; the default is the
+    exact dynamics.
     """
     tic = _time.perf_counter()
     require_object(coordinates, "coordinates", "bm.inverse_dynamics")
