@@ -122,7 +122,8 @@ def generalized_forces(model, q, v, a, loads: list[SampledLoad] | None = None, d
     same frames. With ``with_residuals`` also returns the root wrench (force (n, 3) N,
     moment (n, 3) N m about the root body's COM, ground axes) and the root body index.
     ``simbody_compat`` reproduces Simbody's approximate velocity terms of CustomJoints whose
-    rotations share one coordinate (see :mod:`biomech.model.simbody_compat`)."""
+    rotations share one coordinate (see :mod:`biomech.model.simbody_compat`) and OpenSim's
+    mobilizer speeds of Ball, Free and multi-coordinate joints (:mod:`biomech.model.joint_blocks`)."""
     q = np.asarray(q, dtype=float)
     single = q.ndim == 1
     tau, res_f, res_m, root_b, _ = _solve(model, q, v, a, loads, data, with_residuals, simbody_compat)
@@ -156,6 +157,7 @@ def _solve(model, q, v, a, loads, data, with_residuals: bool, simbody_compat: bo
     vc = v[..., cmap.pin_coord]
     vp = d1 * vc
     ap = d1 * a[..., cmap.pin_coord] + d2 * vc * vc
+    cmap.apply_blocks(q, v, a, vp, ap, compat=simbody_compat)
     if simbody_compat:
         ap = ap + simbody_acceleration_correction(model, q, v)
     tau_pin = np.empty((n, cmap.npin))
@@ -206,6 +208,8 @@ def _solve(model, q, v, a, loads, data, with_residuals: bool, simbody_compat: bo
     res_f = root_w[:, :3]
     res_m = root_w[:, 3:] - row_cross(root_c, res_f)
     tau = (d1 * tau_pin) @ cmap.selection
+    if cmap.blocks or (simbody_compat and cmap.angular):
+        tau = tau + cmap.block_tau(q, tau_pin, compat=simbody_compat)
     return tau, res_f, res_m, root_b, com
 
 
@@ -218,9 +222,10 @@ def inverse_dynamics(model, coordinates, external_loads=None, *, t0: float | Non
     ``coordinates``: a :class:`~biomech.io.storage.Table`; ``external_loads``: an
     :class:`~biomech.io.external_loads.ExternalLoads` or None (files: :func:`biomech.tools.inverse_dynamics.inverse_dynamics`,
     ``bm.inverse_dynamics``); ``lowpass`` in Hz (None: no filter). ``simbody_compat``
-    reproduces OpenSim's approximate velocity terms for coupled CustomJoints (the walker knee);
-    the default is the exact dynamics. A coordinates column that is no coordinate of the model
-    is refused unless ``allow_extra_columns`` (a 2D model on a 3D trial's IK).
+    reproduces OpenSim's approximate velocity terms for coupled CustomJoints (the walker knee)
+    and its mobilizer speeds of Ball, Free and multi-coordinate joints; the default is the
+    exact dynamics. A coordinates column that is no coordinate of the model is refused unless
+    ``allow_extra_columns`` (a 2D model on a 3D trial's IK).
     """
     tic = _time.perf_counter()
     simbody_compat = validate.boolean(simbody_compat, "simbody_compat")

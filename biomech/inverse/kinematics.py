@@ -54,7 +54,7 @@ from scipy.linalg import lapack as _lapack
 
 import biomech.validate as validate
 from biomech.dataframe import to_dataframe
-from biomech.errors import DataError
+from biomech.errors import DataError, ModelError
 from biomech.io.ik_setup import IKSetup, IKTaskSet
 from biomech.io.storage import write_storage
 from biomech.numerics.coordinates import coordinate_label, natural_quintic
@@ -275,6 +275,10 @@ class _Problem:
                          for c in couplers]
         # --- coordinate map: pin dof k = f_k(q[pin_coord[k]])
         self.pin_coord = cmap.pin_coord.copy()
+        if cmap.blocks:
+            raise ModelError(f"{model.source}: inverse kinematics does not support multi-coordinate joints yet "
+                             f"({', '.join(b.name for b in cmap.blocks)}: ConstantCurvatureJoint, EllipsoidJoint or "
+                             "ScapulothoracicJoint)")
         self.nonident = [(k, int(cmap.pin_coord[k]), _scalar_function(f))
                          for k, f in enumerate(cmap.functions) if not f.is_identity]
         self.npin = cmap.npin

@@ -19,6 +19,7 @@ import qpsolvers
 import biomech.validate as validate
 from biomech.errors import DataError
 from biomech.model.actuators import ActuatorSet, actuator_generalized_forces, reserve_actuators
+from biomech.model.constraints import constraint_terms
 from biomech.numerics.coordinates import natural_quintic, prepare_coordinates
 from biomech.inverse.dynamics import generalized_forces
 from biomech.inverse.so_result import StaticOptimizationResult
@@ -137,6 +138,21 @@ def coordinate_reduction(model, q: np.ndarray, free: np.ndarray) -> np.ndarray:
     return phi
 
 
+def constraint_reduction(model, q: np.ndarray, phi: np.ndarray) -> np.ndarray:
+    """(n, nq, nfree - m) ``phi N``: the coupler reduction times an orthonormal basis N of the
+    speeds that keep the body constraints (PointOnLine, Point, Weld, ConstantDistance; the null
+    space of ``G phi``). The frame equations ``(phi N)^T (tau - R F - T u) = 0`` leave the
+    constraint forces ``G^T lambda`` free, which is what OpenSim's StaticOptimization gets by
+    solving the constrained forward dynamics for the accelerations."""
+    out = []
+    for qk, pk in zip(np.atleast_2d(q), phi):
+        _, G, _ = constraint_terms(model, qk)
+        _, sv, Vt = np.linalg.svd(G @ pk)
+        rank = int(np.sum(sv > 1e-10 * max(1.0, sv.max(initial=0.0))))
+        out.append(pk @ Vt[rank:].T)
+    return np.array(out)
+
+
 def opensim_so_accelerations(ts, qs, at):
     """OpenSim's StaticOptimization takes the target accelerations as the derivative of a
     quintic spline fitted to the speeds (themselves the derivative of the coordinates' spline)."""
@@ -234,6 +250,9 @@ def check_tendon_options(model, substeps, solver) -> None:
     """The checks every tendon-state formulation makes before reading its frames."""
     if model.muscles is None:
         raise DataError(f"model {model.name!r} has no muscles to optimize")
+    if model.spec.constraints:  # rigid SO projects its equations (constraint_reduction)
+        raise DataError(f"model {model.name!r} has body constraints ({', '.join(c.name for c in model.spec.constraints)}), "
+                        "which the compliant and fully-activated formulations do not support yet")
     if isinstance(substeps, bool) or not isinstance(substeps, (int, np.integer)) or substeps < 1:
         raise DataError(f"substeps must be a positive integer, got {substeps!r}")
     if solver not in qpsolvers.available_solvers:

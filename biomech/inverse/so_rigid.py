@@ -23,8 +23,9 @@ import qpsolvers
 
 from biomech.errors import DataError
 from biomech.model.actuators import model_actuators as actuators_of_model
-from biomech.inverse.so_frames import (activation_weights, build_frame_qp, coordinate_reduction, free_coordinates,
-                                       prepare_frames, solve_frame_qp, tracking_terms)
+from biomech.inverse.so_frames import (activation_weights, build_frame_qp, constraint_reduction,
+                                       coordinate_reduction, free_coordinates, prepare_frames, solve_frame_qp,
+                                       tracking_terms)
 from biomech.inverse.so_result import RigidDetails, StaticOptimizationResult
 from biomech.muscle.rigid_tendon_forces import (rigid_tendon_active_force_at_full_activation,
                                                 rigid_tendon_passive_force)
@@ -73,7 +74,9 @@ def rigid_static_optimization(model, coordinates, external_loads=None, *, actuat
     fmax = rigid_tendon_active_force_at_full_activation(p, geo.lengths, geo.speeds)
     fpass = rigid_tendon_passive_force(p, geo.lengths, geo.speeds) if passive == "include" else None
     free = free_coordinates(model)
-    phi = coordinate_reduction(model, kin.q, free) if model.couplers else None
+    phi = coordinate_reduction(model, kin.q, free) if model.couplers or model.spec.constraints else None
+    if model.spec.constraints:  # body constraints: the equations along the constrained motions
+        phi = constraint_reduction(model, kin.q, phi)
     nm, na = model.nm, acts.n
     w_act = activation_weights(model, weights)
     wts = np.concatenate([w_act, np.ones(na)])

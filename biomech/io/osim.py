@@ -18,6 +18,8 @@ import xml.etree.ElementTree as ET
 import numpy as np
 
 from biomech.errors import ModelError
+from biomech.io.osim_constraints import BODY_CONSTRAINTS, body_constraint
+from biomech.io.osim_joints import BLOCK_JOINTS, block_joint
 from biomech.io.osim_functions import find_function_element, parse_function
 from biomech.spec.transforms import rotation_body_fixed_xyz, transform
 from biomech.spec.functions import Constant, Linear
@@ -27,7 +29,7 @@ from biomech.spec.model import (GROUND, AxisSpec, BodySpec, CoordinateSpec, Coup
 _SCOPED_TAG = re.compile(rb"<(/?)([A-Za-z_][\w.]*)::([\w.:]+)")
 
 SUPPORTED_JOINTS = ("CustomJoint", "PinJoint", "WeldJoint", "SliderJoint", "BallJoint",
-                    "FreeJoint", "UniversalJoint", "GimbalJoint", "PlanarJoint")
+                    "FreeJoint", "UniversalJoint", "GimbalJoint", "PlanarJoint") + BLOCK_JOINTS
 
 
 class OsimReader:
@@ -126,6 +128,8 @@ class OsimReader:
         for joint in self.model.findall("JointSet/objects/*"):
             jname = joint.get("name", "")
             self._index_offset_frames(joint.find("frames"), f"/jointset/{jname}")
+        for constraint in self.model.findall("ConstraintSet/objects/*"):  # WeldConstraint's frames
+            self._index_offset_frames(constraint.find("frames"), f"/constraintset/{constraint.get('name', '')}")
         self._index_offset_frames(self.model.find("components"), "")
 
     def _index_offset_frames(self, container: ET.Element | None, owner: str):
@@ -216,8 +220,13 @@ class OsimReader:
                 raise self.err(f"{who}: ground cannot be a joint's child")
             coords = self._coordinates_of(joint, jname)
             cnames = [c.get("name") for c in coords]
-            axes = self._axes(joint, jtype, who, cnames)
-            motions = self._motion_types(jtype, axes, cnames)
+            block = None
+            if jtype in BLOCK_JOINTS:
+                axes, block, X_P_F, X_C_M = block_joint(self, joint, jtype, who, cnames, X_P_F, X_C_M)
+                motions = {cn: "rotational" for cn in cnames}
+            else:
+                axes = self._axes(joint, jtype, who, cnames)
+                motions = self._motion_types(jtype, axes, cnames)
             for c in coords:
                 cn = c.get("name")
                 cwho = f"Coordinate {cn!r} of {who}"
@@ -231,7 +240,7 @@ class OsimReader:
                     range=(float(rng[0]), float(rng[1])),
                     locked=self._bool(c, "locked"), clamped=self._bool(c, "clamped"))
                 coord_order.append(cn)
-            joints.append(JointSpec(jname, jtype, parent, child, X_P_F, X_C_M, tuple(axes), tuple(cnames)))
+            joints.append(JointSpec(jname, jtype, parent, child, X_P_F, X_C_M, tuple(axes), tuple(cnames), block))
         joints = self._topological(joints)
         return joints, [coord_specs[n] for n in self._coordinate_order(joints, coord_order)]
 
@@ -371,9 +380,11 @@ class OsimReader:
             enforced = self._bool(c, "isEnforced", default=True) and not self._bool(c, "isDisabled", default=False)
             if not enforced:
                 continue
+            if c.tag in BODY_CONSTRAINTS:
+                continue  # body_constraints()
             if c.tag != "CoordinateCouplerConstraint":
                 raise self.err(f"{who}: constraint type {c.tag} is not supported "
-                               "(supported: CoordinateCouplerConstraint)")
+                               f"(supported: CoordinateCouplerConstraint, {', '.join(BODY_CONSTRAINTS)})")
             ind = (c.findtext("independent_coordinate_names") or "").split()
             dep = (c.findtext("dependent_coordinate_name") or "").strip()
             if len(ind) != 1:
@@ -387,6 +398,15 @@ class OsimReader:
             fn = parse_function(fe, f"{self.fname}: {who}")
             out.append(CouplerSpec(c.get("name", ""), dep, ind[0], fn,
                                    self._float(c, "scale_factor", default=1.0, owner=who)))
+        return out
+
+    def body_constraints(self):
+        """The enforced PointOnLine, Point, Weld and ConstantDistance constraints."""
+        out = []
+        for c in self.model.findall("ConstraintSet/objects/*"):
+            enforced = self._bool(c, "isEnforced", default=True) and not self._bool(c, "isDisabled", default=False)
+            if enforced and c.tag in BODY_CONSTRAINTS:
+                out.append(body_constraint(self, c))
         return out
 
     # ----------------------------------------------------------------- markers
@@ -420,4 +440,5 @@ def skeleton_spec(r: OsimReader) -> ModelSpec:
     return ModelSpec(name=r.name, source=r.path, gravity=r.gravity(), bodies=r.bodies(),
                      joints=joints, coordinates=coords,
                      couplers=r.couplers({c.name for c in coords}), markers=r.markers(),
+                     constraints=r.body_constraints(),
                      credits=(r.model.findtext("credits") or "").strip())

@@ -59,6 +59,22 @@ class AxisSpec:
 
 
 @dataclass(frozen=True)
+class JointBlockSpec:
+    """The multi-coordinate part of a joint (OpenSim's ConstantCurvatureJoint and
+    EllipsoidJoint, the ellipsoid of a ScapulothoracicJoint), applied at F before the
+    joint's ``axes``: ``kind`` 'constant_curvature' (``params`` = (neutral angles (3,) rad,
+    length m)) or 'ellipsoid' (``params`` = (radii (3,) m,)); ``coordinates`` its three
+    coordinates; ``order`` the Euler sequence of R_FM; ``X_after`` (4, 4) a fixed placement
+    after it (identity but for the ScapulothoracicJoint). See :mod:`biomech.model.joint_blocks`."""
+
+    kind: str
+    coordinates: tuple
+    order: str
+    params: tuple
+    X_after: np.ndarray
+
+
+@dataclass(frozen=True)
 class JointSpec:
     """A joint: X_P_F places the joint frame F in the parent body, X_C_M the frame M in the
     child body; ``axes`` are applied as OpenSim's SpatialTransform does (translations in F,
@@ -72,6 +88,7 @@ class JointSpec:
     X_C_M: np.ndarray
     axes: tuple
     coordinates: tuple
+    block: JointBlockSpec | None = None
 
 
 @dataclass(frozen=True)
@@ -83,6 +100,28 @@ class CouplerSpec:
     independent: str
     function: Function
     scale_factor: float
+
+
+@dataclass(frozen=True)
+class BodyConstraintSpec:
+    """An OpenSim 4.6 constraint between two bodies (frames ``X1`` in ``body1``, ``X2`` in
+    ``body2``, 4x4, each placing the constraint frame in its body):
+
+    - 'point_on_line' (PointOnLineConstraint): body1 carries the line (``direction`` unit (3,)
+      and ``point`` (3,), in frame 1), body2 the follower point ``follower`` (3,) in frame 2;
+    - 'point' (PointConstraint): ``location1`` in frame 1 coincides with ``location2`` in frame 2;
+    - 'weld' (WeldConstraint): frame 1 and frame 2 coincide;
+    - 'constant_distance' (ConstantDistanceConstraint): ``location1`` and ``location2`` stay
+      ``distance`` m apart.
+    ``params`` holds those named arrays/values."""
+
+    name: str
+    kind: str
+    body1: str
+    X1: np.ndarray
+    body2: str
+    X2: np.ndarray
+    params: dict
 
 
 @dataclass(frozen=True)
@@ -107,6 +146,7 @@ class ModelSpec:
     coordinates: list[CoordinateSpec] = field(default_factory=list)
     couplers: list[CouplerSpec] = field(default_factory=list)
     markers: list[MarkerSpec] = field(default_factory=list)
+    constraints: list[BodyConstraintSpec] = field(default_factory=list)  # other than couplers
     credits: str = ""
     #: the muscles' paths (:class:`~biomech.spec.paths.MusclePathSpec`, in file order) and
     #: parameters (:class:`~biomech.spec.muscle_parameters.MuscleParameters`, same order);
