@@ -191,9 +191,12 @@ def _compliant_trial(p, ts, L, V, MA, TAU, TT, f_prev, w_act, lb_a, ub_a, lb_u, 
         iters[k] = it
         resid = A_k[:, :nm] @ f + A_k[:, nm:] @ u - TAU[k]
         viol[k] = float(np.abs(resid).max())
-        # a frame whose activations leave their bounds (a(F) of a clamped fiber can blow up) is no
-        # feasible optimum either: flagged, never reported as optimal
-        in_bounds = bool(np.all(a >= lb_k - 1e-6) and np.all(a <= ub_k + 1e-6))
+        # a frame whose activations leave [0, max_control] (a(F) of a clamped fiber with a slack
+        # tendon can blow up: 1.7e4 on the JA1 sprint) is no feasible optimum either: flagged,
+        # never reported as optimal. (An activation between 0 and the minimum activation is the
+        # slack tendon's a(F) and stays as it was; a small excess over the activation dynamics'
+        # reach within the frame is the linearized bound's, shown in excitation_out_of_range.)
+        in_bounds = bool(np.all(a >= -1e-6) and np.all(a <= ub_a + 1e-6))
         status[k] = "optimal" if ok and in_bounds and it < GN_MAX_ITER and \
             viol[k] < 1e-6 * (1 + np.abs(TAU[k]).max()) else "least-squares"
         act[k], ctl[k], force_n[k] = a, u, f
