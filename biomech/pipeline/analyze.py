@@ -152,6 +152,18 @@ def _reserves(model, res, tau_id, coord_names) -> dict:
     return out
 
 
+def warning_records(caught) -> list[dict]:
+    """Warnings caught during an analysis, grouped: ``category``, ``message``, ``where`` (the
+    module that raised it, from its file), ``count``."""
+    groups: dict = {}
+    for w in caught:
+        parts = Path(str(w.filename)).with_suffix("").parts
+        where = ".".join(parts[parts.index("biomech"):]) if "biomech" in parts else Path(str(w.filename)).stem
+        key = (w.category.__name__, str(w.message), where)
+        groups[key] = groups.get(key, 0) + 1
+    return [{"category": c, "message": m, "where": wh, "count": n} for (c, m, wh), n in sorted(groups.items())]
+
+
 def _write_table(path: Path, time, labels, data, name: str) -> str:
     from biomech.io.storage import write_storage
     write_storage(path, time, list(labels), np.asarray(data, float), name=name)
@@ -202,7 +214,9 @@ def analyze_trial(config: TrialConfig, out_dir, *, report: bool = True) -> dict:
     from biomech.inverse.dynamics import inverse_dynamics
     from biomech.io.external_loads import read_external_loads
     from biomech.io.storage import read_storage
-    from biomech.pipeline.events import task_cycles
+    from biomech.pipeline.events import gait_cycles, task_cycles
+    from biomech.pipeline.trial_kinematics import (jump_phases, root_body, write_coordinates_and_speeds, write_grf,
+                                                   write_segments)
     from biomech.pipeline.tools import muscle_analysis
 
     tic0 = _time.perf_counter()
@@ -245,6 +259,8 @@ def analyze_trial(config: TrialConfig, out_dir, *, report: bool = True) -> dict:
                             "model_mass_kg": model.total_mass, "mass_kg": mass,
                             "coord_names": list(model.coord_names),
                             "coord_motion": list(model.coord_motion),
+                            "coord_range": np.asarray(model.coord_range, float),
+                            "root_body": root_body(model),
                             "root_coordinates": sorted(_root_coordinates(model))}
         summary["muscles"] = {"names": list(p.names),
                               "max_isometric_force": np.asarray(p.max_isometric_force, float),
@@ -302,6 +318,8 @@ def analyze_trial(config: TrialConfig, out_dir, *, report: bool = True) -> dict:
                                      threshold=config.event_threshold_n, up=up)
         summary["events"] = {e.name: e.as_dict() for e in events}
         summary["cycles"] = [c.as_dict() for c in cycles]
+        if config.task in ("walk", "run"):  # the report shows every cycle of both feet
+            summary["cycles_by_side"] = {s: [c.as_dict() for c in gait_cycles(events, t0, t1, s)] for s in ("r", "l")}
         summary["event_threshold_n"] = config.event_threshold_n
         if loads is not None:
             ground = [F for F in loads.forces if F.force_expressed_in_body == "ground"]
@@ -311,6 +329,15 @@ def analyze_trial(config: TrialConfig, out_dir, *, report: bool = True) -> dict:
                                                      [F.name for F in ground],
                                                      np.column_stack([F.force[keep] @ up for F in ground]),
                                                      "Vertical GRF")
+                files["grf"] = write_grf(loads, t0, t1, out, name)
+        files.update(write_coordinates_and_speeds(model, table, ids.kinematics, out, name))
+        files["segments"] = write_segments(model, ids.kinematics, out, name)
+        if config.task == "jump":
+            from biomech.io.storage import read_storage as _read  # the file just written
+            seg = _read(out / files["segments"])
+            summary["phases"] = jump_phases(summary["cycles"], seg.time, seg.column(f"{root_body(model)}_y")
+                                            if abs(up[1]) > 0.5 else seg.columns([f"{root_body(model)}_{a}"
+                                                                                for a in "xyz"]) @ up)
         timings["events_s"] = _time.perf_counter() - tic
 
         # muscle analysis (geometry)
@@ -364,6 +391,7 @@ def analyze_trial(config: TrialConfig, out_dir, *, report: bool = True) -> dict:
             timings[f"so_{form}_s"] = _time.perf_counter() - tic
             del res, states
     summary["warnings"] = sorted({f"{w.category.__name__}: {w.message}" for w in caught})
+    summary["warning_records"] = warning_records(caught)
 
     # comparisons from the saved files (the report reads the same numbers)
     from biomech.report.compare import formulation_comparison, reference_agreement

@@ -15,29 +15,34 @@ import math
 
 import numpy as np
 
+from biomech.report.cycles import mean_and_spread
+
 try:
     from matplotlib.ticker import MaxNLocator
 except ImportError as exc:  # pragma: no cover - the reports are an optional feature
     raise ImportError("biomech's reports draw with matplotlib, which is not installed "
                       "(pip install 'biomech[plot]')") from exc
 
-COLORS = {"rigid": "#1f77b4", "fully-activated": "#2ca02c", "compliant": "#d62728", "reference": "#333333",
+# formulations in blue / orange / purple: red and green are the lab's left and right
+COLORS = {"rigid": "#1f77b4", "fully-activated": "#9467bd", "compliant": "#ff7f0e", "reference": "#333333",
           "active": "#9467bd", "passive": "#8c564b"}
-_CYCLE = ["#1f77b4", "#d62728", "#2ca02c", "#ff7f0e", "#9467bd", "#8c564b", "#e377c2", "#7f7f7f"]
+_CYCLE = ["#1f77b4", "#ff7f0e", "#9467bd", "#8c564b", "#e377c2", "#17becf", "#bcbd22", "#7f7f7f"]
+#: font sizes (pt) at the figure's natural size (the HTML shows figures at 96 px per inch)
+TICK_PT, LABEL_PT, TITLE_PT, LEGEND_PT = 9, 9.5, 10, 9.5
 
 
 def color(key: str, i: int = 0) -> str:
     return COLORS.get(key, _CYCLE[i % len(_CYCLE)])
 
 
-def _grid(n: int, ncols: int, panel=(2.7, 2.1), title: str | None = None):
+def _grid(n: int, ncols: int, panel=(3.4, 2.4), title: str | None = None, legend_rows: int = 1):
     """A figure of n panels in rows of ``ncols``, with fixed margins in inches (no layout
     engine: constrained layout doubles the drawing time of a many-panel figure)."""
     from matplotlib.figure import Figure
 
     ncols = max(1, min(ncols, n))
     nrows = max(1, math.ceil(n / ncols))
-    left, right, top, bottom, gap_w, gap_h = 0.6, 0.15, 0.55 if title else 0.3, 0.85, 0.55, 0.55
+    left, right, top, bottom, gap_w, gap_h = 0.8, 0.35, 0.6 if title else 0.35, 0.75 + 0.25 * legend_rows, 0.75, 0.7
     width = panel[0] * ncols
     height = panel[1] * nrows + top + bottom
     fig = Figure(figsize=(width, height))
@@ -49,14 +54,14 @@ def _grid(n: int, ncols: int, panel=(2.7, 2.1), title: str | None = None):
     for ax in axes[n:]:
         ax.set_visible(False)
     if title:
-        fig.suptitle(title, fontsize=11, y=1 - 0.12 / height, va="top")
+        fig.suptitle(title, fontsize=11.5, y=1 - 0.12 / height, va="top")
     return fig, axes[:n]
 
 
 def _decorate(ax, panel: dict, x_is_cycle: bool) -> None:
-    ax.set_title(panel.get("title", ""), fontsize=9)
-    ax.set_ylabel(panel.get("ylabel", ""), fontsize=8)
-    ax.tick_params(labelsize=7)
+    ax.set_title(panel.get("title", ""), fontsize=TITLE_PT)
+    ax.set_ylabel(panel.get("ylabel", ""), fontsize=LABEL_PT)
+    ax.tick_params(labelsize=TICK_PT)
     for value, label in panel.get("hlines", []):
         ax.axhline(value, color="#999999", lw=0.8, ls=":", label=label)
     for x, label, c in panel.get("vlines", []):
@@ -93,7 +98,7 @@ def cycle_panels(panels: list[dict], *, title: str | None = None, xlabel: str = 
             ax.axvline(toe_off, color="#777777", lw=0.7, ls="--")
         _decorate(ax, panel, True)
     for ax in axes[-min(len(axes), ncols):]:
-        ax.set_xlabel(xlabel, fontsize=8)
+        ax.set_xlabel(xlabel, fontsize=LABEL_PT)
     _legend(fig, axes)
     return fig
 
@@ -102,18 +107,18 @@ def time_panels(panels: list[dict], *, title: str | None = None, xlabel: str = "
                 legend: str = "figure"):
     """Curves over time with threshold lines, event markers and shaded intervals; ``legend``
     'figure' (one for all panels) or 'panel' (each panel its own)."""
-    fig, axes = _grid(len(panels), ncols, panel=(3.5, 2.2), title=title)
+    fig, axes = _grid(len(panels), ncols, panel=(3.5, 2.4), title=title)
     for ax, panel in zip(axes, panels):
         for i, line in enumerate(panel["lines"]):
             c = line.get("color") or color(line.get("label", ""), i)
             ax.plot(line["x"], line["y"], color=c, lw=1.1, ls=line.get("style", "-"), label=line.get("label"))
         _decorate(ax, panel, False)
     for ax in axes[-min(len(axes), ncols):]:
-        ax.set_xlabel(xlabel, fontsize=8)
+        ax.set_xlabel(xlabel, fontsize=LABEL_PT)
     if legend == "panel":
         for ax in axes:
             if any(not lab.startswith("_") for lab in ax.get_legend_handles_labels()[1]):
-                ax.legend(fontsize=6, frameon=False, loc="best")
+                ax.legend(fontsize=LEGEND_PT, frameon=False, loc="upper left", bbox_to_anchor=(1.0, 1.0))
     else:
         _legend(fig, axes)
     return fig
@@ -128,4 +133,54 @@ def _legend(fig, axes) -> None:
                 seen[lab] = h
     if seen:
         fig.legend(list(seen.values()), list(seen.keys()), loc="lower center", ncols=min(len(seen), 6),
-                   fontsize=8, frameon=False, bbox_to_anchor=(0.5, 0.0))
+                   fontsize=LEGEND_PT, frameon=False, bbox_to_anchor=(0.5, 0.0))
+
+
+def side_panels(panels: list[dict], *, title: str | None = None, xlabel: str = "gait cycle [%]", ncols: int = 3,
+                band_label: str = "normative mean ± 1 SD"):
+    """Left and right curves overlaid in the lab colours (red left, green right): every cycle
+    thin, the side's mean bold, the side's toe off a vertical line of its colour, and a grey
+    band (mean ± SD) when the panel has one. A panel::
+
+        {"title": str, "ylabel": str, "x": (n,) (default 0-100 %),
+         "sides": {"l": {"curves": (k, n), "toe_off": x or None, "label": str}, "r": {...}},
+         "extra": [{"x", "y", "color", "style", "label", "lw"}],   # further lines (EMG, activations)
+         "bars": [{"x0", "x1", "y", "color", "label"}],             # on/off bars (axes fraction y)
+         "band": ((n,), (n,)) or None, "vlines": [(x, label, color)]}
+    """
+    from biomech.report.clinical import SIDE_COLORS, side_name
+
+    fig, axes = _grid(len(panels), ncols, title=title)
+    for ax, panel in zip(axes, panels):
+        band = panel.get("band")
+        x = panel.get("x")
+        for s, entry in panel.get("sides", {}).items():
+            curves = np.atleast_2d(np.asarray(entry["curves"], float))
+            if curves.size == 0:
+                continue
+            xs = np.linspace(0, 100, curves.shape[1]) if x is None else np.asarray(x, float)
+            c = SIDE_COLORS.get(s, "#333333")
+            for cv in curves:
+                ax.plot(xs, cv, color=c, lw=0.6, alpha=0.55)
+            mean = mean_and_spread(curves)[0]
+            ax.plot(xs, mean, color=c, lw=2.0, label=entry.get("label", f"{side_name(s)} (mean)"))
+            off = entry.get("toe_off")
+            if off is not None and np.isfinite(off):
+                ax.axvline(off, color=c, lw=1.0, ls="--", label=f"toe off, {side_name(s)}")
+        if band is not None:
+            xs = np.linspace(0, 100, len(band[0])) if x is None else np.asarray(x, float)
+            m, sd = (np.asarray(b, float) for b in band)
+            ax.fill_between(xs, m - sd, m + sd, color="#bbbbbb", alpha=0.45, lw=0, label=band_label, zorder=0)
+        for line in panel.get("extra", []):
+            ax.plot(line["x"], line["y"], color=line.get("color", "#333333"), lw=line.get("lw", 1.4),
+                    ls=line.get("style", "-"), label=line.get("label", "_"))
+        for bar in panel.get("bars", []):  # y in axes fraction: the bars never change the data limits
+            ax.plot([bar["x0"], bar["x1"]], [bar["y"], bar["y"]], color=bar.get("color", "#333333"), lw=4,
+                    solid_capstyle="butt", transform=ax.get_xaxis_transform(), label=bar.get("label", "_"))
+        _decorate(ax, panel, x is None)
+        if panel.get("zero_line", True):
+            ax.axhline(0.0, color="#888888", lw=0.5)
+    for ax in axes[-min(len(axes), ncols):]:
+        ax.set_xlabel(xlabel, fontsize=LABEL_PT)
+    _legend(fig, axes)
+    return fig

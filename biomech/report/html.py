@@ -5,14 +5,17 @@ from __future__ import annotations
 import base64
 import html
 import io
+import json
 import math
 from pathlib import Path
 
 #: resolution of the embedded figures (dots per inch)
-FIGURE_DPI = 80
+FIGURE_DPI = 150
+#: CSS pixels per inch of figure: figures show at their natural size (fonts at their point sizes)
+_CSS_PX_PER_INCH = 96
 
 _CSS = """
-body { font-family: DejaVu Sans, Helvetica, Arial, sans-serif; margin: 2em auto; max-width: 1100px; color: #222;
+body { font-family: DejaVu Sans, Helvetica, Arial, sans-serif; margin: 2em auto; max-width: 1240px; color: #222;
        line-height: 1.4; padding: 0 1em; }
 h1 { font-size: 1.6em; border-bottom: 2px solid #444; padding-bottom: .2em; }
 h2 { font-size: 1.3em; margin-top: 1.8em; border-bottom: 1px solid #bbb; }
@@ -22,7 +25,7 @@ th, td { border: 1px solid #ccc; padding: .2em .5em; text-align: right; }
 th { background: #f0f0f0; }
 td.text, th.text { text-align: left; }
 .ok { color: #1a7f37; } .bad { color: #b42318; font-weight: bold; } .note { color: #666; font-size: .9em; }
-figure { margin: 1em 0; } figure img { max-width: 100%; }
+figure { margin: 1em 0; } figure img { max-width: 100%; height: auto; }
 figcaption { font-size: .85em; color: #444; }
 pre { background: #f6f6f6; padding: .5em; overflow-x: auto; font-size: .8em; }
 """
@@ -49,6 +52,20 @@ def fmt(x, digits: int = 3) -> str:
     return f"{v:.{digits}g}" if abs(v) < 10 ** digits else f"{v:.0f}"
 
 
+def figure_labels(fig) -> dict:
+    """What a reader sees of a figure's text: per visible axes its title, x and y labels and tick
+    label size (pt), and the figure legend's entries (kept in the HTML for checks)."""
+    axes = []
+    for ax in fig.axes:
+        if not ax.get_visible():
+            continue
+        ticks = [t.get_fontsize() for t in ax.get_xticklabels() + ax.get_yticklabels()]
+        axes.append({"title": ax.get_title(), "x": ax.get_xlabel(), "y": ax.get_ylabel(),
+                     "shares_x_label": not ax.get_xlabel(), "tick_pt": min(ticks) if ticks else None})
+    legend = [t.get_text() for lg in fig.legends for t in lg.get_texts()]
+    return {"axes": axes, "legend": legend}
+
+
 class HtmlDocument:
     """Build a report section by section, then :meth:`write` it (one file)."""
 
@@ -67,6 +84,10 @@ class HtmlDocument:
     def verdict(self, text: str, ok: bool | None) -> None:
         cls = "note" if ok is None else ("ok" if ok else "bad")
         self.parts.append(f'<p class="{cls}">{html.escape(text)}</p>')
+
+    def bullets(self, items: list[str], cls: str = "") -> None:
+        c = f' class="{cls}"' if cls else ""
+        self.parts.append(f"<ul{c}>" + "".join(f"<li>{html.escape(t)}</li>" for t in items) + "</ul>")
 
     def preformatted(self, text: str) -> None:
         self.parts.append(f"<pre>{html.escape(text)}</pre>")
@@ -101,12 +122,14 @@ class HtmlDocument:
         FigureCanvasAgg(fig)
         buf = io.BytesIO()
         fig.savefig(buf, format="png", dpi=FIGURE_DPI)
+        meta = html.escape(json.dumps(figure_labels(fig)), quote=True)
+        width = round(fig.get_figwidth() * _CSS_PX_PER_INCH)
         fig.clear()
         data = base64.b64encode(buf.getvalue()).decode("ascii")
         self.n_figures += 1
         alt = html.escape(caption or f"figure {self.n_figures}")
-        self.parts.append(f'<figure><img class="figure" alt="{alt}" src="data:image/png;base64,{data}">'
-                          f"<figcaption>{html.escape(caption)}</figcaption></figure>")
+        self.parts.append(f'<figure><img class="figure" alt="{alt}" style="width:{width}px" data-axes="{meta}" '
+                          f'src="data:image/png;base64,{data}"><figcaption>{html.escape(caption)}</figcaption></figure>')
 
     def render(self) -> str:
         return ("<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">"

@@ -15,7 +15,14 @@ from biomech.report.compare import reference_agreement
 from biomech.report.cycles import cycle_curves, mean_and_spread
 from biomech.report.figures import COLORS, color, cycle_panels, time_panels
 from biomech.report.groups import group_members, group_mean, group_sum
+from biomech.report.axis import CurveAxis
+from biomech.report.diagnostics import comparison_title, section_diagnostics, section_emg
+from biomech.report.emg import emg_panels
+from biomech.report.gait import (CurveExport, section_grf, section_kinematics, section_kinetics, section_muscles,
+                                 section_spatiotemporal)
 from biomech.report.html import HtmlDocument
+from biomech.report.normative import Normative, read_normative
+from biomech.report.status import assess, warning_sentences
 
 
 def _pct(x):
@@ -113,8 +120,11 @@ def _bw(summary: dict) -> tuple[float | None, float | None]:
 def section_summary(doc: HtmlDocument, results) -> None:
     s = results.summary
     st = s.get("settings", {})
-    doc.verdict(f"Status: {results.status}" + (f" — errors in: {', '.join(s['errors'])}" if s.get("errors") else ""),
-                results.status == "ok")
+    verdict, reasons = assess(results)
+    doc.verdict(f"Status: {verdict}" + ("" if reasons else " — residuals, reserves and solver flags within their "
+                                        "limits"), verdict == "ok")
+    if reasons:
+        doc.bullets(reasons, "bad")
     m = s.get("model", {})
     rows = [["task", results.task], ["model", f"{m.get('name', st.get('model'))} ({m.get('source', '')})"],
             ["mass", f"{results.mass:.2f} kg" + (" (model)" if st.get("mass") is None else " (stated)")],
@@ -178,55 +188,12 @@ def section_events(doc: HtmlDocument, results) -> None:
         inside = lambda x: tab.time[0] <= x <= tab.time[-1]  # noqa: E731
         vl = [(x, "foot strike", "#1a7f37") for x in ev.get("foot_strike", []) if inside(x)] + \
              [(x, "toe off", "#b42318") for x in ev.get("toe_off", []) if inside(x)]
-        panels.append({"title": f"{name} ({ev.get('body', '')})", "ylabel": "vertical force (N)",
+        panels.append({"title": f"{name} ({ev.get('body', '')})", "ylabel": "vertical force [N]",
                        "lines": [{"x": tab.time, "y": tab.data[:, j], "color": color("", j), "label": "_"}],
                        "hlines": [(thr, f"threshold {thr:g} N")], "vlines": vl,
                        "shade": [(c["start"], c["end"]) for c in results.cycles if c["kind"] != "window"]})
     doc.figure(time_panels(panels, title="Vertical ground reaction forces and events", ncols=min(3, len(panels))),
                f"Events from the vertical GRF (threshold {thr:g} N); shaded: {cycle_description(results.cycles)}.")
-
-
-def section_moments(doc: HtmlDocument, results) -> None:
-    coords = leg_coordinates(results)
-    curves = moment_curves(results, coords)
-    if not curves:
-        return
-    panels = []
-    for c, cv in curves.items():
-        mean, sd = mean_and_spread(cv)
-        unit = "N/kg" if _id_label(results.table("id"), c).endswith("_force") else "N m/kg"
-        panels.append({"title": c, "ylabel": unit, "lines": [{"label": "inverse dynamics", "y": mean, "spread": sd,
-                                                             "curves": cv, "color": "#333333"}]})
-    doc.figure(cycle_panels(panels, title=f"Joint moments per body mass ({results.name})",
-                            toe_off=toe_off_percent(results.cycles)),
-               f"Inverse dynamics normalized to the cycle: mean ± SD over {len(results.cycles)} cycle(s); "
-               "dashed: toe off.")
-
-
-def section_muscles(doc: HtmlDocument, results) -> None:
-    forms = results.formulations
-    if not forms:
-        doc.paragraph("No static optimization results.", "note")
-        return
-    for quantity, how, unit, title in (("activation", "mean", "activation", "Activations"),
-                                       ("tendon_force", "sum", "N", "Muscle forces")):
-        per_form = {f: group_curves(results, f, quantity, how) for f in forms}
-        groups = list(next(iter(per_form.values())).keys())
-        if not groups:
-            doc.paragraph("No muscle of the compared groups in this model.", "note")
-            return
-        panels = []
-        for g in groups:
-            lines = []
-            for f in forms:
-                if g in per_form[f]:
-                    mean, sd = mean_and_spread(per_form[f][g])
-                    lines.append({"label": f, "y": mean, "spread": sd, "color": color(f)})
-            panels.append({"title": g, "ylabel": unit, "lines": lines})
-        what = "force-weighted mean activation" if how == "mean" else "summed tendon force"
-        doc.figure(cycle_panels(panels, title=f"{title} by muscle group ({results.side} side)", ncols=5,
-                                toe_off=toe_off_percent(results.cycles)),
-                   f"{title}: {what} of each group, per formulation, mean ± SD over the cycles.")
 
 
 def section_comparison(doc: HtmlDocument, results) -> None:
@@ -237,7 +204,7 @@ def section_comparison(doc: HtmlDocument, results) -> None:
         return
     for key, c in comp.items():
         a, b = c["formulations"]
-        doc.heading(f"{a} against {b}", 3)
+        doc.heading(f"{a.capitalize()} against {b} tendon", 3)
         rows = []
         for g, v in c["groups"].items():
             rows.append([g, v["force_peak_N"][a], v["force_peak_N"][b], v["force_rms_difference_N"],
@@ -254,9 +221,9 @@ def section_comparison(doc: HtmlDocument, results) -> None:
                       "rigid tendon with passive force excluded, as OpenSim, the part the fibers would carry). Fiber "
                       "states are the group's max-isometric-force-weighted means.", "note")
     tendon_forms = [f for f in forms if f in ("rigid", "fully-activated", "compliant")]
-    qty = [("active_fiber_force", "sum", "active (solid), passive (dashed), N"),
-           ("normalized_fiber_length", "mean", "fiber length, l/lopt"),
-           ("fiber_velocity", "mean", "fiber velocity, m/s")]
+    qty = [("active_fiber_force", "sum", "active —, passive -- [N]"),
+           ("normalized_fiber_length", "mean", "fiber length [l/lopt]"),
+           ("fiber_velocity", "mean", "fiber velocity [m/s]")]
     curves = {(f, q): group_curves(results, f, q, how) for f in tendon_forms for q, how, _ in qty}
     passive = {f: group_curves(results, f, "passive_fiber_force", "sum") for f in tendon_forms}
     panels = []
@@ -271,12 +238,22 @@ def section_comparison(doc: HtmlDocument, results) -> None:
                 if q == "active_fiber_force" and g in passive[f]:
                     lines.append({"label": "_", "y": mean_and_spread(passive[f][g])[0], "color": color(f),
                                   "style": "--"})
-            panels.append({"title": f"{g}: {label}", "ylabel": "", "lines": lines})
-    doc.figure(cycle_panels(panels, title="Rigid against compliant tendon: fiber forces and states by group", ncols=3,
-                            toe_off=toe_off_percent(results.cycles)),
+            panels.append({"title": g, "ylabel": label, "lines": lines})
+    others = " and ".join(f for f in tendon_forms if f != "rigid")
+    doc.figure(cycle_panels(panels, title=f"Rigid against {others} tendon: fiber forces and states by group", ncols=3,
+                            toe_off=toe_off_percent(results.cycles), xlabel=_cycle_xlabel(results)),
                f"Per muscle group ({results.side} side), mean over the cycles: active and passive fiber force along the "
                "tendon (summed), fiber length and velocity (max-isometric-force-weighted means). Muscle forces and "
                "activations of the same groups are in the previous section.")
+
+
+def _cycle_xlabel(results) -> str:
+    """The abscissa of curves normalised to the summary's cycles, saying what 0-100 % spans."""
+    kind = results.cycles[0]["kind"] if results.cycles else "window"
+    if kind == "gait":
+        return f"gait cycle, {'right' if results.side == 'r' else 'left'} foot [%]"
+    return {"contact": "contact phase, landing to take-off [% of its duration]"}.get(
+        kind, "analysed window [% of its duration]")
 
 
 def section_reference(doc: HtmlDocument, results, agreement: dict) -> None:
@@ -306,7 +283,9 @@ def section_reference(doc: HtmlDocument, results, agreement: dict) -> None:
             show = [k for k, _ in cols[:4]]
         panels = []
         for lab in show[:12]:
-            panels.append({"title": lab, "ylabel": "", "lines": [
+            unit = ("[N]" if lab.endswith("_force") else "[N m]") if kind == "id" else \
+                ("[0-1]" if kind.endswith("activation") else "[N]")
+            panels.append({"title": lab, "ylabel": f"{kind.split('_')[-1]} {unit}", "lines": [
                 {"x": ours.time, "y": ours.column(lab), "label": "biomech", "color": COLORS["rigid"]},
                 {"x": ref.time, "y": ref.column(lab), "label": "reference", "color": COLORS["reference"],
                  "style": "--"}]})
@@ -322,9 +301,9 @@ def section_residuals_reserves(doc: HtmlDocument, results) -> None:
     if res is not None:
         fmag = np.linalg.norm(res.columns(["FX", "FY", "FZ"]), axis=1)
         mmag = np.linalg.norm(res.columns(["MX", "MY", "MZ"]), axis=1)
-        panels.append({"title": "residual force", "ylabel": "N", "lines": [{"x": res.time, "y": fmag, "label": "|F|"}],
+        panels.append({"title": "residual force", "ylabel": "|F| [N]", "lines": [{"x": res.time, "y": fmag, "label": "|F|"}],
                        "hlines": [(RESIDUAL_FORCE_PCT_BW / 100 * bw, f"{RESIDUAL_FORCE_PCT_BW:g} % BW")] if bw else []})
-        panels.append({"title": "residual moment", "ylabel": "N m",
+        panels.append({"title": "residual moment", "ylabel": "|M| [N m]",
                        "lines": [{"x": res.time, "y": mmag, "label": "|M|", "color": "#ff7f0e"}],
                        "hlines": [(RESIDUAL_MOMENT_PCT_BW_H / 100 * bwh, f"{RESIDUAL_MOMENT_PCT_BW_H:g} % BW·h")]
                        if bwh else []})
@@ -352,7 +331,7 @@ def section_residuals_reserves(doc: HtmlDocument, results) -> None:
         if resid:
             residual_rows.append([form, ", ".join(f"{k} {v['peak']:.3g}" for k, v in resid.items())])
         if lines:
-            panels.append({"title": f"reserves ({form})", "ylabel": "reserve / peak joint moment", "lines": lines,
+            panels.append({"title": f"reserves ({form})", "ylabel": "reserve / peak moment [1]", "lines": lines,
                            "hlines": [(RESERVE_FRACTION, "±10 %"), (-RESERVE_FRACTION, "_")]})
     if panels:
         doc.figure(time_panels(panels, title="Residuals and reserves", ncols=3, legend="panel"),
@@ -373,18 +352,23 @@ def section_messages(doc: HtmlDocument, results) -> None:
         doc.heading("Errors", 2)
         for where, e in s["errors"].items():
             doc.verdict(f"{where}: {e['type']}: {e['message']}", False)
-    if s.get("warnings"):
+    sentences = warning_sentences(s)
+    if sentences:
         doc.heading("Warnings", 2)
-        for w in s["warnings"]:
-            doc.paragraph(w, "note")
+        doc.bullets(sentences, "note")
 
 
-def trial_report(results, out=None, *, references: dict | None = None) -> Path:
+def trial_report(results, out=None, *, references: dict | None = None, normative=None) -> Path:
     """Write the HTML report of one trial's results (a :class:`TrialResults` or its folder) to
     ``out`` (default: ``<folder>/report.html``) and return the path. ``references`` (keys
     ``reference_id``, ``reference_so_activation``, ``reference_so_force``) add or replace the
-    reference files of the trial's settings."""
+    reference files of the trial's settings. ``normative``: a normative-data CSV
+    (:mod:`biomech.report.normative`) for the grey bands. The plotted curves are also written as
+    CSV files into ``<report stem>_data/`` beside the report."""
     from biomech.report.results import TrialResults, load_results
+
+    if normative is not None and not isinstance(normative, Normative):
+        normative = read_normative(normative)
 
     if not isinstance(results, TrialResults):
         results = load_results(results)
@@ -394,13 +378,30 @@ def trial_report(results, out=None, *, references: dict | None = None) -> Path:
     doc = HtmlDocument(f"biomech report — trial {results.name} ({results.task})")
     section_summary(doc, results)
     if results.summary.get("files", {}).get("id"):
+        axis = CurveAxis(results)
+        target = Path(out) if out is not None else results.folder / "report.html"
+        export = CurveExport(target.parent / f"{target.stem}_data")
+        if axis.mode == "cycle":
+            doc.heading("Spatio-temporal parameters")
+            section_spatiotemporal(doc, results)
         doc.heading("Events and cycles")
         section_events(doc, results)
-        doc.heading("Joint moments")
-        section_moments(doc, results)
+        doc.paragraph(axis.describe(), "note")
+        doc.heading("Joint angles")
+        section_kinematics(doc, results, axis, export, normative)
+        doc.heading("Joint moments and powers")
+        section_kinetics(doc, results, axis, export, normative)
+        doc.heading("Ground reaction forces")
+        section_grf(doc, results, axis, export, normative)
         doc.heading("Muscle activations and forces")
-        section_muscles(doc, results)
-        doc.heading("Rigid against compliant tendon")
+        section_muscles(doc, results, axis, export)
+        emg = emg_panels(results, axis)
+        if emg:
+            doc.heading("EMG against activations")
+            section_emg(doc, results, axis, export, emg)
+        doc.heading("Diagnostics: passive fiber forces and reserves")
+        section_diagnostics(doc, results, axis)
+        doc.heading(comparison_title(results))
         section_comparison(doc, results)
         doc.heading("Agreement with reference results")
         section_reference(doc, results, reference_agreement(results))
