@@ -204,9 +204,10 @@ def _static_optimization(model, table, loads, config: TrialConfig, form: str):
     return compliant_static_optimization(model, table, loads, tendon=form, **kw)
 
 
-def analyze_trial(config: TrialConfig, out_dir, *, report: bool = True) -> dict:
+def analyze_trial(config: TrialConfig, out_dir, *, report: bool = True, progress=None) -> dict:
     """Analyse one trial into ``out_dir`` (created) and return its summary (also written to
-    ``out_dir/summary.json``). See the module docstring for the files.
+    ``out_dir/summary.json``). See the module docstring for the files. ``progress``: called with
+    the name of each step as it starts (:class:`biomech.pipeline.progress.StepProgress`).
 
     Raises :class:`~biomech.errors.BiomechError` when the trial cannot be analysed at all
     (missing or malformed input, coordinates from another model, inverse dynamics failing);
@@ -219,6 +220,7 @@ def analyze_trial(config: TrialConfig, out_dir, *, report: bool = True) -> dict:
                                                    write_segments)
     from biomech.pipeline.tools import muscle_analysis
 
+    step = progress or (lambda name: None)
     tic0 = _time.perf_counter()
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -245,6 +247,7 @@ def analyze_trial(config: TrialConfig, out_dir, *, report: bool = True) -> dict:
             timings["scale_s"] = _time.perf_counter() - tic
         if config.scale_record:
             summary["scaling"] = json.loads(Path(config.scale_record).read_text())
+        step("loading the model")
         tic = _time.perf_counter()
         model = _load_model(config)
         timings["load_model_s"] = _time.perf_counter() - tic
@@ -271,6 +274,7 @@ def analyze_trial(config: TrialConfig, out_dir, *, report: bool = True) -> dict:
         coordinates, loads_file = config.coordinates, config.external_loads
         if config.c3d:
             from biomech.pipeline.markers import convert_trial_c3d
+            step("converting the C3D file")
             tic = _time.perf_counter()
             c3d = convert_trial_c3d(config, out)
             files["c3d"] = {k: Path(v).name for k, v in c3d.items() if k != "plates"}
@@ -281,6 +285,7 @@ def analyze_trial(config: TrialConfig, out_dir, *, report: bool = True) -> dict:
             timings["c3d_s"] = _time.perf_counter() - tic
         if config.markers or config.c3d:
             from biomech.pipeline.markers import run_inverse_kinematics
+            step("inverse kinematics")
             tic = _time.perf_counter()
             ik = run_inverse_kinematics(config, model, config.markers or c3d["trc"], out)
             files.update(ik["files"])
@@ -296,6 +301,7 @@ def analyze_trial(config: TrialConfig, out_dir, *, report: bool = True) -> dict:
         timings["read_inputs_s"] = _time.perf_counter() - tic
 
         # inverse dynamics
+        step("inverse dynamics")
         tic = _time.perf_counter()
         ids = inverse_dynamics(model, table, loads, t0=config.t0, t1=config.t1, lowpass=config.lowpass_hz,
                                simbody_compat=config.simbody_compat)
@@ -312,6 +318,7 @@ def analyze_trial(config: TrialConfig, out_dir, *, report: bool = True) -> dict:
             "peak_abs": {lab: float(np.abs(ids.tau[:, i]).max()) for i, lab in enumerate(ids.labels)}}
 
         # events and cycles
+        step("events, cycles and segment kinematics")
         tic = _time.perf_counter()
         up = -model.gravity / np.linalg.norm(model.gravity)
         events, cycles = task_cycles(config.task, loads, t0, t1, side=config.cycle_side,
@@ -342,6 +349,7 @@ def analyze_trial(config: TrialConfig, out_dir, *, report: bool = True) -> dict:
 
         # muscle analysis (geometry)
         if config.muscle_analysis:
+            step("muscle analysis")
             tic = _time.perf_counter()
             ma = muscle_analysis(model, table, out, t0=config.t0, t1=config.t1, lowpass=config.lowpass_hz, name=name)
             files["muscle_analysis"] = {k: Path(v).name for k, v in ma.items() if not k.startswith("moment_arm_")}
@@ -353,6 +361,7 @@ def analyze_trial(config: TrialConfig, out_dir, *, report: bool = True) -> dict:
         summary["static_optimization"] = {}
         files["static_optimization"] = {}
         for form in config.formulations:
+            step(f"static optimization ({form})")
             tic = _time.perf_counter()
             try:
                 res = _static_optimization(model, table, loads, config, form)
@@ -396,6 +405,7 @@ def analyze_trial(config: TrialConfig, out_dir, *, report: bool = True) -> dict:
     # comparisons from the saved files (the report reads the same numbers)
     from biomech.report.compare import formulation_comparison, reference_agreement
     from biomech.report.results import TrialResults
+    step("comparisons")
     tic = _time.perf_counter()
     summary["status"] = "partial" if summary["errors"] else "ok"
     results = TrialResults(out, _plain(summary))
@@ -410,7 +420,8 @@ def analyze_trial(config: TrialConfig, out_dir, *, report: bool = True) -> dict:
         try:
             from biomech.report import trial_report
             timings["total_s"] = _time.perf_counter() - tic0
-            trial_report(TrialResults(out, _plain(summary)), out / REPORT_FILE)
+            trial_report(TrialResults(out, _plain(summary)), out / REPORT_FILE,
+                         progress=(lambda name: progress(f"report: {name}")) if progress else None)
             files["report"] = REPORT_FILE
         except Exception as exc:
             summary["errors"]["report"] = {"type": type(exc).__name__, "message": str(exc),

@@ -49,7 +49,12 @@ def _analyze(a) -> int:
         flags["name"] = flags["name"] or Path(motion).stem.removesuffix("_ik")
         config = trial_config({k: v for k, v in flags.items() if v is not None})
     out = Path(a.out) if a.out else Path("results") / config.name
-    s = analyze_trial(config, out, report=not a.no_report)
+    from biomech.pipeline.progress import StepProgress
+    progress = StepProgress(f"analyze {config.name}", enabled=not a.quiet)
+    try:
+        s = analyze_trial(config, out, report=not a.no_report, progress=progress)
+    finally:
+        progress.close()
     if "scaling" in s:
         sc = s["scaling"]
         pose = sc.get("static_pose", {})
@@ -109,7 +114,12 @@ def _report(a) -> int:
     refs = {"reference_id": a.reference_id, "reference_so_activation": a.reference_so_activation,
             "reference_so_force": a.reference_so_force}
     refs = {k: str(Path(v).resolve()) for k, v in refs.items() if v}
-    path = build_report(a.results, a.out, references=refs or None)
+    from biomech.pipeline.progress import StepProgress
+    progress = StepProgress("report", enabled=not a.quiet)
+    try:
+        path = build_report(a.results, a.out, references=refs or None, normative=a.normative, progress=progress)
+    finally:
+        progress.close()
     print(f"wrote {path}")
     return 0
 
@@ -164,6 +174,7 @@ def register(sub) -> None:
     an.add_argument("--reference-so-activation", help="reference SO activation .sto")
     an.add_argument("--reference-so-force", help="reference SO force .sto")
     an.add_argument("--no-report", action="store_true")
+    an.add_argument("--quiet", action="store_true", help="no progress display")
     an.set_defaults(func=_analyze)
 
     b = sub.add_parser("batch", help="a session manifest's trials in parallel (local pool or Dask), resumable",
@@ -188,4 +199,6 @@ def register(sub) -> None:
     r.add_argument("--reference-id")
     r.add_argument("--reference-so-activation")
     r.add_argument("--reference-so-force")
+    r.add_argument("--normative", help="normative data CSV (variable,percent,mean,sd) for the grey bands")
+    r.add_argument("--quiet", action="store_true", help="no progress display")
     r.set_defaults(func=_report)

@@ -70,3 +70,59 @@ class Progress:
         if self.enabled and self.tty:
             self.stream.write("\n")
             self.stream.flush()
+
+
+class StepProgress:
+    """The steps of one long task (an analysis, a report) on ``stream`` (default stderr):
+    calling it with a step's name starts that step and closes the previous one. On a terminal
+    the current step is redrawn with its running time every 0.5 s (a timer thread), elsewhere
+    each finished step is one line ``name: step (1.2 s)``; ``enabled=False`` is silent."""
+
+    def __init__(self, name: str, stream=None, enabled: bool = True):
+        import threading
+
+        self.name = name
+        self.stream = stream if stream is not None else sys.stderr
+        self.enabled = enabled
+        self.tty = bool(getattr(self.stream, "isatty", lambda: False)())
+        self.step: str | None = None
+        self.t_step = self.t0 = time.perf_counter()
+        self.steps: list[tuple[str, float]] = []
+        self._lock = threading.Lock()
+        self._stop = threading.Event()
+        self._thread = None
+        if enabled and self.tty:
+            self._thread = threading.Thread(target=self._tick, daemon=True)
+            self._thread.start()
+
+    def _tick(self) -> None:
+        while not self._stop.wait(0.5):
+            with self._lock:
+                if self.step is not None:
+                    self._write(f"\r\033[K{self.name}: {self.step} ... {time.perf_counter() - self.t_step:.0f} s "
+                                f"(total {time.perf_counter() - self.t0:.0f} s)")
+
+    def _write(self, text: str) -> None:
+        self.stream.write(text)
+        self.stream.flush()
+
+    def _finish(self) -> None:
+        if self.step is None:
+            return
+        dt = time.perf_counter() - self.t_step
+        self.steps.append((self.step, dt))
+        if self.enabled:
+            self._write(("\r\033[K" if self.tty else "") + f"{self.name}: {self.step} ({dt:.1f} s)\n")
+
+    def __call__(self, step: str) -> None:
+        with self._lock:
+            self._finish()
+            self.step, self.t_step = step, time.perf_counter()
+
+    def close(self) -> None:
+        self._stop.set()
+        with self._lock:
+            self._finish()
+            self.step = None
+        if self._thread is not None:
+            self._thread.join(timeout=1.0)

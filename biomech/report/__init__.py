@@ -12,7 +12,7 @@ from biomech.report.session import session_report
 from biomech.report.trial import trial_report
 
 
-def build_report(paths, out, *, references: dict | None = None):
+def build_report(paths, out, *, references: dict | None = None, normative=None, progress=None):
     """The report of saved results: one trial folder gives a trial report, a session folder or
     several trial folders a session report. Returns the path written."""
     from pathlib import Path
@@ -21,7 +21,7 @@ def build_report(paths, out, *, references: dict | None = None):
 
     paths = [Path(p) for p in ([paths] if isinstance(paths, (str, Path)) else paths)]
     if len(paths) == 1 and not is_session(paths[0]):
-        return trial_report(paths[0], out, references=references)
+        return trial_report(paths[0], out, references=references, normative=normative, progress=progress)
     return session_report(paths, out)
 
 

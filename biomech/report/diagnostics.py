@@ -78,7 +78,7 @@ def section_emg(doc, results, axis, export, panels) -> None:
         env = np.nanmean(np.atleast_2d(next(iter(p["sides"].values()))["curves"]), axis=0)
         for line in p.get("extra", []):
             ok = np.isfinite(env) & np.isfinite(line["y"])
-            if ok.sum() > 2:
+            if ok.sum() > 2 and np.std(env[ok]) > 0 and np.std(line["y"][ok]) > 0:
                 r = float(np.corrcoef(env[ok], line["y"][ok])[0, 1])
                 rms = float(np.sqrt(np.mean((env[ok] - line["y"][ok]) ** 2)))
                 rows.append([p["title"], line["label"].split(", ")[-1], r, rms])

@@ -75,7 +75,7 @@ def _decorate(ax, panel: dict, x_is_cycle: bool) -> None:
     ax.yaxis.set_major_locator(MaxNLocator(4))
 
 
-def cycle_panels(panels: list[dict], *, title: str | None = None, xlabel: str = "% of cycle", ncols: int = 4,
+def cycle_panels(panels: list[dict], *, title: str | None = None, xlabel: str = "cycle [%]", ncols: int = 4,
                  toe_off: float | None = None):
     """Curves over 0-100 % of a cycle; ``toe_off`` (% of cycle) is marked in every panel."""
     fig, axes = _grid(len(panels), ncols, title=title)
@@ -103,7 +103,7 @@ def cycle_panels(panels: list[dict], *, title: str | None = None, xlabel: str = 
     return fig
 
 
-def time_panels(panels: list[dict], *, title: str | None = None, xlabel: str = "time (s)", ncols: int = 3,
+def time_panels(panels: list[dict], *, title: str | None = None, xlabel: str = "time [s]", ncols: int = 3,
                 legend: str = "figure"):
     """Curves over time with threshold lines, event markers and shaded intervals; ``legend``
     'figure' (one for all panels) or 'panel' (each panel its own)."""

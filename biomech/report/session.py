@@ -12,7 +12,7 @@ from biomech.report.cycles import mean_and_spread
 from biomech.report.figures import color, cycle_panels
 from biomech.report.html import HtmlDocument
 from biomech.report.results import TrialResults, is_session, load_session_results
-from biomech.report.trial import group_curves, leg_coordinates, moment_curves, toe_off_percent
+from biomech.report.trial import group_curves, leg_coordinates, moment_curves, moment_signs, toe_off_percent
 
 
 def _pct(x):
@@ -72,7 +72,9 @@ def _section_task(doc: HtmlDocument, task: str, trials: list[TrialResults]) -> N
         if not means:
             continue
         mean, sd = mean_and_spread(np.stack(means))
-        panels.append({"title": c, "ylabel": "N m/kg", "lines": [{"label": f"mean ± SD of {len(means)} trial(s)",
+        title = next((moment_signs(t)[c][1] for t in trials if c in moment_signs(t)), c)
+        panels.append({"title": f"{c}: {title.split(': ')[-1]}" if title != c else c, "ylabel": "moment [N m/kg]",
+                       "lines": [{"label": f"mean ± SD of {len(means)} trial(s)",
                                                                  "y": mean, "spread": sd, "curves": np.stack(means),
                                                                  "color": "#333333"}]})
     if panels:

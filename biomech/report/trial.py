@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
+from biomech.report.clinical import clinical_variables
 from biomech.report.compare import reference_agreement
 from biomech.report.cycles import cycle_curves, mean_and_spread
 from biomech.report.figures import COLORS, color, cycle_panels, time_panels
@@ -79,14 +80,26 @@ def cycle_description(cycles: list[dict]) -> str:
     return f"{len(cycles)} {what}{side}: {spans}"
 
 
+def moment_signs(results) -> dict:
+    """coordinate -> (clinical moment sign, clinical moment title) of the side's coordinates
+    (:mod:`biomech.report.clinical`): models with opposite knee signs then plot alike."""
+    m = results.summary.get("model", {})
+    names = m.get("coord_names", [])
+    rng = m.get("coord_range") or [[0.0, 0.0]] * len(names)
+    return {v.coordinate: (v.moment_sign, v.moment_title) for v in clinical_variables(names, rng, results.side)
+            if v.moment_title}
+
+
 def moment_curves(results, coords) -> dict:
-    """coordinate -> (n_cycles, 101) joint moment per body mass (N m/kg or N/kg) over the cycles."""
+    """coordinate -> (n_cycles, 101) joint moment per body mass (N m/kg or N/kg) over the cycles,
+    in the clinical sign (extensor, abductor, plantarflexor positive) where the coordinate has one."""
     tab = results.table("id")
+    signs = moment_signs(results)
     out = {}
     for c in coords:
         lab = _id_label(tab, c)
         if lab is not None:
-            out[c] = cycle_curves(tab.time, tab.column(lab) / results.mass, results.cycles)
+            out[c] = cycle_curves(tab.time, signs.get(c, (1.0,))[0] * tab.column(lab) / results.mass, results.cycles)
     return out
 
 
@@ -358,13 +371,14 @@ def section_messages(doc: HtmlDocument, results) -> None:
         doc.bullets(sentences, "note")
 
 
-def trial_report(results, out=None, *, references: dict | None = None, normative=None) -> Path:
+def trial_report(results, out=None, *, references: dict | None = None, normative=None, progress=None) -> Path:
     """Write the HTML report of one trial's results (a :class:`TrialResults` or its folder) to
     ``out`` (default: ``<folder>/report.html``) and return the path. ``references`` (keys
     ``reference_id``, ``reference_so_activation``, ``reference_so_force``) add or replace the
     reference files of the trial's settings. ``normative``: a normative-data CSV
     (:mod:`biomech.report.normative`) for the grey bands. The plotted curves are also written as
-    CSV files into ``<report stem>_data/`` beside the report."""
+    CSV files into ``<report stem>_data/`` beside the report. ``progress``: called with the name
+    of each section as it starts."""
     from biomech.report.results import TrialResults, load_results
 
     if normative is not None and not isinstance(normative, Normative):
@@ -375,6 +389,8 @@ def trial_report(results, out=None, *, references: dict | None = None, normative
     if references:
         results.summary = dict(results.summary, settings=dict(results.settings, **{k: str(v) for k, v in
                                                                                    references.items() if v}))
+    step = (lambda name: progress(name.lower())) if progress else (lambda name: None)
+    step("summary")
     doc = HtmlDocument(f"biomech report — trial {results.name} ({results.task})")
     section_summary(doc, results)
     if results.summary.get("files", {}).get("id"):
@@ -382,29 +398,40 @@ def trial_report(results, out=None, *, references: dict | None = None, normative
         target = Path(out) if out is not None else results.folder / "report.html"
         export = CurveExport(target.parent / f"{target.stem}_data")
         if axis.mode == "cycle":
+            step("Spatio-temporal parameters")
             doc.heading("Spatio-temporal parameters")
             section_spatiotemporal(doc, results)
+        step("Events and cycles")
         doc.heading("Events and cycles")
         section_events(doc, results)
         doc.paragraph(axis.describe(), "note")
+        step("Joint angles")
         doc.heading("Joint angles")
         section_kinematics(doc, results, axis, export, normative)
+        step("Joint moments and powers")
         doc.heading("Joint moments and powers")
         section_kinetics(doc, results, axis, export, normative)
+        step("Ground reaction forces")
         doc.heading("Ground reaction forces")
         section_grf(doc, results, axis, export, normative)
+        step("Muscle activations and forces")
         doc.heading("Muscle activations and forces")
         section_muscles(doc, results, axis, export)
         emg = emg_panels(results, axis)
         if emg:
+            step("EMG against activations")
             doc.heading("EMG against activations")
             section_emg(doc, results, axis, export, emg)
+        step("Diagnostics: passive fiber forces and reserves")
         doc.heading("Diagnostics: passive fiber forces and reserves")
         section_diagnostics(doc, results, axis)
+        step(comparison_title(results))
         doc.heading(comparison_title(results))
         section_comparison(doc, results)
+        step("Agreement with reference results")
         doc.heading("Agreement with reference results")
         section_reference(doc, results, reference_agreement(results))
+        step("Residuals and reserves")
         doc.heading("Residuals and reserves")
         section_residuals_reserves(doc, results)
     section_messages(doc, results)
