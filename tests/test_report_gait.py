@@ -70,7 +70,7 @@ def test_spatiotemporal_values_match_an_independent_computation(walk):
         a, b = [x for x in strikes[side] if 0.5 <= x <= 2.48][:2]
         off = [x for x in offs[side] if a < x < b][0]
         o_strike = [x for x in strikes[other] if a < x < b][0]
-        o_off = [x for x in offs[other] if a < x < b][0]
+        o_off = [x for x in offs[other] if a < x < o_strike][0]
         expected = {"stride_time_s": b - a, "stance_pct": 100 * (off - a) / (b - a),
                     "step_time_s": b - o_strike,
                     "double_support_pct": 100 * ((o_off - a) + (off - o_strike)) / (b - a),
@@ -223,3 +223,17 @@ def test_emg_beside_activations_and_warnings_in_words(walk, tmp_path):
     assert "emg_MSOL_activation_rigid" in emg and "emg_TA_L_left_1" in emg
     fig = [f for f in _figures(text) if "EMG on" in f["legend"]]
     assert fig and "activation, rigid" in fig[0]["legend"]
+
+
+def test_normative_csv_band_and_errors(tmp_path):
+    from biomech.errors import DataError
+    from biomech.report.normative import read_normative
+    p = tmp_path / "norms.csv"
+    p.write_text("# test norms\nvariable,percent,mean,sd\nknee_flexion,0,5,2\nknee_flexion,100,5,4\n"
+                 "knee_flexion,50,25,3\n")
+    mean, sd = read_normative(p).band("knee_flexion", 101)
+    assert mean[25] == pytest.approx(15) and sd[75] == pytest.approx(3.5) and mean[50] == 25
+    assert read_normative(p).band("hip_flexion", 101) is None
+    p.write_text("variable,percent,mean,sd\nknee_flexion,0,x,2\n")
+    with pytest.raises(DataError, match=r"norms.csv:2"):
+        read_normative(p)

@@ -88,5 +88,5 @@ def test_report_is_self_contained_and_carries_the_comparison(walk_results):  # n
         assert src.startswith("data:image/png;base64,")
         assert base64.b64decode(src.split(",", 1)[1])[:8] == b"\x89PNG\r\n\x1a\n"
     g = s["comparison"]["rigid_vs_compliant"]["groups"]["triceps surae"]
-    assert "rigid against compliant" in html
+    assert "Rigid against compliant tendon" in html
     assert f"{g['force_peak_N']['compliant']:.0f}" in html  # the summary's numbers are the report's

@@ -107,7 +107,7 @@ def foot_progression(results, side: str, fwd, right):
     if seg is None or f"toes_{side}_x" not in seg.labels:
         return None
     f = seg.columns([f"toes_{side}_{a}" for a in "xyz"]) - seg.columns([f"calcn_{side}_{a}" for a in "xyz"])
-    ang = np.degrees(np.arctan2(f @ right, f @ fwd))
+    ang = np.degrees(np.unwrap(np.arctan2(f @ right, f @ fwd)))  # continuous through a near-vertical foot
     return seg.time, (-ang if side == "r" else ang)
 
 

@@ -8,7 +8,7 @@ inside the cycle):
 - stride time ``b - a``; stance time from ``a`` to the foot's toe off; stance % and swing %;
 - step time: from the other foot's strike to this foot's strike;
 - double support %: (this strike to the other foot's toe off) + (the other foot's strike to this
-  foot's toe off), as % of the stride;
+  foot's toe off), as % of the stride (zero where a flight phase separates the contacts: running);
 - step length: distance along the direction of progression from the other foot's calcaneus to
   this foot's at this foot's strike (as Vicon and pyCGM2 measure it at the heel);
 - stride length: the two step lengths of the stride (this foot's at ``b`` and the other's inside
@@ -86,8 +86,13 @@ def spatiotemporal(results) -> dict:
                  "step_time_s": b - prev[-1] if prev.size else np.nan,
                  "step_length_m": _heel_distance(seg, b, side, fwd)}
             r["swing_pct"] = 100 - r["stance_pct"]
-            if off is not None and o_s.size and o_o.size:
-                r["double_support_pct"] = 100 * ((o_o[0] - a) + (off - o_s[0])) / stride
+            if off is not None and o_s.size:
+                # initial: until the other foot leaves (before its next strike); terminal: from the other
+                # foot's strike until this one leaves. Running has flight phases instead: zero.
+                first_off = o_o[o_o < o_s[0]]
+                initial = first_off[0] - a if first_off.size else 0.0
+                terminal = max(off - o_s[0], 0.0)
+                r["double_support_pct"] = 100 * (initial + terminal) / stride
             else:
                 r["double_support_pct"] = np.nan
             other_step = _heel_distance(seg, o_s[0], other, fwd) if o_s.size else np.nan

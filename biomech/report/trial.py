@@ -149,7 +149,8 @@ def section_summary(doc: HtmlDocument, results) -> None:
             ["formulations", ", ".join(st.get("formulations", []))],
             ["actuators", st.get("actuators") or "none"],
             ["reserves", f"optimal force {st.get('reserves')} on every free coordinate" if st.get("reserves") else "none"],
-            ["cycles", cycle_description(results.cycles)]]
+            ["cycles", CurveAxis(results).describe() if results.task in ("walk", "run", "jump")
+             else cycle_description(results.cycles)]]
     doc.table(["setting", "value"], rows, text_columns=2)
     res = s.get("inverse_dynamics", {}).get("residuals")
     if res:
