@@ -69,6 +69,7 @@ def section_emg(doc, results, axis, export, panels) -> None:
     path = export.write("emg", axis, panels)
     for p in panels:
         p["vlines"] = list(axis.vlines)
+        p["x"] = axis.x
     doc.figure(side_panels(panels, title="EMG envelopes against activations", xlabel=axis.xlabel, ncols=3),
                "Normalised EMG envelopes of each channel over its side's cycles (thin: cycles, bold: mean) beside the "
                "mean activation of its mapped muscles per formulation; bars: EMG on (in more than half of the "

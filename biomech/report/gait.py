@@ -88,6 +88,7 @@ def _figure(doc, export, axis, panels, name, title, caption, normative, ncols=3)
         return
     for p in panels:
         p["vlines"] = list(axis.vlines)
+        p["x"] = axis.x
     path = export.write(name, axis, panels)
     doc.figure(side_panels(panels, title=title, xlabel=axis.xlabel, ncols=ncols,
                            band_label=band_label(normative, axis)),
