@@ -157,7 +157,6 @@ def test_report_rebuilds_from_saved_results_without_computing(walk_results, tmp_
     original = (out / "report.html").read_text()
     rebuilt = path.read_text()
     assert rebuilt.count("<img ") == original.count("<img ") >= 8
-    assert "rigid against compliant" in rebuilt and "triceps surae" in rebuilt
     assert "Rigid against compliant tendon" in rebuilt and "triceps surae" in rebuilt
 
 def test_analyze_command_with_a_trial_file(tmp_path, capsys):

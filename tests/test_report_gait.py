@@ -10,6 +10,7 @@ import json
 import re
 import shutil
 import sys
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -237,3 +238,72 @@ def test_normative_csv_band_and_errors(tmp_path):
     p.write_text("variable,percent,mean,sd\nknee_flexion,0,x,2\n")
     with pytest.raises(DataError, match=r"norms.csv:2"):
         read_normative(p)
+
+
+def _normative_rows(path):
+    """variable -> (percent, mean, sd) read from the CSV here, without biomech's reader."""
+    rows = {}
+    for ln in path.read_text().splitlines()[1:]:
+        if ln.startswith("#") or ln.startswith("variable"):
+            continue
+        var, pct, mean, sd = ln.split(",")
+        rows.setdefault(var, []).append((float(pct), float(mean), float(sd)))
+    return {k: np.array(v) for k, v in rows.items()}
+
+
+#: r (walk's mean cycle against the normative mean) measured on the bundled walk, left / right:
+#: a flipped sign would make each of these negative. Not here: pelvic obliquity (-0.15 / -0.20) and
+#: hip rotation (-0.50 / -0.61), whose patterns on this subject differ from the children's whatever
+#: the sign (their signs follow from the model's joint axes, biomech.report.clinical), and pelvic tilt
+#: (+0.35, 17 deg offset of the pelvis frame).
+SIGN_CHECKED = {"hip_flexion": 0.9, "knee_flexion": 0.9, "ankle_dorsiflexion": 0.5, "hip_adduction": 0.5,
+                "pelvic_rotation": 0.8, "foot_progression": 0.4, "hip_flexion_moment": 0.7,
+                "hip_adduction_moment": 0.7, "knee_flexion_moment": 0.6, "ankle_dorsiflexion_moment": 0.9,
+                "hip_flexion_power": 0.5, "knee_flexion_power": 0.4, "ankle_dorsiflexion_power": 0.25}
+
+
+def test_default_normative_band_is_drawn_and_its_signs_are_the_walks(walk):
+    from biomech.report.normative import DEFAULT_WALK, DEFAULT_WALK_LABEL
+    out, _ = walk
+    figs = _figures((out / "report.html").read_text())
+    banded = {f["title"].split(" (")[0] for f in figs if DEFAULT_WALK_LABEL in f["legend"]}
+    assert banded == {"Joint angles", "Joint moments per body mass", "Joint powers per body mass"}
+    norm = _normative_rows(DEFAULT_WALK)
+    assert len(norm) == 19 and all(v.shape == (51, 3) for v in norm.values())
+    files = {"angles": "joint_angles", "moment": "joint_moments", "power": "joint_powers"}
+    for key, r_min in SIGN_CHECKED.items():
+        cols = _csv(out / "report_data" / f"{files.get(key.split('_')[-1], 'joint_angles')}.csv")
+        pct = cols["percent_of_cycle"]
+        on_file = np.isin(pct, norm[key][:, 0])  # the band is the file's mean and SD at its own percents
+        assert np.allclose(cols[f"{key}_band_mean"][on_file], norm[key][:, 1], atol=1e-6), key
+        assert np.allclose(cols[f"{key}_band_sd"][on_file], norm[key][:, 2], atol=1e-6), key
+        for side in ("left", "right"):
+            mine = np.mean([v for k, v in cols.items() if re.fullmatch(rf"{key}_{side}_\d+", k)], axis=0)
+            r = np.corrcoef(mine, np.interp(pct, norm[key][:, 0], norm[key][:, 1]))[0, 1]
+            assert r > r_min, (key, side, r)
+
+
+def test_rigid_against_compliant_on_the_reports_axis(walk):
+    from biomech.report.axis import CurveAxis
+    from biomech.report.html import HtmlDocument
+    from biomech.report.results import load_results
+    from biomech.report.trial import comparison_pairs, section_comparison
+    out, _ = walk
+    figs = _figures((out / "report.html").read_text())
+    comp = [f for f in figs if f["title"].startswith("Rigid against compliant tendon")]
+    assert len(comp) == 1 and set(comp[0]["legend"]) == {"rigid", "compliant"}
+    assert {a["x"] for a in comp[0]["axes"]} - {""} == {"gait cycle [%]"}
+    cols = _csv(out / "report_data" / "rigid_vs_compliant.csv")
+    assert "triceps_surae_active_fiber_force_right_rigid_mean" in cols
+    assert not any("fully" in k for k in cols)
+    results = load_results(out)
+    assert comparison_pairs(results) == [("rigid", "compliant")]
+    three = SimpleNamespace(formulations=["rigid", "fully-activated", "compliant"])
+    assert comparison_pairs(three) == [("rigid", "compliant"), ("rigid", "fully-activated")]  # one pair each
+    for task, phases, xlabel in (("other", None, "time [s]"),
+                                 ("jump", [{"contact": 0.7, "lowest": 0.9, "take_off": 1.2}], "time from contact [s]")):
+        results.summary = dict(results.summary, task=task, phases=phases or [])
+        doc = HtmlDocument("t")
+        section_comparison(doc, results, CurveAxis(results), "rigid", "compliant")
+        (fig,) = _figures("".join(doc.parts))
+        assert {a["x"] for a in fig["axes"]} - {""} == {xlabel} and "%" not in fig["title"]

@@ -199,6 +199,7 @@ def register(sub) -> None:
     r.add_argument("--reference-id")
     r.add_argument("--reference-so-activation")
     r.add_argument("--reference-so-force")
-    r.add_argument("--normative", help="normative data CSV (variable,percent,mean,sd) for the grey bands")
+    r.add_argument("--normative", help="normative data CSV (variable,percent,mean,sd) for the grey bands; 'none': "
+                   "the trial's own band (default for walking: Schwartz et al. 2008, data/normative/)")
     r.add_argument("--quiet", action="store_true", help="no progress display")
     r.set_defaults(func=_report)

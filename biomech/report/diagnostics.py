@@ -1,19 +1,11 @@
 """Report sections that explain results: large passive fiber forces and reserves that carry a
-joint (numbers from :mod:`biomech.report.status`), EMG against activations, and the title of the
-formulation comparison (it names the formulations it compares)."""
+joint (numbers from :mod:`biomech.report.status`) and EMG against activations."""
 from __future__ import annotations
 
 import numpy as np
 
 from biomech.report.clinical import side_name
 from biomech.report.figures import side_panels
-
-
-def comparison_title(results) -> str:
-    others = [f for f in ("compliant", "fully-activated") if f in results.formulations]
-    if "rigid" not in results.formulations or not others:
-        return "Rigid against tendon formulations"
-    return f"Rigid against {' and '.join(others)} tendon"
 
 
 def _when(results, axis, t: float) -> str:

@@ -59,7 +59,9 @@ def _grid(n: int, ncols: int, panel=(3.4, 2.4), title: str | None = None, legend
 
 
 def _decorate(ax, panel: dict, x_is_cycle: bool) -> None:
-    ax.set_title(panel.get("title", ""), fontsize=TITLE_PT)
+    # y given: matplotlib then skips its automatic title placement, which measures every tick
+    # label's extent each draw (13 % of a report's drawing time); no panel has ticks on top
+    ax.set_title(panel.get("title", ""), fontsize=TITLE_PT, y=1.0)
     ax.set_ylabel(panel.get("ylabel", ""), fontsize=LABEL_PT)
     ax.tick_params(labelsize=TICK_PT)
     for value, label in panel.get("hlines", []):
@@ -76,14 +78,15 @@ def _decorate(ax, panel: dict, x_is_cycle: bool) -> None:
 
 
 def cycle_panels(panels: list[dict], *, title: str | None = None, xlabel: str = "cycle [%]", ncols: int = 4,
-                 toe_off: float | None = None):
-    """Curves over 0-100 % of a cycle; ``toe_off`` (% of cycle) is marked in every panel."""
+                 toe_off: float | None = None, x=None):
+    """Curves over 0-100 % of a cycle, or over the abscissa ``x`` (n,) when given (time from
+    contact, time); ``toe_off`` (% of cycle) is marked in every panel."""
     fig, axes = _grid(len(panels), ncols, title=title)
-    x = None
+    x_is_cycle = x is None
     for ax, panel in zip(axes, panels):
         for i, line in enumerate(panel["lines"]):
             y = np.asarray(line["y"], float)
-            x = np.linspace(0, 100, y.size)
+            x = np.linspace(0, 100, y.size) if x_is_cycle else np.asarray(x, float)
             c = line.get("color") or color(line.get("label", ""), i)
             curves = line.get("curves")
             if curves is not None and len(curves) > 1:
@@ -96,7 +99,7 @@ def cycle_panels(panels: list[dict], *, title: str | None = None, xlabel: str = 
             ax.plot(x, y, color=c, lw=1.3, ls=line.get("style", "-"), label=line.get("label"))
         if toe_off is not None and np.isfinite(toe_off):
             ax.axvline(toe_off, color="#777777", lw=0.7, ls="--")
-        _decorate(ax, panel, True)
+        _decorate(ax, panel, x_is_cycle)
     for ax in axes[-min(len(axes), ncols):]:
         ax.set_xlabel(xlabel, fontsize=LABEL_PT)
     _legend(fig, axes)

@@ -90,9 +90,11 @@ def _figure(doc, export, axis, panels, name, title, caption, normative, ncols=3)
         p["vlines"] = list(axis.vlines)
         p["x"] = axis.x
     path = export.write(name, axis, panels)
+    drawn = normative is not None and any(p.get("band") is not None for p in panels)
     doc.figure(side_panels(panels, title=title, xlabel=axis.xlabel, ncols=ncols,
                            band_label=band_label(normative, axis)),
-               f"{caption} {axis.describe()} Data: {path.parent.name}/{path.name}.")
+               f"{caption} {axis.describe()} Data: {path.parent.name}/{path.name}."
+               + (f" {normative.note}" if drawn and normative.note else ""))
 
 
 def _variables(results, side):

@@ -53,8 +53,8 @@ def fmt(x, digits: int = 3) -> str:
 
 
 def figure_labels(fig) -> dict:
-    """What a reader sees of a figure's text: per visible axes its title, x and y labels and tick
-    label size (pt), and the figure legend's entries (kept in the HTML for checks)."""
+    """What a reader sees of a figure's text: its title, per visible axes its title, x and y labels
+    and tick label size (pt), and the figure legend's entries (kept in the HTML for checks)."""
     axes = []
     for ax in fig.axes:
         if not ax.get_visible():
@@ -63,7 +63,8 @@ def figure_labels(fig) -> dict:
         axes.append({"title": ax.get_title(), "x": ax.get_xlabel(), "y": ax.get_ylabel(),
                      "shares_x_label": not ax.get_xlabel(), "tick_pt": min(ticks) if ticks else None})
     legend = [t.get_text() for lg in fig.legends for t in lg.get_texts()]
-    return {"axes": axes, "legend": legend}
+    title = fig._suptitle.get_text() if getattr(fig, "_suptitle", None) is not None else ""
+    return {"title": title, "axes": axes, "legend": legend}
 
 
 class HtmlDocument:
@@ -116,15 +117,15 @@ class HtmlDocument:
         self.parts.append("".join(out))
 
     def figure(self, fig, caption: str = "") -> None:
-        """Embed a matplotlib Figure as a PNG data URI (the figure is closed)."""
+        """Embed a matplotlib Figure as a PNG data URI (the figure may be drawn again: a caller
+        can reuse it for a figure of the same layout)."""
         from matplotlib.backends.backend_agg import FigureCanvasAgg  # figures.py has checked matplotlib
 
         FigureCanvasAgg(fig)
         buf = io.BytesIO()
-        fig.savefig(buf, format="png", dpi=FIGURE_DPI)
+        fig.savefig(buf, format="png", dpi=FIGURE_DPI, pil_kwargs={"compress_level": 3})  # 6 (default): 1.5x the time, no smaller
         meta = html.escape(json.dumps(figure_labels(fig)), quote=True)
         width = round(fig.get_figwidth() * _CSS_PX_PER_INCH)
-        fig.clear()
         data = base64.b64encode(buf.getvalue()).decode("ascii")
         self.n_figures += 1
         alt = html.escape(caption or f"figure {self.n_figures}")

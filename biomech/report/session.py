@@ -161,7 +161,9 @@ def session_report(paths, out, *, title: str | None = None) -> Path:
     for task in tasks:
         doc.heading(f"Task: {task}")
         _section_task(doc, task, [t for t in good if t.task == task])
-    doc.heading("Rigid against compliant tendon")
+    pairs = sorted({tuple(c["formulations"]) for t in good for c in t.summary.get("comparison", {}).values()},
+                   key=lambda p: p[1] != "compliant")
+    doc.heading("; ".join(f"{a.capitalize()} against {b} tendon" for a, b in pairs) or "Formulation comparison")
     _section_comparison(doc, good)
     doc.heading("Agreement with reference results")
     _section_reference(doc, good)

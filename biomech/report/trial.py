@@ -11,18 +11,18 @@ from pathlib import Path
 
 import numpy as np
 
-from biomech.report.clinical import clinical_variables
+from biomech.report.clinical import clinical_variables, side_name
 from biomech.report.compare import reference_agreement
 from biomech.report.cycles import cycle_curves, mean_and_spread
 from biomech.report.figures import COLORS, color, cycle_panels, time_panels
 from biomech.report.groups import group_members, group_mean, group_sum
 from biomech.report.axis import CurveAxis
-from biomech.report.diagnostics import comparison_title, section_diagnostics, section_emg
+from biomech.report.diagnostics import section_diagnostics, section_emg
 from biomech.report.emg import emg_panels
 from biomech.report.gait import (CurveExport, section_grf, section_kinematics, section_kinetics, section_muscles,
                                  section_spatiotemporal)
 from biomech.report.html import HtmlDocument
-from biomech.report.normative import Normative, read_normative
+from biomech.report.normative import Normative, default_normative, read_normative
 from biomech.report.status import assess, warning_sentences
 
 
@@ -210,15 +210,37 @@ def section_events(doc: HtmlDocument, results) -> None:
                f"Events from the vertical GRF (threshold {thr:g} N); shaded: {cycle_description(results.cycles)}.")
 
 
-def section_comparison(doc: HtmlDocument, results) -> None:
-    comp = results.summary.get("comparison", {})
-    forms = results.formulations
-    if "rigid" not in forms or not any(f in forms for f in ("compliant", "fully-activated")):
-        doc.paragraph("The comparison needs the rigid and a tendon (compliant or fully-activated) formulation.", "note")
-        return
-    for key, c in comp.items():
-        a, b = c["formulations"]
-        doc.heading(f"{a.capitalize()} against {b} tendon", 3)
+def comparison_pairs(results) -> list[tuple[str, str]]:
+    """The formulation pairs the report compares, each in its own section: rigid against
+    compliant, rigid against fully-activated (those the trial has)."""
+    if "rigid" not in results.formulations:
+        return []
+    return [("rigid", f) for f in ("compliant", "fully-activated") if f in results.formulations]
+
+
+def axis_group_curves(results, axis, side: str, form: str, quantity: str, how: str = "mean") -> dict:
+    """group -> (k, n) of a muscle quantity of one formulation over ``side``'s windows of the
+    report's curve axis (:class:`CurveAxis`), summed over the group's muscles (``how='sum'``)
+    or their max-isometric-force-weighted mean."""
+    tab = results.so(form, quantity)
+    if tab is None:
+        return {}
+    vals = results.muscle_columns(tab)
+    f0 = results.muscles["max_isometric_force"]
+    out = {}
+    for g, idx in group_members(results.muscles["names"], side).items():
+        y = group_sum(vals, idx) if how == "sum" else group_mean(vals, idx, f0)
+        out[g] = axis.curves(tab.time, y, side)
+    return out
+
+
+def section_comparison(doc: HtmlDocument, results, axis: CurveAxis, form_a: str, form_b: str,
+                       export: CurveExport | None = None) -> None:
+    """``form_a`` against ``form_b`` (exactly these two): the summary's per-group numbers and the
+    group fiber forces and states on the report's curve axis."""
+    c = results.summary.get("comparison", {}).get(f"{form_a}_vs_{form_b}")
+    a, b = form_a, form_b
+    if c:
         rows = []
         for g, v in c["groups"].items():
             rows.append([g, v["force_peak_N"][a], v["force_peak_N"][b], v["force_rms_difference_N"],
@@ -234,40 +256,40 @@ def section_comparison(doc: HtmlDocument, results) -> None:
                       "Passive share: passive / (active + passive) fiber force impulse along the tendon (for the "
                       "rigid tendon with passive force excluded, as OpenSim, the part the fibers would carry). Fiber "
                       "states are the group's max-isometric-force-weighted means.", "note")
-    tendon_forms = [f for f in forms if f in ("rigid", "fully-activated", "compliant")]
+    side = results.side if results.side in axis.sides else (axis.sides or [results.side])[0]
     qty = [("active_fiber_force", "sum", "active —, passive -- [N]"),
            ("normalized_fiber_length", "mean", "fiber length [l/lopt]"),
            ("fiber_velocity", "mean", "fiber velocity [m/s]")]
-    curves = {(f, q): group_curves(results, f, q, how) for f in tendon_forms for q, how, _ in qty}
-    passive = {f: group_curves(results, f, "passive_fiber_force", "sum") for f in tendon_forms}
-    panels = []
-    for g in group_members(results.muscles["names"], results.side):
+    curves = {(f, q): axis_group_curves(results, axis, side, f, q, how) for f in (a, b) for q, how, _ in qty}
+    passive = {f: axis_group_curves(results, axis, side, f, "passive_fiber_force", "sum") for f in (a, b)}
+    panels, exported = [], []
+    for g in group_members(results.muscles["names"], side):
         for q, how, label in qty:
-            lines = []
-            for f in tendon_forms:
+            lines, extra = [], []
+            for f in (a, b):
                 cv = curves[(f, q)].get(g)
-                if cv is None:
+                if cv is None or not cv.size:
                     continue
-                lines.append({"label": f, "y": mean_and_spread(cv)[0], "color": color(f)})
+                lines.append({"label": f, "y": mean_and_spread(cv)[0], "curves": cv, "color": color(f)})
+                extra.append({"label": f"{f}_mean", "y": lines[-1]["y"]})
                 if q == "active_fiber_force" and g in passive[f]:
                     lines.append({"label": "_", "y": mean_and_spread(passive[f][g])[0], "color": color(f),
                                   "style": "--"})
-            panels.append({"title": g, "ylabel": label, "lines": lines})
-    others = " and ".join(f for f in tendon_forms if f != "rigid")
-    doc.figure(cycle_panels(panels, title=f"Rigid against {others} tendon: fiber forces and states by group", ncols=3,
-                            toe_off=toe_off_percent(results.cycles), xlabel=_cycle_xlabel(results)),
-               f"Per muscle group ({results.side} side), mean over the cycles: active and passive fiber force along the "
-               "tendon (summed), fiber length and velocity (max-isometric-force-weighted means). Muscle forces and "
-               "activations of the same groups are in the previous section.")
-
-
-def _cycle_xlabel(results) -> str:
-    """The abscissa of curves normalised to the summary's cycles, saying what 0-100 % spans."""
-    kind = results.cycles[0]["kind"] if results.cycles else "window"
-    if kind == "gait":
-        return f"gait cycle, {'right' if results.side == 'r' else 'left'} foot [%]"
-    return {"contact": "contact phase, landing to take-off [% of its duration]"}.get(
-        kind, "analysed window [% of its duration]")
+                    extra.append({"label": f"passive_{f}_mean", "y": lines[-1]["y"]})
+            if lines:
+                panels.append({"title": g, "ylabel": label, "lines": lines, "vlines": list(axis.vlines)})
+                exported.append({"key": f"{g}_{q}_{side_name(side)}".replace(" ", "_"), "sides": {}, "extra": extra})
+    if not panels:
+        return
+    data = f" Data: {export.write(f'{a}_vs_{b}', axis, exported).name}." if export is not None else ""
+    how_many = {"cycle": f"mean (bold) and each (thin) of the {side_name(side)} foot's gait cycles",
+                "contact": "the contact phase", "time": "the analysed window"}[axis.mode]
+    doc.figure(cycle_panels(panels, title=f"{a.capitalize()} against {b} tendon: fiber forces and states by group "
+                            f"({side_name(side)} side)", ncols=3, x=axis.x, xlabel=axis.xlabel,
+                            toe_off=axis.toe_off(side) if axis.mode == "cycle" else None),
+               f"Per muscle group ({side_name(side)} side), {a} and {b} tendon, {how_many}: active and passive fiber "
+               "force along the tendon (summed), fiber length and velocity (max-isometric-force-weighted means). "
+               f"Muscle forces and activations of the same groups are in the muscle section. {axis.describe()}{data}")
 
 
 def section_reference(doc: HtmlDocument, results, agreement: dict) -> None:
@@ -377,16 +399,20 @@ def trial_report(results, out=None, *, references: dict | None = None, normative
     ``out`` (default: ``<folder>/report.html``) and return the path. ``references`` (keys
     ``reference_id``, ``reference_so_activation``, ``reference_so_force``) add or replace the
     reference files of the trial's settings. ``normative``: a normative-data CSV
-    (:mod:`biomech.report.normative`) for the grey bands. The plotted curves are also written as
-    CSV files into ``<report stem>_data/`` beside the report. ``progress``: called with the name
+    (:mod:`biomech.report.normative`) for the grey bands; None: the default of the task (walking:
+    Schwartz et al. 2008, :func:`default_normative`), False or ``"none"``: the trial's own band.
+    The plotted curves are also written as CSV files into ``<report stem>_data/`` beside the report. ``progress``: called with the name
     of each section as it starts."""
     from biomech.report.results import TrialResults, load_results
 
-    if normative is not None and not isinstance(normative, Normative):
-        normative = read_normative(normative)
-
     if not isinstance(results, TrialResults):
         results = load_results(results)
+    if normative is None:
+        normative = default_normative(results.task)
+    elif normative is False or str(normative).lower() == "none":
+        normative = None
+    elif not isinstance(normative, Normative):
+        normative = read_normative(normative)
     if references:
         results.summary = dict(results.summary, settings=dict(results.settings, **{k: str(v) for k, v in
                                                                                    references.items() if v}))
@@ -426,9 +452,15 @@ def trial_report(results, out=None, *, references: dict | None = None, normative
         step("Diagnostics: passive fiber forces and reserves")
         doc.heading("Diagnostics: passive fiber forces and reserves")
         section_diagnostics(doc, results, axis)
-        step(comparison_title(results))
-        doc.heading(comparison_title(results))
-        section_comparison(doc, results)
+        pairs = comparison_pairs(results)
+        for form_a, form_b in pairs:
+            step(f"{form_a.capitalize()} against {form_b} tendon")
+            doc.heading(f"{form_a.capitalize()} against {form_b} tendon")
+            section_comparison(doc, results, axis, form_a, form_b, export)
+        if not pairs:
+            doc.heading("Formulation comparison")
+            doc.paragraph("The comparison needs the rigid and a tendon (compliant or fully-activated) formulation.",
+                          "note")
         step("Agreement with reference results")
         doc.heading("Agreement with reference results")
         section_reference(doc, results, reference_agreement(results))
