@@ -35,27 +35,66 @@ def color(key: str, i: int = 0) -> str:
     return COLORS.get(key, _CYCLE[i % len(_CYCLE)])
 
 
+#: figures already drawn, by layout, waiting to be drawn again (:func:`release`): a reused figure
+#: keeps its axes and their tick objects, whose creation is a third of a fresh figure's time
+_POOL: dict = {}
+_POOL_PER_LAYOUT = 2
+
+
+def release(fig) -> None:
+    """Hand back a figure of :func:`_grid` once it is saved: the next figure of the same layout
+    reuses it (emptied by :func:`_reset`) instead of building new axes."""
+    key = getattr(fig, "_biomech_layout", None)
+    if key is not None and len(_POOL.setdefault(key, [])) < _POOL_PER_LAYOUT:
+        _POOL[key].append(fig)
+
+
+def _reset(fig, n: int):
+    """Empty a released figure: every artist of its axes and its legends go; the axes, their
+    ticks, sizes and margins stay. Returns its first n axes."""
+    fig.legends.clear()
+    axes = fig.axes
+    for ax in axes:
+        for artist in [*ax.lines, *ax.collections, *ax.patches, *ax.texts]:
+            artist.remove()
+        if ax.legend_ is not None:
+            ax.legend_.remove()
+        ax.set_xlabel("")
+        ax.relim()
+        ax.set_autoscale_on(True)
+    return axes[:n]
+
+
 def _grid(n: int, ncols: int, panel=(3.4, 2.4), title: str | None = None, legend_rows: int = 1):
     """A figure of n panels in rows of ``ncols``, with fixed margins in inches (no layout
-    engine: constrained layout doubles the drawing time of a many-panel figure)."""
+    engine: constrained layout doubles the drawing time of a many-panel figure); a released
+    figure of the same layout when there is one."""
     from matplotlib.figure import Figure
 
     ncols = max(1, min(ncols, n))
     nrows = max(1, math.ceil(n / ncols))
+    key = (n, ncols, tuple(panel), bool(title), legend_rows)
     left, right, top, bottom, gap_w, gap_h = 0.8, 0.35, 0.6 if title else 0.35, 0.75 + 0.25 * legend_rows, 0.75, 0.7
     width = panel[0] * ncols
     height = panel[1] * nrows + top + bottom
-    fig = Figure(figsize=(width, height))
-    axes = fig.subplots(nrows, ncols, squeeze=False).ravel()
-    ax_w = (width - left - right - gap_w * (ncols - 1)) / ncols
-    ax_h = (height - top - bottom - gap_h * (nrows - 1)) / nrows
-    fig.subplots_adjust(left=left / width, right=1 - right / width, top=1 - top / height, bottom=bottom / height,
-                        wspace=gap_w / ax_w, hspace=gap_h / ax_h)
-    for ax in axes[n:]:
-        ax.set_visible(False)
+    pooled = _POOL.get(key)
+    if pooled:
+        fig = pooled.pop()
+        axes = _reset(fig, n)
+    else:
+        fig = Figure(figsize=(width, height))
+        fig._biomech_layout = key
+        axes = fig.subplots(nrows, ncols, squeeze=False).ravel()
+        ax_w = (width - left - right - gap_w * (ncols - 1)) / ncols
+        ax_h = (height - top - bottom - gap_h * (nrows - 1)) / nrows
+        fig.subplots_adjust(left=left / width, right=1 - right / width, top=1 - top / height,
+                            bottom=bottom / height, wspace=gap_w / ax_w, hspace=gap_h / ax_h)
+        for ax in axes[n:]:
+            ax.set_visible(False)
+        axes = axes[:n]
     if title:
         fig.suptitle(title, fontsize=11.5, y=1 - 0.12 / height, va="top")
-    return fig, axes[:n]
+    return fig, axes
 
 
 def _decorate(ax, panel: dict, x_is_cycle: bool) -> None:

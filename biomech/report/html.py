@@ -9,6 +9,8 @@ import json
 import math
 from pathlib import Path
 
+from biomech.report.figures import release
+
 #: resolution of the embedded figures (dots per inch)
 FIGURE_DPI = 150
 #: CSS pixels per inch of figure: figures show at their natural size (fonts at their point sizes)
@@ -126,6 +128,7 @@ class HtmlDocument:
         fig.savefig(buf, format="png", dpi=FIGURE_DPI, pil_kwargs={"compress_level": 3})  # 6 (default): 1.5x the time, no smaller
         meta = html.escape(json.dumps(figure_labels(fig)), quote=True)
         width = round(fig.get_figwidth() * _CSS_PX_PER_INCH)
+        release(fig)  # the next figure of its layout is drawn on it
         data = base64.b64encode(buf.getvalue()).decode("ascii")
         self.n_figures += 1
         alt = html.escape(caption or f"figure {self.n_figures}")
