@@ -22,8 +22,10 @@ from pathlib import Path
 
 import numpy as np
 
+from biomech.dataframe import to_dataframe
 from biomech.errors import DataError
 from biomech.io.storage import PathLike, _read_lines
+from biomech.io.storage import _format_number
 
 __all__ = ["MarkerTable", "read_trc", "write_trc"]
 
@@ -74,6 +76,15 @@ class MarkerTable:
         """True when a marker is called ``name``."""
         return name in self.marker_names
 
+    def to_pandas(self):
+        """A DataFrame: time index (s), columns ``<marker>_X/_Y/_Z`` in m (NaN where missing),
+        ``attrs['units']`` (needs the optional ``pandas`` extra)."""
+        cols = [f"{m}_{a}" for m in self.marker_names for a in "XYZ"]
+        return to_dataframe(self.time, cols, self.xyz.reshape(self.n_frames, -1), "m", name="markers")
+
+    def __repr__(self) -> str:
+        return f"MarkerTable({self.path!r}, {self.n_frames} frames x {len(self.marker_names)} markers, {self.rate:g} Hz)"
+
     def marker(self, name: str) -> np.ndarray:
         """Copy of one marker's trajectory, shape (n, 3) in m; DataError listing markers
         if absent."""
@@ -91,6 +102,7 @@ def _cells(line: str) -> list[str]:
     return [c.strip() for c in parts if c.strip()]
 
 
+# Over 100 lines: one pass over the TRC header and rows, with a precise error for each malformed field.
 def read_trc(path: PathLike) -> MarkerTable:
     """Read a .trc marker file.
 
@@ -269,7 +281,6 @@ def write_trc(path: PathLike, time: np.ndarray, marker_names: list[str], xyz_m: 
     """
     from pathlib import Path
 
-    from biomech.io.storage import _format_number
 
     p = Path(path)
     time = np.asarray(time, dtype=float)

@@ -43,6 +43,21 @@ import numpy as np
 
 from biomech.errors import DataError
 from biomech.pipeline.config import TrialConfig, fingerprint
+from biomech.io.external_loads import read_external_loads
+from biomech.io.storage import read_storage, write_storage
+from biomech.muscle.tendon import rigid_tendon
+from biomech.numerics.coordinates import coordinate_label
+from biomech.path.muscle_set import muscle_geometry
+from biomech.pipeline.events import gait_cycles, task_cycles
+from biomech.pipeline.json_files import json_safe, write_json
+from biomech.pipeline.markers import convert_trial_c3d, run_inverse_kinematics, scale_subject, scaled_config
+from biomech.pipeline.trial_kinematics import (jump_phases, root_body, write_coordinates_and_speeds, write_grf,
+                                               write_segments)
+from biomech.tools.analyses import muscle_analysis
+from biomech.tools.inverse_dynamics import inverse_dynamics
+from biomech.tools.load import load_model
+from biomech.tools.static_optimization import static_optimization
+from biomech.version import __version__
 
 SUMMARY_SCHEMA = "biomech.trial-summary/1"
 SUMMARY_FILE = "summary.json"
@@ -62,10 +77,9 @@ RESERVE_FLOOR = 1.0
 
 
 def _load_model(config: TrialConfig):
-    from biomech.model.load import load_model
     if config.model.lower().endswith(".osim"):
         return load_model(config.model)
-    return load_model(config.model, subject=config.variant)
+    return load_model(config.model, variant=config.variant)
 
 
 def check_inputs(config: TrialConfig) -> None:
@@ -85,7 +99,6 @@ def check_coordinate_columns(model, table, allow_extra: bool = False) -> None:
     """The coordinates file must be the model's: a column that is no coordinate of the model
     (speeds ``.../speed`` aside) is an error unless ``allow_extra`` — a file from another model
     would otherwise run silently with part of its motion ignored."""
-    from biomech.inverse.coordinates import coordinate_label
     names = set(model.coord_names)
     extra = [lab for lab in table.labels if not lab.endswith("/speed") and coordinate_label(lab) not in names]
     if extra and not allow_extra:
@@ -104,21 +117,19 @@ def _fiber_states(model, res, form: str) -> dict:
     p = model.muscles.params
     lopt = np.asarray(p.optimal_fiber_length, float)
     if form == "rigid":
-        from biomech.api import muscle_geometry
-        from biomech.muscle.tendon import rigid_tendon
-        kin = res.extras["kinematics"]
+        kin = res.details.kinematics
         geo = muscle_geometry(model, kin.q, kin.v)
         a = np.nan_to_num(res.activation, nan=0.0)
         r = rigid_tendon(p, geo.lengths, geo.speeds, np.clip(a, 0.0, 1.0))
-        active = res.activation * res.extras["max_force"]
+        active = res.activation * res.details.max_force
         passive = r.passive_fiber_force * r.cos_pennation
         out = {"fiber_length": r.fiber_length, "fiber_velocity": r.fiber_velocity,
                "active_fiber_force": active, "passive_fiber_force": passive, "tendon_force": res.muscle_force}
     else:
-        ex = res.extras
-        out = {"fiber_length": ex["fiber_length"], "fiber_velocity": ex["fiber_velocity"],
-               "active_fiber_force": ex["active_fiber_force"], "passive_fiber_force": ex["passive_fiber_force"],
-               "tendon_force": ex["tendon_force"]}
+        d = res.details
+        out = {"fiber_length": d.fiber_length, "fiber_velocity": d.fiber_velocity,
+               "active_fiber_force": d.active_fiber_force, "passive_fiber_force": d.passive_fiber_force,
+               "tendon_force": d.tendon_force}
     out["normalized_fiber_length"] = out["fiber_length"] / lopt[None, :]
     return out
 
@@ -165,45 +176,19 @@ def warning_records(caught) -> list[dict]:
 
 
 def _write_table(path: Path, time, labels, data, name: str) -> str:
-    from biomech.io.storage import write_storage
     write_storage(path, time, list(labels), np.asarray(data, float), name=name)
     return path.name
 
 
-def _json_safe(x):
-    """Floats that JSON can hold (NaN and inf become None), recursively."""
-    if isinstance(x, dict):
-        return {str(k): _json_safe(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_json_safe(v) for v in x]
-    if isinstance(x, (np.floating, float)):
-        return float(x) if np.isfinite(x) else None
-    if isinstance(x, (np.integer,)):
-        return int(x)
-    if isinstance(x, np.bool_):
-        return bool(x)
-    if isinstance(x, np.ndarray):
-        return _json_safe(x.tolist())
-    return x
-
-
-def write_json(path: Path, data: dict) -> None:
-    """Write ``data`` as JSON atomically (a reader never sees half a file)."""
-    tmp = Path(str(path) + ".tmp")
-    tmp.write_text(json.dumps(_json_safe(data), indent=1, allow_nan=False))
-    os.replace(tmp, path)
-
-
 def _static_optimization(model, table, loads, config: TrialConfig, form: str):
-    kw = dict(actuators=config.actuators, t0=config.t0, t1=config.t1, lowpass=config.lowpass_hz,
+    kw = dict(actuators=config.actuators, t0=config.t0, t1=config.t1, lowpass=config.lowpass,
               solver=config.solver, reserves=config.reserves, simbody_compat=config.simbody_compat)
     if form == "rigid":
-        from biomech.inverse.static_optimization import static_optimization
-        return static_optimization(model, table, loads, passive=config.passive, **kw)
-    from biomech.inverse.compliant_static_optimization import compliant_static_optimization
-    return compliant_static_optimization(model, table, loads, tendon=form, **kw)
+        kw["passive"] = config.passive
+    return static_optimization(model, table, loads, tendon=form, **kw)
 
 
+# Over 100 lines: the trial's steps in order (scale, IK, ID, SO per formulation, comparisons, report), each with its error record.
 def analyze_trial(config: TrialConfig, out_dir, *, report: bool = True, progress=None) -> dict:
     """Analyse one trial into ``out_dir`` (created) and return its summary (also written to
     ``out_dir/summary.json``). See the module docstring for the files. ``progress``: called with
@@ -212,13 +197,6 @@ def analyze_trial(config: TrialConfig, out_dir, *, report: bool = True, progress
     Raises :class:`~biomech.errors.BiomechError` when the trial cannot be analysed at all
     (missing or malformed input, coordinates from another model, inverse dynamics failing);
     a static optimization formulation or the report failing is recorded instead."""
-    from biomech.inverse.dynamics import inverse_dynamics
-    from biomech.io.external_loads import read_external_loads
-    from biomech.io.storage import read_storage
-    from biomech.pipeline.events import gait_cycles, task_cycles
-    from biomech.pipeline.trial_kinematics import (jump_phases, root_body, write_coordinates_and_speeds, write_grf,
-                                                   write_segments)
-    from biomech.pipeline.tools import muscle_analysis
 
     step = progress or (lambda name: None)
     tic0 = _time.perf_counter()
@@ -231,15 +209,12 @@ def analyze_trial(config: TrialConfig, out_dir, *, report: bool = True, progress
     summary = {"schema": SUMMARY_SCHEMA, "name": name, "task": config.task, "subject": config.subject,
                "status": "running", "fingerprint": fingerprint(config), "settings": config.settings(),
                "errors": {}, "files": {}, "timings": timings}
-    from biomech import __version__
     summary["biomech_version"] = __version__
     files = summary["files"]
-    caught: list = []
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         check_inputs(config)
         if config.scales_model:  # a single trial scales its own model (a batch does it per subject)
-            from biomech.pipeline.markers import scale_subject, scaled_config
             tic = _time.perf_counter()
             rec = scale_subject(config, out)
             config = scaled_config(config, rec)
@@ -273,7 +248,6 @@ def analyze_trial(config: TrialConfig, out_dir, *, report: bool = True, progress
 
         coordinates, loads_file = config.coordinates, config.external_loads
         if config.c3d:
-            from biomech.pipeline.markers import convert_trial_c3d
             step("converting the C3D file")
             tic = _time.perf_counter()
             c3d = convert_trial_c3d(config, out)
@@ -284,7 +258,6 @@ def analyze_trial(config: TrialConfig, out_dir, *, report: bool = True, progress
             loads_file = loads_file or c3d.get("external_loads")
             timings["c3d_s"] = _time.perf_counter() - tic
         if config.markers or config.c3d:
-            from biomech.pipeline.markers import run_inverse_kinematics
             step("inverse kinematics")
             tic = _time.perf_counter()
             ik = run_inverse_kinematics(config, model, config.markers or c3d["trc"], out)
@@ -303,12 +276,10 @@ def analyze_trial(config: TrialConfig, out_dir, *, report: bool = True, progress
         # inverse dynamics
         step("inverse dynamics")
         tic = _time.perf_counter()
-        ids = inverse_dynamics(model, table, loads, t0=config.t0, t1=config.t1, lowpass=config.lowpass_hz,
+        ids = inverse_dynamics(model, table, loads, t0=config.t0, t1=config.t1, lowpass=config.lowpass,
                                simbody_compat=config.simbody_compat)
-        files["id"] = Path(ids.write(out / f"{name}_id.sto")).name
-        files["id_residuals"] = _write_table(out / f"{name}_id_residuals.sto", ids.time,
-                                             ["FX", "FY", "FZ", "MX", "MY", "MZ"],
-                                             np.column_stack([ids.residual_force, ids.residual_moment]), "Residuals")
+        id_file, residuals_file = ids.write(out, name)
+        files["id"], files["id_residuals"] = id_file.name, residuals_file.name
         timings["inverse_dynamics_s"] = _time.perf_counter() - tic
         t0, t1 = float(ids.time[0]), float(ids.time[-1])
         summary["window"] = [t0, t1]
@@ -340,8 +311,7 @@ def analyze_trial(config: TrialConfig, out_dir, *, report: bool = True, progress
         files.update(write_coordinates_and_speeds(model, table, ids.kinematics, out, name))
         files["segments"] = write_segments(model, ids.kinematics, out, name)
         if config.task == "jump":
-            from biomech.io.storage import read_storage as _read  # the file just written
-            seg = _read(out / files["segments"])
+            seg = read_storage(out / files["segments"])  # the file just written
             summary["phases"] = jump_phases(summary["cycles"], seg.time, seg.column(f"{root_body(model)}_y")
                                             if abs(up[1]) > 0.5 else seg.columns([f"{root_body(model)}_{a}"
                                                                                 for a in "xyz"]) @ up)
@@ -351,7 +321,7 @@ def analyze_trial(config: TrialConfig, out_dir, *, report: bool = True, progress
         if config.muscle_analysis:
             step("muscle analysis")
             tic = _time.perf_counter()
-            ma = muscle_analysis(model, table, out, t0=config.t0, t1=config.t1, lowpass=config.lowpass_hz, name=name)
+            ma = muscle_analysis(model, table, out, t0=config.t0, t1=config.t1, lowpass=config.lowpass, name=name)
             files["muscle_analysis"] = {k: Path(v).name for k, v in ma.items() if not k.startswith("moment_arm_")}
             files["muscle_analysis"]["moment_arms"] = sorted(Path(v).name for k, v in ma.items()
                                                              if k.startswith("moment_arm_"))
@@ -360,20 +330,21 @@ def analyze_trial(config: TrialConfig, out_dir, *, report: bool = True, progress
         # static optimization, one formulation at a time
         summary["static_optimization"] = {}
         files["static_optimization"] = {}
-        for form in config.formulations:
+        for form in config.tendon:
             step(f"static optimization ({form})")
             tic = _time.perf_counter()
             try:
                 res = _static_optimization(model, table, loads, config, form)
                 prefix = f"{name}_{form}"
-                so_files = {k: Path(v).name for k, v in res.write(out, prefix).items()}
+                res.write(out, prefix)
+                so_files = {k: Path(v).name for k, v in res.output_files(out, prefix).items()}
                 states = _fiber_states(model, res, form)
                 for key, label in FIBER_FILES.items():
                     so_files[key] = _write_table(out / f"{prefix}_MuscleAnalysis_{label}.sto", res.time,
                                                  res.muscle_names, states[key], label)
-                if "excitation" in res.extras:
+                if getattr(res.details, "excitation", None) is not None:
                     so_files["excitation"] = _write_table(out / f"{prefix}_StaticOptimization_excitation.sto",
-                                                          res.time, res.muscle_names, res.extras["excitation"],
+                                                          res.time, res.muscle_names, res.details.excitation,
                                                           "Excitation")
             except Exception as exc:  # recorded: the other formulations still run
                 summary["errors"][f"static_optimization:{form}"] = {
@@ -394,8 +365,8 @@ def analyze_trial(config: TrialConfig, out_dir, *, report: bool = True, progress
                    "activation_peak": float(np.nanmax(res.activation)) if res.activation.size else 0.0,
                    "reserves": _reserves(model, res, tau_id, list(model.coord_names))}
             rec["reserves_ok"] = all(r.get("ok", True) for r in rec["reserves"].values())
-            if "excitation_out_of_range" in res.extras:
-                rec["excitation_out_of_range_frames"] = int(np.any(res.extras["excitation_out_of_range"], axis=1).sum())
+            if getattr(res.details, "excitation_out_of_range", None) is not None:
+                rec["excitation_out_of_range_frames"] = int(np.any(res.details.excitation_out_of_range, axis=1).sum())
             summary["static_optimization"][form] = rec
             timings[f"so_{form}_s"] = _time.perf_counter() - tic
             del res, states
@@ -403,8 +374,11 @@ def analyze_trial(config: TrialConfig, out_dir, *, report: bool = True, progress
     summary["warning_records"] = warning_records(caught)
 
     # comparisons from the saved files (the report reads the same numbers)
-    from biomech.report.compare import formulation_comparison, reference_agreement
-    from biomech.report.results import TrialResults
+    # deferred: biomech.report loads matplotlib (1.5-1.9 s measured here), which `import biomech` must not pay
+    from biomech.report import trial_report  # deferred: see above
+    from biomech.report.compare import formulation_comparison, reference_agreement  # deferred: see above
+    from biomech.report.results import TrialResults  # deferred: see above
+
     step("comparisons")
     tic = _time.perf_counter()
     summary["status"] = "partial" if summary["errors"] else "ok"
@@ -418,7 +392,6 @@ def analyze_trial(config: TrialConfig, out_dir, *, report: bool = True, progress
     if report:
         tic = _time.perf_counter()
         try:
-            from biomech.report import trial_report
             timings["total_s"] = _time.perf_counter() - tic0
             trial_report(TrialResults(out, _plain(summary)), out / REPORT_FILE,
                          progress=(lambda name: progress(f"report: {name}")) if progress else None)
@@ -435,7 +408,7 @@ def analyze_trial(config: TrialConfig, out_dir, *, report: bool = True, progress
 
 def _plain(summary: dict) -> dict:
     """The summary as it reads back from summary.json (plain JSON values)."""
-    return json.loads(json.dumps(_json_safe(summary), allow_nan=False))
+    return json.loads(json.dumps(json_safe(summary), allow_nan=False))
 
 
 def up_to_date(config: TrialConfig, out_dir, report: bool = False) -> dict | None:

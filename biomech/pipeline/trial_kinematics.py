@@ -17,12 +17,15 @@ from pathlib import Path
 
 import numpy as np
 
+from biomech.io.storage import write_storage
+from biomech.model.kinematics import body_poses
+from biomech.numerics.coordinates import coordinate_values
+
 #: bodies whose origins ``<n>_segments.sto`` holds when the model has them (the root body is added)
 SEGMENT_BODIES = ("calcn_r", "calcn_l", "toes_r", "toes_l")
 
 
 def _write(path: Path, time, labels, data, name: str, in_degrees: bool = False) -> str:
-    from biomech.io.storage import write_storage
     write_storage(path, time, list(labels), np.asarray(data, float), name=name, in_degrees=in_degrees)
     return path.name
 
@@ -38,7 +41,6 @@ def root_body(model) -> str:
 def write_coordinates_and_speeds(model, table, kinematics, out: Path, name: str) -> dict:
     """``<n>_coordinates.sto`` (the input file's values at the frames) and ``<n>_speeds.sto``
     (the speeds of inverse dynamics), degrees for rotational coordinates."""
-    from biomech.inverse.coordinates import coordinate_values
     q_file = coordinate_values(model, table, missing="default")
     t = np.asarray(table.time, float)
     time = kinematics.time
@@ -54,7 +56,6 @@ def write_coordinates_and_speeds(model, table, kinematics, out: Path, name: str)
 def write_segments(model, kinematics, out: Path, name: str) -> str:
     """``<n>_segments.sto``: origins (m) of the root body and the feet, and the root body's
     x axis, in ground, at the frames."""
-    from biomech.model.kinematics import body_poses
     root = root_body(model)
     bodies = [root] + [b for b in SEGMENT_BODIES if b in model.body_names and b != root]
     idx = [model.body_names.index(b) for b in bodies]

@@ -6,6 +6,7 @@ import numpy as np
 
 from biomech.report.clinical import side_name
 from biomech.report.figures import side_panels
+from biomech.report.status import passive_diagnostics, reserve_diagnostics
 
 
 def _when(results, axis, t: float) -> str:
@@ -18,8 +19,6 @@ def _when(results, axis, t: float) -> str:
 
 
 def section_diagnostics(doc, results, axis) -> None:
-    from biomech.report.status import passive_diagnostics, reserve_diagnostics
-
     said = False
     for side in axis.sides or [results.side]:
         for d in passive_diagnostics(results, side):

@@ -15,6 +15,7 @@ import math
 
 import numpy as np
 
+from biomech.report.clinical import SIDE_COLORS, side_name
 from biomech.report.cycles import mean_and_spread
 
 try:
@@ -190,8 +191,6 @@ def side_panels(panels: list[dict], *, title: str | None = None, xlabel: str = "
          "bars": [{"x0", "x1", "y", "color", "label"}],             # on/off bars (axes fraction y)
          "band": ((n,), (n,)) or None, "vlines": [(x, label, color)]}
     """
-    from biomech.report.clinical import SIDE_COLORS, side_name
-
     fig, axes = _grid(len(panels), ncols, title=title)
     for ax, panel in zip(axes, panels):
         band = panel.get("band")

@@ -22,7 +22,9 @@ from biomech.report.emg import emg_panels
 from biomech.report.gait import (CurveExport, section_grf, section_kinematics, section_kinetics, section_muscles,
                                  section_spatiotemporal)
 from biomech.report.html import HtmlDocument
+from biomech.io.storage import read_storage
 from biomech.report.normative import Normative, default_normative, read_normative
+from biomech.report.results import TrialResults, load_results
 from biomech.report.status import assess, warning_sentences
 
 
@@ -145,8 +147,9 @@ def section_summary(doc: HtmlDocument, results) -> None:
             ["external loads", s.get("inputs", {}).get("external_loads") or st.get("external_loads")],
             ["window", f"{s['window'][0]:.4f}–{s['window'][1]:.4f} s, {s.get('frames')} frames" if "window" in s
              else "–"],
-            ["low-pass", f"{st.get('lowpass_hz')} Hz" if st.get("lowpass_hz") else "none"],
-            ["formulations", ", ".join(st.get("formulations", []))],
+            ["low-pass", f"{st.get('lowpass', st.get('lowpass_hz'))} Hz" if st.get("lowpass", st.get("lowpass_hz"))
+             else "none"],
+            ["formulations", ", ".join(st.get("tendon", st.get("formulations", [])))],
             ["actuators", st.get("actuators") or "none"],
             ["reserves", f"optimal force {st.get('reserves')} on every free coordinate" if st.get("reserves") else "none"],
             ["cycles", CurveAxis(results).describe() if results.task in ("walk", "run", "jump")
@@ -297,7 +300,6 @@ def section_reference(doc: HtmlDocument, results, agreement: dict) -> None:
         doc.paragraph("No reference results given (settings reference_id, reference_so_activation, "
                       "reference_so_force).", "note")
         return
-    from biomech.io.storage import read_storage
     for kind, entry in agreement.items():
         doc.heading(f"{kind}: {entry['compared_with']} against {Path(entry['file']).name}", 3)
         if "error" in entry:
@@ -401,9 +403,8 @@ def trial_report(results, out=None, *, references: dict | None = None, normative
     reference files of the trial's settings. ``normative``: a normative-data CSV
     (:mod:`biomech.report.normative`) for the grey bands; None: the default of the task (walking:
     Schwartz et al. 2008, :func:`default_normative`), False or ``"none"``: the trial's own band.
-    The plotted curves are also written as CSV files into ``<report stem>_data/`` beside the report. ``progress``: called with the name
-    of each section as it starts."""
-    from biomech.report.results import TrialResults, load_results
+    The plotted curves are also written as CSV files into ``<report stem>_data/`` beside the
+    report. ``progress``: called with the name of each section as it starts."""
 
     if not isinstance(results, TrialResults):
         results = load_results(results)
