@@ -29,7 +29,7 @@ from biomech.errors import DataError
 
 #: the walking report's default normative set, in the source tree's data/normative/
 DEFAULT_WALK = Path(__file__).resolve().parents[2] / "data" / "normative" / "schwartz2008_free.csv"
-DEFAULT_WALK_LABEL = "normative: Schwartz et al. 2008, typically developing children, free speed (mean ± 1 SD)"
+DEFAULT_WALK_LABEL = "Schwartz 2008 norm: mean ± 1 SD"  # short: the legend is one row; the caption cites it
 #: what a reader must know when comparing a model's angles with :data:`DEFAULT_WALK`
 DEFAULT_WALK_NOTE = ("Normative band: Schwartz et al. (2008), Plug-in Gait. Its pelvis frame (ASIS-PSIS) is not the "
                      "model's: pelvic tilt and hip flexion of an OpenSim model are offset from it by a near-constant "
