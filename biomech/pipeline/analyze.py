@@ -49,9 +49,11 @@ from biomech.io.storage import read_storage, write_storage
 from biomech.muscle.tendon import rigid_tendon
 from biomech.numerics.coordinates import check_columns
 from biomech.path.muscle_set import muscle_geometry
-from biomech.pipeline.events import task_cycles
+from biomech.pipeline.events import gait_cycles, task_cycles
 from biomech.pipeline.json_files import json_safe, write_json
 from biomech.pipeline.markers import convert_trial_c3d, run_inverse_kinematics, scale_subject, scaled_config
+from biomech.pipeline.trial_kinematics import (jump_phases, root_body, write_coordinates_and_speeds, write_grf,
+                                               write_segments)
 from biomech.tools.analyses import muscle_analysis
 from biomech.tools.emg import emg_analysis
 from biomech.tools.inverse_dynamics import inverse_dynamics
@@ -158,6 +160,18 @@ def _reserves(model, res, tau_id, coord_names) -> dict:
     return out
 
 
+def warning_records(caught) -> list[dict]:
+    """Warnings caught during an analysis, grouped: ``category``, ``message``, ``where`` (the
+    module that raised it, from its file), ``count``."""
+    groups: dict = {}
+    for w in caught:
+        parts = Path(str(w.filename)).with_suffix("").parts
+        where = ".".join(parts[parts.index("biomech"):]) if "biomech" in parts else Path(str(w.filename)).stem
+        key = (w.category.__name__, str(w.message), where)
+        groups[key] = groups.get(key, 0) + 1
+    return [{"category": c, "message": m, "where": wh, "count": n} for (c, m, wh), n in sorted(groups.items())]
+
+
 def _write_table(path: Path, time, labels, data, name: str) -> str:
     write_storage(path, time, list(labels), np.asarray(data, float), name=name)
     return path.name
@@ -172,9 +186,10 @@ def _static_optimization(model, table, loads, config: TrialConfig, form: str):
     return static_optimization(model, table, loads, tendon=form, **kw)
 
 
-def analyze_trial(config: TrialConfig, out_dir, *, report: bool = True) -> dict:
+def analyze_trial(config: TrialConfig, out_dir, *, report: bool = True, progress=None) -> dict:
     """Analyse one trial into ``out_dir`` (created) and return its summary (also written to
-    ``out_dir/summary.json``). See the module docstring for the files.
+    ``out_dir/summary.json``). See the module docstring for the files. ``progress``: called with
+    the name of each step as it starts (:class:`biomech.pipeline.progress.StepProgress`).
 
     The folder is locked for the run (a second writer gets a DataError) and the run is staged
     (:mod:`biomech.pipeline.folder`): its files replace the previous run's only when it
@@ -186,7 +201,7 @@ def analyze_trial(config: TrialConfig, out_dir, *, report: bool = True) -> dict:
     a static optimization formulation or the report failing is recorded instead."""
     final = Path(out_dir)
     with folder_lock(final), staged_run(final) as stage:
-        summary = _analyze_into(config, stage, report=report)
+        summary = _analyze_into(config, stage, report=report, progress=progress)
         summary = relocate(summary, str(stage), str(final))
         write_json(stage / SUMMARY_FILE, summary)
         commit(stage, final, last=(SUMMARY_FILE,),
@@ -196,10 +211,11 @@ def analyze_trial(config: TrialConfig, out_dir, *, report: bool = True) -> dict:
 
 
 # Over 100 lines: the trial's steps in order (scale, IK, ID, SO per formulation, comparisons, report), each with its error record.
-def _analyze_into(config: TrialConfig, out_dir, *, report: bool = True) -> dict:
+def _analyze_into(config: TrialConfig, out_dir, *, report: bool = True, progress=None) -> dict:
     """The analysis of :func:`analyze_trial`, every file written into ``out_dir`` (the staging
     folder); returns the summary (plain JSON values), not yet written."""
 
+    step = progress or (lambda name: None)
     tic0 = _time.perf_counter()
     out = Path(out_dir)
     name = config.name
@@ -220,6 +236,7 @@ def _analyze_into(config: TrialConfig, out_dir, *, report: bool = True) -> dict:
             timings["scale_s"] = _time.perf_counter() - tic
         if config.scale_record:
             summary["scaling"] = json.loads(Path(config.scale_record).read_text())
+        step("loading the model")
         tic = _time.perf_counter()
         model = _load_model(config)
         timings["load_model_s"] = _time.perf_counter() - tic
@@ -234,6 +251,8 @@ def _analyze_into(config: TrialConfig, out_dir, *, report: bool = True) -> dict:
                             "model_mass_kg": model.total_mass, "mass_kg": mass,
                             "coord_names": list(model.coord_names),
                             "coord_motion": list(model.coord_motion),
+                            "coord_range": np.asarray(model.coord_range, float),
+                            "root_body": root_body(model),
                             "root_coordinates": sorted(_root_coordinates(model))}
         summary["muscles"] = {"names": list(p.names),
                               "max_isometric_force": np.asarray(p.max_isometric_force, float),
@@ -243,6 +262,7 @@ def _analyze_into(config: TrialConfig, out_dir, *, report: bool = True) -> dict:
 
         coordinates, loads_file = config.coordinates, config.external_loads
         if config.c3d:
+            step("converting the C3D file")
             tic = _time.perf_counter()
             c3d = convert_trial_c3d(config, out)
             files["c3d"] = {k: Path(v).name for k, v in c3d.items() if k != "plates"}
@@ -252,6 +272,7 @@ def _analyze_into(config: TrialConfig, out_dir, *, report: bool = True) -> dict:
             loads_file = loads_file or c3d.get("external_loads")
             timings["c3d_s"] = _time.perf_counter() - tic
         if config.markers or config.c3d:
+            step("inverse kinematics")
             tic = _time.perf_counter()
             ik = run_inverse_kinematics(config, model, config.markers or c3d["trc"], out)
             files.update(ik["files"])
@@ -267,6 +288,7 @@ def _analyze_into(config: TrialConfig, out_dir, *, report: bool = True) -> dict:
         timings["read_inputs_s"] = _time.perf_counter() - tic
 
         # inverse dynamics
+        step("inverse dynamics")
         tic = _time.perf_counter()
         ids = inverse_dynamics(model, table, loads, t0=config.t0, t1=config.t1, lowpass=config.lowpass,
                                allow_extra_columns=config.allow_extra_columns,
@@ -282,12 +304,15 @@ def _analyze_into(config: TrialConfig, out_dir, *, report: bool = True) -> dict:
             "peak_abs": {lab: float(np.abs(ids.tau[:, i]).max()) for i, lab in enumerate(ids.labels)}}
 
         # events and cycles
+        step("events, cycles and segment kinematics")
         tic = _time.perf_counter()
         up = -model.gravity / np.linalg.norm(model.gravity)
         events, cycles = task_cycles(config.task, loads, t0, t1, side=config.cycle_side,
                                      threshold=config.event_threshold_n, up=up)
         summary["events"] = {e.name: e.as_dict() for e in events}
         summary["cycles"] = [c.as_dict() for c in cycles]
+        if config.task in ("walk", "run"):  # the report shows every cycle of both feet
+            summary["cycles_by_side"] = {s: [c.as_dict() for c in gait_cycles(events, t0, t1, s)] for s in ("r", "l")}
         summary["event_threshold_n"] = config.event_threshold_n
         if loads is not None:
             ground = [F for F in loads.forces if F.force_expressed_in_body == "ground"]
@@ -297,10 +322,19 @@ def _analyze_into(config: TrialConfig, out_dir, *, report: bool = True) -> dict:
                                                      [F.name for F in ground],
                                                      np.column_stack([F.force[keep] @ up for F in ground]),
                                                      "Vertical GRF")
+                files["grf"] = write_grf(loads, t0, t1, out, name)
+        files.update(write_coordinates_and_speeds(model, table, ids.kinematics, out, name))
+        files["segments"] = write_segments(model, ids.kinematics, out, name)
+        if config.task == "jump":
+            seg = read_storage(out / files["segments"])  # the file just written
+            summary["phases"] = jump_phases(summary["cycles"], seg.time, seg.column(f"{root_body(model)}_y")
+                                            if abs(up[1]) > 0.5 else seg.columns([f"{root_body(model)}_{a}"
+                                                                                for a in "xyz"]) @ up)
         timings["events_s"] = _time.perf_counter() - tic
 
         # muscle analysis (geometry)
         if config.muscle_analysis:
+            step("muscle analysis")
             tic = _time.perf_counter()
             ma = muscle_analysis(model, table, out, t0=config.t0, t1=config.t1, lowpass=config.lowpass, name=name,
                                  allow_extra_columns=config.allow_extra_columns)
@@ -314,6 +348,7 @@ def _analyze_into(config: TrialConfig, out_dir, *, report: bool = True) -> dict:
         files["static_optimization"] = {}
         solved = {}
         for form in config.tendon:
+            step(f"static optimization ({form})")
             tic = _time.perf_counter()
             try:
                 res = _static_optimization(model, table, loads, config, form)
@@ -357,6 +392,7 @@ def _analyze_into(config: TrialConfig, out_dir, *, report: bool = True) -> dict:
 
         # EMG against each formulation's activations, and the EMG-driven moments against ID
         if config.emg:
+            step("EMG against the formulations")
             tic = _time.perf_counter()
             try:
                 emg = emg_analysis(model, table, loads, config.emg, config.emg_map, out, name, t0=config.t0,
@@ -371,6 +407,7 @@ def _analyze_into(config: TrialConfig, out_dir, *, report: bool = True) -> dict:
             timings["emg_s"] = _time.perf_counter() - tic
             del solved
     summary["warnings"] = sorted({f"{w.category.__name__}: {w.message}" for w in caught})
+    summary["warning_records"] = warning_records(caught)
 
     # comparisons from the saved files (the report reads the same numbers)
     # deferred: biomech.report loads matplotlib (1.5-1.9 s measured here), which `import biomech` must not pay
@@ -378,6 +415,7 @@ def _analyze_into(config: TrialConfig, out_dir, *, report: bool = True) -> dict:
     from biomech.report.compare import formulation_comparison, reference_agreement  # deferred: see above
     from biomech.report.results import TrialResults  # deferred: see above
 
+    step("comparisons")
     tic = _time.perf_counter()
     summary["status"] = "partial" if summary["errors"] else "ok"
     results = TrialResults(out, _plain(summary))
@@ -391,7 +429,8 @@ def _analyze_into(config: TrialConfig, out_dir, *, report: bool = True) -> dict:
         tic = _time.perf_counter()
         try:
             timings["total_s"] = _time.perf_counter() - tic0
-            trial_report(TrialResults(out, _plain(summary)), out / REPORT_FILE)
+            trial_report(TrialResults(out, _plain(summary)), out / REPORT_FILE,
+                         progress=(lambda name: progress(f"report: {name}")) if progress else None)
             files["report"] = REPORT_FILE
         except Exception as exc:
             summary["errors"]["report"] = {"type": type(exc).__name__, "message": str(exc),

@@ -17,17 +17,14 @@ from biomech.report.trial import trial_report
 from biomech.report.results import is_session
 
 
-def build_report(paths, out, *, references: dict | None = None):
+def build_report(paths, out, *, references: dict | None = None, normative=None, progress=None):
     """The report of saved results: one trial folder gives a trial report, a session folder or
     several trial folders a session report. Returns the path written."""
-    from pathlib import Path
-
-
     paths = [Path(p) for p in ([paths] if isinstance(paths, (str, Path)) else paths)]
     single = len(paths) == 1 and not is_session(paths[0])
     out = report_path(out, "report.html" if single else "session_report.html")
     if single:
-        return trial_report(paths[0], out, references=references)
+        return trial_report(paths[0], out, references=references, normative=normative, progress=progress)
     return session_report(paths, out)
 
 

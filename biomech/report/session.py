@@ -12,7 +12,7 @@ from biomech.report.cycles import mean_and_spread
 from biomech.report.figures import color, cycle_panels
 from biomech.report.html import HtmlDocument
 from biomech.report.results import TrialResults, is_session, load_session_results
-from biomech.report.trial import group_curves, leg_coordinates, moment_curves, toe_off_percent
+from biomech.report.trial import group_curves, leg_coordinates, moment_curves, moment_signs, toe_off_percent
 
 
 def _pct(x):
@@ -72,7 +72,9 @@ def _section_task(doc: HtmlDocument, task: str, trials: list[TrialResults]) -> N
         if not means:
             continue
         mean, sd = mean_and_spread(np.stack(means))
-        panels.append({"title": c, "ylabel": "N m/kg", "lines": [{"label": f"mean ± SD of {len(means)} trial(s)",
+        title = next((moment_signs(t)[c][1] for t in trials if c in moment_signs(t)), c)
+        panels.append({"title": f"{c}: {title.split(': ')[-1]}" if title != c else c, "ylabel": "moment [N m/kg]",
+                       "lines": [{"label": f"mean ± SD of {len(means)} trial(s)",
                                                                  "y": mean, "spread": sd, "curves": np.stack(means),
                                                                  "color": "#333333"}]})
     if panels:
@@ -173,7 +175,9 @@ def session_report(paths, out, *, title: str | None = None, sections: dict | Non
             doc.parts.append(sections[task])
         else:
             _section_task(doc, task, [t for t in good if t.task == task])
-    doc.heading("Rigid against compliant tendon")
+    pairs = sorted({tuple(c["formulations"]) for t in good for c in t.summary.get("comparison", {}).values()},
+                   key=lambda p: p[1] != "compliant")
+    doc.heading("; ".join(f"{a.capitalize()} against {b} tendon" for a, b in pairs) or "Formulation comparison")
     _section_comparison(doc, good)
     doc.heading("Agreement with reference results")
     _section_reference(doc, good)

@@ -11,13 +11,21 @@ from pathlib import Path
 
 import numpy as np
 
+from biomech.report.clinical import clinical_variables, side_name
 from biomech.report.compare import reference_agreement
 from biomech.report.cycles import cycle_curves, mean_and_spread
 from biomech.report.figures import COLORS, color, cycle_panels, time_panels
 from biomech.report.groups import group_members, group_mean, group_sum
+from biomech.report.axis import CurveAxis
+from biomech.report.diagnostics import section_diagnostics, section_emg
+from biomech.report.emg import emg_panels
+from biomech.report.gait import (CurveExport, section_grf, section_kinematics, section_kinetics, section_muscles,
+                                 section_spatiotemporal)
 from biomech.report.html import HtmlDocument
 from biomech.io.storage import read_storage
+from biomech.report.normative import Normative, default_normative, read_normative
 from biomech.report.results import TrialResults, load_results
+from biomech.report.status import assess, warning_sentences
 
 
 def _pct(x):
@@ -74,14 +82,26 @@ def cycle_description(cycles: list[dict]) -> str:
     return f"{len(cycles)} {what}{side}: {spans}"
 
 
+def moment_signs(results) -> dict:
+    """coordinate -> (clinical moment sign, clinical moment title) of the side's coordinates
+    (:mod:`biomech.report.clinical`): models with opposite knee signs then plot alike."""
+    m = results.summary.get("model", {})
+    names = m.get("coord_names", [])
+    rng = m.get("coord_range") or [[0.0, 0.0]] * len(names)
+    return {v.coordinate: (v.moment_sign, v.moment_title) for v in clinical_variables(names, rng, results.side)
+            if v.moment_title}
+
+
 def moment_curves(results, coords) -> dict:
-    """coordinate -> (n_cycles, 101) joint moment per body mass (N m/kg or N/kg) over the cycles."""
+    """coordinate -> (n_cycles, 101) joint moment per body mass (N m/kg or N/kg) over the cycles,
+    in the clinical sign (extensor, abductor, plantarflexor positive) where the coordinate has one."""
     tab = results.table("id")
+    signs = moment_signs(results)
     out = {}
     for c in coords:
         lab = _id_label(tab, c)
         if lab is not None:
-            out[c] = cycle_curves(tab.time, tab.column(lab) / results.mass, results.cycles)
+            out[c] = cycle_curves(tab.time, signs.get(c, (1.0,))[0] * tab.column(lab) / results.mass, results.cycles)
     return out
 
 
@@ -115,8 +135,11 @@ def _bw(summary: dict) -> tuple[float | None, float | None]:
 def section_summary(doc: HtmlDocument, results) -> None:
     s = results.summary
     st = s.get("settings", {})
-    doc.verdict(f"Status: {results.status}" + (f" — errors in: {', '.join(s['errors'])}" if s.get("errors") else ""),
-                results.status == "ok")
+    verdict, reasons = assess(results)
+    doc.verdict(f"Status: {verdict}" + ("" if reasons else " — residuals, reserves and solver flags within their "
+                                        "limits"), verdict == "ok")
+    if reasons:
+        doc.bullets(reasons, "bad")
     m = s.get("model", {})
     rows = [["task", results.task], ["model", f"{m.get('name', st.get('model'))} ({m.get('source', '')})"],
             ["mass", f"{results.mass:.2f} kg" + (" (model)" if st.get("mass") is None else " (stated)")],
@@ -129,7 +152,8 @@ def section_summary(doc: HtmlDocument, results) -> None:
             ["formulations", ", ".join(st.get("tendon", st.get("formulations", [])))],
             ["actuators", st.get("actuators") or "none"],
             ["reserves", f"optimal force {st.get('reserves')} on every free coordinate" if st.get("reserves") else "none"],
-            ["cycles", cycle_description(results.cycles)]]
+            ["cycles", CurveAxis(results).describe() if results.task in ("walk", "run", "jump")
+             else cycle_description(results.cycles)]]
     doc.table(["setting", "value"], rows, text_columns=2)
     res = s.get("inverse_dynamics", {}).get("residuals")
     if res:
@@ -181,7 +205,7 @@ def section_events(doc: HtmlDocument, results) -> None:
         inside = lambda x: tab.time[0] <= x <= tab.time[-1]  # noqa: E731
         vl = [(x, "foot strike", "#1a7f37") for x in ev.get("foot_strike", []) if inside(x)] + \
              [(x, "toe off", "#b42318") for x in ev.get("toe_off", []) if inside(x)]
-        panels.append({"title": f"{name} ({ev.get('body', '')})", "ylabel": "vertical force (N)",
+        panels.append({"title": f"{name} ({ev.get('body', '')})", "ylabel": "vertical force [N]",
                        "lines": [{"x": tab.time, "y": tab.data[:, j], "color": color("", j), "label": "_"}],
                        "hlines": [(thr, f"threshold {thr:g} N")], "vlines": vl,
                        "shade": [(c["start"], c["end"]) for c in results.cycles if c["kind"] != "window"]})
@@ -189,58 +213,37 @@ def section_events(doc: HtmlDocument, results) -> None:
                f"Events from the vertical GRF (threshold {thr:g} N); shaded: {cycle_description(results.cycles)}.")
 
 
-def section_moments(doc: HtmlDocument, results) -> None:
-    coords = leg_coordinates(results)
-    curves = moment_curves(results, coords)
-    if not curves:
-        return
-    panels = []
-    for c, cv in curves.items():
-        mean, sd = mean_and_spread(cv)
-        unit = "N/kg" if _id_label(results.table("id"), c).endswith("_force") else "N m/kg"
-        panels.append({"title": c, "ylabel": unit, "lines": [{"label": "inverse dynamics", "y": mean, "spread": sd,
-                                                             "curves": cv, "color": "#333333"}]})
-    doc.figure(cycle_panels(panels, title=f"Joint moments per body mass ({results.name})",
-                            toe_off=toe_off_percent(results.cycles)),
-               f"Inverse dynamics normalized to the cycle: mean ± SD over {len(results.cycles)} cycle(s); "
-               "dashed: toe off.")
+def comparison_pairs(results) -> list[tuple[str, str]]:
+    """The formulation pairs the report compares, each in its own section: rigid against
+    compliant, rigid against fully-activated (those the trial has)."""
+    if "rigid" not in results.formulations:
+        return []
+    return [("rigid", f) for f in ("compliant", "fully-activated") if f in results.formulations]
 
 
-def section_muscles(doc: HtmlDocument, results) -> None:
-    forms = results.formulations
-    if not forms:
-        doc.paragraph("No static optimization results.", "note")
-        return
-    for quantity, how, unit, title in (("activation", "mean", "activation", "Activations"),
-                                       ("tendon_force", "sum", "N", "Muscle forces")):
-        per_form = {f: group_curves(results, f, quantity, how) for f in forms}
-        groups = list(next(iter(per_form.values())).keys())
-        if not groups:
-            doc.paragraph("No muscle of the compared groups in this model.", "note")
-            return
-        panels = []
-        for g in groups:
-            lines = []
-            for f in forms:
-                if g in per_form[f]:
-                    mean, sd = mean_and_spread(per_form[f][g])
-                    lines.append({"label": f, "y": mean, "spread": sd, "color": color(f)})
-            panels.append({"title": g, "ylabel": unit, "lines": lines})
-        what = "force-weighted mean activation" if how == "mean" else "summed tendon force"
-        doc.figure(cycle_panels(panels, title=f"{title} by muscle group ({results.side} side)", ncols=5,
-                                toe_off=toe_off_percent(results.cycles)),
-                   f"{title}: {what} of each group, per formulation, mean ± SD over the cycles.")
+def axis_group_curves(results, axis, side: str, form: str, quantity: str, how: str = "mean") -> dict:
+    """group -> (k, n) of a muscle quantity of one formulation over ``side``'s windows of the
+    report's curve axis (:class:`CurveAxis`), summed over the group's muscles (``how='sum'``)
+    or their max-isometric-force-weighted mean."""
+    tab = results.so(form, quantity)
+    if tab is None:
+        return {}
+    vals = results.muscle_columns(tab)
+    f0 = results.muscles["max_isometric_force"]
+    out = {}
+    for g, idx in group_members(results.muscles["names"], side).items():
+        y = group_sum(vals, idx) if how == "sum" else group_mean(vals, idx, f0)
+        out[g] = axis.curves(tab.time, y, side)
+    return out
 
 
-def section_comparison(doc: HtmlDocument, results) -> None:
-    comp = results.summary.get("comparison", {})
-    forms = results.formulations
-    if "rigid" not in forms or not any(f in forms for f in ("compliant", "fully-activated")):
-        doc.paragraph("The comparison needs the rigid and a tendon (compliant or fully-activated) formulation.", "note")
-        return
-    for key, c in comp.items():
-        a, b = c["formulations"]
-        doc.heading(f"{a} against {b}", 3)
+def section_comparison(doc: HtmlDocument, results, axis: CurveAxis, form_a: str, form_b: str,
+                       export: CurveExport | None = None) -> None:
+    """``form_a`` against ``form_b`` (exactly these two): the summary's per-group numbers and the
+    group fiber forces and states on the report's curve axis."""
+    c = results.summary.get("comparison", {}).get(f"{form_a}_vs_{form_b}")
+    a, b = form_a, form_b
+    if c:
         rows = []
         for g, v in c["groups"].items():
             rows.append([g, v["force_peak_N"][a], v["force_peak_N"][b], v["force_rms_difference_N"],
@@ -256,30 +259,40 @@ def section_comparison(doc: HtmlDocument, results) -> None:
                       "Passive share: passive / (active + passive) fiber force impulse along the tendon (for the "
                       "rigid tendon with passive force excluded, as OpenSim, the part the fibers would carry). Fiber "
                       "states are the group's max-isometric-force-weighted means.", "note")
-    tendon_forms = [f for f in forms if f in ("rigid", "fully-activated", "compliant")]
-    qty = [("active_fiber_force", "sum", "active (solid), passive (dashed), N"),
-           ("normalized_fiber_length", "mean", "fiber length, l/lopt"),
-           ("fiber_velocity", "mean", "fiber velocity, m/s")]
-    curves = {(f, q): group_curves(results, f, q, how) for f in tendon_forms for q, how, _ in qty}
-    passive = {f: group_curves(results, f, "passive_fiber_force", "sum") for f in tendon_forms}
-    panels = []
-    for g in group_members(results.muscles["names"], results.side):
+    side = results.side if results.side in axis.sides else (axis.sides or [results.side])[0]
+    qty = [("active_fiber_force", "sum", "active —, passive -- [N]"),
+           ("normalized_fiber_length", "mean", "fiber length [l/lopt]"),
+           ("fiber_velocity", "mean", "fiber velocity [m/s]")]
+    curves = {(f, q): axis_group_curves(results, axis, side, f, q, how) for f in (a, b) for q, how, _ in qty}
+    passive = {f: axis_group_curves(results, axis, side, f, "passive_fiber_force", "sum") for f in (a, b)}
+    panels, exported = [], []
+    for g in group_members(results.muscles["names"], side):
         for q, how, label in qty:
-            lines = []
-            for f in tendon_forms:
+            lines, extra = [], []
+            for f in (a, b):
                 cv = curves[(f, q)].get(g)
-                if cv is None:
+                if cv is None or not cv.size:
                     continue
-                lines.append({"label": f, "y": mean_and_spread(cv)[0], "color": color(f)})
+                lines.append({"label": f, "y": mean_and_spread(cv)[0], "curves": cv, "color": color(f)})
+                extra.append({"label": f"{f}_mean", "y": lines[-1]["y"]})
                 if q == "active_fiber_force" and g in passive[f]:
                     lines.append({"label": "_", "y": mean_and_spread(passive[f][g])[0], "color": color(f),
                                   "style": "--"})
-            panels.append({"title": f"{g}: {label}", "ylabel": "", "lines": lines})
-    doc.figure(cycle_panels(panels, title="Rigid against compliant tendon: fiber forces and states by group", ncols=3,
-                            toe_off=toe_off_percent(results.cycles)),
-               f"Per muscle group ({results.side} side), mean over the cycles: active and passive fiber force along the "
-               "tendon (summed), fiber length and velocity (max-isometric-force-weighted means). Muscle forces and "
-               "activations of the same groups are in the previous section.")
+                    extra.append({"label": f"passive_{f}_mean", "y": lines[-1]["y"]})
+            if lines:
+                panels.append({"title": g, "ylabel": label, "lines": lines, "vlines": list(axis.vlines)})
+                exported.append({"key": f"{g}_{q}_{side_name(side)}".replace(" ", "_"), "sides": {}, "extra": extra})
+    if not panels:
+        return
+    data = f" Data: {export.write(f'{a}_vs_{b}', axis, exported).name}." if export is not None else ""
+    how_many = {"cycle": f"mean (bold) and each (thin) of the {side_name(side)} foot's gait cycles",
+                "contact": "the contact phase", "time": "the analysed window"}[axis.mode]
+    doc.figure(cycle_panels(panels, title=f"{a.capitalize()} against {b} tendon: fiber forces and states by group "
+                            f"({side_name(side)} side)", ncols=3, x=axis.x, xlabel=axis.xlabel,
+                            toe_off=axis.toe_off(side) if axis.mode == "cycle" else None),
+               f"Per muscle group ({side_name(side)} side), {a} and {b} tendon, {how_many}: active and passive fiber "
+               "force along the tendon (summed), fiber length and velocity (max-isometric-force-weighted means). "
+               f"Muscle forces and activations of the same groups are in the muscle section. {axis.describe()}{data}")
 
 
 def section_reference(doc: HtmlDocument, results, agreement: dict) -> None:
@@ -308,7 +321,9 @@ def section_reference(doc: HtmlDocument, results, agreement: dict) -> None:
             show = [k for k, _ in cols[:4]]
         panels = []
         for lab in show[:12]:
-            panels.append({"title": lab, "ylabel": "", "lines": [
+            unit = ("[N]" if lab.endswith("_force") else "[N m]") if kind == "id" else \
+                ("[0-1]" if kind.endswith("activation") else "[N]")
+            panels.append({"title": lab, "ylabel": f"{kind.split('_')[-1]} {unit}", "lines": [
                 {"x": ours.time, "y": ours.column(lab), "label": "biomech", "color": COLORS["rigid"]},
                 {"x": ref.time, "y": ref.column(lab), "label": "reference", "color": COLORS["reference"],
                  "style": "--"}]})
@@ -324,9 +339,9 @@ def section_residuals_reserves(doc: HtmlDocument, results) -> None:
     if res is not None:
         fmag = np.linalg.norm(res.columns(["FX", "FY", "FZ"]), axis=1)
         mmag = np.linalg.norm(res.columns(["MX", "MY", "MZ"]), axis=1)
-        panels.append({"title": "residual force", "ylabel": "N", "lines": [{"x": res.time, "y": fmag, "label": "|F|"}],
+        panels.append({"title": "residual force", "ylabel": "|F| [N]", "lines": [{"x": res.time, "y": fmag, "label": "|F|"}],
                        "hlines": [(RESIDUAL_FORCE_PCT_BW / 100 * bw, f"{RESIDUAL_FORCE_PCT_BW:g} % BW")] if bw else []})
-        panels.append({"title": "residual moment", "ylabel": "N m",
+        panels.append({"title": "residual moment", "ylabel": "|M| [N m]",
                        "lines": [{"x": res.time, "y": mmag, "label": "|M|", "color": "#ff7f0e"}],
                        "hlines": [(RESIDUAL_MOMENT_PCT_BW_H / 100 * bwh, f"{RESIDUAL_MOMENT_PCT_BW_H:g} % BW·h")]
                        if bwh else []})
@@ -354,7 +369,7 @@ def section_residuals_reserves(doc: HtmlDocument, results) -> None:
         if resid:
             residual_rows.append([form, ", ".join(f"{k} {v['peak']:.3g}" for k, v in resid.items())])
         if lines:
-            panels.append({"title": f"reserves ({form})", "ylabel": "reserve / peak joint moment", "lines": lines,
+            panels.append({"title": f"reserves ({form})", "ylabel": "reserve / peak moment [1]", "lines": lines,
                            "hlines": [(RESERVE_FRACTION, "±10 %"), (-RESERVE_FRACTION, "_")]})
     if panels:
         doc.figure(time_panels(panels, title="Residuals and reserves", ncols=3, legend="panel"),
@@ -375,36 +390,82 @@ def section_messages(doc: HtmlDocument, results) -> None:
         doc.heading("Errors", 2)
         for where, e in s["errors"].items():
             doc.verdict(f"{where}: {e['type']}: {e['message']}", False)
-    if s.get("warnings"):
+    sentences = warning_sentences(s)
+    if sentences:
         doc.heading("Warnings", 2)
-        for w in s["warnings"]:
-            doc.paragraph(w, "note")
+        doc.bullets(sentences, "note")
 
 
-def trial_report(results, out=None, *, references: dict | None = None) -> Path:
+def trial_report(results, out=None, *, references: dict | None = None, normative=None, progress=None) -> Path:
     """Write the HTML report of one trial's results (a :class:`TrialResults` or its folder) to
     ``out`` (default: ``<folder>/report.html``) and return the path. ``references`` (keys
     ``reference_id``, ``reference_so_activation``, ``reference_so_force``) add or replace the
-    reference files of the trial's settings."""
+    reference files of the trial's settings. ``normative``: a normative-data CSV
+    (:mod:`biomech.report.normative`) for the grey bands; None: the default of the task (walking:
+    Schwartz et al. 2008, :func:`default_normative`), False or ``"none"``: the trial's own band.
+    The plotted curves are also written as CSV files into ``<report stem>_data/`` beside the
+    report. ``progress``: called with the name of each section as it starts."""
 
     if not isinstance(results, TrialResults):
         results = load_results(results)
+    if normative is None:
+        normative = default_normative(results.task)
+    elif normative is False or str(normative).lower() == "none":
+        normative = None
+    elif not isinstance(normative, Normative):
+        normative = read_normative(normative)
     if references:
         results.summary = dict(results.summary, settings=dict(results.settings, **{k: str(v) for k, v in
                                                                                    references.items() if v}))
+    step = (lambda name: progress(name.lower())) if progress else (lambda name: None)
+    step("summary")
     doc = HtmlDocument(f"biomech report — trial {results.name} ({results.task})")
     section_summary(doc, results)
     if results.summary.get("files", {}).get("id"):
+        axis = CurveAxis(results)
+        target = Path(out) if out is not None else results.folder / "report.html"
+        export = CurveExport(target.parent / f"{target.stem}_data")
+        if axis.mode == "cycle":
+            step("Spatio-temporal parameters")
+            doc.heading("Spatio-temporal parameters")
+            section_spatiotemporal(doc, results)
+        step("Events and cycles")
         doc.heading("Events and cycles")
         section_events(doc, results)
-        doc.heading("Joint moments")
-        section_moments(doc, results)
+        doc.paragraph(axis.describe(), "note")
+        step("Joint angles")
+        doc.heading("Joint angles")
+        section_kinematics(doc, results, axis, export, normative)
+        step("Joint moments and powers")
+        doc.heading("Joint moments and powers")
+        section_kinetics(doc, results, axis, export, normative)
+        step("Ground reaction forces")
+        doc.heading("Ground reaction forces")
+        section_grf(doc, results, axis, export, normative)
+        step("Muscle activations and forces")
         doc.heading("Muscle activations and forces")
-        section_muscles(doc, results)
-        doc.heading("Rigid against compliant tendon")
-        section_comparison(doc, results)
+        section_muscles(doc, results, axis, export)
+        emg = emg_panels(results, axis)
+        if emg:
+            step("EMG against activations")
+            doc.heading("EMG against activations")
+            section_emg(doc, results, axis, export, emg)
+        step("Diagnostics: passive fiber forces and reserves")
+        doc.heading("Diagnostics: passive fiber forces and reserves")
+        section_diagnostics(doc, results, axis)
+        pairs = comparison_pairs(results)
+        for form_a, form_b in pairs:
+            step(f"{form_a.capitalize()} against {form_b} tendon")
+            doc.heading(f"{form_a.capitalize()} against {form_b} tendon")
+            section_comparison(doc, results, axis, form_a, form_b, export)
+        if not pairs:
+            doc.heading("Formulation comparison")
+            doc.paragraph("The comparison needs the rigid and a tendon (compliant or fully-activated) formulation.",
+                          "note")
+        step("Agreement with reference results")
         doc.heading("Agreement with reference results")
         section_reference(doc, results, reference_agreement(results))
+        step("Residuals and reserves")
         doc.heading("Residuals and reserves")
         section_residuals_reserves(doc, results)
     section_messages(doc, results)
