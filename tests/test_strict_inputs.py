@@ -11,6 +11,7 @@ import warnings
 
 import numpy as np
 import pytest
+from pathlib import Path
 
 import biomech as bm
 import biomech.validate as validate
@@ -372,3 +373,25 @@ def test_infinite_grf_torque_is_named(tmp_path):
     shutil.copy(GRF, tmp_path / "grf.xml")
     with pytest.raises(DataError, match=rf"{g.labels[torque]} = inf in row \d+ .*torque value must be finite"):
         _id(loads=tmp_path / "grf.xml")
+
+
+def test_manifest_height_normalises_the_residual_moment(tmp_path):
+    """A stated standing height replaces the model's COM height in the residual-moment check
+    (0.55 x height), in the summary; a height in centimetres is refused."""
+    import json
+
+    from biomech.pipeline.analyze import analyze_trial
+    from biomech.pipeline.config import trial_config
+    g = Path(__file__).resolve().parents[1] / "data" / "gait2392"
+    base = dict(name="walk", model=str(g / "subject01_simbody.osim"), coordinates=str(g / "subject01_walk1_ik.mot"),
+                external_loads=str(g / "subject01_walk1_grf.xml"), time_window=[0.6, 0.8], tendon=["rigid"],
+                muscle_analysis=False)
+    with pytest.raises(DataError, match=r"height = 180\.0 m is not a standing height"):
+        trial_config(dict(base, height=180))
+    plain = analyze_trial(trial_config(base), tmp_path / "plain", report=False)
+    tall = analyze_trial(trial_config(dict(base, height=1.80)), tmp_path / "tall", report=False)
+    r0, r1 = plain["inverse_dynamics"]["residuals"], tall["inverse_dynamics"]["residuals"]
+    assert r1["moment_peak_Nm"] == pytest.approx(r0["moment_peak_Nm"])
+    bw = r1["force_peak_N"] / r1["force_peak_pct_bw"] * 100
+    assert r1["moment_peak_pct_bw_h"] == pytest.approx(100 * r1["moment_peak_Nm"] / (bw * 0.55 * 1.80), rel=1e-9)
+    assert json.loads((tmp_path / "tall" / "summary.json").read_text())["settings"]["height"] == 1.8

@@ -14,6 +14,7 @@ def _analyze(a) -> int:
     from biomech.pipeline.config import load_trial_config, read_toml, trial_config  # paid when it runs
 
     flags = {"name": a.name, "task": a.task, "model": a.model, "variant": a.variant, "mass": a.mass,
+             "height": a.height,
              "coordinates": a.coordinates, "external_loads": a.external_loads, "lowpass": a.lowpass,
              "tendon": a.tendon, "actuators": a.actuators, "reserves": a.reserves,
              "reference_id": a.reference_id, "reference_so_activation": a.reference_so_activation,
@@ -146,6 +147,8 @@ def register(sub) -> None:
     an.add_argument("--model", help=".osim path or bundled model name")
     OPTIONS["variant"].add_to(an)
     an.add_argument("--mass", type=float, help="subject mass, kg")
+    an.add_argument("--height", type=float, help="subject standing height, m (normalises the residual moment by "
+                                                 "0.55 x height; default: the model's standing COM height)")
     OPTIONS["coordinates"].add_to(an, help="IK result .mot/.sto (a .trc or .c3d is taken as --markers or --c3d)")
     an.add_argument("--markers", help="marker trajectories .trc: inverse kinematics first")
     an.add_argument("--c3d", help="C3D file: converted (markers, force plates, ExternalLoads), then as --markers")

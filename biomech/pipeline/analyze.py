@@ -32,6 +32,7 @@ run; an error before any result (missing file, coordinates of another model) rai
 """
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 import time as _time
@@ -63,6 +64,9 @@ SUMMARY_SCHEMA = "biomech.trial-summary/1"
 SUMMARY_FILE = "summary.json"
 ERROR_FILE = "error.json"
 REPORT_FILE = "report.html"
+#: centre-of-mass height per standing height (Winter, Biomechanics and Motor Control of Human
+#: Movement, 4th ed. 2009, Table 4.1: the whole-body COM at about 55 % of stature)
+COM_HEIGHT_PER_STATURE = 0.55
 
 #: MuscleAnalysis output names of the fiber states written per formulation
 FIBER_FILES = {"fiber_length": "FiberLength", "normalized_fiber_length": "NormalizedFiberLength",
@@ -271,6 +275,8 @@ def _analyze_into(config: TrialConfig, out_dir, *, report: bool = True) -> dict:
         ids = inverse_dynamics(model, table, loads, t0=config.t0, t1=config.t1, lowpass=config.lowpass,
                                allow_extra_columns=config.allow_extra_columns,
                                simbody_compat=config.simbody_compat)
+        if config.height is not None:  # the subject's COM height from the stated stature (Winter 2009)
+            ids = dataclasses.replace(ids, com_height=COM_HEIGHT_PER_STATURE * config.height)
         id_file, residuals_file = ids.write(out, name)
         files["id"], files["id_residuals"] = id_file.name, residuals_file.name
         timings["inverse_dynamics_s"] = _time.perf_counter() - tic

@@ -73,6 +73,8 @@ TRIAL_KEYS = {
     "model": "an OpenSim .osim path or a bundled model name (biomech.load_model)",
     "variant": OPTIONS["variant"].meaning,
     "mass": "subject mass, kg (normalizes joint moments; default: the model's mass)",
+    "height": "subject standing height, m: the residual moment is normalised by the centre-of-mass height "
+              "0.55 x height (default: the model's standing COM height above its feet)",
     "coordinates": "inverse-kinematics result, .mot/.sto (a .trc or .c3d here is taken as markers or c3d)",
     "markers": "marker trajectories, .trc: marker inverse kinematics runs first (instead of coordinates)",
     "c3d": "C3D lab file: converted to .trc, GRF .mot and ExternalLoads .xml, then as markers",
@@ -133,6 +135,7 @@ class TrialConfig:
     task: str = "other"
     variant: str | None = None
     mass: float | None = None
+    height: float | None = None
     external_loads: str | None = None
     time_window: tuple | None = None
     lowpass: float | None = 6.0
@@ -364,6 +367,12 @@ def _typed(v: dict, where: str) -> dict:
             validate.string(v[key], f"{where}: {key}")
     if "mass" in v:
         v["mass"] = validate.positive(v["mass"], f"{where}: mass", "mass")
+    if "height" in v:
+        h = validate.positive(v["height"], f"{where}: height", "m")
+        if not 0.5 <= h <= 2.5:
+            raise DataError(f"{where}: height = {h!r} m is not a standing height (expected 0.5-2.5 m; in metres, "
+                            "not centimetres)")
+        v["height"] = h
     if "event_threshold_n" in v:
         v["event_threshold_n"] = validate.nonnegative(v["event_threshold_n"], f"{where}: event_threshold_n")
     if "reserves" in v:
