@@ -127,7 +127,8 @@ def test_report_out_folder_semantics(tmp_path, capsys):
     assert rc == 0 and (tmp_path / "new_dir" / "report.html").is_file(), err
     (tmp_path / "existing").mkdir()
     rc, out, err = _run(["report", str(trial), "--out", str(tmp_path / "existing")], capsys)
-    assert rc == 0 and os.listdir(tmp_path / "existing") == ["report.html"], err
+    # the report inside the folder, with its data folder (a CSV of every plotted curve, issue 22)
+    assert rc == 0 and sorted(os.listdir(tmp_path / "existing")) == ["report.html", "report_data"], err
     rc, out, err = _run(["report", str(trial), "--out", str(tmp_path / "plain.html")], capsys)
     assert rc == 0 and (tmp_path / "plain.html").is_file()
 
