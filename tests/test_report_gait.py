@@ -128,6 +128,7 @@ def test_joint_power_is_moment_times_angular_velocity(walk):
     p = _csv(out / "report_data" / "joint_powers.csv")
     ids = read_storage(out / s["files"]["id"])
     ik = read_storage(DATA / "gait2392/subject01_walk1_ik.mot")
+    speeds = read_storage(next(out.glob("*_speeds.sto")))
     m = s["model"]["mass_kg"]
     for side, name in (("r", "right"), ("l", "left")):
         c = s["cycles_by_side"][side][0]
@@ -139,6 +140,11 @@ def test_joint_power_is_moment_times_angular_velocity(walk):
             got = p[f"{key}_power_{name}_1"]
             # the report uses inverse dynamics' 6 Hz-filtered speeds: equal up to the filter
             assert np.sqrt(np.mean((got - want) ** 2)) < 0.08 * np.abs(want).max(), (coord, side)
+            # and exactly moment x the speed inverse dynamics used (the trial's _speeds.sto, deg/s)
+            w = np.radians(speeds.column(f"{coord}_{side}_speed"))
+            exact = np.interp(grid, ids.time, ids.column(f"{coord}_{side}_moment") * np.interp(ids.time, speeds.time, w)) / m
+            # (the clinical sign flips angle and moment together, so the product is the model's)
+            np.testing.assert_allclose(got, exact, rtol=1e-5, atol=1e-5 * np.abs(exact).max())  # the CSV has 6 digits
     assert p["ankle_dorsiflexion_power_right_1"].max() > 1.5  # push-off generation (W/kg)
 
 
