@@ -103,6 +103,11 @@ def _variables(results, side):
     return clinical_variables(m.get("coord_names", []), rng, side)
 
 
+#: the smallest share of the calcaneus-to-toes length along the direction of progression for a
+#: foot progression angle (cos 75 deg)
+FOOT_PROGRESSION_MIN_FLAT = 0.25
+
+
 def foot_progression(results, side: str, fwd, right):
     """Foot progression angle (deg, internal +) of ``side`` over the segment file's time: the
     calcaneus-to-toes direction on the floor against the direction of progression."""
@@ -110,7 +115,12 @@ def foot_progression(results, side: str, fwd, right):
     if seg is None or f"toes_{side}_x" not in seg.labels:
         return None
     f = seg.columns([f"toes_{side}_{a}" for a in "xyz"]) - seg.columns([f"calcn_{side}_{a}" for a in "xyz"])
-    ang = np.degrees(np.unwrap(np.arctan2(f @ right, f @ fwd)))  # continuous through a near-vertical foot
+    ang = np.degrees(np.arctan2(f @ right, f @ fwd))  # (-180, 180]
+    # a foot pitched beyond about 75 deg, or past vertical (running swing: toes down and behind),
+    # has no forward direction on the floor: left out (NaN) rather than unwrapped, which piled up
+    # turns of 360 deg through the near-vertical foot
+    flat = f @ fwd >= FOOT_PROGRESSION_MIN_FLAT * np.linalg.norm(f, axis=1)
+    ang = np.where(flat, ang, np.nan)
     return seg.time, (-ang if side == "r" else ang)
 
 
@@ -142,7 +152,8 @@ def section_kinematics(doc, results, axis, export, normative=None) -> None:
                        "sides": sides, "band": _band(normative, "foot_progression", axis, sides)})
     _figure(doc, export, axis, panels, "joint_angles", f"Joint angles ({results.name})",
             "Joint angles in the clinical convention (model coordinates with their sign mapped; positive direction "
-            "on each axis); foot progression from the calcaneus-to-toes line on the floor.", normative)
+            "on each axis); foot progression from the calcaneus-to-toes line on the floor (left out while "
+            "the foot is pitched beyond 75 deg, as in running swing).", normative)
 
 
 def _moment_label(results, coord):
