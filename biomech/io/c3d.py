@@ -1,3 +1,4 @@
+# Over 600 lines: one file format (C3D), markers and the four force-plate types sharing the parameter helpers.
 """C3D motion-capture files: markers and force plates, in metres, newtons and seconds.
 
 Reading is done by ``ezc3d`` (the ``c3d`` extra: ``pip install biomech[c3d]``); this

@@ -1,3 +1,4 @@
+# Over 600 lines: one file format (OpenSim Storage), its reader, writer and checks sharing the parsing helpers.
 """OpenSim storage files (.mot, .sto): read into a :class:`Table`, write in OpenSim 4 format.
 
 Two header dialects exist and both are read:
