@@ -27,8 +27,8 @@ import numpy as np
 from scipy.interpolate import CubicHermiteSpline, CubicSpline
 
 from biomech.inverse.so_activation import HeldExcitation, ThelenActivation, activation_reach, held_excitation
-from biomech.inverse.so_frames import (SLACK_WEIGHT, activation_weights, build_frame_qp, check_tendon_options,
-                                       free_coordinates, frames_with_lead_in, solve_or_none, solve_qp,
+from biomech.inverse.so_frames import (SLACK_WEIGHT, build_frame_qp, check_tendon_options,
+                                       frames_with_lead_in, tendon_bounds, solve_or_none, solve_qp,
                                        tendon_result, tracking_terms)
 from biomech.inverse.so_result import CompliantDetails, StaticOptimizationResult
 from biomech.inverse.so_tendon_dynamics import ForceBox, activation_for_tendon_force, discretization
@@ -70,11 +70,7 @@ def compliant_static_optimization(model, coordinates, external_loads=None, *, ac
     kin, tau, acts, geo, T, first = frames
     p = model.muscles.params
     nm, na, n = model.nm, acts.n, kin.time.size
-    free = free_coordinates(model)
-    w_act = activation_weights(model, weights)
-    f0 = np.asarray(p.max_isometric_force, float)
-    lb_a, ub_a = np.asarray(p.min_control, float), np.asarray(p.max_control, float)
-    lb_u, ub_u = acts.bounds
+    free, w_act, f0, (lb_a, ub_a), (lb_u, ub_u) = tendon_bounds(model, acts, weights)
     wts = np.concatenate([w_act, np.ones(na)])
     # first tendon state: rigid-tendon activations at the first frame, then equilibrium
     r0 = rigid_tendon(p, geo.lengths[0], geo.speeds[0], np.ones(nm), curves=curves)

@@ -246,6 +246,15 @@ def activation_weights(model, weights) -> np.ndarray:
 
 
 
+def tendon_bounds(model, acts, weights):
+    """What both tendon-state formulations take from the model besides their frames: (free
+    coordinate indices, activation weights (nm,), F0 (nm,) N, activation bounds (lb, ub) (nm,),
+    control bounds of the actuators ``acts`` (lb, ub) (na,))."""
+    p = model.muscles.params
+    return (free_coordinates(model), activation_weights(model, weights), np.asarray(p.max_isometric_force, float),
+            (np.asarray(p.min_control, float), np.asarray(p.max_control, float)), acts.bounds)
+
+
 def check_tendon_options(model, substeps, solver) -> None:
     """The checks every tendon-state formulation makes before reading its frames."""
     if model.muscles is None:

@@ -19,8 +19,8 @@ from scipy.integrate import solve_ivp
 from scipy.interpolate import CubicHermiteSpline
 
 from biomech.errors import SolverError
-from biomech.inverse.so_frames import (activation_weights, build_frame_qp, check_tendon_options, free_coordinates,
-                                       frames_with_lead_in, solve_or_none, tendon_result, tracking_terms)
+from biomech.inverse.so_frames import (build_frame_qp, check_tendon_options, frames_with_lead_in, solve_or_none,
+                                       tendon_bounds, tendon_result, tracking_terms)
 from biomech.inverse.so_result import FullyActivatedDetails, StaticOptimizationResult
 from biomech.inverse.so_tendon_dynamics import fully_activated_rate
 from biomech.muscle.activation import excitation_from_activation
@@ -112,11 +112,7 @@ def fully_activated_static_optimization(model, coordinates, external_loads=None,
     kin, tau, acts, geo, T, first = frames
     p = model.muscles.params
     nm, na, n = model.nm, acts.n, kin.time.size
-    free = free_coordinates(model)
-    w_act = activation_weights(model, weights)
-    f0 = np.asarray(p.max_isometric_force, float)
-    lb_a, ub_a = np.asarray(p.min_control, float), np.asarray(p.max_control, float)
-    lb_u, ub_u = acts.bounds
+    free, w_act, f0, (lb_a, ub_a), (lb_u, ub_u) = tendon_bounds(model, acts, weights)
     act = np.zeros((n, nm))
     ctl = np.zeros((n, na))
     status = np.empty(n, dtype=object)
