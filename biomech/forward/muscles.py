@@ -34,6 +34,9 @@ from biomech.muscle.geometry import minimum_fiber_length, pennation_minimum_fibe
 from biomech.muscle import curves_thelen2003 as th
 from biomech.muscle.geometry import pennation_angle
 from biomech.muscle.activation import activation_models
+from biomech.muscle import curves_millard2012 as cm
+from biomech.muscle.bezier_polynomial import BezierPolynomials
+from biomech.muscle.millard_damped import damped_fiber_velocity
 
 FORMULATIONS = ("rigid", "compliant", "fully-activated")
 #: Width (in optimal fiber lengths) over which a compliant muscle's shortening velocity fades to 0
@@ -244,6 +247,71 @@ class _Group:
         return self.f0 * (a * fl * fv + fpe + self.beta * vn) * cos * self.applies
 
 
+class _DampedMillardGroup(_Group):
+    """Compliant Millard (2012) muscles with fiber damping, their tendon length as state.
+
+    The state is s = k_iso (l_T / l_s - 1), the tendon strain scaled by the tendon curve's
+    stiffness at one normalized force (``fse_stiffness_at_one_norm_force``), so that it has the
+    scale of a normalized force. ds/dt = k_iso (v_MT - v_M / cos alpha) / l_s is the exact
+    rate of the tendon length, slack or taut, as OpenSim's fiber-length state (l_T = l_MT -
+    l_M cos alpha): no stiffness floor, no continuation below slack. The fiber velocity solves
+    Millard's damped balance (:func:`biomech.muscle.millard_damped.damped_fiber_velocity`);
+    the curves are evaluated exactly in the power basis
+    (:class:`biomech.muscle.bezier_polynomial.BezierPolynomials`). A fiber at its minimum
+    length does not shorten (OpenSim's clamp; no fade)."""
+
+    def __init__(self, p, idx, sidx):
+        super().__init__(p, idx, "compliant", True, "millard2012", sidx, transition=0.0)
+        q = self.p
+        self.slack_continuation = False
+        self.k_state = np.asarray(q.fse_stiffness_at_one_norm_force, float)
+        self.tendon_curve = BezierPolynomials([cm.tendon_force_length_curve(q)])
+        self.force_length = BezierPolynomials([cm.active_force_length_curve(q), cm.fiber_force_length_curve(q)])
+        self.fv_curve = BezierPolynomials([cm.force_velocity_curve(q)])
+        self._start = None  # (segment, u) of the last single-state solve: the next one's start
+
+    def compliant(self, l_mt, v_mt, a, s, details: bool = False):
+        """ds/dt and F_T for the tendon-length state s (details as :meth:`_Group.compliant`)."""
+        a = np.clip(a, self.amin, 1.0)
+        ltn = 1.0 + s / self.k_state
+        ft, _ = self.tendon_curve(ltn, "tendon force-length curve", derivative=False)
+        l_m, clamped, cos = self._fiber(l_mt - self.lts * ltn)
+        l_m = np.minimum(l_m, MAX_FIBER_LENGTH * self.lopt)  # the trial states of Newton iterations
+        ln = l_m / self.lopt
+        n = self.idx.size
+        y, _ = self.force_length(np.concatenate([ln, ln], axis=-1), "fiber force-length curves", derivative=False)
+        fl, fpe = y[..., :n], y[..., n:]
+        vn, fv, ok, start = damped_fiber_velocity(self.fv_curve, a * fl, fpe, self.beta, ft / cos, self._start)
+        if not ok.all():
+            bad = np.flatnonzero(~ok.reshape(-1, n).all(axis=0))
+            raise SolverError("damped Millard fiber velocity did not converge for "
+                              f"{[str(self.p.names[i]) for i in bad[:8]]}")
+        if vn.ndim == 1:
+            self._start = start
+        held = clamped & (vn <= 0.0)
+        vn = np.where(held, 0.0, vn)
+        ds = self.k_state * (v_mt - vn * self.vmax / cos) / self.lts
+        force = self.f0 * ft * self.applies
+        if not details:
+            return ds, force
+        fv = np.where(held, 1.0, fv)
+        return ds, force, dict(fiber_length=l_m, fiber_velocity=vn * self.vmax, normalized_fiber_length=ln,
+                               pennation_angle=np.arccos(np.clip(cos, -1.0, 1.0)),
+                               active_fiber_force=self.f0 * a * fl * fv,
+                               passive_fiber_force=self.f0 * (fpe + self.beta * vn), tendon_force=force)
+
+    def state_from_fiber_length(self, l_mt, l_m):
+        """s = k_iso (l_T / l_s - 1) with l_T = l_mt - l_m cos(alpha) (slack or taut)."""
+        l_t = l_mt - l_m * np.cos(pennation_angle(self.p, l_m))
+        return self.k_state * (l_t / self.lts - 1.0)
+
+    def state_from_tendon_force(self, ft):
+        """The state of a tendon carrying normalized force ft >= 0 (0, the slack length, for
+        ft <= 0)."""
+        l_tn, _ = self.curves.tendon_force_length_inverse(np.asarray(ft, float), self.p)
+        return self.k_state * (l_tn - 1.0)
+
+
 class MuscleDynamics:
     """Tendon forces, tendon-state derivatives and activation rates of the model's muscles.
 
@@ -282,7 +350,9 @@ class MuscleDynamics:
                     parts = ((True, mask),)
                 for lean, sub in parts:
                     idx = np.flatnonzero(sub)
-                    if idx.size:
+                    if idx.size and form == "compliant" and f == "millard2012" and not lean:
+                        self.groups.append(_DampedMillardGroup(p, idx, slot[idx]))
+                    elif idx.size:
                         self.groups.append(_Group(p, idx, form, lean, f, slot[idx] if form != "rigid" else None,
                                                   min_length_transition))
         self._act = self._activation_kernel()
@@ -369,6 +439,9 @@ class MuscleDynamics:
             if m.size:
                 s[self.state_slot[m]] = mtu.static_equilibrium_tendon_force(
                     self.p.select(m), np.asarray(l_mt)[m], np.asarray(a)[m], formulation=form)
+        for g in self.groups:
+            if isinstance(g, _DampedMillardGroup):
+                s[g.sidx] = g.state_from_tendon_force(s[g.sidx])
         return s
 
     def states_from_fiber_length(self, l_mt, l_m) -> np.ndarray:
