@@ -3,8 +3,8 @@ in the power basis, for the inner loops of the dynamics.
 
 A curve segment is x = X(u), y = Y(u), u in [0, 1], X and Y quintic polynomials. To evaluate
 y(x) the abscissa equation X(u) = x is solved for u: here with a starting value interpolated in
-a table of u on a uniform grid of x per segment (built once, :data:`GUESS_POINTS` intervals)
-and Newton steps on the quintic (two or three reach round-off from the table's 1e-5), for
+a table of u on a uniform grid of x per segment (built once, :data:`GUESS_POINTS` intervals,
+cubic Hermite) and Newton steps on the quintic (one reaches round-off from the table's 1e-9), for
 every muscle and sample at once. The result is the curve itself, not an interpolation of it
 (the tests compare it with :class:`~biomech.muscle.quintic_bezier.SegmentedQuinticBezier`).
 
@@ -26,8 +26,10 @@ from biomech.muscle.quintic_bezier import SegmentedQuinticBezier
 
 #: Intervals of the table of starting values per Bezier segment.
 GUESS_POINTS = 256
-#: Largest number of Newton steps on X(u) = x; the starting values converge in 2-3.
+#: Largest number of Newton steps on X(u) = x; from the table's start one is the rule.
 MAX_NEWTON_STEPS = 12
+#: Newton step on u below which X(u) = x counts as solved (the error after it is ~ its square).
+STEP_TOLERANCE = 1e-8
 _EPS = float(np.finfo(float).eps)
 _M = np.array([[comb(5, j) * comb(5 - j, k - j) * (-1) ** (k - j) if k >= j else 0.0 for j in range(6)]
                for k in range(6)])
@@ -40,7 +42,8 @@ def power_basis(P: np.ndarray) -> np.ndarray:
 
 
 def horner(c, u):
-    """Value and d/du of sum_k c[k] u^k; ``c`` a sequence of 6 arrays broadcasting with u."""
+    """Value and d/du of sum_k c[k] u^k; ``c`` 6 arrays broadcasting with u (a sequence, or
+    an array (6, ...))."""
     val = c[5] * u + c[4]
     der = c[5]
     for k in (3, 2, 1, 0):
@@ -69,7 +72,7 @@ def solve_monotone_quintic(c, u0, tol, max_iter: int = 60):
     for _ in range(max_iter):
         r, dr = horner(c, u)
         done = np.abs(r) <= tol
-        if done.all():
+        if (np.abs(r) - tol).max() <= 0.0:
             return u, done
         if lo is None:
             lo, hi = np.zeros_like(u), np.ones_like(u)
@@ -120,15 +123,17 @@ class BezierPolynomials:
         self.lo, self.hi = lo.ravel(), hi.ravel()
         span = hi - lo
         with np.errstate(divide="ignore"):
-            self.inv_h = np.where(span > 0, self.g / span, 0.0).ravel()
-        self._CX = np.ascontiguousarray(self.cx.reshape(-1, 6))
-        self._CY = np.ascontiguousarray(self.cy.reshape(-1, 6))
-        self._ug, self._dug = self._guess_table(A)
+            inv_h = np.where(span > 0, self.g / span, 0.0).ravel()
+        self._seg = np.stack([self.lo, self.hi, inv_h])                    # (3, N nseg)
+        self._CX = np.ascontiguousarray(self.cx.reshape(-1, 6).T)           # (6, N nseg)
+        self._CY = np.ascontiguousarray(self.cy.reshape(-1, 6).T)
+        self._start = np.ascontiguousarray(self._guess_table(A).T)          # (4, N nseg g)
 
     def _guess_table(self, A):
-        """u and du/dt at g + 1 equally spaced abscissae x = lo + t (hi - lo) / g of every segment
-        (bisection on the monotone X(u); build time only), flattened (N nseg (g + 1),): the
-        cubic Hermite start of :meth:`parameter`."""
+        """The cubic Hermite interpolant of u(x) on each of g equal intervals of every segment,
+        from u and du/dx at the interval ends (bisection on the monotone X(u); build time
+        only): rows (N nseg g, 4) of coefficients in the interval's local coordinate f in
+        [0, 1], u = c0 + f (c1 + f (c2 + f c3)); the start of :meth:`parameter` (error ~1e-9)."""
         frac = np.linspace(0.0, 1.0, self.g + 1)
         span = A[:, :, 5:] - A[:, :, :1]
         x = A[:, :, :1] + frac * span                                        # (N, nseg, g+1)
@@ -141,8 +146,10 @@ class BezierPolynomials:
         u = 0.5 * (lo + hi)
         dX = horner(c, u)[1]
         with np.errstate(divide="ignore", invalid="ignore"):
-            du_dt = np.where(dX > 0, span / self.g / dX, 0.0)
-        return u.ravel(), du_dt.ravel()
+            d = np.where(dX > 0, span / self.g / dX, 0.0)                  # du/df
+        u0, u1, d0, d1 = u[..., :-1], u[..., 1:], d[..., :-1], d[..., 1:]
+        du = u1 - u0
+        return np.stack([u0, d0, 3.0 * du - 2.0 * d0 - d1, d0 + d1 - 2.0 * du], axis=-1).reshape(-1, 4)
 
     def segment(self, x):
         """Flat index (..., N) of the segment holding x (OpenSim calcIndex; the ends beyond)."""
@@ -152,51 +159,42 @@ class BezierPolynomials:
         return seg + self.base
 
     def coefficients(self, g, which: str = "x"):
-        """The 6 power-basis coefficients (views of one (..., N, 6) array) of segments ``g``
-        (flat indices) of X or Y."""
-        C = (self._CX if which == "x" else self._CY)[g]
-        return [C[..., k] for k in range(6)]
+        """The power-basis coefficients (6, ...) of segments ``g`` (flat indices) of X or Y."""
+        return (self._CX if which == "x" else self._CY)[:, g]
 
     def parameter(self, x, g=None):
-        """u (..., N) with X(u) = x clamped to the segment, dX/du there, the segment ``g`` and
-        a convergence flag (raise on False: see :meth:`__call__`). The start is the cubic
-        Hermite interpolation of the table (error ~1e-9), then Newton steps until
-        |X(u) - x| <= 64 eps max(1, |x|) (one, as a rule)."""
+        """u (..., N) with X(u) = x clamped to the segment, the segment ``g`` and None when
+        converged, else the flags (..., N) of the converged entries (see :meth:`__call__`). The start is the cubic Hermite
+        interpolant of the table (error ~1e-9), then Newton steps until a step is at most
+        :data:`STEP_TOLERANCE` (one, as a rule; the error after it is of the order of its
+        square)."""
         x = np.asarray(x, dtype=float)
         if g is None:
             g = self.segment(x)
-        lo = self.lo.take(g)
-        xc = np.clip(x, lo, self.hi.take(g))
-        t = (xc - lo) * self.inv_h.take(g)
+        lo, hi, inv_h = self._seg[:, g]
+        xc = np.minimum(np.maximum(x, lo), hi)
+        t = (xc - lo) * inv_h
         i = np.minimum(t.astype(np.intp), self.g - 1)
         f = t - i
-        k = g * (self.g + 1) + i
-        u0, u1, d0, d1 = self._ug.take(k), self._ug.take(k + 1), self._dug.take(k), self._dug.take(k + 1)
-        # cubic Hermite on [0, 1] in f: u0 + f (d0 + f (c2 + f c3))
-        du = u1 - u0
-        c2 = 3.0 * du - 2.0 * d0 - d1
-        c3 = d0 + d1 - 2.0 * du
-        u = u0 + f * (d0 + f * (c2 + f * c3))
+        c0, c1, c2, c3 = self._start[:, g * self.g + i]
+        u = c0 + f * (c1 + f * (c2 + f * c3))
         cx = self.coefficients(g, "x")
-        tol = 64.0 * _EPS * np.maximum(1.0, np.abs(xc))
         for _ in range(MAX_NEWTON_STEPS):
             X, dX = horner(cx, u)
-            r = X - xc
-            ok = np.abs(r) <= tol
-            if ok.all():
-                return u, dX, g, ok
             with np.errstate(divide="ignore", invalid="ignore"):
-                u = np.clip(u - r / dX, 0.0, 1.0)
-        X, dX = horner(cx, u)
-        return u, dX, g, np.abs(X - xc) <= tol
+                step = (X - xc) / dX
+            u = np.minimum(np.maximum(u - step, 0.0), 1.0)
+            if np.abs(step).max() <= STEP_TOLERANCE:
+                return u, g, None
+        return u, g, np.abs(step) <= STEP_TOLERANCE
 
     def __call__(self, x, what: str = "curve", derivative: bool = True):
         """Value and dy/dx (..., N) at abscissae x (..., N) (dy/dx None unless ``derivative``).
         Raises SolverError if the Newton steps on X(u) = x do not converge (``what`` names the
         curves in the message)."""
         x = np.asarray(x, dtype=float)
-        u, dX, g, ok = self.parameter(x)
-        if not ok.all():
+        u, g, ok = self.parameter(x)
+        if ok is not None:
             raise SolverError(f"{what}: the Bezier parameter did not converge at x = {x[~ok][:4]}")
         below, above = x < self.a0, x > self.a1
         out = below | above
@@ -207,6 +205,7 @@ class BezierPolynomials:
                              np.where(above, self.b1 + self.slope1 * (x - self.a1), y))
             return y, None
         y, dY = horner(self.coefficients(g, "y"), u)
+        dX = horner(self.coefficients(g, "x"), u)[1]
         with np.errstate(divide="ignore", invalid="ignore"):
             dy = dY / dX
         if out.any():

@@ -50,8 +50,8 @@ def damped_fiber_velocity(fv: BezierPolynomials, afl, fpe, beta, target, start=N
     g = seg + fv.base
     below, above = rhs < gk[..., 0], rhs > gk[..., nseg]
     cx, cy = fv.coefficients(g, "x"), fv.coefficients(g, "y")
-    c = [afl * y + beta * x for x, y in zip(cx, cy)]
-    c[0] = c[0] - rhs
+    c = afl * cy + beta * cx                                            # (6, ..., nm)
+    c[0] -= rhs
     g_lo = np.take_along_axis(gk, seg[..., None], axis=-1)[..., 0]
     g_hi = np.take_along_axis(gk, seg[..., None] + 1, axis=-1)[..., 0]
     with np.errstate(divide="ignore", invalid="ignore"):
