@@ -223,8 +223,8 @@ def test_derivatives_match_finite_differences(family):
     ft = np.linspace(0.005, 2.0, 401)[:, None] + z
     kinks_l, kinks_v, kinks_lt, kinks_f, kinks_ft = [], [], [1.0], [], []
     if family == "thelen2003":
-        etoe, _ = TH._tendon_constants(p)
-        _, _, _, f0, w0, _, _ = TH._fv_constants(p)
+        C = TH.constants(p)
+        etoe, f0, w0 = C.etoe, C.f0, C.w0
         kinks_l, kinks_lt = [1.0], [1.0, 1.0 + etoe]
         kinks_v = [0.0, 0.25 + 0.75 * w0 * 0 - 1.0, w0, -1.0]   # a = 1: v = w
         kinks_f, kinks_ft = [0.0, 1.0, f0], [TH.FTOE]

@@ -132,8 +132,8 @@ class ClosedFormMTU:
     # -------------------------------------------------------------------------------------
     def _build_thelen(self, p):
         f = lambda name: np.asarray(getattr(p, name), dtype=float)  # noqa: E731
-        etoe, klin = th._tendon_constants(p)
-        A = th.FTOE / (math.exp(th.KTOE) - 1.0)
+        C = self._thelen = th.constants(p)
+        etoe, klin, A = C.etoe, C.klin, C.toe_scale
         lts, lopt = f("tendon_slack_length"), f("optimal_fiber_length")
         w = np.asarray(p.fiber_width, float)
         mx = f("maximum_pennation_angle")
@@ -148,9 +148,8 @@ class ClosedFormMTU:
             inv_k_s=lts * etoe / (th.KTOE * (STIFFNESS_FLOOR_FORCE + A)),
             w2=w * w, lmin_at=lmin_pen * np.cos(mx), lmin_pen=lmin_pen, lmin=minimum_fiber_length(p),
             cos_floor=np.where(straight, 1.0, np.cos(mx)), straight=straight.astype(float),
-            inv_lopt=1.0 / lopt, neg_inv_ka=-1.0 / f("KshapeActive"),
-            kpe_e0=f("KshapePassive") / f("FmaxMuscleStrain"),
-            inv_den_pe=1.0 / np.expm1(f("KshapePassive")), vmax=vmax)
+            inv_lopt=1.0 / lopt, neg_inv_ka=-1.0 / C.ka,
+            kpe_e0=C.kpe_e0, inv_den_pe=1.0 / C.den_pe, vmax=vmax)
         C["vmax_beta"] = vmax / np.asarray(damped_beta(p, self._damping), float)
         if self.scalar:
             self._build_scalar({k: float(np.asarray(v, float).reshape(-1)[0]) for k, v in C.items()})
@@ -161,6 +160,8 @@ class ClosedFormMTU:
 
     def _build_scalar(self, C):
         """The fused Thelen path for one muscle on Python floats (closures over the constants)."""
+        # Python-float copy of curves_thelen2003's kernels: math on floats is ~20x numpy's call
+        # overhead at one muscle (a 1 kHz control tick); the tests hold it equal to the array path.
         exp, log, sqrt = math.exp, math.log, math.sqrt
         lts, x_lin0, inv_klin, toe_c, inv_A = C["lts"], C["x_lin0"], C["inv_klin"], C["toe_c"], C["inv_A"]
         ftoe, k_lin_s, k_toe_s, A, fs, inv_k_s = (C["ftoe"], C["k_lin_s"], C["k_toe_s"], C["A"],
@@ -272,13 +273,11 @@ class ClosedFormMTU:
         """(k~T/l_s, cos(alpha), at_min, f_L, N) of Thelen muscles, (nm,) arrays."""
         c = self._C
         where, maximum = np.where, np.maximum
-        ft = maximum(F, 0.0)
+        C = self._thelen
         # tendon: length (toe / linear, slack tendon continued below zero) and stiffness / l_s
-        with np.errstate(divide="ignore", invalid="ignore"):
-            x = where(ft > c["ftoe"], c["x_lin0"] + ft * c["inv_klin"],
-                      c["toe_c"] * np.log(ft * c["inv_A"] + 1.0))
-        fk = maximum(ft, c["fs"])
-        ks = where(fk > c["ftoe"], c["k_lin_s"], c["k_toe_s"] * (fk + c["A"]))
+        x, _ = th.tendon_strain_of_force(C, F)
+        _, dx = th.tendon_strain_of_force(C, maximum(F, STIFFNESS_FLOOR_FORCE))
+        ks = 1.0 / (c["lts"] * dx)
         l_t = c["lts"] * (1.0 + x) + np.minimum(F, 0.0) * c["inv_k_s"]
         # fixed-width pennation with its clamps
         lat = l_mt - l_t
@@ -287,11 +286,8 @@ class ClosedFormMTU:
         lm = maximum(lm, c["lmin"])
         with np.errstate(divide="ignore", invalid="ignore"):   # straight fibers: cos = 1
             cos = where(c["straight"], 1.0, maximum(lat / lm, c["cos_floor"]))
-        # Thelen f_L and f_PE
-        d = lm * c["inv_lopt"] - 1.0
-        fl = np.exp(d * d * c["neg_inv_ka"])
-        fpe = (np.exp(maximum(d, 0.0) * c["kpe_e0"]) - 1.0) * c["inv_den_pe"]
-        return ks, cos, at_min, fl, ft / cos - fpe
+        fl, fpe = th.force_length_values(C, lm * c["inv_lopt"])
+        return ks, cos, at_min, fl, np.maximum(F, 0.0) / cos - fpe
 
     def _raise_nonfinite(self, x):
         if self.scalar:

@@ -11,7 +11,8 @@ Each muscle has an activation state and, unless its tendon is rigid, one tendon-
 
 The physics is :mod:`biomech.muscle.tendon` and :mod:`biomech.muscle.activation`. For speed,
 the compliant and rigid formulations of undamped muscles are evaluated here with the
-per-muscle constants of the fiber geometry (and of Thelen's curves) computed once and the
+per-muscle constants of the fiber geometry (and of Thelen's curves,
+:func:`biomech.muscle.curves_thelen2003.constants` and its kernels) computed once and the
 family's curve functions called directly, one call per family (``tendon.py`` recomputes the
 constants and dispatches per call: ~0.4 ms for 92 muscles against ~0.07 ms here). The tests check
 the two paths agree to round-off. Damped (Millard with fiber damping) and fully-activated
@@ -77,42 +78,6 @@ def _formulations(p, tendon) -> np.ndarray:
     return out
 
 
-class _ThelenConstants:
-    """Thelen (2003) curves of :mod:`biomech.muscle.curves_thelen2003` with their per-muscle
-    constants evaluated once, values only (the forward kernel's inner loop; the tests check
-    them against the curve module to round-off)."""
-
-    def __init__(self, p):
-        self.etoe, self.klin = th._tendon_constants(p)
-        self.A = th.FTOE / (np.exp(th.KTOE) - 1.0)
-        self.ftoe, self.ktoe = th.FTOE, th.KTOE
-        self.af, self.flen, self.c, self.f0, self.w0, self.s_ecc, self.s_con = th._fv_constants(p)
-        self.ka = np.asarray(p.KshapeActive, float)
-        self.kpe_e0 = np.asarray(p.KshapePassive, float) / np.asarray(p.FmaxMuscleStrain, float)
-        self.den = np.exp(np.asarray(p.KshapePassive, float)) - 1.0
-
-    def tendon_length(self, f):
-        """l~T and dl~T/df for f > 0."""
-        lin = f > self.ftoe
-        x = np.where(lin, self.etoe + (f - self.ftoe) / self.klin, self.etoe / self.ktoe * np.log(f / self.A + 1.0))
-        dx = np.where(lin, 1.0 / self.klin, self.etoe / (self.ktoe * (f + self.A)))
-        return 1.0 + x, dx
-
-    def force_length(self, l):
-        d = l - 1.0
-        fl = np.exp(-d * d / self.ka)
-        fpe = np.where(d > 0.0, (np.exp(self.kpe_e0 * d) - 1.0) / self.den, 0.0)
-        return fl, fpe
-
-    def velocity(self, f, a):
-        with np.errstate(divide="ignore", invalid="ignore"):
-            w = np.where(f <= 0.0, -1.0 + self.s_con * f,
-                         np.where(f <= 1.0, (f - 1.0) / (1.0 + f / self.af),
-                                  np.where(f < self.f0, self.c * (f - 1.0) / (self.flen - f),
-                                           self.w0 + self.s_ecc * (f - self.f0))))
-        return (0.25 + 0.75 * a) * w
-
-
 class _Group:
     """Muscles of one (formulation, family) evaluated together; ``idx`` into the muscle axis,
     ``sidx`` into the tendon-state axis (or None)."""
@@ -147,7 +112,7 @@ class _Group:
         self.applies = np.asarray(q.applies_force, bool)
         #: tendon curves that are zero for a slack tendon get the state's continuation below zero
         self.slack_continuation = lean and formulation == "compliant" and family in SLACK_CONTINUATION
-        self.thelen = _ThelenConstants(q) if lean and family == "thelen2003" else None
+        self.thelen = th.constants(q) if lean and family == "thelen2003" else None
 
     # ---------------------------------------------------------------- fiber geometry
     def _fiber(self, lat):
@@ -170,9 +135,10 @@ class _Group:
         a = np.clip(a, self.amin, 1.0)
         floor = TENDON_STIFFNESS_FLOOR
         low = ft < floor
-        th = self.thelen
-        if th is not None:
-            l_tn, dl = th.tendon_length(np.maximum(ft, floor))
+        thc = self.thelen
+        if thc is not None:
+            x_t, dl = th.tendon_strain_of_force(thc, np.maximum(ft, floor))
+            l_tn = 1.0 + x_t
         else:
             l_tn, dl = c.tendon_force_length_inverse(np.maximum(ft, floor), self.p)
         k_t = 1.0 / dl
@@ -190,8 +156,8 @@ class _Group:
         # length, where the passive curves overflow); never reached by a physical state
         l_m = np.minimum(l_m, MAX_FIBER_LENGTH * self.lopt)
         ln = l_m / self.lopt
-        if th is not None:
-            fl, fpe = th.force_length(ln)
+        if thc is not None:
+            fl, fpe = th.force_length_values(thc, ln)
             fl_v = fl
         else:
             fl, _ = c.active_force_length(ln, self.p)
@@ -199,8 +165,8 @@ class _Group:
             fl_v = np.maximum(fl, self.fl_floor)
         with np.errstate(divide="ignore", invalid="ignore"):
             fv_req = (force_n / cos - fpe) / (a * fl_v)
-        if th is not None:
-            vn = th.velocity(fv_req, a)
+        if thc is not None:
+            vn = (0.25 + 0.75 * a) * th.velocity_of_force_velocity(thc, fv_req)
         else:
             vn, _ = c.force_velocity_inverse(fv_req, self.p, a)
         vn = np.where(clamped & (vn <= 0.0), 0.0, vn)

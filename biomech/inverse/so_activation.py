@@ -24,7 +24,8 @@ class ThelenActivation:
     :func:`biomech.muscle.tendon.compliant_tendon`'s dF/dt equals ``c0 F + c1``. The fiber
     velocity follows from the tendon velocity, and ``a f_L f_V(v, a) = F / cos - f_PE`` with
     Thelen's activation-dependent f_V(v, a) = FV(v / (0.25 + 0.75 a)) is a quadratic in a on each
-    branch of FV (concentric, eccentric, linear eccentric extrapolation), solved in closed form.
+    branch of FV, solved in closed form by the curve family's kernel
+    (:func:`biomech.muscle.curves_thelen2003.activation_for_active_force`).
     Outside [minimum_activation, 1] the muscle layer clamps the activation inside f_V; there the
     value continues as ``target / (f_L f_V(v, clamped a))``, as
     :func:`activation_for_tendon_force`. Equal to that function where its fixed-point iteration
@@ -36,10 +37,7 @@ class ThelenActivation:
         self.nm = p.n_muscles
         self.lts, self.lopt = f("tendon_slack_length"), f("optimal_fiber_length")
         self.vmax = f("max_contraction_velocity") * self.lopt
-        self.etoe, self.klin = th._tendon_constants(p)
-        self.A = th.FTOE / (np.exp(th.KTOE) - 1.0)
-        self.toe = self.etoe / th.KTOE
-        self.FTOE = th.FTOE
+        self.C = th.constants(p)
         self.w = f("fiber_width")
         mx = f("maximum_pennation_angle")
         self.mx = np.where(np.isfinite(mx), mx, np.pi / 2)
@@ -48,11 +46,6 @@ class ThelenActivation:
         self.lmin_at = np.where(np.isfinite(mx), self.lmin_pen * np.cos(self.mx), -np.inf)
         self.lmin = minimum_fiber_length(p)
         self.pennated = f("pennation_at_optimal") > float(np.finfo(float).eps)
-        self.ka = f("KshapeActive")
-        self.kpe_e0 = f("KshapePassive") / f("FmaxMuscleStrain")
-        self.den_pe = np.expm1(f("KshapePassive"))
-        self.af, self.flen, self.c, self.f0, self.w0, self.s_ecc, self.s_con = th._fv_constants(p)
-        self.g = self.f0 - self.w0 / self.s_ecc
         self.amin = np.nan_to_num(f("minimum_activation"), nan=0.0)
         self.k_amin = 0.25 + 0.75 * self.amin
         self.fs = STIFFNESS_FLOOR_FORCE
@@ -70,10 +63,8 @@ class ThelenActivation:
 
     def fiber(self, F):
         """Fiber length (m), cos pennation, f_L, f_PE and normalized fiber velocity at force F."""
-        Fp = np.maximum(F, 0.0)
-        x = np.where(F > self.FTOE, self.etoe + (F - self.FTOE) / self.klin, self.toe * np.log1p(Fp / self.A))
-        Fs = np.maximum(F, self.fs)
-        dl_df = np.where(Fs > self.FTOE, 1.0 / self.klin, self.toe / (Fs + self.A))
+        x, _ = th.tendon_strain_of_force(self.C, F)
+        _, dl_df = th.tendon_strain_of_force(self.C, np.maximum(F, self.fs))
         lat = self.l_mt - self.lts * (1.0 + x)
         l = np.where(lat >= self.lmin_at, np.sqrt(self.w * self.w + lat * lat), self.lmin_pen)
         l = np.maximum(l, self.lmin)
@@ -82,29 +73,14 @@ class ThelenActivation:
         free = (l > self.lmin_pen) & (s < self.sin_mx)
         cos = np.where(free, np.sqrt(np.maximum(1.0 - s * s, 0.0)), self.cos_mx)
         cos = np.where(self.pennated, cos, 1.0)
-        ln = l / self.lopt - 1.0
-        fl = np.exp(-ln * ln / self.ka)
-        fpe = np.where(ln > 0.0, np.expm1(self.kpe_e0 * ln) / self.den_pe, 0.0)
+        fl, fpe = th.force_length_values(self.C, l / self.lopt)
         v_t = self.lts * dl_df * (self.c0 * F + self.c1)
         vn = cos * (self.v_mt - v_t) / self.vmax
         return l, cos, fl, fpe, vn
 
     def _fv(self, vn, k):
         """Thelen FV(v~ / k), floored at 1e-3 (as activation_for_tendon_force)."""
-        w = vn / k
-        with np.errstate(divide="ignore", invalid="ignore"):
-            f = np.where(w <= -1.0, 0.0,
-                         np.where(w <= 0.0, self.af * (1.0 + w) / (self.af - w),
-                                  np.where(w < self.w0, (w * self.flen + self.c) / (self.c + w),
-                                           self.f0 + (w - self.w0) / self.s_ecc)))
-        return np.maximum(f, 1e-3)
-
-    @staticmethod
-    def _root(A2, B, C):
-        """The positive root of A2 a^2 + B a + C (A2 > 0, C < 0), stably."""
-        q = -0.5 * (B + np.copysign(np.sqrt(np.maximum(B * B - 4.0 * A2 * C, 0.0)), B))
-        with np.errstate(divide="ignore", invalid="ignore"):
-            return np.maximum(q / A2, C / q)
+        return np.maximum(th.force_velocity_of_velocity(self.C, vn / k), 1e-3)
 
     def __call__(self, F):
         a, _ = self.activation(F)
@@ -115,13 +91,7 @@ class ThelenActivation:
         fib = self.fiber(F)
         _, cos, fl, fpe, vn = fib
         T = (F / cos - fpe) / np.maximum(fl, 1e-6)        # required a f_V
-        Tp = np.maximum(T, 1e-12)
-        af, c, g, vs = self.af, self.c, self.g, vn / self.s_ecc
-        con = self._root(0.75 * af, af * (0.25 + vn - 0.75 * Tp), Tp * (vn - 0.25 * af))
-        ecc = self._root(0.75 * c, vn * self.flen + 0.25 * c - 0.75 * c * Tp, -Tp * (0.25 * c + vn))
-        ext = self._root(0.75 * g, 0.25 * g + vs - 0.75 * Tp, -0.25 * Tp)
-        ecc = np.where(vn < self.w0 * (0.25 + 0.75 * ecc), ecc, ext)
-        a = np.where(vn <= 0.0, con, ecc)
+        a = th.activation_for_active_force(self.C, np.maximum(T, 1e-12), vn)
         # outside [a_min, 1] f_V takes the clamped activation (the muscle layer's clamp)
         with np.errstate(divide="ignore", invalid="ignore"):
             lo = T / self._fv(vn, self.k_amin)
@@ -130,7 +100,7 @@ class ThelenActivation:
         # passive force above the tendon force (T <= 0): Thelen's linear extrapolation below
         # f_V = 0, v~ = k (s_con T / a - 1), a quadratic with two positive roots; the larger
         # one continues the concentric branch at T = 0 (its vertex where there is no root)
-        sT = self.s_con * np.minimum(T, 0.0)
+        sT = self.C.s_con * np.minimum(T, 0.0)
         B = vn + 0.25 - 0.75 * sT
         disc = B * B + 0.75 * sT
         neg = (-B + np.sqrt(np.maximum(disc, 0.0))) / 1.5

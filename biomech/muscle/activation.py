@@ -239,27 +239,12 @@ def held_activation(p, activation, excitation, dt, model: str = "native", steps:
     ``excitation`` (..., nm), by classical Runge-Kutta on :func:`activation_derivative` (``steps``
     steps; the activation ODEs are smooth and non-stiff on a frame: 16 steps are within 1e-6 of a
     tight adaptive solution over a 100 Hz frame, tested). For activation models without a closed-form solution (degroote2016)."""
-    a = np.asarray(activation, float)
     u = np.asarray(excitation, float)
-    h = np.asarray(dt, float) / steps
+    h = np.asarray(dt, float)
     if h.ndim and h.shape[-1] != 1:  # (...,) per row; (..., 1) is taken as it is
         h = h[..., None]
-    which = np.unique(activation_models(p, model))
-    if which.size == 1:  # one model: its rate directly (no per-call muscle selection)
-        rate = _RATE[str(which[0])]
-
-        def f(x):
-            return rate(p, x, u)
-    else:
-        def f(x):
-            return activation_derivative(p, x, u, model)
-    for _ in range(steps):
-        k1 = f(a)
-        k2 = f(a + 0.5 * h * k1)
-        k3 = f(a + 0.5 * h * k2)
-        k4 = f(a + h * k3)
-        a = a + h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
-    return a
+    # a constant excitation is the linear one with equal ends: the same Runge-Kutta stepper
+    return _rk4_interval(_grouped_rate(p, model), activation, u, u, h, steps)
 
 
 def held_excitation_numeric(p, a_prev, a, dt, model: str = "native", lo: float = -0.5, hi: float = 1.5):

@@ -183,13 +183,13 @@ class _ThelenCompliant(CompliantDerivative):
     family = "thelen2003"
 
     def _setup(self, p):
-        f, nm, lts = self._f, self.n_muscles, self.lts
+        nm, lts = self.n_muscles, self.lts
         one, zero = self.one, self.zero
         fs = STIFFNESS_FLOOR_FORCE
-        etoe, klin = th._tendon_constants(p)
-        A = th.FTOE / (math.exp(th.KTOE) - 1.0)
+        C = th.constants(p)
+        etoe, klin, A = C.etoe, C.klin, C.toe_scale
         k0 = th.KTOE * (fs + A) / etoe               # stiffness at the floor force
-        af, flen, c, f0, _, s_ecc, s_con = th._fv_constants(p)
+        af, flen, c, f0, s_ecc, s_con = C.af, C.flen, C.c, C.f0, C.s_ecc, C.s_con
         inf = np.full(nm, np.inf)
         # six tendon rows from F: max(F, lo) * mul + add =
         # [1 + max(F,0)/A, toe stiffness / l_s at max(F, fs), linear-branch length,
@@ -208,7 +208,7 @@ class _ThelenCompliant(CompliantDerivative):
         lmin_tol = np.where(straight, 1e-299, self.lmin_tol)
         self.any_clamp = bool(np.any(lmin_tol > 0))
         # curve rows [l~M - 1, (l~M - 1)^2] times [kPE/e0, -1/KshapeActive], then exp
-        c_mul = np.stack([f("KshapePassive") / f("FmaxMuscleStrain"), -1.0 / f("KshapeActive")])
+        c_mul = np.stack([C.kpe_e0 + zero, -1.0 / C.ka + zero])
         # force-velocity denominators [concentric, eccentric] = d_add + d_mul f
         d_mul = np.stack([1.0 / af, -1.0 / c])
         d_add = np.stack([one, flen / c])
@@ -217,7 +217,7 @@ class _ThelenCompliant(CompliantDerivative):
                     np.asarray(s_ecc, float), 0.75 * self.vmax, 0.25 * self.vmax)
         self._state = (
             lts, t_lo, t_mul, t_add, lts * etoe / th.KTOE, np.full(nm, th.FTOE), lmin_at,
-            self.w, 1.0 / self.lopt, one, zero, c_mul, 1.0 / np.expm1(f("KshapePassive")),
+            self.w, 1.0 / self.lopt, one, zero, c_mul, 1.0 / C.den_pe,
             self.amin, lmin_tol, self.c0, self.c1, self.beta, self.vmax,
             T, T[0], T[1], T[0:2], T[2:4], T[4], T[5], X, X[0], X[1], D, D[0], D[1],
             *(np.empty(nm) for _ in range(5)), np.empty(nm, bool), np.empty(nm, bool))
