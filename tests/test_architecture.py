@@ -1,6 +1,7 @@
 """The layers of docs/ARCHITECTURE.md hold: import-linter's contracts (pyproject.toml) pass on
 the package and fail on a copy of it with an upward import; no module imports the package
-root; a function-level import of a biomech module says why on its line."""
+root; a function-level import of a biomech module says why on its line; no private name
+(``_x``) crosses a package boundary, neither imported nor reached through a module alias."""
 import ast
 import os
 import shutil
@@ -38,6 +39,59 @@ def _biomech_imports(tree):
                     up = parents[up]
                     in_function |= isinstance(up, (ast.FunctionDef, ast.AsyncFunctionDef))
                 yield node, mod, in_function
+
+
+_PACKAGES = {p.name for p in PACKAGE.iterdir() if (p / "__init__.py").is_file()}
+
+
+def _package(module: str) -> str:
+    """The biomech package a dotted name belongs to ('biomech' for the root and the leaf modules)."""
+    parts = module.split(".")
+    return parts[1] if len(parts) > 1 and parts[1] in _PACKAGES else "biomech"
+
+
+def _private(attr: str) -> bool:
+    return attr.startswith("_") and not attr.startswith("__")
+
+
+def _private_crossings(name, tree):
+    """'module:line dotted.name' for each private name of another package that module ``name``
+    imports, or reaches as an attribute of an imported module or object."""
+    own = _package(name)
+    aliases, out = {}, []
+    for node, mod, _ in _biomech_imports(tree):
+        for a in node.names:
+            if isinstance(node, ast.ImportFrom):
+                target = f"{mod}.{a.name}"
+                if _private(a.name) and _package(mod) != own:
+                    out.append(f"{name}:{node.lineno} {target}")
+                aliases[a.asname or a.name] = target
+            elif a.asname:
+                aliases[a.asname] = a.name
+    for node in ast.walk(tree):
+        if (isinstance(node, ast.Attribute) and isinstance(node.value, ast.Name) and _private(node.attr)
+                and node.value.id in aliases and _package(aliases[node.value.id]) != own):
+            out.append(f"{name}:{node.lineno} {aliases[node.value.id]}.{node.attr}")
+    return out
+
+
+def test_no_private_name_crosses_a_package():
+    offenders = [o for name, _, tree in _modules() for o in _private_crossings(name, tree)]
+    assert not offenders, offenders
+
+
+def test_the_private_name_check_sees_imports_and_attributes_but_not_its_own_package():
+    tree = ast.parse("from biomech.muscle import curves_thelen2003 as th\n"
+                     "from biomech.spec.functions import _hidden\n"
+                     "from biomech.errors import _leaf\n"
+                     "x = th._secret(th.__name__)\n")
+    assert _private_crossings("biomech.forward.muscles", tree) == [
+        "biomech.forward.muscles:2 biomech.spec.functions._hidden",
+        "biomech.forward.muscles:3 biomech.errors._leaf",
+        "biomech.forward.muscles:4 biomech.muscle.curves_thelen2003._secret"]
+    assert _private_crossings("biomech.muscle.fast_compliant", tree) == [
+        "biomech.muscle.fast_compliant:2 biomech.spec.functions._hidden",
+        "biomech.muscle.fast_compliant:3 biomech.errors._leaf"]
 
 
 def _lint(project: Path) -> subprocess.CompletedProcess:

@@ -196,7 +196,7 @@ def _scalar_function(f):
     if isinstance(f, _fn.PiecewiseCubic):
         xs, ys, bs, cs, ds = (np.asarray(a, dtype=float).tolist() for a in (f.x, f.y, f.b, f.c, f.d))
         x0, xn, kmax = xs[0], xs[-1], max(len(xs) - 2, 0)
-        roundoff = _fn._SIMM_ROUNDOFF
+        roundoff = _fn.SIMM_ROUNDOFF
 
         def cubic(x):
             if x < x0:

@@ -18,7 +18,7 @@ import numpy as np
 from biomech.errors import ModelError
 
 #: Tolerance OpenSim's SimmSpline uses to decide that x sits on an end knot.
-_SIMM_ROUNDOFF = 1e-13
+SIMM_ROUNDOFF = 1e-13
 _TINY = 1e-20
 
 
@@ -141,7 +141,7 @@ class PiecewiseCubic(Function):
             return y[0] + (xq - x[0]) * b[0], b[0], 0.0
         if xq > x[-1]:
             return y[-1] + (xq - x[-1]) * b[-1], b[-1], 0.0
-        if abs(xq - x[-1]) <= _SIMM_ROUNDOFF:
+        if abs(xq - x[-1]) <= SIMM_ROUNDOFF:
             return y[-1], b[-1], 2.0 * c[-1]
         return (y[k] + dx * (b[k] + dx * (c[k] + dx * d[k])), b[k] + dx * (2.0 * c[k] + 3.0 * dx * d[k]),
                 2.0 * c[k] + 6.0 * dx * d[k])
@@ -162,7 +162,7 @@ class PiecewiseCubic(Function):
         k = np.clip(np.searchsorted(self.x, xq, side="right") - 1, 0, max(n - 2, 0))
         below = xq < self.x[0]
         above = xq > self.x[-1]
-        at_end = np.abs(xq - self.x[-1]) <= _SIMM_ROUNDOFF
+        at_end = np.abs(xq - self.x[-1]) <= SIMM_ROUNDOFF
         return xq, k, below, above, at_end
 
     def value(self, xq):
