@@ -4,7 +4,9 @@ activation rates, for the right-hand side.
 Each muscle has an activation state and, unless its tendon is rigid, one tendon-force state:
 
 - ``compliant``: the normalized tendon force F~ = F_T / F0 (what OpenSim's elastic-tendon
-  muscles integrate, up to the change of variable from fiber length);
+  muscles integrate, up to the change of variable from fiber length); for Millard muscles with
+  fiber damping the tendon length instead, s = k_iso (l_T / l_s - 1) (see
+  :class:`_DampedMillardGroup`: exact through slack, no stiffness floor);
 - ``fully-activated``: the thesis' F~max, the tendon force at full activation; the tendon
   force is then a A + P (see :func:`biomech.muscle.tendon.fully_activated_tendon`);
 - ``rigid``: no tendon state; F_T from the MTU length and speed.
@@ -15,8 +17,10 @@ per-muscle constants of the fiber geometry (and of Thelen's curves,
 :func:`biomech.muscle.curves_thelen2003.constants` and its kernels) computed once and the
 family's curve functions called directly, one call per family (``tendon.py`` recomputes the
 constants and dispatches per call: ~0.4 ms for 92 muscles against ~0.07 ms here). The tests check
-the two paths agree to round-off. Damped (Millard with fiber damping) and fully-activated
-muscles go through ``tendon.py`` itself. Two additions of this layer, both documented below:
+the two paths agree to round-off. Damped Millard muscles use the fused kernels of
+:mod:`biomech.muscle.millard_damped` and :mod:`biomech.muscle.bezier_polynomial` (~0.3 ms for 18
+muscles against ~9 ms through ``tendon.py``'s nested Newton); fully-activated muscles go
+through ``tendon.py`` itself. Two additions of this layer, both documented below:
 the continuation of the state below zero for a slack tendon (:data:`SLACK_CONTINUATION`) and
 the fade of shortening at the minimum fiber length (:data:`MIN_LENGTH_TRANSITION`).
 
@@ -60,7 +64,9 @@ SLACK_CONTINUATION = ("thelen2003", "millard2012")
 #: layer's STIFFNESS_FLOOR_FORCE is 1e-3). Below the floor the rate is not the chain rule of the
 #: state's map to tendon length, so each slack-to-taut crossing shifts the fiber length: on the
 #: gait10dof hanging leg (Millard tendons, toe slope ~0 at zero force) 1e-3 left the ankle 0.19 deg
-#: (max) off OpenSim's converged trajectory, 1e-6 0.02 deg.
+#: (max) off OpenSim's converged trajectory, 1e-6 0.02 deg. Damped Millard muscles no longer use
+#: it (their state is the tendon length, and the same case converges to OpenSim's trajectory:
+#: 0.000 deg at rtol 1e-7); it remains for the force states of the other compliant muscles.
 TENDON_STIFFNESS_FLOOR = 1e-6
 _EPS = float(np.finfo(float).eps)
 

@@ -7,7 +7,9 @@ Layout of ``x`` (``n = 2 nz + ns + nm``)::
           w (nz)  their speeds          rad/s or m/s
           s (ns)  tendon-force states   (normalized)     one per muscle with a non-rigid tendon:
                                                           F_T / F0 ('compliant') or the
-                                                          fully-activated tendon force / F0
+                                                          fully-activated tendon force / F0;
+                                                          damped Millard (compliant): the
+                                                          tendon length, k_iso (l_T / l_s - 1)
           a (nm)  activations           (0..1)           every muscle, model order ]
 
 OpenSim names the same quantities ``/jointset/<joint>/<coord>/value`` and ``/speed``,

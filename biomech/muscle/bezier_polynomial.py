@@ -174,15 +174,14 @@ class BezierPolynomials:
         lo, hi, inv_h = self._seg[:, g]
         xc = np.minimum(np.maximum(x, lo), hi)
         t = (xc - lo) * inv_h
-        i = np.minimum(t.astype(np.intp), self.g - 1)
+        i = np.minimum(np.fmax(t, 0.0).astype(np.intp), self.g - 1)  # (fmax: NaN -> 0, then not converged)
         f = t - i
         c0, c1, c2, c3 = self._start[:, g * self.g + i]
         u = c0 + f * (c1 + f * (c2 + f * c3))
         cx = self.coefficients(g, "x")
         for _ in range(MAX_NEWTON_STEPS):
             X, dX = horner(cx, u)
-            with np.errstate(divide="ignore", invalid="ignore"):
-                step = (X - xc) / dX
+            step = (X - xc) / dX  # dX > 0 on every segment; NaN only from NaN input (quiet)
             u = np.minimum(np.maximum(u - step, 0.0), 1.0)
             if np.abs(step).max() <= STEP_TOLERANCE:
                 return u, g, None

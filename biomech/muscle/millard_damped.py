@@ -52,10 +52,9 @@ def damped_fiber_velocity(fv: BezierPolynomials, afl, fpe, beta, target, start=N
     cx, cy = fv.coefficients(g, "x"), fv.coefficients(g, "y")
     c = afl * cy + beta * cx                                            # (6, ..., nm)
     c[0] -= rhs
-    g_lo = np.take_along_axis(gk, seg[..., None], axis=-1)[..., 0]
-    g_hi = np.take_along_axis(gk, seg[..., None] + 1, axis=-1)[..., 0]
-    with np.errstate(divide="ignore", invalid="ignore"):
-        u0 = np.where(g_hi > g_lo, (rhs - g_lo) / (g_hi - g_lo), 0.5)
+    r0 = c[0]                                       # the residual at u = 0 and u = 1 (< 0 <= r1)
+    r1 = np.add.reduce(c, axis=0)
+    u0 = r0 / (r0 - r1)                             # r1 > r0: X and Y increase along a segment
     if start is not None:
         u0 = np.where(start[0] == g, start[1], u0)
     tol = BALANCE_TOLERANCE * np.maximum(1.0, np.abs(target))
