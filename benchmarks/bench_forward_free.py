@@ -26,7 +26,10 @@ from harness import REPO, Entry, opensim
 ORDER = 41
 T1 = 0.5
 OSIM_ACCURACY = 1e-6
-RTOL = {"jumper": 1e-5, "gait10dof": 1e-5, "gait2392": 1e-5}
+#: ours' tolerance per case: the loosest (of 1e-5, 3e-6) whose error against the tight reference is
+#: at most OpenSim's at accuracy 1e-6 (gait10dof at 1e-5: 0.003 deg RMS / 0.005 deg max against
+#: OpenSim's 0.001 / 0.004; at 3e-6: 0.001 / 0.001)
+RTOL = {"jumper": 1e-5, "gait10dof": 3e-6, "gait2392": 1e-5}
 REF = REPO / "tests" / "reference" / "data"
 MODELS = {"jumper": REPO / "data" / "jumper" / "DynamicJumperModel.osim",
           "gait10dof": REPO / "data" / "gait10dof18musc" / "gait10dof18musc.osim",
