@@ -32,7 +32,13 @@ MODEL_FILES = {"jumper": ROOT / "data" / "jumper" / "DynamicJumperModel.osim",
                "gait2392": ROOT / "data" / "gait2392" / "subject01_simbody.osim"}
 ACCEL_REL = 1e-8
 #: along the jumper's trajectory, after 0.2 s, up to 2.4e-7 (at accelerations of 1e-3 rad/s^2 on
-#: a scale of 1e-3 of the largest: 1e-8 rad/s^2 absolute; the fiber velocities agree to 1e-8 m/s)
+#: a scale of 1e-3 of the largest: 1e-8 rad/s^2 absolute; the fiber velocities agree to 1e-8 m/s).
+#: Not a fiber-velocity tolerance: OpenSim's Thelen fiber velocity is closed form (calcdlceN, no
+#: Newton). It comes with the contact: the per-body contact forces agree to 4e-11 N up to 0.15 s and
+#: to 1e-7 N (1e-9 of 100-1000 N) from 0.2 s; OpenSim's stored states violate the knee couplers by
+#: up to 1.5e-12 (m, rad) from 0.1 s, and with OpenSim's own dependent values instead of ours
+#: (recomputed from the independent coordinates) the error at 0.3-0.5 s falls 5-30x (to 3e-9 -
+#: 2e-8), at 0.2-0.25 s only to 7e-8 - 1e-7 (that rest is not explained).
 ACCEL_REL_ALONG = {"jumper": 1e-6}
 SAMPLE_ROWS = tuple(range(0, 501, 50))
 RMS_DEG, MAX_DEG = 0.5, 2.0
