@@ -17,7 +17,6 @@ file paths. The shared pieces (frames, QPs) are in :mod:`biomech.inverse.so_fram
 """
 from __future__ import annotations
 
-import warnings
 from typing import Callable
 
 from biomech.errors import DataError
@@ -62,17 +61,7 @@ def static_optimization(model, coordinates, external_loads=None, *, tendon: str 
         raise
 
 
-def compliant_static_optimization(model, coordinates, external_loads=None, *, tendon: str = "compliant",
-                                  **options) -> StaticOptimizationResult:
-    """Deprecated alias: ``static_optimization(..., tendon='compliant' | 'fully-activated')``."""
-    warnings.warn("compliant_static_optimization is deprecated: use static_optimization(..., tendon=...)",
-                  DeprecationWarning, stacklevel=2)
-    if tendon not in ("compliant", "fully-activated"):
-        raise DataError(f"tendon must be 'compliant' or 'fully-activated', got {tendon!r}")
-    return static_optimization(model, coordinates, external_loads, tendon=tendon, **options)
-
-
-__all__ = ["static_optimization", "register_formulation", "FORMULATIONS", "compliant_static_optimization",
+__all__ = ["static_optimization", "register_formulation", "FORMULATIONS",
            "StaticOptimizationResult", "RigidDetails", "FullyActivatedDetails", "CompliantDetails",
            "build_frame_qp", "solve_frame_qp", "free_coordinates", "prepare_frames", "SLACK_WEIGHT",
            "rigid_static_optimization", "fully_activated_static_optimization"]
