@@ -94,6 +94,23 @@ def test_the_private_name_check_sees_imports_and_attributes_but_not_its_own_pack
         "biomech.muscle.fast_compliant:3 biomech.errors._leaf"]
 
 
+def test_long_files_and_functions_say_why():
+    """A file over 600 lines says why on its first line; a function over 100 lines on a comment
+    line just above its ``def`` (or its first body lines)."""
+    offenders = []
+    for name, path, tree in _modules():
+        lines = path.read_text(encoding="utf-8").splitlines()
+        if len(lines) > 600 and not lines[0].startswith("# Over 600 lines:"):
+            offenders.append(f"{name}: {len(lines)} lines")
+        for node in ast.walk(tree):
+            if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)) and node.end_lineno - node.lineno >= 100:
+                start = node.decorator_list[0].lineno if node.decorator_list else node.lineno
+                near = lines[max(start - 3, 0):node.body[0].lineno + 1]
+                if not any("#" in ln and "100" in ln for ln in near):
+                    offenders.append(f"{name}.{node.name}: {node.end_lineno - node.lineno + 1} lines")
+    assert not offenders, offenders
+
+
 def _lint(project: Path) -> subprocess.CompletedProcess:
     code = ("import sys; from importlinter.cli import lint_imports; "
             "sys.exit(lint_imports(config_filename='pyproject.toml', no_cache=True))")

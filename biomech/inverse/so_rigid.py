@@ -31,6 +31,7 @@ from biomech.muscle.rigid_tendon_forces import (rigid_tendon_active_force_at_ful
                                                 rigid_tendon_passive_force)
 
 
+# Over 100 lines: argument checks and the frame loop of OpenSim's static optimization in one flow (the pieces are so_frames').
 def rigid_static_optimization(model, coordinates, external_loads=None, *, actuators=None, t0=None, t1=None,
                               lowpass=None, passive: str = "exclude", solver: str = "daqp",
                               weights=None, reserves: float | None = None, simbody_compat: bool = False,

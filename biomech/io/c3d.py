@@ -414,6 +414,7 @@ def _plate_wrench(path: str, params: dict, number: int, ptype: int, channels: np
     return force, moment_o + np.cross(o, force)
 
 
+# Over 100 lines: one pass over FORCE_PLATFORM, each plate type's channels and corners checked with a precise error.
 def _read_plates(path: str, params: dict, analogs: np.ndarray, point_units: str,
                  cop_threshold: float, skip_bad_plates: bool):
     n_used = int(np.asarray(_param(params, "FORCE_PLATFORM", "USED", [0])).ravel()[0])

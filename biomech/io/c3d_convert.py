@@ -287,6 +287,7 @@ def _check_frame(trial: C3DTrial) -> None:
                       f"{', '.join(sorted(fits)) or 'none'}", UserWarning, stacklevel=3)
 
 
+# Over 100 lines: the C3D -> .trc / .mot / ExternalLoads steps in order, each written atomically.
 def convert_c3d(c3d_path: PathLike, out_dir: PathLike, rotation: str | np.ndarray = "z-up-to-y-up",
                 foot_markers: dict[str, list[str]] | None = None,
                 mapping: dict[int, str | None] | None = None, *, cop_threshold: float = 20.0,

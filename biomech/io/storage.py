@@ -295,6 +295,7 @@ def _window_rows(data_lines: list[str], time_col: int, window, margin: int) -> t
     return max(first - margin, 0), min(last + margin + 1, n)
 
 
+# Over 100 lines: one pass over a .mot/.sto header and rows, with a precise error for each malformed field.
 def read_storage(path: PathLike, *, window: tuple[float, float] | None = None, margin: int = 0) -> Table:
     """Read an OpenSim .mot or .sto file.
 

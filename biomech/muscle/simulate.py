@@ -367,6 +367,7 @@ def _integrate(rhs, set_held, modes, times, y0, method, tendon, kw):
     return res.y, held_out, stats
 
 
+# Over 100 lines: argument checks, the formulation's state set-up and the hybrid integration of one solver.
 def simulate_mtu(p: MuscleParameters, l_mt, excitation, times, *, v_mt=None,
                  tendon: str = "compliant", curves: str = "native",
                  activation_dynamics: bool = True, activation_model: str = "native",

@@ -294,6 +294,7 @@ def _geodesic(z1, z2, r, s1, s2, c1, n1, c2, n2, sense):
     return T1, T2, arc
 
 
+# Over 100 lines: OpenSim's wrap construction and its hand-written reverse-mode gradient, kept side by side.
 def opensim_length_grad(p1v, p2v, r, h, ax, sg, grad: bool = True):
     """OpenSim's single-wrap construction over cylinders for segments p1v -> p2v (N, 3) (cylinder
     frame, m) that may wrap (:func:`cylinder_code` WRAPPED or MANDATORY), with the gradient of
@@ -470,6 +471,7 @@ def opensim_length_grad(p1v, p2v, r, h, ax, sg, grad: bool = True):
     return T1, T2, arc, ~beyond, Lw, g
 
 
+# Over 100 lines: the tangent-point construction and its closed-form Jacobians, kept side by side.
 def geodesic_wrap(p1v, p2v, r, h, ax, sg, code=None, with_d=False):
     """The shortest-path wrap (``exact=True`` of :func:`wrap_cylinder`) of segments p1v -> p2v
     (N, 3) (cylinder frame, m) on plain arrays, with the Jacobians of the tangent points and
