@@ -32,13 +32,13 @@ def entries(quick: bool = False) -> list[Entry]:
 
     def ours_preloaded():
         res = bm.inverse_dynamics(model, coords, loads, t0=T0, t1=T1, lowpass=LOWPASS_HZ)
-        res.write(out / f"ours_{next(serial)}.sto")
+        res.write(out, f"ours_{next(serial)}")
         last["ours"] = res
         return res
 
     def ours_with_load():
         res = bm.inverse_dynamics(bm.load_model(model_path), coords, loads, t0=T0, t1=T1, lowpass=LOWPASS_HZ)
-        res.write(out / f"ours_{next(serial)}.sto")
+        res.write(out, f"ours_{next(serial)}")
         return res
 
     theirs_preloaded = theirs_with_load = check = None
