@@ -209,7 +209,7 @@ def _check_trajectory(model, errors):
 def test_gait10dof_hanging_leg_follows_opensims_trajectory():
     """The first 0.25 s (the knee leaves its range at 0.04 s and swings to +1 rad); the whole
     0.5 s is compared in benchmarks/bench_forward_free.py (0.003 deg RMS, 0.005 deg max at rtol
-    1e-5; 0.001 / 0.001 at 3e-6; 0.000 at 1e-7, since the damped Millard muscles integrate their
+    1e-5; 0.001 / 0.001 at 3e-6; 8e-5 deg max at 1e-7, since the damped Millard muscles integrate their
     tendon length: the stiffness floor of a force state had held it at 0.02 deg)."""
     model, errors = _trajectory_errors("gait10dof", 0.25, 1e-5)
     worst = max(errors, key=lambda n: errors[n][0])

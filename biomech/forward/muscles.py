@@ -66,7 +66,7 @@ SLACK_CONTINUATION = ("thelen2003", "millard2012")
 #: gait10dof hanging leg (Millard tendons, toe slope ~0 at zero force) 1e-3 left the ankle 0.19 deg
 #: (max) off OpenSim's converged trajectory, 1e-6 0.02 deg. Damped Millard muscles no longer use
 #: it (their state is the tendon length, and the same case converges to OpenSim's trajectory:
-#: 0.000 deg at rtol 1e-7); it remains for the force states of the other compliant muscles.
+#: 8e-5 deg max at rtol 1e-7); it remains for the force states of the other compliant muscles.
 TENDON_STIFFNESS_FLOOR = 1e-6
 _EPS = float(np.finfo(float).eps)
 
