@@ -54,7 +54,7 @@ from scipy.linalg import lapack as _lapack
 
 import biomech.validate as validate
 from biomech.dataframe import to_dataframe
-from biomech.errors import DataError, ModelError
+from biomech.errors import DataError
 from biomech.io.ik_setup import IKSetup, IKTaskSet
 from biomech.io.storage import write_storage
 from biomech.numerics.coordinates import coordinate_label, natural_quintic
@@ -275,12 +275,14 @@ class _Problem:
                          for c in couplers]
         # --- coordinate map: pin dof k = f_k(q[pin_coord[k]])
         self.pin_coord = cmap.pin_coord.copy()
-        if cmap.blocks:
-            raise ModelError(f"{model.source}: inverse kinematics does not support multi-coordinate joints yet "
-                             f"({', '.join(b.name for b in cmap.blocks)}: ConstantCurvatureJoint, EllipsoidJoint or "
-                             "ScapulothoracicJoint)")
+        # multi-coordinate joints: their six dofs are q_pin = phi(q[coords]) with the dense
+        # Jacobian G_b = d phi / dq (exact speeds; biomech.model.joint_blocks)
+        self.blocks = tuple(cmap.blocks)
+        in_block = np.zeros(cmap.npin, dtype=bool)
+        for b in self.blocks:
+            in_block[b.pin_dofs] = True
         self.nonident = [(k, int(cmap.pin_coord[k]), _scalar_function(f))
-                         for k, f in enumerate(cmap.functions) if not f.is_identity]
+                         for k, f in enumerate(cmap.functions) if not f.is_identity and not in_block[k]]
         self.npin = cmap.npin
         self.EP0 = self.E0[self.pin_coord]
         # --- markers: location in the frame of the Pinocchio joint carrying the body
@@ -367,7 +369,24 @@ class _Problem:
             d2 = np.zeros(self.npin)
             for k, c, fun in self.nonident:
                 qp[k], d1[k], d2[k] = fun(float(q[c]))
+        for b in self.blocks:
+            qp[b.pin_dofs] = b.q_pin(q[b.coords][None])[0]
+            d1[b.pin_dofs] = 0.0  # their rows of d q_pin / d x: block_jacobians
         return q, E, EP, qp, d1, d2
+
+    def block_jacobians(self, q):
+        """Per multi-coordinate joint, ``G_b = d q_pin[dofs] / d q[coords]`` (6, 3) at q (nq,)
+        and ``D_b`` (3, 6, 3) its derivatives along each coordinate (``D_b[j] = dG_b/dq_j``,
+        central differences of the exact Jacobian, h = 1e-6: about 1e-10 relative)."""
+        out = []
+        h = 1e-6
+        for b in self.blocks:
+            qb = np.repeat(q[b.coords][None], 7, axis=0)
+            qb[1:4] += h * np.eye(3)
+            qb[4:7] -= h * np.eye(3)
+            G, _ = b.velocity_map(qb, np.zeros_like(qb), compat=False)
+            out.append((G[0], (G[1:4] - G[4:7]) / (2 * h)))
+        return out
 
     def _positions(self):
         L = self.data.oMi.tolist()
@@ -404,6 +423,9 @@ class _Problem:
         Jm = A.reshape(3 * self.nm, 6) @ J6  # d m_i / d q_pin, (3 nm, npin)
         Jm *= fw
         G = d1[:, None] * EP  # d q_pin / d x, (npin, nf)
+        blk = self.block_jacobians(q) if self.blocks else ()
+        for b, (Gb, _) in zip(self.blocks, blk):
+            G[b.pin_dofs] = Gb @ E[b.coords]
         nm3 = 3 * self.nm
         J = np.empty((self.nrows, self.nf))
         r = np.empty(self.nrows)
@@ -414,7 +436,7 @@ class _Problem:
             J[nm3:] = self.task_sqrtw[:, None] * E[self.task_coord]
             r[nm3:] = self.task_sqrtw * (q[self.task_coord] - target)
         return {"r": r, "J": J, "q": q, "p": p, "Jm": Jm, "rm": rm, "w": J6[3:].copy(), "G": G,
-                "E": E, "d1": d1, "d2": d2}
+                "E": E, "d1": d1, "d2": d2, "blk": blk}
 
     def second_order(self, ev):
         """sum_i r_i . d2 r_i / dx2 (nf, nf): the part of the exact Hessian that Gauss–Newton
@@ -436,6 +458,13 @@ class _Problem:
         G = ev["G"]
         H2 = G.T @ (S @ G)
         d2 = ev["d2"]
+        if self.blocks:  # curvature of the blocks' map: sum_k g_pin[k] d2 phi_k / dq dq
+            g_pin = Jm.T @ ev["r"][:3 * nm]
+            E = ev["E"]
+            for b, (_, Db) in zip(self.blocks, ev["blk"]):
+                Hb = np.einsum("k,jki->ij", g_pin[b.pin_dofs], Db)
+                Eb = E[b.coords]
+                H2 = H2 + Eb.T @ (0.5 * (Hb + Hb.T)) @ Eb
         if d2 is not None or self.couplers:
             g_pin = Jm.T @ ev["r"][:3 * nm]  # d cost / d q_pin
             hq = np.zeros(self.nq)
@@ -445,6 +474,8 @@ class _Problem:
                 q, r, d1 = ev["q"], ev["r"], ev["d1"]
                 gq = np.zeros(self.nq)  # d cost / d q, every coordinate taken as independent
                 np.add.at(gq, self.pin_coord, g_pin * d1)
+                for b, (Gb, _) in zip(self.blocks, ev["blk"]):
+                    gq[b.coords] += Gb.T @ g_pin[b.pin_dofs]
                 if self.task_coord.size:
                     np.add.at(gq, self.task_coord, self.task_sqrtw * r[3 * nm:])
                 for dep, ind, fun, scale in self.couplers:
