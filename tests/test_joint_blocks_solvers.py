@@ -6,12 +6,20 @@ energy), and the equations of static optimization on the JA1 sprint."""
 from __future__ import annotations
 
 import functools
+import re
 
 import numpy as np
+import pinocchio as pin
+import pytest
 
+from biomech.forward.controls import Controls
+from biomech.forward.dynamics import ForwardModel
+from biomech.forward.integrate import integrate
 from biomech.inverse import kinematics as ik
+from biomech.inverse.dynamics import generalized_forces
 from biomech.inverse.kinematics import marker_jacobians
 from biomech.io.ik_setup import CoordinateTask, IKTaskSet
+from biomech.model.actuators import reserve_actuators
 from biomech.model.kinematics import marker_positions
 from biomech.tools.inverse_kinematics import inverse_kinematics
 from biomech.tools.load import load_model
@@ -89,3 +97,113 @@ def test_spine_markers_from_known_poses_are_recovered():
     assert res.marker_error_max.max() < 1e-8
     moved = [k for k in _block_coords(model) if k != c]
     assert np.ptp(q_true[:, moved], axis=0).min() > 0.005  # the blocks did move
+
+
+# ----------------------------------------------------------------------------- muscles over the blocks
+
+
+TEST_MUSCLES = {  # the JA1 muscles are leg muscles: these three cross the spine, scapula and neck blocks
+    "erector_test": [("pelvis", -0.12, 0.05, 0.03), ("lumbar_body", -0.08, 0.05, 0.03), ("thorax", -0.09, 0.12, 0.03)],
+    "trap_test": [("thorax", -0.06, 0.3, 0.0), ("scapula_r", -0.05, 0.0, -0.05), ("humerus_r", 0.01, -0.05, 0.0)],
+    "neck_test": [("thorax", -0.05, 0.35, 0.02), ("head", -0.03, 0.05, 0.02)],
+}
+
+
+@pytest.fixture(scope="module")
+def spine_muscles(tmp_path_factory):
+    """The JA1 spine model with three more Millard muscles (copies of addbrev_r with new
+    straight paths) that cross the lumbar, thoracic, neck and scapulothoracic joints."""
+    src = (SPRINT / "JA1_withspine_optimized.osim").read_text()
+    start = src.index('<Millard2012EquilibriumMuscle name="addbrev_r">')
+    end = src.index("</Millard2012EquilibriumMuscle>", start) + len("</Millard2012EquilibriumMuscle>")
+    extra = []
+    for name, points in TEST_MUSCLES.items():
+        pts = "".join(f'<PathPoint name="{name}-P{i}"><socket_parent_frame>/bodyset/{b}</socket_parent_frame>'
+                      f"<location>{x} {y} {z}</location></PathPoint>" for i, (b, x, y, z) in enumerate(points))
+        path = f'<GeometryPath name="geometrypath"><PathPointSet><objects>{pts}</objects></PathPointSet></GeometryPath>'
+        m = re.sub(r"<GeometryPath.*</GeometryPath>", path, src[start:end], flags=re.S)
+        extra.append(m.replace('name="addbrev_r"', f'name="{name}"', 1))
+    out = tmp_path_factory.mktemp("spine") / "JA1_withspine_test_muscles.osim"
+    out.write_text(src[:end] + "".join(extra) + src[end:])
+    return load_model(out)
+
+
+def test_moment_arms_about_block_coordinates_are_minus_dl_dq(spine_muscles):
+    """Batched moment arms about the spine and scapula coordinates (``r_pin G_b``) against central
+    differences of the MTU lengths."""
+    model = spine_muscles
+    q = smooth_poses(model, 5, seed=2)
+    geo = model.muscles.paths.evaluate(model, q)
+    h = 1e-6
+    fd = np.empty_like(geo.moment_arms)
+    for c in range(model.nq):
+        e = np.zeros(model.nq)
+        e[c] = h
+        fd[:, :, c] = -(model.muscles.paths.evaluate(model, q + e).lengths
+                        - model.muscles.paths.evaluate(model, q - e).lengths) / (2 * h)
+    idx = [model.muscles.names.index(n) for n in TEST_MUSCLES]
+    blocks = _block_coords(model)
+    assert (np.abs(geo.moment_arms[:, idx][:, :, blocks]).max(axis=(0, 1)) > 0.003).sum() >= 12
+    assert np.abs(geo.moment_arms - fd).max() < 1e-9
+
+
+def test_forward_moment_arms_at_a_state_are_the_batched_ones(spine_muscles):
+    """The forward model's moment arms in the free coordinates (one state, the caller's
+    kinematics, the blocks' rows of H) equal the batched moment arms times dq/dz."""
+    model = spine_muscles
+    rng = np.random.default_rng(4)
+    q = model.apply_couplers(model.default_q() + 0.1 * rng.normal(size=model.nq))
+    fm = ForwardModel(model, q_fixed=q, locked=[])
+    ev = fm.evaluate(0.0, fm.initial_state(q, rng.normal(size=model.nq)))
+    geo = model.muscles.paths.evaluate(model, ev.cs.q)
+    idx = [model.muscles.names.index(n) for n in TEST_MUSCLES]
+    assert np.abs(ev.R[idx]).max() > 0.05
+    assert np.abs(ev.R - geo.moment_arms @ fm.coords.G(ev.cs)).max() < 1e-12
+    assert np.abs(ev.lengths - geo.lengths).max() < 1e-12
+
+
+# ----------------------------------------------------------------------------- forward
+
+
+def test_spine_skeleton_conserves_energy():
+    """The free passive JA1 spine skeleton (gravity, no forces) over 0.3 s: total energy
+    constant to 1e-8 relative while the kinetic energy changes by hundreds of J and every
+    spine and scapula coordinate moves."""
+    model = spine()
+    rng = np.random.default_rng(3)
+    q = model.apply_couplers(model.default_q() + 0.1 * rng.normal(size=model.nq))
+    fm = ForwardModel(model, q_fixed=q, locked=[], model_forces=False)
+    res = integrate(fm, fm.initial_state(q, rng.normal(size=model.nq)), 0.0, 0.3, method="DOP853",
+                    rtol=1e-12, atol=1e-13, t_eval=np.linspace(0, 0.3, 7))
+    d = fm.pm.createData()
+    energy, kinetic = [], []
+    for x in res.x:
+        cs = fm.coords.state(x[fm.layout.z], x[fm.layout.w])
+        kinetic.append(pin.computeKineticEnergy(fm.pm, d, cs.q_pin, cs.v_pin))
+        energy.append(kinetic[-1] + pin.computePotentialEnergy(fm.pm, d, cs.q_pin))
+    energy = np.array(energy)
+    print(f"JA1 spine: energy drift {np.abs(energy - energy[0]).max() / abs(energy[0]):.1e} relative, "
+          f"kinetic energy range {np.ptp(kinetic):.0f} J")
+    assert np.ptp(kinetic) > 100.0
+    free = list(fm.coords.index)
+    assert np.ptp(res.x[:, fm.layout.z][:, [free.index(c) for c in _block_coords(model)]], axis=0).min() > 0.02
+    assert np.abs(energy - energy[0]).max() < 1e-8 * abs(energy[0])
+
+
+def test_spine_inverse_of_forward_is_the_applied_force():
+    """ID(FD(tau)) = tau through the blocks' rows of the coordinate map (exact speeds)."""
+    model = spine()
+    rng = np.random.default_rng(5)
+    q = model.apply_couplers(model.default_q() + 0.1 * rng.normal(size=model.nq))
+    fm0 = ForwardModel(model, q_fixed=q, locked=[], model_forces=False)
+    acts = reserve_actuators(model, optimal_force=1.0, coordinates=list(fm0.coords.names))
+    tau = rng.normal(scale=20.0, size=acts.n)
+    fm = ForwardModel(model, Controls.constant(acts.names, tau), q_fixed=q, locked=[], actuators=acts,
+                      model_forces=False)
+    ev = fm.evaluate(0.0, fm.initial_state(q, rng.normal(size=model.nq)))
+    a = fm.coords.accelerations(ev.cs, ev.xdot[fm.layout.w])
+    tau_id = generalized_forces(model, ev.cs.q, ev.cs.v, a)
+    applied = np.zeros(model.nq)
+    applied[[a_.coordinate for a_ in acts.actuators]] = tau
+    G = fm.coords.G(ev.cs)
+    np.testing.assert_allclose(G.T @ tau_id, G.T @ applied, atol=1e-9 * (1 + np.abs(tau).max()))

@@ -17,6 +17,14 @@ so the composed map is diagonal-sparse again: ``q_pin[k] = h_k(z[i_k])`` (or a c
 - generalized forces on user coordinates map as ``tau_z = G^T tau_user`` with
   ``G = dq/dz`` (nq, nz), and Pinocchio's as ``tau_z = H^T tau_pin``.
 
+The six dofs of a multi-coordinate joint (:mod:`biomech.model.joint_blocks`) are functions of
+its three coordinates together, ``q_pin[dofs] = phi(q[coords])``: their rows of ``H`` are dense,
+``G_b dq[coords]/dz`` with ``G_b = d phi / dq``, and their velocity terms ``G_b qddot_bias[coords]
++ Gdot_b v[coords]``. Forward dynamics integrates the coordinates and their time derivatives
+(``qdot = w``, the exact speeds of the joint blocks); OpenSim's own speeds of these joints
+(``simbody_compat``) are a different parameterisation of the same motion for the
+EllipsoidJoint, and not the derivative of the pose for the ConstantCurvatureJoint.
+
 The state of a :class:`FreeCoordinates` evaluation lives in a :class:`CoordinateState`; the map
 itself is immutable.
 """
@@ -50,6 +58,8 @@ class CoordinateState:
     h2: np.ndarray
     a_bias_pin: np.ndarray
     g1: np.ndarray
+    #: per multi-coordinate joint, ``G_b = d q_pin[dofs] / d q[coords]`` (6, 3)
+    block_G: tuple = ()
 
 
 class FreeCoordinates:
@@ -104,10 +114,12 @@ class FreeCoordinates:
         self.npin = cm.npin
         self.pin_coord = cm.pin_coord
         self.pin_free = user_free[cm.pin_coord]
-        self._nonident = np.array([k for k, f in enumerate(cm.functions) if not f.is_identity], dtype=int)
+        self.blocks = tuple(cm.blocks)
+        self._nonident = np.array([k for k, f in enumerate(cm.functions)
+                                   if not f.is_identity and k not in set(cm.block_dofs.tolist())], dtype=int)
         self._pin_bank = FunctionBank([cm.functions[k] for k in self._nonident])
         self.S = np.zeros((self.npin, self.nz))
-        on = self.pin_free >= 0
+        on = (self.pin_free >= 0) & ~np.isin(np.arange(self.npin), cm.block_dofs)  # blocks: block_G
         self.S[np.flatnonzero(on), self.pin_free[on]] = 1.0
         self.Gsel = np.zeros((nq, self.nz))
         onq = user_free >= 0
@@ -166,13 +178,36 @@ class FreeCoordinates:
             h1 = gc1
             h2 = np.zeros(self.npin) if gc2 is None else gc2
         wp = wz[self.pin_coord]
-        return CoordinateState(z=z, w=w, q=q, v=v, q_pin=qp, v_pin=h1 * wp, h1=h1, h2=h2,
-                               a_bias_pin=h2 * wp * wp, g1=g1)
+        vp, ab = h1 * wp, h2 * wp * wp
+        block_G = ()
+        if self.blocks:
+            block_G = self._apply_blocks(q, v, g2 * wz * wz if self._dep.size else None, qp, vp, ab)
+        return CoordinateState(z=z, w=w, q=q, v=v, q_pin=qp, v_pin=vp, h1=h1, h2=h2,
+                               a_bias_pin=ab, g1=g1, block_G=block_G)
+
+    def _apply_blocks(self, q, v, qdd_bias, qp, vp, ab) -> tuple:
+        """The multi-coordinate joints' q_pin, v_pin = G_b v and a_pin at zero free accelerations
+        ``G_b qdd_bias + Gdot_b v`` (qdd_bias (nq,): the couplers' curvature, or None), written
+        into qp, vp, ab in place; returns the G_b."""
+        out = []
+        for b in self.blocks:
+            qb, vb = q[b.coords][None], v[b.coords][None]
+            Gb, bias = b.velocity_map(qb, vb, compat=False)
+            qp[b.pin_dofs] = b.q_pin(qb)[0]
+            vp[b.pin_dofs] = Gb[0] @ vb[0]
+            ab[b.pin_dofs] = bias[0] if qdd_bias is None else bias[0] + Gb[0] @ qdd_bias[b.coords]
+            out.append(Gb[0])
+        return tuple(out)
 
     # --------------------------------------------------------------------------------------
     def H(self, cs: CoordinateState) -> np.ndarray:
         """d q_pin / d z, (npin, nz)."""
-        return self.S * cs.h1[:, None]
+        H = self.S * cs.h1[:, None]
+        if self.blocks:
+            Gz = self.G(cs)
+            for b, Gb in zip(self.blocks, cs.block_G):
+                H[b.pin_dofs] = Gb @ Gz[b.coords]
+        return H
 
     def G(self, cs: CoordinateState) -> np.ndarray:
         """d q / d z, (nq, nz)."""

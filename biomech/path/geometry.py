@@ -240,18 +240,26 @@ class CompiledPaths:
         ni = self.wraps.ni
         inst_muscle = self.wraps.inst_muscle if ni else np.zeros(0, dtype=int)
         inst_body = self.wraps.inst_body if ni else np.zeros(0, dtype=int)
-        z_m, z_j = [], []
+        z_m, z_j, zb_m, zb_j = [], [], [], []
         for m in range(nm):
             bodies = np.unique(np.r_[self.pt_body[self.pt_muscle == m], inst_body[inst_muscle == m]])
             moved = support[bodies].sum(axis=0)
             for j in np.flatnonzero((moved > 0) & (moved < bodies.size)):
-                if j in self._block_dofs:  # multi-coordinate joints: see _block_moment_arms
+                if j in self._block_dofs:  # multi-coordinate joints: after the others, see _block_moment_arms
+                    zb_m.append(m)
+                    zb_j.append(j)
                     continue
                 z_m.append(m)
                 z_j.append(j)
-        self._z_m = np.array(z_m, dtype=int)
-        self._z_j = np.array(z_j, dtype=int)
+        self._nz_plain = len(z_m)  # the z of one-coordinate dofs come first
+        self._z_m = np.array(z_m + zb_m, dtype=int)
+        self._z_j = np.array(z_j + zb_j, dtype=int)
         nz = self._z_m.size
+        # block z: (block, local dof 0..5) of each, for r[m, coords] += r_z G_b[local]
+        dof_block = {int(d): (k, i) for k, b in enumerate(self._blocks) for i, d in enumerate(b.pin_dofs)}
+        self._zb_block = np.array([dof_block[int(j)][0] for j in zb_j], dtype=int)
+        self._zb_local = np.array([dof_block[int(j)][1] for j in zb_j], dtype=int)
+        self._zb_muscle = np.array(zb_m, dtype=int)
         # point -> z incidence (the point's muscle is z's and z's dof moves the point's body)
         rows, cols = [], []
         pts_of = [np.flatnonzero(self.pt_muscle == m) for m in range(nm)]
@@ -323,13 +331,14 @@ class CompiledPaths:
         self._mvf_muscle = self.pt_muscle[self._mvf_pt] if nf else np.zeros(0, dtype=int)
         # (muscle, coordinate) outputs u: from the z (through their dof's coordinate) and from the
         # moving points' direct terms
-        zc = self._z_m * nq + pin_coord[self._z_j]
+        nz0 = self._nz_plain
+        zc = self._z_m[:nz0] * nq + pin_coord[self._z_j[:nz0]]
         on = self._mvf_has_coord
         fc = self._mvf_muscle[on] * nq + self._mvf_coord[on]
         self._out_flat = np.unique(np.r_[zc, fc]).astype(int)
         nu = self._out_flat.size
         z_rows = np.searchsorted(self._out_flat, zc)
-        self._z_out = _csr(z_rows, np.arange(nz), np.ones(nz), (nu, nz))
+        self._z_out = _csr(z_rows, np.arange(nz0), np.ones(nz0), (nu, nz))
         self._z_out_identity = bool(nu == nz and np.array_equal(z_rows, np.arange(nz)))
         fon = np.flatnonzero(on)
         self._mvf_out = _csr(np.searchsorted(self._out_flat, fc), fon, np.ones(fon.size), (nu, nf))
@@ -386,17 +395,20 @@ class CompiledPaths:
             qp[:, b.pin_dofs] = b.q_pin(q[:, b.coords])
         return qp, d1
 
-    def _block_moment_arms(self, q: np.ndarray, r: np.ndarray) -> None:
-        """Moment arms about the coordinates of multi-coordinate joints, ``-dL/dq`` by central
-        differences of the lengths (h = 1e-6 rad: about 1e-10 m), written into r (n, nm, nq)."""
-        h = 1e-6
-        for b in self._blocks:
-            for c in b.coords:
-                qq = np.concatenate([q, q])
-                qq[:q.shape[0], c] += h
-                qq[q.shape[0]:, c] -= h
-                L = self._evaluate(qq, None, lengths_only=True)
-                r[:, :, c] = -(L[:q.shape[0]] - L[q.shape[0]:]) / (2 * h)
+    def _block_moment_arms(self, q: np.ndarray, r_block: np.ndarray, r: np.ndarray) -> None:
+        """Moment arms about the coordinates of multi-coordinate joints added into r (n, nm, nq):
+        ``-dL/dq[coords] = r_pin[dofs] G_b`` with ``r_block`` (nzb, n) the moment arms about the
+        block dofs of the (muscle, dof) pairs that have one and ``G_b = d q_pin[dofs] / dq[coords]``
+        (n, 6, 3) (:meth:`biomech.model.joint_blocks.JointBlock.velocity_map`, exact speeds)."""
+        for k, b in enumerate(self._blocks):
+            sel = np.flatnonzero(self._zb_block == k)
+            if not sel.size:
+                continue
+            qb = q[:, b.coords]
+            G, _ = b.velocity_map(qb, np.zeros_like(qb), compat=False)
+            contrib = r_block[sel].T[:, :, None] * G[:, self._zb_local[sel], :]  # (n, pairs, 3)
+            for i, c in enumerate(b.coords):
+                np.add.at(r[:, :, c].T, self._zb_muscle[sel], contrib[:, :, i].T)
 
     def _kinematics(self, qp: np.ndarray):
         """Body slot poses ``T`` (slots, 4, 3, n) and world joint Jacobians ``J6`` (npin, 6, n)
@@ -495,6 +507,8 @@ class CompiledPaths:
         out = np.empty((self._out_flat.size, n))
         status_parts = []
         wrapped = None
+        nz0 = self._nz_plain
+        r_block = np.empty((self._z_m.size - nz0, n)) if self._blocks else None
         if self.wraps.nw and not status:  # the wrap engine is faster on all frames at once
             lengths, wrapped = self._core(q, Tb, J6, split=True)
         for k0 in range(0, n, C):
@@ -514,6 +528,8 @@ class CompiledPaths:
                     status_parts.append(core)
                     continue
                 lengths[:, sl], r_z, contrib, _ = core
+            if r_block is not None:
+                r_block[:, sl] = r_z[nz0:]
             # user coordinates: the dofs' moment arms times f_j'(q_c), summed per (muscle, coordinate)
             if self._z_scaled.size:
                 r_z[self._z_scaled] *= d1[self._z_scaled_row, sl]
@@ -533,7 +549,7 @@ class CompiledPaths:
         r = r.reshape(n, self.nm, self._nq)
         lengths = lengths.T
         if self._blocks:
-            self._block_moment_arms(q, r)
+            self._block_moment_arms(q, r_block, r)
         speeds = None if v is None else -np.einsum("nmc,nc->nm", r, v)
         if single:
             return MuscleGeometry(lengths[0], None if speeds is None else speeds[0], r[0]), None
@@ -566,10 +582,6 @@ class CompiledPaths:
         derivative of the length lacks that term; ``with_kinematic`` also returns those
         moment arms, ``(lengths, r, r_kinematic)`` (the same array where no point is held).
         ``active`` (n_points,) overrides which conditional points are in the path (default: from q)."""
-        if self._blocks:
-            raise ModelError(f"{self.source}: moment arms from the caller's kinematics do not support "
-                             "multi-coordinate joints (ConstantCurvatureJoint, EllipsoidJoint, "
-                             "ScapulothoracicJoint) yet")
         q = np.asarray(q, dtype=float)
         Tb = np.empty((X.shape[0], 4, 3, 1))
         Tb[:, :, :, 0] = X[:, :3, :].transpose(0, 2, 1)
