@@ -21,6 +21,9 @@ from biomech.inverse.kinematics import marker_jacobians
 from biomech.io.ik_setup import CoordinateTask, IKTaskSet
 from biomech.model.actuators import reserve_actuators
 from biomech.model.kinematics import marker_positions
+from biomech.muscle.geometry import minimum_fiber_length
+from biomech.tools.inverse_dynamics import inverse_dynamics
+from biomech.tools.static_optimization import static_optimization
 from biomech.tools.inverse_kinematics import inverse_kinematics
 from biomech.tools.load import load_model
 from conftest import DATA
@@ -207,3 +210,62 @@ def test_spine_inverse_of_forward_is_the_applied_force():
     applied[[a_.coordinate for a_ in acts.actuators]] = tau
     G = fm.coords.G(ev.cs)
     np.testing.assert_allclose(G.T @ tau_id, G.T @ applied, atol=1e-9 * (1 + np.abs(tau).max()))
+
+
+# ----------------------------------------------------------------------------- static optimization
+
+STANCE = (0.348, 0.468)  # the first right stance of the sprint (plate 2 above 20 N)
+
+
+def _sprint_so(tendon, t1=STANCE[1]):
+    model = spine(muscles=True)
+    return model, static_optimization(model, SPRINT / "JA1Gait35_ik_withspine.mot",
+                                      SPRINT / "JA1Gait35_external_forces.xml", reserves=10.0, tendon=tendon,
+                                      t0=STANCE[0], t1=t1, lowpass=6.0)
+
+
+def _equation_residual(res):
+    """max |tau_ID - R^T F - T u| (n,) N m on the coordinates with an equation, from the reported
+    forces and controls and the frames' moment arms and actuator columns."""
+    d = res.details
+    r = (d.tau_id - np.einsum("nmq,nm->nq", d.moment_arms, res.muscle_force)
+         - np.einsum("nqa,na->nq", d.actuator_columns, res.controls))
+    return np.abs(r[:, d.free]).max(axis=1)
+
+
+@pytest.mark.parametrize("tendon", ["rigid", "fully-activated"])
+def test_sprint_stance_on_the_spine_model(tendon):
+    """JA1_withspine over the first stance (31 frames): every frame optimal, the equations
+    satisfied to 1e-6 N m (the fully activated one recomputed from its forces and controls)."""
+    model, res = _sprint_so(tendon)
+    assert res.time.size == 31
+    assert (res.status == "optimal").all()
+    assert res.violation.max() < 1e-6
+    if tendon == "fully-activated":
+        assert _equation_residual(res).max() < 1e-6
+        # the frames' MTU lengths are the geometry's at the coordinates of a separate inverse
+        # dynamics run (the tendon formulations do not clamp coordinates to their ranges)
+        id_ = inverse_dynamics(model, SPRINT / "JA1Gait35_ik_withspine.mot",
+                               SPRINT / "JA1Gait35_external_forces.xml", lowpass=6.0)
+        q = id_.kinematics.q[np.searchsorted(id_.time, res.time - 1e-9)]
+        assert np.abs(res.details.mtu_length - model.muscles.paths.evaluate(model, q).lengths).max() < 1e-12
+    assert np.all((res.activation >= 0) & (res.activation <= 1 + 1e-9))
+
+
+def test_sprint_compliant_on_the_spine_model():
+    """The compliant formulation runs on the spine model (13 frames of the stance): its optimal
+    frames satisfy the equations to 1e-6 N m, and every frame it flags has a Millard muscle
+    whose fiber is at its minimum length with a slack tendon (a(F) of a clamped fiber, the
+    muscle model's limitation, not the joints': the same happens on JA1_optimized)."""
+    model, res = _sprint_so("compliant", t1=0.396)
+    assert res.time.size == 13
+    ok = res.status == "optimal"
+    assert ok.any()
+    assert _equation_residual(res)[ok].max() < 1e-6
+    d = res.details
+    p = model.muscles.params
+    clamped = ((d.fiber_length <= 1.02 * minimum_fiber_length(p))
+               & (d.tendon_force < 0.01 * np.asarray(p.max_isometric_force))).any(axis=1)
+    print(f"JA1 spine compliant: {(~ok).sum()} of {ok.size} frames flagged, "
+          f"{(clamped & ~ok).sum()} with a clamped fiber on a slack tendon")
+    assert np.all(clamped[~ok])
