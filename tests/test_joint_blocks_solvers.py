@@ -5,6 +5,7 @@ the Newton Hessian, markers from known poses; forward: the free passive skeleton
 energy), and the equations of static optimization on the JA1 sprint."""
 from __future__ import annotations
 
+import dataclasses
 import functools
 import re
 
@@ -18,7 +19,8 @@ from biomech.forward.integrate import integrate
 from biomech.inverse import kinematics as ik
 from biomech.inverse.dynamics import generalized_forces
 from biomech.inverse.kinematics import marker_jacobians
-from biomech.io.ik_setup import CoordinateTask, IKTaskSet
+from biomech.io.ik_setup import CoordinateTask, IKTaskSet, MarkerTask
+from biomech.io.trc import read_trc
 from biomech.model.actuators import reserve_actuators
 from biomech.model.kinematics import marker_positions
 from biomech.muscle.geometry import minimum_fiber_length
@@ -26,7 +28,7 @@ from biomech.tools.inverse_dynamics import inverse_dynamics
 from biomech.tools.static_optimization import static_optimization
 from biomech.tools.inverse_kinematics import inverse_kinematics
 from biomech.tools.load import load_model
-from conftest import DATA
+from conftest import DATA, REF, reference
 from test_inverse_kinematics import smooth_poses, table_from_poses
 
 SPRINT = DATA / "c3d-sprinter"
@@ -269,3 +271,65 @@ def test_sprint_compliant_on_the_spine_model():
     print(f"JA1 spine compliant: {(~ok).sum()} of {ok.size} frames flagged, "
           f"{(clamped & ~ok).sum()} with a clamped fiber on a slack tendon")
     assert np.all(clamped[~ok])
+
+
+def test_passive_motion_through_scapulothoracic_and_ellipsoid_joints_matches_opensim():
+    """OpenSim 4.6's Manager (tests/reference/make_forward_blocks.py) on the joint test chain,
+    ConstantCurvatureJoint locked, the ScapulothoracicJoint's and EllipsoidJoint's seven
+    coordinates free, 0.4 s: the same coordinates and their time derivatives. (OpenSim's
+    speeds of these joints are angular velocities; its qdot, their time derivatives, start ours.)"""
+    ref = reference("forward_blocks.npz")
+    model = load_model(REF / "joints_test_model.osim")
+    order = [list(ref["coord_names"]).index(n) for n in model.coord_names]
+    q, qdot = ref["q"][:, order], ref["qdot"][:, order]
+    fm = ForwardModel(model, q_fixed=q[0], locked=ref["locked"].tolist())
+    res = integrate(fm, fm.initial_state(q[0], qdot[0]), 0.0, float(ref["time"][-1]), method="DOP853",
+                    rtol=1e-12, atol=1e-13, t_eval=ref["time"])
+    free = fm.coords.index
+    assert free.size == 7 and np.ptp(q[:, free], axis=0).min() > 0.4
+    dq = np.abs(res.x[:, fm.layout.z] - q[:, free]).max()
+    dv = np.abs(res.x[:, fm.layout.w] - qdot[:, free]).max()
+    print(f"forward vs OpenSim Manager: |dq| {dq:.1e} rad, |dqdot| {dv:.1e} rad/s over 0.4 s")
+    assert dq < 1e-9
+    assert dv < 1e-8
+
+
+def test_sprint_trunk_ik_against_opensim():
+    """OpenSim 4.6's InverseKinematicsSolver on the sprint's trunk (tests/reference/make_ik_spine.py:
+    pelvis and the three ConstantCurvatureJoints free, the setup's trunk markers, thorax_twist
+    held by a task; the trial has 6 of those markers). At OpenSim's solution the model's markers
+    are OpenSim's (our marker RMS equals its own to 1e-9 m); biomech's IK reaches a lower cost in
+    every frame, and started from OpenSim's first-frame solution it reaches the same minimum as
+    from the default pose: OpenSim's assembler stops short of it (its cost is about 1.5x)."""
+    ref = reference("ik_ja1spine.npz")
+    model = spine()
+    trunk = np.array([n.startswith(("pelvis_", "lumbar_", "thorax_", "head_")) for n in model.coord_names])
+    model = dataclasses.replace(model, coord_locked=np.asarray(model.coord_locked) | ~trunk)
+    trc = read_trc(SPRINT / "JA1Gait35.trc")
+    tasks = IKTaskSet(marker_tasks=tuple(MarkerTask(n, float(w)) for n, w in zip(ref["markers"], ref["weights"])),
+                      coordinate_tasks=(CoordinateTask("thorax_twist", 1.0, "default_value"),))
+    with pytest.warns(UserWarning, match="CHIN"):  # 15 of the 21 trunk markers are not in the trial
+        res = inverse_kinematics(model, trc, tasks, t0=0.348, t1=0.372, tol=1e-10)
+    assert res.converged.all() and np.abs(res.time - ref["time"]).max() < 1e-12
+    q_ref = ref["q"][:, [list(ref["coord_names"]).index(n) for n in model.coord_names]]
+    names = [n for n in ref["markers"] if n in trc.marker_names]
+    w = np.array([ref["weights"][list(ref["markers"]).index(n)] for n in names])
+    rows = [int(np.argmin(np.abs(trc.time - t))) for t in res.time]
+    obs = trc.xyz[rows][:, [trc.marker_names.index(n) for n in names]]
+    twist = model.coord_index("thorax_twist")
+
+    def cost_and_rms(q):
+        e = np.sum((marker_positions(model, q)[:, [model.marker_names.index(n) for n in names]] - obs) ** 2, axis=2)
+        return 0.5 * (e @ w) / w.sum() + 0.5 * q[:, twist] ** 2, np.sqrt(e.mean(axis=1))
+
+    c_ours, rms_ours = cost_and_rms(res.q)
+    c_osim, rms_osim = cost_and_rms(q_ref)
+    print(f"JA1 trunk IK: marker RMS ours {rms_ours.min() * 1e3:.1f}-{rms_ours.max() * 1e3:.1f} mm, OpenSim "
+          f"{rms_osim.min() * 1e3:.1f}-{rms_osim.max() * 1e3:.1f} mm; cost ratio {np.min(c_osim / c_ours):.2f}-"
+          f"{np.max(c_osim / c_ours):.2f}")
+    assert len(names) == 6
+    assert np.abs(rms_osim - ref["marker_error_rms"]).max() < 1e-9
+    assert np.all(c_ours <= c_osim)
+    with pytest.warns(UserWarning, match="CHIN"):
+        again = inverse_kinematics(model, trc, tasks, t0=0.348, t1=0.348, q0=q_ref[0], tol=1e-10)
+    assert abs(cost_and_rms(again.q)[0][0] - c_ours[0]) < 1e-9 * c_ours[0]
