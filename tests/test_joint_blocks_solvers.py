@@ -333,3 +333,29 @@ def test_sprint_trunk_ik_against_opensim():
     with pytest.warns(UserWarning, match="CHIN"):
         again = inverse_kinematics(model, trc, tasks, t0=0.348, t1=0.348, q0=q_ref[0], tol=1e-10)
     assert abs(cost_and_rms(again.q)[0][0] - c_ours[0]) < 1e-9 * c_ours[0]
+
+
+def test_opensim_speeds_of_ellipsoid_joints_and_states_files(tmp_path):
+    """OpenSim's speeds of the ScapulothoracicJoint's and EllipsoidJoint's rotations are angular
+    velocities (Simbody: qdot = E(q)^-1 u), the ConstantCurvatureJoint's and the winging's are
+    rates: our map turns OpenSim's u into its getQDot along the Manager's trajectory; the states
+    file a simulation writes holds OpenSim's u, and reading it back starts from the same rates."""
+    ref = reference("forward_blocks.npz")
+    model = load_model(REF / "joints_test_model.osim")
+    order = [list(ref["coord_names"]).index(n) for n in model.coord_names]
+    q, qdot, u = ref["q"][:, order], ref["qdot"][:, order], ref["u"][:, order]
+    assert np.abs(u - qdot).max() > 0.5  # the two differ
+    np.testing.assert_allclose(model.cmap.rates_from_opensim_speeds(q, u), qdot, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(model.cmap.opensim_speeds(q, qdot), u, rtol=0, atol=1e-12)
+    from biomech.forward.simulation import simulate
+    from biomech.forward.state import initial_values_from_table
+    from biomech.io.storage import read_storage
+
+    res = simulate(model, initial_state={"q": q[0], "v": qdot[0]}, t1=0.02, locked=ref["locked"].tolist(),
+                   method="DOP853", rtol=1e-10, atol=1e-12)
+    states = read_storage(res.write_files(tmp_path)["states"])
+    k = states.time.size - 1
+    speeds = [states.labels.index(f"/jointset/{j}/{c}/speed") for c, j in zip(model.coord_names, model.coord_joint)]
+    np.testing.assert_allclose(states.data[k, speeds], model.cmap.opensim_speeds(res.q[k], res.u[k]), atol=1e-12)
+    q_back, v_back = initial_values_from_table(model, states, float(states.time[k]))[:2]
+    np.testing.assert_allclose(v_back, res.u[k], atol=1e-9)

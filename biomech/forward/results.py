@@ -10,6 +10,10 @@
   ``/forceset/<muscle>/fully_activated_tendon_force`` (normalized);
 - ``<name>_Kinematics_q.sto`` and ``<name>_Kinematics_u.sto``: coordinates and speeds with
   rotational ones in degrees (OpenSim's Kinematics analysis, ``inDegrees=yes``);
+  the speeds in both files are OpenSim's generalized speeds (the angular velocity of M in F for
+  the rotations of Ellipsoid, Scapulothoracic, Ball and Free joints:
+  :meth:`~biomech.model.coordinate_map.CoordinateMap.opensim_speeds`), while the result's ``u``
+  is the coordinates' rates that forward dynamics integrates;
 - ``<name>_Actuation_force.sto``: tendon force of every muscle and force of every other
   actuator (N, N m), as OpenSim's Actuation analysis;
 - ``<name>_controls.sto``: excitations and actuator controls.
@@ -121,9 +125,10 @@ class SimulationResult:
         model = self.model
         values, speeds = coordinate_state_labels(model)
         labels, cols = [], []
+        u = model.cmap.opensim_speeds(self.q, self.u)  # OpenSim's speeds (angular velocities of ball-like joints)
         for c in range(model.nq):
             labels += [values[c], speeds[c]]
-            cols += [self.q[:, c], self.u[:, c]]
+            cols += [self.q[:, c], u[:, c]]
         slot = {m: k for k, m in enumerate(self.layout.stateful)}
         for m, name in enumerate(self.muscle_names):
             labels.append(f"/forceset/{name}/activation")
@@ -169,7 +174,7 @@ class SimulationResult:
         paths["q"] = write_storage(out / f"{name}_Kinematics_q.sto", self.time, list(model.coord_names),
                                    self.q * deg, name="Coordinates", in_degrees=True)
         paths["u"] = write_storage(out / f"{name}_Kinematics_u.sto", self.time, list(model.coord_names),
-                                   self.u * deg, name="Speeds", in_degrees=True)
+                                   model.cmap.opensim_speeds(self.q, self.u) * deg, name="Speeds", in_degrees=True)
         names = list(self.muscle_names) + list(self.actuator_names)
         if names:
             paths["forces"] = write_storage(out / f"{name}_Actuation_force.sto", self.time, names,

@@ -116,7 +116,7 @@ def initial_values_from_table(model, table, t0: float):
         warnings.warn(f"{where}: no value for coordinate(s) {', '.join(missing)}; using the model's defaults",
                       stacklevel=3)
         q = np.where(np.isfinite(q), q, model.coord_default)
-    v = np.where(np.isfinite(v), v, 0.0)
+    v = model.cmap.rates_from_opensim_speeds(q, np.where(np.isfinite(v), v, 0.0))  # OpenSim's u -> dq/dt
     nm = model.nm
     act = np.full(nm, np.nan)
     lm = np.full(nm, np.nan)

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from biomech.model.joint_blocks import euler_chain
 from biomech.spec.functions import Function
 
 
@@ -173,6 +174,35 @@ class CoordinateMap:
             G, _ = b.velocity_map(qb, np.zeros_like(qb), compat)
             tb = tau_pin[..., b.pin_dofs].reshape(-1, 6)
             out[..., b.coords] += np.einsum("nij,ni->nj", G, tb).reshape(q.shape[:-1] + (k,))
+        return out
+
+    def _angular_groups(self):
+        """(coords, Euler order) of every rotation whose OpenSim speeds are an angular velocity:
+        EllipsoidJoint/ScapulothoracicJoint blocks and Ball/Free joint rotations."""
+        out = [(b.coords, b.order) for b in self.blocks if b.kind == "ellipsoid"]
+        return out + [(g.coords, "xyz") for g in self.angular]
+
+    def rates_from_opensim_speeds(self, q, u) -> np.ndarray:
+        """Coordinate rates ``qdot`` (..., nq) from OpenSim's generalized speeds ``u`` (..., nq)
+        at q: the same but for the rotations of EllipsoidJoints, ScapulothoracicJoints, Ball and
+        Free joints, whose OpenSim speeds are the angular velocity of M in F expressed in F
+        (Simbody's mobilizers with Euler angles: ``qdot = E(q)^-1 u``). A ConstantCurvatureJoint's
+        speeds are its rates (Simbody's custom mobilizer has N = 1)."""
+        return self._convert_speeds(q, u, inverse=True)
+
+    def opensim_speeds(self, q, qdot) -> np.ndarray:
+        """OpenSim's generalized speeds ``u = E(q) qdot`` (..., nq) from coordinate rates (the
+        inverse of :meth:`rates_from_opensim_speeds`)."""
+        return self._convert_speeds(q, qdot, inverse=False)
+
+    def _convert_speeds(self, q, x, inverse: bool) -> np.ndarray:
+        q, x = np.asarray(q, dtype=float), np.asarray(x, dtype=float)
+        out = x.copy()
+        for coords, order in self._angular_groups():
+            qb, xb = q[..., coords].reshape(-1, 3), x[..., coords].reshape(-1, 3)
+            _, E = euler_chain(order, qb)
+            y = np.linalg.solve(E, xb[..., None])[..., 0] if inverse else np.einsum("nij,nj->ni", E, xb)
+            out[..., coords] = y.reshape(x.shape[:-1] + (3,))
         return out
 
     def tau_user(self, q, tau_pin, compat: bool = False):

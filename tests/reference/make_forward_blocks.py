@@ -15,7 +15,8 @@ Manager with the RungeKuttaMerson integrator, accuracy 1e-12, 0 to 0.4 s, states
 
 Output tests/reference/data/forward_blocks.npz: ``time`` (21,), ``q`` (21, nq) and ``qdot``
 (21, nq) rad, rad/s in the CoordinateSet order of ``coord_names`` (qdot: Simbody's
-``getQDot``, the time derivatives of the coordinates), ``locked`` (names).
+``getQDot``, the time derivatives of the coordinates), ``u`` (21, nq) OpenSim's coordinate
+speeds, ``locked`` (names).
 """
 from __future__ import annotations
 
@@ -48,12 +49,12 @@ def main() -> None:
     cs = m.getCoordinateSet()
     names = [cs.get(i).getName() for i in range(cs.getSize())]
     assert set(Q_CC) <= set(names), names
+    qi = q_indices(m.initSystem(), [cs.get(i) for i in range(cs.getSize())])  # before the locks (setValue ignores a locked one)
     for n, v in Q_CC.items():
         cs.get(n).setDefaultValue(v)
         cs.get(n).setDefaultLocked(True)
     s = m.initSystem()
     coords = [cs.get(i) for i in range(cs.getSize())]
-    qi = q_indices(s, coords)
     rng = np.random.default_rng(SEED)
     q0 = {n: (Q_CC[n] if n in Q_CC else float(rng.uniform(-0.6, 0.6))) for n in names}
     u0 = {n: (0.0 if n in Q_CC else float(rng.uniform(-2.0, 2.0))) for n in names}
@@ -68,7 +69,7 @@ def main() -> None:
     manager.setIntegratorAccuracy(ACCURACY)
     s.setTime(0.0)
     manager.initialize(s)
-    times, q, qdot = [], [], []
+    times, q, qdot, u = [], [], [], []
     for t in np.arange(0.0, T1 + DT / 2, DT):
         st = manager.integrate(float(t)) if t > 0 else s
         m.realizeVelocity(st)
@@ -76,8 +77,10 @@ def main() -> None:
         q.append([c.getValue(st) for c in coords])
         qd = st.getQDot()
         qdot.append([qd.get(i) for i in qi])
+        u.append([c.getSpeedValue(st) for c in coords])
     out = OUT / "forward_blocks.npz"
-    np.savez_compressed(out, time=np.array(times), q=np.array(q), qdot=np.array(qdot), coord_names=np.array(names),
+    np.savez_compressed(out, time=np.array(times), q=np.array(q), qdot=np.array(qdot), u=np.array(u),
+                        coord_names=np.array(names),
                         locked=np.array(list(Q_CC)))
     print(f"wrote {out}: {len(times)} states, q range {np.ptp(np.array(q), axis=0).round(3)}")
     append_readme("Forward dynamics through multi-coordinate joints (make_forward_blocks.py)", f"""
@@ -86,8 +89,8 @@ tests/reference/make_forward_blocks.py`), seed {SEED}. `Manager` (RungeKuttaMers
 {ACCURACY:g}) on `joints_test_model.osim` (Scapulothoracic -> ConstantCurvature -> Ellipsoid chain,
 no forces), the ConstantCurvatureJoint locked at {Q_CC}, the other seven coordinates free from
 random q in [-0.6, 0.6] and u in [-2, 2] (OpenSim's speeds), 0-{T1} s. Output
-`forward_blocks.npz`: time, q, qdot (Simbody's getQDot, the coordinates' time derivatives),
-coord_names, locked.
+`forward_blocks.npz`: time, q, qdot (Simbody's getQDot, the coordinates' time derivatives), u
+(OpenSim's coordinate speeds), coord_names, locked.
 """)
 
 
