@@ -359,3 +359,18 @@ def test_opensim_speeds_of_ellipsoid_joints_and_states_files(tmp_path):
     np.testing.assert_allclose(states.data[k, speeds], model.cmap.opensim_speeds(res.q[k], res.u[k]), atol=1e-12)
     q_back, v_back = initial_values_from_table(model, states, float(states.time[k]))[:2]
     np.testing.assert_allclose(v_back, res.u[k], atol=1e-9)
+
+
+def test_removing_a_block_coordinate_is_refused_clearly():
+    """``lock_coordinates`` (the convert tool's reduced variants) folds a locked coordinate
+    into constant transform axes; a multi-coordinate joint's pose needs all of its coordinates,
+    so removing one is a ModelError naming the joint (OpenSim's <locked> flag keeps working:
+    see the forward test above, with the ConstantCurvatureJoint locked)."""
+    from biomech.errors import ModelError
+    from biomech.io.osim import read_osim
+    from biomech.model.lock import lock_coordinates
+
+    spec = read_osim(SPRINT / "JA1_withspine_optimized.osim")
+    with pytest.raises(ModelError, match="'lumbar'.*ConstantCurvatureJoint"):
+        lock_coordinates(spec, {"lumbar_twist": 0.0})
+    assert lock_coordinates(spec, {"mtp_angle_r": 0.0})[2] == {"mtp_angle_r": 0.0}

@@ -58,6 +58,10 @@ def lock_coordinates(spec: ModelSpec, values: Mapping[str, float | None], muscle
 
     joints = []
     for j in spec.joints:
+        if j.block is not None and set(j.block.coordinates) & set(locked):
+            raise ModelError(f"{spec.source}: joint {j.name!r} moves as a function of its coordinates "
+                             f"{', '.join(j.block.coordinates)} together (a {j.osim_type}), so they cannot be "
+                             "removed one by one; keep them in the model with OpenSim's <locked> flag instead")
         axes = tuple(AxisSpec(a.label, a.kind, a.axis, Constant(float(a.function.value(locked[a.coordinate]))), None)
                      if a.coordinate in locked else a for a in j.axes)
         joints.append(dataclasses.replace(j, axes=axes, coordinates=tuple(c for c in j.coordinates if c not in locked)))
