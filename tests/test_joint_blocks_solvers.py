@@ -374,3 +374,18 @@ def test_removing_a_block_coordinate_is_refused_clearly():
     with pytest.raises(ModelError, match="'lumbar'.*ConstantCurvatureJoint"):
         lock_coordinates(spec, {"lumbar_twist": 0.0})
     assert lock_coordinates(spec, {"mtp_angle_r": 0.0})[2] == {"mtp_angle_r": 0.0}
+
+
+def test_fully_activated_with_muscles_over_the_spine(spine_muscles):
+    """The fully-activated formulation with muscles that cross the spine and scapula blocks
+    (their moment arms r_pin G_b in the equations): 9 frames optimal, the equations kept to
+    1e-6 N m on every coordinate, the block coordinates' included."""
+    model = spine_muscles
+    res = static_optimization(model, SPRINT / "JA1Gait35_ik_withspine.mot", SPRINT / "JA1Gait35_external_forces.xml",
+                              reserves=10.0, tendon="fully-activated", t0=STANCE[0], t1=0.38, lowpass=6.0)
+    assert res.time.size == 9 and (res.status == "optimal").all()
+    assert _equation_residual(res).max() < 1e-6
+    idx = [model.muscles.names.index(n) for n in TEST_MUSCLES]
+    R = res.details.moment_arms[:, idx][:, :, _block_coords(model)]
+    assert (np.abs(R).max(axis=(0, 1)) > 0.002).sum() == 12  # lumbar, thoracic, neck, right scapula
+    assert res.muscle_force[:, idx].max() > 1.0  # they pull
