@@ -75,7 +75,10 @@ def compliant_static_optimization(model, coordinates, external_loads=None, *, ac
     # first tendon state: rigid-tendon activations at the first frame, then equilibrium
     r0 = rigid_tendon(p, geo.lengths[0], geo.speeds[0], np.ones(nm), curves=curves)
     a_first = _rigid_first_frame(model, p, geo, T, tau, free, wts, lb_a, ub_a, lb_u, ub_u, solver, curves, r0)
-    f_prev = static_equilibrium_tendon_force(p, geo.lengths[0], a_first, formulation="compliant", curves=curves)
+    if FiberActivation.supports(p, curves):  # the same bisection on the compiled curves
+        f_prev = FiberActivation(p).static_equilibrium(geo.lengths[0], a_first)
+    else:
+        f_prev = static_equilibrium_tendon_force(p, geo.lengths[0], a_first, formulation="compliant", curves=curves)
     # sub-frames: the tendon and activation dynamics discretized m times per frame, on the
     # cubic Hermite interpolant of the MTU lengths and speeds and cubic splines of the
     # moment arms, actuator columns and inverse-dynamics moments; reported at the frames
@@ -160,6 +163,9 @@ def _compliant_trial(p, ts, L, V, MA, TAU, TT, f_prev, w_act, lb_a, ub_a, lb_u, 
             ub_k = np.maximum(np.minimum(ub_a, reach_hi), lb_k)
         guess = box if len(boxes) < 2 else tuple(2.0 * x - y for x, y in zip(boxes[-1], boxes[-2]))
         f_lo, f_hi = force_box(l_k, v_k, lb_k, ub_k, c0, c1, guess[0], guess[1])
+        held = _slack_tendons(fused, f_hi)
+        if held is not None:
+            f_lo, f_hi = np.where(held, 0.0, f_lo), np.where(held, 0.0, f_hi)
         boxes.append((f_lo, f_hi))
         box = (f_lo, np.maximum(f_hi, f_lo))
         if fused is not None:
@@ -176,10 +182,12 @@ def _compliant_trial(p, ts, L, V, MA, TAU, TT, f_prev, w_act, lb_a, ub_a, lb_u, 
                            / np.where(w_sum > 0, w_sum, 1.0), 0.0)
             w_ref = w_sum
         a, f, u, ok, it = _compliant_frame(act_fn, box, A_k, TAU[k], f_start, w_act, lb_k, ub_k, lb_u, ub_u,
-                                           solver, a_prev=ref, w_rate=w_ref, u_start=u_prev)
+                                           solver, a_prev=ref, w_rate=w_ref, u_start=u_prev, held=held)
         if fused is not None:
             l_m, cos, _, fpe, vn = fused.fiber(f)
             v_m = vn * fused.vmax
+            if held is not None:  # the clamped fiber does not move (OpenSim: the tendon takes v_MT)
+                v_m = np.where(held, 0.0, v_m)
         else:
             _, kinm = activation_for_tendon_force(p, l_k, v_k, f, c0, c1, curves)
             l_m, cos, fpe, v_m = kinm["fiber_length"], kinm["cos_pennation"], kinm["fpe"], kinm["fiber_velocity"]
@@ -209,6 +217,40 @@ def _compliant_trial(p, ts, L, V, MA, TAU, TT, f_prev, w_act, lb_a, ub_a, lb_u, 
     return act, ctl, force_n, status, viol, iters, cost, fiber_len, fiber_vel, passive_f, exc, dts
 
 
+def _newton_step(diag, qv, A, b, lb, ub, solver):
+    """One Newton step of :func:`_compliant_frame`: min x' diag(d) x / 2 + qv' x s.t. A x = b,
+    lb <= x <= ub, solved on variables scaled to a unit Hessian diagonal (x = s y, s = sqrt(2 / d);
+    the same QP: a nearly slack muscle's a(F) is steep, its curvature reached 1e12 against 2 for a
+    reserve, and DAQP ran into its iteration limit on such frames). Returns (x, feasible); where
+    the muscles cannot meet the moments, the least-squares step (equality slacks, weighted by
+    SLACK_WEIGHT) with feasible False; (None, False) if that fails too."""
+    s = np.sqrt(2.0 / diag)
+    nx, m = diag.size, b.size
+    As = A * s[None, :]
+    y = solve_qp(2.0 * np.eye(nx), qv * s, As, b, lb / s, ub / s, solver)
+    if y is not None:
+        return s * y, True
+    Ps = np.diag(np.concatenate([np.full(nx, 2.0), np.full(m, 2.0 * SLACK_WEIGHT)]))
+    y = solve_qp(Ps, np.concatenate([qv * s, np.zeros(m)]), np.hstack([As, np.eye(m)]), b,
+                 np.concatenate([lb / s, np.full(m, -np.inf)]), np.concatenate([ub / s, np.full(m, np.inf)]), solver)
+    return (None, False) if y is None else (s * y[:nx], False)
+
+
+def _slack_tendons(fused, f_hi):
+    """(nm,) bool of the muscles whose tendon is slack in the frame (or None if there is none),
+    for the fused Millard/DeGroote a(F) (:class:`~biomech.muscle.fast_activation.FiberActivation`):
+    the MTU is not longer than the slack tendon plus the fiber at its minimum length (any force
+    would need a fiber shorter than its clamp; OpenSim's clamped state: the fiber does not move,
+    the tendon takes the MTU velocity), or even the highest reachable activation cannot hold
+    the tendon taut (its box is [0, 0]: the discretized dynamics have no root above F = 0).
+    Their tendon force is 0 and their activation is not set by it: a slack tendon lets the fiber
+    take whatever velocity balances its own forces, so every activation is consistent."""
+    if not isinstance(fused, FiberActivation):
+        return None
+    held = fused.slack_at_minimum_length() | (f_hi <= 0.0)
+    return held if held.any() else None
+
+
 def _rigid_first_frame(model, p, geo, T, tau, free, wts, lb_a, ub_a, lb_u, ub_u, solver, curves, r0):
     """Rigid-tendon activations of the first frame (with passive force), to start the tendon state."""
     f_act = np.asarray(p.max_isometric_force, float) * r0.active_force_length_multiplier * \
@@ -227,7 +269,7 @@ def _rigid_first_frame(model, p, geo, T, tau, free, wts, lb_a, ub_a, lb_u, ub_u,
 
 
 def _compliant_frame(act_fn, box, A, tau_free, f_start, w_act, lb_a, ub_a, lb_u, ub_u, solver, a_prev=None,
-                     w_rate=0.0, u_start=None):
+                     w_rate=0.0, u_start=None, held=None):
     """One frame with the normalized tendon forces as unknowns (see the module docstring).
 
     ``act_fn(F)``: the activation a(F) of every muscle (F of shape (..., nm), stacked rows are
@@ -237,7 +279,9 @@ def _compliant_frame(act_fn, box, A, tau_free, f_start, w_act, lb_a, ub_a, lb_u,
     is separable and minimized by Newton steps (diagonal Hessian, kept convex), each a QP of
     the rigid problem's size, with a backtracking line search on the cost plus the activation
     bound violation (every trial point keeps the equations exact). Returns
-    (a, F, u, feasible, iterations)."""
+    (a, F, u, feasible, iterations). ``held`` (nm,) bool or None: muscles whose force the
+    activation does not set (a slack tendon with the fiber at its minimum length; their box is
+    [0, 0]): their activation is the cost's minimizer within [lb_a, ub_a], a constant of F."""
     f_lo, f_hi = box
     nm, m = f_start.size, A.shape[0]
     na = A.shape[1] - nm
@@ -245,9 +289,14 @@ def _compliant_frame(act_fn, box, A, tau_free, f_start, w_act, lb_a, ub_a, lb_u,
     wr = 0.0 if a_prev is None else w_rate
     wt = w_act + wr
     h = 1e-6
+    if held is not None:
+        with np.errstate(divide="ignore", invalid="ignore"):
+            a_held = np.clip(np.where(wt > 0, wr * ref / wt, 0.0), lb_a, ub_a)
 
     def evaluate(f_):
         a3 = act_fn(np.stack([f_, f_ + h, np.maximum(f_ - h, 0.0)]))
+        if held is not None:
+            a3[:, held] = a_held[held]
         return a3
 
     def cost(a_, u_):
@@ -260,9 +309,7 @@ def _compliant_frame(act_fn, box, A, tau_free, f_start, w_act, lb_a, ub_a, lb_u,
     a = a3[0]
     current = np.inf
     feasible = False
-    P = np.zeros((nm + na, nm + na))
-    diag = np.einsum("ii->i", P)
-    diag[nm:] = 2.0
+    diag = np.full(nm + na, 2.0)
     qv = np.zeros(nm + na)
     lb = np.concatenate([f_lo, lb_u])
     ub = np.concatenate([f_hi, ub_u])
@@ -272,6 +319,8 @@ def _compliant_frame(act_fn, box, A, tau_free, f_start, w_act, lb_a, ub_a, lb_u,
         g = (a3[1] - a3[2]) / (f + h - lo_f)
         g = np.where(np.abs(g) < 1e-6, 1e-6, g)
         curv = np.where(f > h, (a3[1] - 2.0 * a + a3[2]) / (h * h), 0.0)
+        if held is not None:  # fixed by their box: any well-scaled curvature
+            g, curv = np.where(held, 1.0, g), np.where(held, 0.0, curv)
         # Newton on the separable cost w a^2 + wr (a - a_prev)^2: its second derivative in F is
         # 2 (w + wr) g^2 + 2 (w a + wr (a - a_prev)) a''; kept convex
         slope = w_act * a + wr * (a - ref)
@@ -292,16 +341,9 @@ def _compliant_frame(act_fn, box, A, tau_free, f_start, w_act, lb_a, ub_a, lb_u,
         qv[:nm] = 2.0 * slope * g
         qv[nm:] = 2.0 * u
         b = tau_free - A[:, :nm] @ f - A[:, nm:] @ u
-        x = solve_qp(P, qv, A, b, lb, ub, solver)
-        if x is None:  # the muscles cannot meet the moments: least squares, flagged
-            Ps = np.diag(np.concatenate([diag, np.full(m, 2.0 * SLACK_WEIGHT)]))
-            x = solve_qp(Ps, np.concatenate([qv, np.zeros(m)]), np.hstack([A, np.eye(m)]), b,
-                    np.concatenate([lb, np.full(m, -np.inf)]), np.concatenate([ub, np.full(m, np.inf)]), solver)
-            if x is None:
-                return a, f, u, False, it
-            feasible = False
-        else:
-            feasible = True
+        x, feasible = _newton_step(diag, qv, A, b, lb, ub, solver)
+        if x is None:
+            return a, f, u, False, it
         step, du = x[:nm], x[nm:nm + na]
         # backtracking: the first trial point re-establishes the equations; later ones must lower the cost
         alpha = 1.0

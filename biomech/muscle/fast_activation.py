@@ -13,7 +13,8 @@ The curves are each family's compiled kernels: Millard's tables
 (:func:`biomech.muscle.curves_millard2012.kernels`), DeGroote's closed forms
 (:mod:`biomech.muscle.curves_degroote2016`). ``ev = FiberActivation(p)``;
 ``ev.frame(l_mt, v_mt, c0, c1)``; ``ev(F)`` for F (..., nm) -> activation (..., nm);
-``ev.fiber(F)`` -> (fiber length m, cos, f_L, f_PE, v~).
+``ev.fiber(F)`` -> (fiber length m, cos, f_L, f_PE, v~); ``ev.slack_at_minimum_length()`` -> the
+muscles of the frame whose tendon is slack with the fiber at its minimum length (no a(F) there).
 """
 from __future__ import annotations
 
@@ -51,6 +52,9 @@ class FiberActivation:
             self._fpe = lambda x: dg.passive_force_length(x, p)  # noqa: E731
             self._fv = lambda v: dg.force_velocity(v, p)  # noqa: E731
             self._tendon = self._degroote_tendon
+        # the tendon compliance below the stiffness floor: that of the floor force, once
+        self._dl_floor = self._tendon(np.full(p.n_muscles, STIFFNESS_FLOOR_FORCE))[1]
+        self.amin = np.nan_to_num(f("minimum_activation"), nan=0.0)
 
     @staticmethod
     def supports(p, curves="native") -> bool:
@@ -72,10 +76,7 @@ class FiberActivation:
         """Fiber length (m), cos pennation, f_L, f_PE and normalized fiber velocity at force F."""
         F = np.asarray(F, dtype=float)
         l_tn, dl = self._tendon(F)
-        floor = F < STIFFNESS_FLOOR_FORCE
-        if np.any(floor):
-            _, dl_floor = self._tendon(np.maximum(F, STIFFNESS_FLOOR_FORCE))
-            dl = np.where(floor, dl_floor, dl)
+        dl = np.where(F < STIFFNESS_FLOOR_FORCE, self._dl_floor, dl)
         l_m, _, cos = self.geometry(self.l_mt - self.lts * l_tn)
         x = l_m / self.lopt
         fl, _ = self._fl(x)
@@ -83,6 +84,41 @@ class FiberActivation:
         v_t = self.lts * dl * (self.c0 * F + self.c1)
         vn = cos * (self.v_mt - v_t) / self.vmax
         return l_m, cos, fl, fpe, vn
+
+    def slack_at_minimum_length(self):
+        """(nm,) bool, for the frame set by :meth:`frame`: the muscles whose MTU is not longer than
+        the slack tendon plus the fiber at its minimum length (along the tendon). Any tendon force
+        above 0 would need a fiber shorter than its clamp, so the tendon is slack (F~ = 0) and the
+        fiber sits at its minimum length: OpenSim's clamped state (Millard2012EquilibriumMuscle::
+        isFiberStateClamped: fiber velocity 0, the tendon takes the MTU velocity, no fiber force),
+        where the activation does not set the force. a(F) is not defined there (with Millard's
+        f_L = 0 at the minimum active length it divides by the floor of f_L)."""
+        return self.geometry(self.l_mt - self.lts)[1]
+
+    def static_equilibrium(self, l_mt, activation, lower=0.0, upper=5.0, tol=1e-12, max_iter=200):
+        """Normalized tendon force (nm,) at which tendon and fiber balance with zero fiber
+        velocity, F~ = (a f_L f_V(0) + f_PE) cos(alpha), at MTU length ``l_mt`` (m): the
+        bisection of :func:`biomech.muscle.tendon.static_equilibrium_tendon_force` (compliant
+        formulation, activation clamped to [minimum_activation, 1]) on the compiled curves."""
+        l_mt = np.asarray(l_mt, float)
+        a = np.clip(np.asarray(activation, float), self.amin, 1.0)
+        fv0 = self._fv(np.zeros_like(a))[0]
+
+        def residual(ft):
+            l_tn, _ = self._tendon(ft)
+            l_m, _, cos = self.geometry(l_mt - self.lts * l_tn)
+            x = l_m / self.lopt
+            return ft - (a * self._fl(x)[0] * fv0 + self._fpe(x)[0]) * cos
+
+        lo, hi = np.full(a.shape, float(lower)), np.full(a.shape, float(upper))
+        r_lo, r_hi = residual(lo), residual(hi)
+        for _ in range(max_iter):
+            mid = 0.5 * (lo + hi)
+            left = residual(mid) > 0
+            hi, lo = np.where(left, mid, hi), np.where(left, lo, mid)
+            if np.all(hi - lo <= tol):
+                break
+        return np.where(r_lo >= 0, lower, np.where(r_hi <= 0, upper, 0.5 * (lo + hi)))
 
     def __call__(self, F):
         _, cos, fl, fpe, vn = self.fiber(F)
