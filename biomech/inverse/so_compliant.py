@@ -283,7 +283,7 @@ def _compliant_frame(act_fn, box, A, tau_free, f_start, w_act, lb_a, ub_a, lb_u,
     activation does not set (a slack tendon with the fiber at its minimum length; their box is
     [0, 0]): their activation is the cost's minimizer within [lb_a, ub_a], a constant of F."""
     f_lo, f_hi = box
-    nm, m = f_start.size, A.shape[0]
+    nm = f_start.size
     na = A.shape[1] - nm
     ref = np.zeros(nm) if a_prev is None else a_prev
     wr = 0.0 if a_prev is None else w_rate
