@@ -199,10 +199,24 @@ def test_running_with_weak_reserves_flags_frames(tendon):
     assert np.abs(r.controls[:, leg]).max() <= 1.0 + 1e-6  # the bounded reserves hold their bounds
 
 
-#: short windows of a Millard (damped, wrapping, couplers) and a DeGroote model
+SPRINT = DATA / "c3d-sprinter"
+SPRINT_TRIAL = (SPRINT / "JA1Gait35_ik.mot", SPRINT / "JA1Gait35_external_forces.xml")
+#: the stance phases of the JA1 sprint (vertical GRF above 20 N)
+SPRINT_STANCES = {"right 1": (0.348, 0.468), "left 1": (0.576, 0.692), "right 2": (0.808, 0.928),
+                  "left 2": (1.032, 1.152)}
+#: short windows of Millard (damped, wrapping, couplers; the generic gait2392 with slack tendons
+#: at the fiber clamp in swing; the JA1 sprint) and DeGroote models. Millard's stiffer tendons
+#: need the dynamics discretized twice per frame at 60 Hz (at once the walk's tendon forces
+#: replay within 0.75% F0, the hip moments within 2.4% of peak), and so does the sprint at
+#: 250 Hz, whose vasti cross a kink of their path (the patella wrap: v_MT jumps by 0.6 m/s
+#: between two frames; 3.1% F0 at once)
 OTHER_FAMILIES = {
     "millard (LaiArnold DJ1)": ("laiarnold", DATA / "opencap-dropjump/DJ1_ik.mot",
                                 DATA / "opencap-dropjump/DJ1_external_loads.xml", dict(t0=1.45, t1=1.75, substeps=2)),
+    "millard (gait2392 walk)": (DATA / "gait2392/gait2392_millard2012muscle.osim", *WALK,
+                                dict(t0=0.6, t1=1.1, substeps=2)),
+    "millard (JA1 sprint, right stance)": (SPRINT / "JA1_optimized.osim", *SPRINT_TRIAL,
+                                           dict(t0=0.808, t1=0.928, substeps=2)),
     "degroote (gait2392)": (DATA / "gait2392/subject01_degroote2016.osim", *WALK, dict(t0=0.6, t1=1.1)),
 }
 
@@ -217,3 +231,44 @@ def test_compliant_solution_of_millard_and_degroote_replays(case):
     r = static_optimization(model, ik, grf, tendon="compliant", lowpass=6.0, reserves=10.0, **window)
     assert np.all(r.status == "optimal")
     _check_consistency(model, r, case)
+
+
+def _slack_at_minimum(model, r):
+    """(n, nm) bool: the MTU is not longer than the slack tendon plus the minimum fiber length
+    along the tendon (computed here from the parameters, not by the solver's evaluator)."""
+    from biomech.muscle.geometry import minimum_fiber_length
+    p = model.muscles.params
+    lmin, w = minimum_fiber_length(p), np.asarray(p.fiber_width, float)
+    along = np.where(np.asarray(p.pennation_at_optimal, float) > 0, np.sqrt(np.maximum(lmin ** 2 - w ** 2, 0.0)), lmin)
+    return r.details.mtu_length <= np.asarray(p.tendon_slack_length, float) + along
+
+
+@pytest.mark.parametrize("stance", list(SPRINT_STANCES))
+def test_sprint_stances_compliant_are_solved(stance):
+    """JA1 sprint (80 damped Millard muscles, f_L = 0 at the fiber clamp), every stance phase at
+    the user's settings: every frame optimal, activations within their bounds, the held
+    excitations in [0, 1]. Muscles whose MTU is shorter than slack tendon plus minimum fiber
+    carry no force, their fiber at the clamp and still (OpenSim's clamped state), and take the
+    lowest activation the activation dynamics allow (before: 65 of 123 frames flagged, a(F) up
+    to 1.7e4 through the f_L floor, and DAQP at its iteration limit on the steep a(F) of nearly
+    slack tendons)."""
+    model = bm.load_model(SPRINT / "JA1_optimized.osim")
+    t0, t1 = SPRINT_STANCES[stance]
+    r = static_optimization(model, *SPRINT_TRIAL, tendon="compliant", lowpass=6.0, reserves=10.0, t0=t0, t1=t1)
+    assert np.all(r.status == "optimal"), f"{np.sum(r.status != 'optimal')} of {r.time.size} frames flagged"
+    p = model.muscles.params
+    assert r.activation.min() >= np.nanmin(np.asarray(p.minimum_activation, float)) - 1e-6
+    assert r.activation.max() <= 1 + 1e-6
+    assert not r.details.excitation_out_of_range.any()
+    slack = _slack_at_minimum(model, r)
+    if slack.any():
+        from biomech.muscle.geometry import minimum_fiber_length
+        lmin = np.broadcast_to(minimum_fiber_length(p), slack.shape)
+        assert np.all(r.muscle_force[slack] == 0.0)
+        np.testing.assert_allclose(r.details.fiber_length[slack], lmin[slack], rtol=1e-12)
+        assert np.all(r.details.fiber_velocity[slack] == 0.0)
+        # the lowest activation reachable from the previous frame's (at excitation 0)
+        lowest = np.maximum(np.asarray(p.min_control, float)[None, :],
+                            activation_reach(p, r.activation[:-1], np.diff(r.time)[:, None])[0])
+        np.testing.assert_allclose(r.activation[1:][slack[1:]], lowest[slack[1:]], rtol=1e-12)
+    print(f"{stance}: {r.time.size} frames optimal, {slack.sum()} (muscle, frame) pairs slack at the fiber clamp")

@@ -169,6 +169,8 @@ def integrate_hybrid(fun, t_span, y0, t_eval, *, method="BDF", modes: Modes | No
         if st.size:
             last = times[-1][-1] if times else -np.inf
             keep = st > last
+            if not keep.any():  # (an empty entry would hide the last time emitted)
+                return
             times.append(st[keep])
             states.append(sy[keep])
             tags.extend([modes.tag(mode)] * int(keep.sum()))
