@@ -58,6 +58,38 @@ def test_millard_tables_equal_the_bezier_curves(laiarnold):
     np.testing.assert_array_equal(tiled.fl(np.tile(F[0], 2))[0], np.tile(k.fl(F[0])[0], 2))
 
 
+def test_stacked_tables_equal_the_tables(laiarnold):
+    """StackedTables (one pass over several tables, shared between muscle sets) give the
+    tables' values and slopes bit for bit, inside, outside and at the ends of their domains."""
+    p = laiarnold.muscles.params
+    k = mc.kernels(p)
+    rng = np.random.default_rng(3)
+    nm = p.n_muscles
+    for names, lo, hi in ((("fl", "fpe"), 0.0, 2.2), (("tendon",), 0.0, 2.0), (("fv",), -1.5, 1.5),
+                          (("fl", "fpe", "fv"), -0.5, 2.0)):
+        x = rng.uniform(lo, hi, (5, nm))
+        x[0] = np.where(np.arange(nm) % 2, k.fl.a0[:nm], k.fl.a1[:nm]) if "fl" in names else 0.0
+        for name, (y, dy) in zip(names, mc.stacked_tables(p, *names)(x)):
+            y0, dy0 = getattr(k, name)(x)
+            np.testing.assert_array_equal(y, y0)
+            np.testing.assert_array_equal(dy, dy0)
+    sub = np.array([3, 0, 7, 7])
+    y, _ = mc.stacked_tables(p.select(sub), "fpe")(x[1, sub])[0]
+    np.testing.assert_array_equal(y, mc.kernels(p.select(sub)).fpe(x[1, sub])[0])
+
+
+def test_fused_activation_static_equilibrium_equals_the_muscle_layer(laiarnold):
+    """The first tendon state of the compliant formulation (bisection on the compiled curves)
+    against static_equilibrium_tendon_force on the Bezier curves."""
+    from biomech.muscle.tendon import static_equilibrium_tendon_force
+    p = laiarnold.muscles.params
+    rng, g = _states(laiarnold, 2, 4)
+    a = rng.uniform(0.0, 1.0, laiarnold.nm)
+    ref = static_equilibrium_tendon_force(p, g.lengths, a, formulation="compliant")
+    got = np.stack([FiberActivation(p).static_equilibrium(g.lengths[k], a) for k in range(2)])
+    assert np.abs(got - ref).max() < 1e-6
+
+
 @pytest.mark.parametrize("variant", ["damped", "undamped"])
 def test_millard_fused_derivative_equals_the_muscle_layer(laiarnold, variant):
     p = _variants(laiarnold.muscles.params)[variant]

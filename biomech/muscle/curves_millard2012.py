@@ -367,6 +367,95 @@ class CurveTable:
         return y, dy
 
 
+class StackedTables:
+    """Several :class:`CurveTable` of the same muscles evaluated at the same abscissae in one
+    pass (the fused a(F) evaluates f_L and f_PE at one fiber length): ``StackedTables(t1, t2,
+    ...)(x)`` with x (..., nm) -> [(value, d/dx) of t1, of t2, ...], equal to ``[t(x) for t in
+    tables]`` bit for bit (the same arithmetic, one row per table and muscle; a table with fewer
+    Bezier segments gets unreachable ones). Fewer numpy calls than the tables one by one: the
+    segment start and grid scale in one gather, the four spline coefficients in another.
+    ``rows`` (nm,): the muscles as indices into the tables' muscles (the tables of the distinct
+    curve sets, shared; :func:`stacked_tables` builds them so)."""
+
+    def __init__(self, *tables: CurveTable, rows=None):
+        self.k, self.n = len(tables), tables[0].n
+        nu = tables[0].a0.size
+        nseg = max(t.nseg for t in tables)
+        if any(t.n != self.n or t.a0.size != nu for t in tables):
+            raise ModelError("StackedTables: the tables must have the same muscles and knots")
+        lo_ih = np.zeros((self.k * nu, nseg, 2))
+        lo_ih[:, :, 1] = 1.0
+        coef = np.zeros((self.k * nu, nseg, self.n - 1, 4))
+        for r, t in enumerate(tables):
+            at = slice(r * nu, (r + 1) * nu)
+            lo_ih[at, :t.nseg, 0] = t.seg_lo.reshape(nu, t.nseg)
+            lo_ih[at, :t.nseg, 1] = t.inv_h.reshape(nu, t.nseg)
+            for c in range(4):
+                coef[at, :t.nseg, :, c] = t.coef[c].reshape(nu, t.nseg, self.n - 1)
+        self.lo_ih, self.coef = lo_ih.reshape(-1, 2), coef.reshape(-1, 4)
+        self.nseg = nseg
+        cat = lambda name: np.concatenate([getattr(t, name) for t in tables])  # noqa: E731
+        self._rows = dict(joints=[np.concatenate([t.joints[j] if j < t.nseg - 1 else np.full(nu, np.inf)
+                                                  for t in tables]) for j in range(nseg - 1)],
+                          a0=cat("a0"), a1=cat("a1"), b0=cat("b0"), b1=cat("b1"), slope0=cat("slope0"),
+                          slope1=cat("slope1"), root=np.concatenate([np.full(nu, t.root_first) for t in tables]))
+        self._nu = nu
+        self._select(np.arange(nu) if rows is None else np.asarray(rows, dtype=np.intp))
+
+    def _select(self, rows):
+        """Point the per-row constants at muscles ``rows`` (indices into the tables' muscles)."""
+        idx = (np.arange(self.k)[:, None] * self._nu + rows[None, :]).ravel()
+        r = self._rows
+        self.joints = [j[idx] for j in r["joints"]]
+        self.a0, self.a1, self.b0, self.b1 = r["a0"][idx], r["a1"][idx], r["b0"][idx], r["b1"][idx]
+        self.slope0, self.slope1, self.root = r["slope0"][idx], r["slope1"][idx], r["root"][idx]
+        self.any_root = bool(self.root.any())
+        self.base = idx * self.nseg
+
+    def select(self, rows) -> "StackedTables":
+        """The same tables for muscles ``rows`` (indices into the tables' muscles), sharing the
+        coefficient arrays."""
+        out = object.__new__(StackedTables)
+        out.__dict__.update(self.__dict__)
+        out._select(np.asarray(rows, dtype=np.intp))
+        return out
+
+    def __call__(self, x):
+        x = np.asarray(x, dtype=float)
+        X = np.concatenate([x] * self.k, axis=-1) if self.k > 1 else x
+        seg = (X >= self.joints[0]).astype(np.intp) if self.joints else np.zeros(X.shape, np.intp)
+        for jx in self.joints[1:]:
+            seg += X >= jx
+        g = seg + self.base
+        lo_ih = self.lo_ih.take(g, axis=0)
+        d = X - lo_ih[..., 0]
+        ih = lo_ih[..., 1]
+        if self.any_root:
+            first = (seg == 0) & self.root
+            root = np.cbrt(np.maximum(d, 0.0))
+            t = np.where(first, root, d) * ih
+        else:
+            t = d * ih
+        np.maximum(t, 0.0, out=t)
+        np.minimum(t, self.n - 1.0, out=t)
+        i = t.astype(np.intp)
+        np.minimum(i, self.n - 2, out=i)
+        s = t - i
+        c = self.coef.take(i + g * (self.n - 1), axis=0)
+        c3, c2, c1, c0 = c[..., 0], c[..., 1], c[..., 2], c[..., 3]
+        y = ((c3 * s + c2) * s + c1) * s + c0
+        dy = ((3.0 * c3 * s + 2.0 * c2) * s + c1) * ih
+        if self.any_root:
+            with np.errstate(divide="ignore", invalid="ignore"):
+                dy = np.where(first, dy / (3.0 * root * root), dy)
+        below, above = X < self.a0, X > self.a1
+        y = np.where(below, self.b0 + self.slope0 * (X - self.a0),
+                     np.where(above, self.b1 + self.slope1 * (X - self.a1), y))
+        dy = np.where(below, self.slope0, np.where(above, self.slope1, dy))
+        nm = x.shape[-1]
+        return [(y[..., r * nm:(r + 1) * nm], dy[..., r * nm:(r + 1) * nm]) for r in range(self.k)]
+
+
 def _take_table(table: CurveTable, rows) -> CurveTable:
     """The table of muscles ``rows`` (indices into the table's muscles)."""
     out = object.__new__(CurveTable)
@@ -431,3 +520,25 @@ def kernels(p) -> MillardKernels:
             _kernel_cache.pop(next(iter(_kernel_cache)))
         _kernel_cache[key] = k
     return k.take(np.asarray(inverse).ravel())
+
+
+_stacked_cache: dict = {}
+
+
+def stacked_tables(p, *names: str) -> StackedTables:
+    """:class:`StackedTables` of the :class:`MillardKernels` tables ``names`` (of
+    :attr:`MillardKernels.names`) for muscle set ``p``, stacked once per distinct set of curve
+    properties and shared (the coefficient arrays are not copied per muscle set)."""
+    rows = np.column_stack([np.asarray(getattr(p, f), dtype=float) for f in _CURVE_FIELDS])
+    uniq, first, inverse = np.unique(rows, axis=0, return_index=True, return_inverse=True)
+    key = (uniq.tobytes(), names)
+    st = _stacked_cache.get(key)
+    if st is None:
+        k = _kernel_cache.get(uniq.tobytes())
+        if k is None:
+            k = MillardKernels(p.select(first))
+        st = StackedTables(*(getattr(k, n) for n in names))
+        if len(_stacked_cache) >= 16:
+            _stacked_cache.pop(next(iter(_stacked_cache)))
+        _stacked_cache[key] = st
+    return st.select(np.asarray(inverse).ravel())

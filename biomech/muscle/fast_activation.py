@@ -21,13 +21,18 @@ from __future__ import annotations
 import numpy as np
 
 from biomech.muscle import curves_degroote2016 as dg
-from biomech.muscle.curves_millard2012 import kernels
+from biomech.muscle.curves_millard2012 import stacked_tables
 from biomech.muscle.fast_compliant import FiberGeometry
 from biomech.muscle.tendon import STIFFNESS_FLOOR_FORCE
 
 __all__ = ["FiberActivation"]
 
 FAMILIES = ("millard2012", "degroote2016")
+
+
+def _first(stacked):
+    """The one table of a :class:`StackedTables` as ``x -> (value, derivative)``."""
+    return lambda x: stacked(x)[0]
 
 
 class FiberActivation:
@@ -42,9 +47,14 @@ class FiberActivation:
         self.geometry = FiberGeometry(p)
         self.beta = np.where(np.asarray(p.use_fiber_damping, bool), np.nan_to_num(f("fiber_damping"), nan=0.0), 0.0)
         if self.family == "millard2012":
-            k = kernels(p)
-            self._tendon = k.tendon_length
-            self._fl, self._fpe, self._fv = k.fl, k.fpe, k.fv
+            # the compiled tables (curves_millard2012.kernels) with fewer numpy calls, shared
+            # between muscle sets; f_L and f_PE in one pass
+            fl_fpe = stacked_tables(p, "fl", "fpe")
+            self._fl_fpe = fl_fpe
+            self._fl, self._fpe = (lambda x: fl_fpe(x)[0]), (lambda x: fl_fpe(x)[1])  # noqa: E731
+            self._tendon_table = _first(stacked_tables(p, "tendon"))
+            self._tendon = self._millard_tendon
+            self._fv = _first(stacked_tables(p, "fv"))
         else:
             kt = dg._kt(p)
             self._kt, self._inv_kt = kt, 1.0 / kt
@@ -62,6 +72,13 @@ class FiberActivation:
         return (isinstance(curves, str) and p.n_muscles > 0 and str(fam[0]) in FAMILIES
                 and curves in ("native", str(fam[0])) and bool(np.all(fam == fam[0])))
 
+    def _millard_tendon(self, force):
+        """(l~T, d l~T/dF~) as :meth:`MillardKernels.tendon_length`: slack length and infinite
+        slope at F~ <= 0."""
+        f = np.asarray(force, dtype=float)
+        l, dl = self._tendon_table(np.maximum(f, 0.0))
+        return l, np.where(f <= 0.0, np.inf, dl)
+
     def _degroote_tendon(self, force):
         with np.errstate(divide="ignore", invalid="ignore"):
             return (np.log((force + dg.C3) / dg.C1) * self._inv_kt + dg.C2,
@@ -75,12 +92,18 @@ class FiberActivation:
     def fiber(self, F):
         """Fiber length (m), cos pennation, f_L, f_PE and normalized fiber velocity at force F."""
         F = np.asarray(F, dtype=float)
-        l_tn, dl = self._tendon(F)
+        if self.family == "millard2012":  # (the table at max(F, 0): tendon_length without its inf slope)
+            l_tn, dl = self._tendon_table(np.maximum(F, 0.0))
+        else:
+            l_tn, dl = self._tendon(F)
         dl = np.where(F < STIFFNESS_FLOOR_FORCE, self._dl_floor, dl)
         l_m, _, cos = self.geometry(self.l_mt - self.lts * l_tn)
         x = l_m / self.lopt
-        fl, _ = self._fl(x)
-        fpe, _ = self._fpe(x)
+        if self.family == "millard2012":
+            (fl, _), (fpe, _) = self._fl_fpe(x)
+        else:
+            fl, _ = self._fl(x)
+            fpe, _ = self._fpe(x)
         v_t = self.lts * dl * (self.c0 * F + self.c1)
         vn = cos * (self.v_mt - v_t) / self.vmax
         return l_m, cos, fl, fpe, vn
