@@ -241,11 +241,7 @@ class _ClampModes:
     """
 
     MARGIN = 1e-9
-    #: normalized fiber velocity above which a held fiber is released. OpenSim holds at v~ <= 0;
-    #: where the velocity without the hold is identically 0 (a slack tendon at a clamp where
-    #: Millard's f_L is 0: the damping alone balances F~ = 0), an event function at exactly 0
-    #: reads to solve_ivp as a crossing at every step, and the modes chattered
-    RELEASE = 1e-12
+    RELEASE = 1e-12  # v~ releasing a held fiber (not 0: an unheld v~ identically 0, slack at a Millard clamp, chattered)
 
     def __init__(self, p, idx, pos, length, speed, exc, n_act, formulation, curves):
         # idx: the clampable muscles; pos: their tendon states' positions after the activations
@@ -312,7 +308,7 @@ class _ClampModes:
         out = []
         for j in range(self.idx.size):
             if held[j]:
-                def ev(t, y, j=j):  # released once the fiber velocity is above 0 (RELEASE)
+                def ev(t, y, j=j):
                     return self.values(t, y)[1][j] - self.RELEASE
                 ev.direction = 1.0
             else:
