@@ -23,7 +23,6 @@ from biomech.io.ik_setup import CoordinateTask, IKTaskSet, MarkerTask
 from biomech.io.trc import read_trc
 from biomech.model.actuators import reserve_actuators
 from biomech.model.kinematics import marker_positions
-from biomech.muscle.geometry import minimum_fiber_length
 from biomech.tools.inverse_dynamics import inverse_dynamics
 from biomech.tools.static_optimization import static_optimization
 from biomech.tools.inverse_kinematics import inverse_kinematics
@@ -255,22 +254,15 @@ def test_sprint_stance_on_the_spine_model(tendon):
 
 
 def test_sprint_compliant_on_the_spine_model():
-    """The compliant formulation runs on the spine model (13 frames of the stance): its optimal
-    frames satisfy the equations to 1e-6 N m, and every frame it flags has a Millard muscle
-    whose fiber is at its minimum length with a slack tendon (a(F) of a clamped fiber, the
-    muscle model's limitation, not the joints': the same happens on JA1_optimized)."""
-    model, res = _sprint_so("compliant", t1=0.396)
-    assert res.time.size == 13
-    ok = res.status == "optimal"
-    assert ok.any()
-    assert _equation_residual(res)[ok].max() < 1e-6
-    d = res.details
-    p = model.muscles.params
-    clamped = ((d.fiber_length <= 1.02 * minimum_fiber_length(p))
-               & (d.tendon_force < 0.01 * np.asarray(p.max_isometric_force))).any(axis=1)
-    print(f"JA1 spine compliant: {(~ok).sum()} of {ok.size} frames flagged, "
-          f"{(clamped & ~ok).sum()} with a clamped fiber on a slack tendon")
-    assert np.all(clamped[~ok])
+    """The compliant formulation over the first stance on the spine model (31 frames): every
+    frame optimal and the equations satisfied to 1e-6 N m (before the compliant formulation held
+    slack tendons at the fiber clamp, 26 of 31 frames were flagged there, a Millard limitation
+    and not the joints')."""
+    model, res = _sprint_so("compliant")
+    assert res.time.size == 31
+    assert (res.status == "optimal").all(), f"{(res.status != 'optimal').sum()} of 31 frames flagged"
+    assert _equation_residual(res).max() < 1e-6
+    assert np.all((res.activation >= 0) & (res.activation <= 1 + 1e-6))
 
 
 def test_passive_motion_through_scapulothoracic_and_ellipsoid_joints_matches_opensim():
