@@ -153,17 +153,18 @@ def _cmc_tracker(model, rra_ref, loads, **kw):
 
 def test_cmc_short_window_tracks_without_flags_and_writes_opensim_files(cmc_model, rra_ref, loads, tmp_path):
     tracker = _cmc_tracker(cmc_model, rra_ref, loads)
-    res = tracker.run(0.5, 0.58)
+    res = tracker.run(0.5, 0.6)
+    # OpenSim's start: the muscle states from a 0.03 s window, tracking from t0 + 0.03
+    assert res.interval_start[0] == pytest.approx(0.53) and res.interval_start.size == 7
     assert not res.flagged.any() and res.violation.max() < 1e-5
     perr = np.abs(res.position_error)
     rot = np.array([cmc_model.coord_motion[cmc_model.coord_index(n)] == "rotational" for n in res.task_names])
-    # A regression guard, not the goal: OpenSim's CMC keeps every coordinate but the toes within
-    # about 0.5 deg RMS; here the stance ankle lags by up to 2.7 deg RMS over this window and the
-    # toes (1 N m reserves, the lightest segment; OpenSim's own error there is about 5 deg) by ~8
+    # OpenSim 4.6's pErr RMS over 0.53-0.8 s: every coordinate within 0.23 deg but the toes
+    # (mtp_angle_r 5.3 deg, mtp_angle_l 1.3 deg: 1 N m reserves on the lightest segment)
     mtp = np.array(["mtp" in n for n in res.task_names])
     rms = np.sqrt(np.mean(perr ** 2, axis=0))
-    assert np.rad2deg(rms[rot & ~mtp]).max() < 3.0 and perr[:, ~rot].max() < 0.005
-    assert np.rad2deg(rms[mtp]).max() < 10.0
+    assert np.rad2deg(rms[rot & ~mtp]).max() < 0.5 and perr[:, ~rot].max() < 0.0005
+    assert np.rad2deg(rms[mtp]).max() < 6.0
     assert np.all((res.simulation.activation >= 0) & (res.simulation.activation <= 1))
     paths = res.write(tmp_path, "walk")
     for key in ("states", "controls", "forces", "q", "pErr"):
@@ -199,13 +200,13 @@ def test_written_states_and_controls_restart_the_forward_simulation(cmc_model, r
     for tendon, method, tol in (("native", "semi-implicit", 1e-5), ("fully-activated", "semi-implicit", 1e-5),
                                 ("native", "BDF", 2e-2)):
         tracker = _cmc_tracker(cmc_model, rra_ref, loads, tendon=tendon, method=method, step=0.001)
-        res = tracker.run(0.5, 0.53)
+        res = tracker.run(0.5, 0.56)
         assert not res.flagged.any(), tendon
         paths = res.write(tmp_path / f"{tendon}_{method}", "walk")
         states = read_storage(paths["states"])
         fm = ForwardModel(cmc_model, read_controls(paths["controls"]), tendon=tendon, external_loads=loads,
                           actuators=acts)
-        q, v, a, lm, ft = initial_values_from_table(cmc_model, states, 0.5)
+        q, v, a, lm, ft = initial_values_from_table(cmc_model, states, res.time[0])
         fa = tendon == "fully-activated"
         x0 = fm.initial_state(q, v, activation=a, fiber_length=None if fa else lm,
                               tendon_state=ft[fm.muscles.stateful] if fa else None)
@@ -252,8 +253,12 @@ def compare_with_opensim_cmc(model, res, ref) -> dict:
             os_f = ref["force"][keep][:, [fnames.index(n) for n in names]].sum(axis=1)
             ours_a = sim.activation[k][:, idx].sum(axis=1)
             os_a = ref["states"][keep][:, [snames.index(f"/forceset/{n}/activation") for n in names]].sum(axis=1)
-            out["groups"][f"{group} {side}"] = (float(np.sqrt(np.mean((ours_f - os_f) ** 2)) / os_f.max()),
-                                                float(np.corrcoef(ours_a, os_a)[0, 1]))
+            # a group at its activation floor in either run has no correlation (NaN); its RMS
+            # activation difference (summed over the group) says how far apart they are
+            flat = min(ours_a.std(), os_a.std()) < 1e-6
+            corr = float("nan") if flat else float(np.corrcoef(ours_a, os_a)[0, 1])
+            out["groups"][f"{group} {side}"] = (float(np.sqrt(np.mean((ours_f - os_f) ** 2)) / os_f.max()), corr)
+            out.setdefault("activation_rms", {})[f"{group} {side}"] = float(np.sqrt(np.mean((ours_a - os_a) ** 2)))
     qn = [str(n) for n in ref["kin_q_names"]]
     out["q_rms"] = _rms_by_coordinate(model, sim.time[k], sim.q[k], t, qn, ref["kin_q"][keep])
     pn = [str(n) for n in ref["perr_names"]]
@@ -264,8 +269,9 @@ def compare_with_opensim_cmc(model, res, ref) -> dict:
 
 @pytest.mark.skipif(not CMC_REF.exists(), reason="OpenSim CMC reference not generated (make_cmc.py --t1 0.8)")
 def test_cmc_against_opensim_0_5_to_0_8(cmc_model, rra_ref, loads):
-    """Against OpenSim 4.6's CMC on 0.5-0.8 s (30 intervals): kinematics, muscle-group forces
-    (RMS difference within 25% of OpenSim's group peak) and activations (correlation)."""
+    """Against OpenSim 4.6's CMC on 0.5-0.8 s (its 0.03 s of initial muscle states, then 27
+    intervals): tracking errors, muscle-group forces (RMS difference within 25% of OpenSim's
+    group peak) and activations (correlation)."""
     ref = np.load(CMC_REF)
     res = _cmc_tracker(cmc_model, rra_ref, loads).run(0.5, 0.8)
     assert not res.flagged.any()
@@ -273,13 +279,25 @@ def test_cmc_against_opensim_0_5_to_0_8(cmc_model, rra_ref, loads):
     for name, (force_rel, corr) in cmp["groups"].items():
         print(f"{name:22s} force RMS / peak {force_rel:.3f}  activation correlation {corr:.3f}")
     print({k: round(v, 3) for k, v in cmp["q_rms"].items()})
-    # The goal (every group within 25% and correlated >= 0.8) is met by 8 of the 12 group forces
-    # and 7 of the 12 activations (measured 2026-12-23: triceps surae r 0.51, tibialis anterior
-    # 0.47 / 0.39, gluteals l 0.28; activations of the left quadriceps, tibialis anterior r and l,
-    # triceps surae l, iliopsoas l below 0.8). What is asserted is that level, as a regression guard.
-    forces = np.array([f for f, _ in cmp["groups"].values()])
-    corr = np.array([c for _, c in cmp["groups"].values()])
-    assert np.sum(forces < 0.25) >= 8 and forces.max() < 0.6
-    assert np.sum(corr >= 0.8) >= 7
-    for name in ("quadriceps r", "hamstrings r", "gluteals r", "iliopsoas r"):
-        assert cmp["groups"][name][0] < 0.1 and cmp["groups"][name][1] > 0.95, name
+    # tracking: every coordinate within 1 deg RMS (measured <= 0.31 deg, OpenSim 0.23) but the
+    # toes, which stay at OpenSim's own level (measured 5.4 / 2.7 deg against OpenSim's 5.3 / 1.3)
+    perr = _perr_rms_deg(cmc_model, res)
+    assert max(v for n, v in perr.items() if "mtp" not in n) < 0.5, perr
+    assert max(v for n, v in perr.items() if "mtp" in n) < 6.0, perr
+    forces = {n: f for n, (f, _) in cmp["groups"].items()}
+    corr = {n: c for n, (_, c) in cmp["groups"].items()}
+    # measured: every group within 0.14 of OpenSim's peak (tibialis anterior r 0.133, the rest
+    # below 0.08); correlations >= 0.83
+    assert max(forces.values()) < 0.25, forces
+    # the left quadriceps sit at the 0.02 floor in both runs (OpenSim's rect_fem_l briefly 0.05):
+    # no correlation there; their summed activations differ by less than 0.02 RMS
+    assert np.isnan(corr["quadriceps l"]) or corr["quadriceps l"] >= 0.8
+    assert cmp["activation_rms"]["quadriceps l"] < 0.02
+    assert min(c for n, c in corr.items() if n != "quadriceps l") >= 0.8, corr
+
+
+def _perr_rms_deg(model, res) -> dict:
+    """RMS position error per task over the run (deg for rotations, mm for translations)."""
+    rms = np.sqrt(np.mean(res.position_error ** 2, axis=0))
+    return {n: float(np.rad2deg(v) if model.coord_motion[model.coord_index(n)] == "rotational" else 1e3 * v)
+            for n, v in zip(res.task_names, rms)}

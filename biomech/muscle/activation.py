@@ -20,7 +20,7 @@ from __future__ import annotations
 import numpy as np
 
 __all__ = ["activation_derivative", "excitation_from_activation", "excitations_tracking_activations",
-           "integrate_activation", "ACTIVATION_MODELS"]
+           "integrate_activation", "held_first_order_activation", "ACTIVATION_MODELS"]
 
 ACTIVATION_MODELS = ("first_order", "degroote2016", "thelen2003_deprecated", "native")
 
@@ -260,6 +260,45 @@ def held_activation(p, activation, excitation, dt, model: str = "native", steps:
         k4 = f(a + h * k3)
         a = a + h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
     return a
+
+
+def held_first_order_activation(p, activation, excitation, dt):
+    """Activation (..., nm) after ``dt`` s (scalar or broadcastable) from ``activation`` under a
+    constant ``excitation`` (..., nm), the 'first_order' model solved exactly.
+
+    With z(a) = 0.5 + 1.5 a and c = z(u): deactivation (u <= a0) is separable,
+    ``a - u = c (a0 - u) / (z(a0) e^(c t / tau_d) - 1.5 (a0 - u))``; activation (u > a0)
+    integrates to ``1.5 w - c ln w = 1.5 w0 - c ln w0 + t / tau_a`` in w = u - a, whose
+    solution is ``w = -W0(-b w0 e^(-b w0) e^(-t / (tau_a c))) / b`` with b = 1.5 / c (W0 the
+    principal branch of Lambert's W; its argument lies in (-1/e, 0)). Valid for excitations in
+    [minimum_activation, 1]; an activation below the minimum first rises at the constant rate
+    its clamped value gives until it reaches the minimum. Elsewhere :func:`held_activation` is
+    used."""
+    from scipy.special import lambertw  # scipy.special costs ~40 ms to import; only tracking needs it
+
+    amin = np.nan_to_num(np.asarray(p.minimum_activation, float), nan=0.0)
+    ta = np.asarray(p.activation_time_constant, float)
+    td = np.asarray(p.deactivation_time_constant, float)
+    u = np.asarray(excitation, float)
+    a_in = np.asarray(activation, float)
+    a0 = np.clip(a_in, amin, 1.0)
+    t = np.asarray(dt, float)
+    c = 0.5 + 1.5 * u
+    # below the minimum: d a / dt = (u - amin) / (tau_a z(amin)) until a = amin
+    rise = np.maximum(u - amin, 1e-300) / (ta * (0.5 + 1.5 * amin))
+    t_min = np.maximum(amin - a_in, 0.0) / rise
+    below = t_min > t
+    t = np.maximum(t - t_min, 0.0)
+    d0 = a0 - u
+    a_down = u + c * d0 / ((0.5 + 1.5 * a0) * np.exp(c * t / td) - 1.5 * d0)
+    b = 1.5 / c
+    w0 = np.maximum(-d0, 0.0)
+    w = -lambertw(-b * w0 * np.exp(-b * w0 - t / (ta * c))).real / b
+    a = np.where(below, a_in + rise * np.asarray(dt, float), np.where(d0 < 0.0, u - w, a_down))
+    valid = (u >= amin) & (u <= 1.0)
+    if np.all(valid):
+        return a
+    return np.where(valid, a, held_activation(p, activation, excitation, dt, "first_order"))
 
 
 def held_excitation_numeric(p, a_prev, a, dt, model: str = "native", lo: float = -0.5, hi: float = 1.5):

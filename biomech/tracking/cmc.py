@@ -5,24 +5,31 @@ Every control interval [t_i, t_f] (0.01 s by default), from the *simulated* stat
 1. desired accelerations of the tracked coordinates,
    ``a* = ka udot_exp(t_f) + kv (u_exp(t_i) - u) + kp (q_exp(t_i) - q)`` (OpenSim's CMC_Joint:
    errors at t_i, the desired acceleration at t_f; gains from a tasks file or kp 100, kv 20);
-2. the forces each actuator can reach at t_f: for a muscle, its activation and tendon states
-   integrated over the interval alone (MTU length moving at its current speed) at constant
-   minimum and maximum excitation (OpenSim's actuator-force predictor); for a torque or point
-   actuator its control bounds times its optimal force;
+2. the state predicted for t_f: the desired trajectory plus the errors at t_i (OpenSim's
+   ``CMCActuatorSubsystem``); the forces each actuator can reach there: for a muscle, its
+   activation and tendon states integrated over the interval alone (:class:`MusclePredictor`:
+   the MTU along a cubic between its lengths and speeds at t_i and at the predicted state,
+   activations in closed form, tendon states by a second-order L-stable implicit scheme) at
+   constant minimum and maximum excitation (OpenSim's actuator-force predictor); for a torque
+   or point actuator its control bounds times its optimal force;
 3. one QP over the forces F at t_f (OpenSim's fast target): ``min sum (F_i / F_opt,i)^2``
    (F_opt: the muscle's active fiber force along a rigid tendon at full activation, or the
    actuator's optimal force) subject to ``S M^-1 (R^T F_m + T F_a + tau_ext - b) = a*`` (S picks
    the tracked coordinates) and the reachable bounds. With ``target='slow'`` (what RRA uses),
    the accelerations are a weighted cost instead, ``+ sum_j w_j (a_j - a*_j)^2``;
-4. per muscle, the constant excitation that reaches its F at t_f (a bracketed root solve on the
-   predictor, vectorized over the muscles);
-5. the muscle-driven forward dynamics (:class:`~biomech.forward.dynamics.ForwardModel`,
-   linearly implicit Euler in ``step`` s steps) integrate joints, tendon states and activations
-   over the interval with those excitations held and the measured external loads applied.
+4. per muscle, the constant excitation that reaches its F at t_f within 4e-3 N (OpenSim's root
+   solve; regula falsi on the predictor, vectorized over the muscles);
+5. the muscle-driven forward dynamics (:class:`~biomech.forward.dynamics.ForwardModel`) integrate
+   joints, tendon states and activations over the interval with those excitations held (and the
+   actuators stepped or ramped, as their control constraints say) and the measured external
+   loads applied.
+
+The run starts as OpenSim's (``CMC::computeInitialStates``): the muscles' states come from a
+0.03 s window of control from t0, and tracking starts at t0 + 0.03 s (:meth:`Tracker.initial_state`).
 
 An interval whose QP has no solution meeting a* exactly is solved in the least-squares sense
 and flagged in ``status`` with its acceleration ``violation`` (rad/s^2); nothing is relaxed
-silently. The integration grid is ``t0 + k step`` (k integer), the same grid
+silently. The integration grid is ``t_start + k step`` (k integer), the same grid
 ``biomech forward`` steps on when it restarts from the written states and controls (held
 excitations are written as a step: two rows at each interval start), so the written run replays.
 """
@@ -44,12 +51,15 @@ from biomech.model.actuators import ActuatorSet, actuator_generalized_forces, mo
 from biomech.inverse.so_frames import build_frame_qp, coordinate_reduction, solve_frame_qp
 from biomech.io.cmc_setup import TrackingTask
 from biomech.tracking.kinematics import DesiredKinematics, desired_kinematics
+from biomech.muscle.activation import activation_models, held_first_order_activation
 from biomech.muscle.rigid_tendon_forces import rigid_tendon_active_force_at_full_activation
 
 #: CMC's lowest muscle excitation (``CMC::extendAddToSystem`` raises smaller minimum controls to it).
 CMC_MIN_EXCITATION = 0.02
 #: OpenSim's default task gains (the CMC task files' defaults).
 DEFAULT_KP, DEFAULT_KV = 100.0, 20.0
+#: The window of OpenSim's initial muscle states (``CMC::computeInitialStates``), s.
+INITIAL_WINDOW = 0.03
 #: The tolerance of the excitation root solve, as OpenSim's CMC (N).
 ROOT_TOLERANCE = 4.0e-3
 
@@ -135,53 +145,98 @@ def held_controls(names, starts: np.ndarray, t_end: float, values: np.ndarray, r
     return Controls(tuple(names), np.asarray(t, float), np.asarray(v, float), source="tracking")
 
 
+def hermite_path(path, f: float, h: float):
+    """MTU lengths and lengthening speeds (nm,) at the fraction f of an interval of h s, on the
+    cubic Hermite curve through ``path`` = (l0, v0, l1, v1) (lengths and speeds at both ends):
+    length and speed consistent with each other, exact for a cubic motion."""
+    l0, v0, l1, v1 = path
+    f2, f3 = f * f, f * f * f
+    l = (2 * f3 - 3 * f2 + 1) * l0 + (f3 - 2 * f2 + f) * h * v0 + (3 * f2 - 2 * f3) * l1 + (f3 - f2) * h * v1
+    v = ((6 * f2 - 6 * f) * l0 + (6 * f2 - 6 * f) * -l1) / h + (3 * f2 - 4 * f + 1) * v0 + (3 * f2 - 2 * f) * v1
+    return l, v
+
+
+#: The diagonal coefficient of the two-stage, second-order, L-stable SDIRK scheme (Alexander 1977).
+SDIRK_GAMMA = 1.0 - np.sqrt(0.5)
+
+
 class MusclePredictor:
     """Tendon forces at the end of an interval from constant excitations (OpenSim's CMC actuator
-    predictor): each muscle's activation and tendon states alone, the MTU length moving at its
-    current speed, linearly implicit Euler in ``n_sub`` steps with the exact 2x2 per-muscle
-    Jacobian (finite differences)."""
+    predictor): each muscle's activation and tendon states alone, the MTU moving along a cubic
+    between its lengths and speeds at the interval's ends (:func:`hermite_path`), in ``n_sub``
+    steps (at least; none longer than ``max_step`` s) of the two-stage, second-order, L-stable
+    singly diagonally implicit Runge-Kutta scheme (:data:`SDIRK_GAMMA`); every stage solved per muscle by Newton iterations with
+    finite-difference derivatives, all excitation rows and muscles at once."""
 
-    def __init__(self, muscles, n_sub: int = 5):
+    def __init__(self, muscles, n_sub: int = 3, max_step: float | None = 0.01 / 3):
         self.m = muscles
         self.n_sub = n_sub
+        #: longer windows (the initial 0.03 s) take more steps: none longer than this (s)
+        self.max_step = max_step
         self.st = np.asarray(muscles.stateful, dtype=int)
+        #: every muscle on OpenSim's first-order activation: activations in closed form
+        self.exact_activation = bool(np.all(activation_models(muscles.p, muscles.activation_model) == "first_order"))
 
     def forces(self, path, a0, s0, u, h):
         """Tendon forces (k, nm) at t + h for k excitation rows u (k, nm) from activations a0 and
         tendon states s0 (nm,); ``path`` = (l0, v0, l1, v1): MTU lengths and lengthening speeds
-        (nm,) at t and t + h, linear in between."""
-        l0, v0, l1, v1 = path
+        (nm,) at t and t + h."""
+        return self.integrate(path, a0, s0, u, h)[0]
+
+    def integrate(self, path, a0, s0, u, h):
+        """(F, a, s) at t + h: tendon forces, activations and tendon states (k rows each) from
+        the excitation rows u (k, nm), as :meth:`forces`."""
         k = u.shape[0]
         a = np.tile(a0, (k, 1))
         s = np.tile(s0, (k, 1))
-        dt = h / self.n_sub
-        for j in range(self.n_sub):
-            f = (j + 1) / self.n_sub  # implicit Euler: the kinematics at the step's end
-            a, s = self._step(l0 + f * (l1 - l0), v0 + f * (v1 - v0), a, s, u, dt)
+        n_sub = max(self.n_sub, int(np.ceil(h / self.max_step - 1e-9))) if self.max_step else self.n_sub
+        dt = h / n_sub
+        g = SDIRK_GAMMA
+        exact = self.exact_activation
+        p = self.m.p
+        for j in range(n_sub):
+            # stage 1 at t + g dt, stage 2 at the step's end; f(Y1) = (Y1 - y) / (g dt)
+            l, v = hermite_path(path, (j + g) / n_sub, h)
+            a_s = held_first_order_activation(p, a0, u, (j + g) * dt) if exact else None
+            a1, s1 = self._stage(l, v, a, s, a, s, u, g * dt, a_s)
+            ab = a + (1.0 - g) / g * (a1 - a)
+            sb = s + (1.0 - g) / g * (s1 - s)
+            l, v = hermite_path(path, (j + 1.0) / n_sub, h)
+            a_s = held_first_order_activation(p, a0, u, (j + 1.0) * dt) if exact else None
+            a, s = self._stage(l, v, ab, sb, a1, s1, u, g * dt, a_s)
+        l1, v1 = path[2], path[3]
         F, _ = self.m.evaluate(np.broadcast_to(l1, (k, l1.size)), np.broadcast_to(v1, (k, v1.size)), a, s)
-        return F
+        return F, a, s
 
-    def _step(self, l, v, a, s, u, dt):
-        """Implicit Euler: activation (its rate is nearly linear in a: one linearized step), then
-        the tendon states by ``NEWTON`` Newton iterations on ``s1 = s + dt f(l, v, a1, s1)``
-        (per-muscle derivative by finite differences; the Newton step limited to 0.1 F0)."""
+    def _stage(self, l, v, a_base, s_base, a_guess, s_guess, u, gh, a_exact=None):
+        """One implicit stage ``Y = base + gh f(Y)``: the activation first (it does not depend on
+        the tendon state; ``a_exact`` when known in closed form, else ``NEWTON`` Newton
+        iterations), then the tendon states at that activation (``NEWTON`` iterations; the step
+        limited to 0.1 F0)."""
         m, st = self.m, self.st
-        k, nm = a.shape
-        ha = 1e-7
-        ra = m.activation_rate(np.concatenate([a, a + ha]), np.concatenate([u, u]))
-        da, daa = ra[:k], (ra[k:] - ra[:k]) / ha
-        a1 = np.clip(a + dt * da / (1.0 - dt * daa), 0.0, 1.0)
+        k, nm = a_base.shape
+        if a_exact is not None:
+            a1 = a_exact
+        else:
+            ha = 1e-7
+            a1 = a_guess.copy()
+            U2 = np.concatenate([u, u])
+            for _ in range(self.NEWTON):
+                ra = m.activation_rate(np.concatenate([a1, a1 + ha]), U2)
+                r = a1 - a_base - gh * ra[:k]
+                dr = 1.0 - gh * (ra[k:] - ra[:k]) / ha
+                a1 = np.clip(a1 - r / np.where(dr < 0.1, 0.1, dr), 0.0, 1.0)
         if st.size == 0:
-            return a1, s
+            return a1, s_base
         L = np.broadcast_to(l, (2 * k, nm))
         V = np.broadcast_to(v, (2 * k, nm))
         A = np.concatenate([a1, a1])
-        s1 = s.copy()
+        s1 = s_guess.copy()
         for _ in range(self.NEWTON):
             hs = 1e-7 * np.maximum(1e-2, np.abs(s1))
             _, D = m.evaluate(L, V, A, np.concatenate([s1, s1 + hs]))
-            r = s1 - s - dt * D[:k]
-            dr = 1.0 - dt * (D[k:] - D[:k]) / hs
+            r = s1 - s_base - gh * D[:k]
+            dr = 1.0 - gh * (D[k:] - D[:k]) / hs
             dr = np.where(dr < 0.1, 0.1, dr)  # keep the iteration moving toward the root
             s1 = np.maximum(s1 - np.clip(r / dr, -0.1, 0.1), 0.0)
         return a1, s1
@@ -191,41 +246,60 @@ class MusclePredictor:
 
 #: Excitation levels (fractions of [min, max]) at which the predictor is evaluated at once.
 EXCITATION_GRID = np.array([0.0, 0.25, 0.5, 0.75, 1.0])
+#: Iterations of the excitation root solve at most (each one batched predictor run).
+ROOT_ITERATIONS = 8
 
 
 def predict_on_grid(pred, path, a0, s0, u_lo, u_hi, h):
-    """Excitations (g, nm) on :data:`EXCITATION_GRID` between u_lo and u_hi and the predicted
-    tendon forces (g, nm) at t + h (one batched predictor run)."""
+    """Excitations (g, nm) on :data:`EXCITATION_GRID` between u_lo and u_hi, plus each
+    muscle's current activation a0 (where the activation dynamics switch between their
+    activation and deactivation time constants: the predicted force has a kink there), sorted
+    per muscle, and the predicted tendon forces (g, nm) at t + h (one batched predictor run)."""
     U = u_lo[None, :] + EXCITATION_GRID[:, None] * (u_hi - u_lo)[None, :]
+    U = np.sort(np.vstack([U, np.clip(a0, u_lo, u_hi)[None, :]]), axis=0)
     return U, pred.forces(path, a0, s0, U, h)
 
 
-def solve_excitations(pred, path, a0, s0, target, U, F, h):
-    """Per muscle the excitation whose predicted force at t + h is ``target`` (nm,): the grid
-    (U, F) from :func:`predict_on_grid` is inverted piecewise linearly in the segment that
-    brackets the target, the predictor evaluated there, and one secant step taken with the
-    nearer end of that segment. Targets outside the grid's range take its end excitations."""
+def solve_excitations(pred, path, a0, s0, target, U, F, h, tol: float = ROOT_TOLERANCE,
+                      iterations: int = ROOT_ITERATIONS):
+    """Per muscle the excitation whose predicted force at t + h is ``target`` (nm,) within
+    ``tol`` N (OpenSim's CMC root solve): the grid (U, F) from :func:`predict_on_grid` brackets
+    the target, then regula falsi with the Illinois modification, all muscles in one predictor
+    run per iteration. Targets outside the grid's range take its end excitations. Returns the
+    excitations (nm,) and the largest remaining force error (N) of the muscles inside the range."""
     g, nm = F.shape
     cols = np.arange(nm)
     above = F >= target[None, :]
     # first grid point at or above the target (forces rise with excitation)
-    j = np.where(above.any(axis=0), above.argmax(axis=0), g - 1)
-    j = np.clip(j, 1, g - 1)
-    u_a, u_b = U[j - 1, cols], U[j, cols]
-    f_a, f_b = F[j - 1, cols], F[j, cols]
-    den = np.where(np.abs(f_b - f_a) < 1e-12, 1.0, f_b - f_a)
-    u1 = np.clip(u_a + (target - f_a) * (u_b - u_a) / den, np.minimum(u_a, u_b), np.maximum(u_a, u_b))
+    j = np.clip(np.where(above.any(axis=0), above.argmax(axis=0), g - 1), 1, g - 1)
+    u_a, u_b = U[j - 1, cols].copy(), U[j, cols].copy()
+    f_a, f_b = F[j - 1, cols] - target, F[j, cols] - target  # f_a <= 0 <= f_b inside the range
     low, high = target <= F.min(axis=0), target >= F.max(axis=0)
-    u1 = np.where(low, U[0], np.where(high, U[-1], u1))
-    f1 = pred.forces(path, a0, s0, u1[None], h)[0]
-    near_a = np.abs(u1 - u_a) <= np.abs(u_b - u1)
-    u_n = np.where(f1 > target, u_a, u_b)
-    f_n = np.where(f1 > target, f_a, f_b)
-    u_n = np.where(np.abs(f1 - target) < ROOT_TOLERANCE, u1, u_n)
-    den = np.where(np.abs(f1 - f_n) < 1e-12, 1.0, f1 - f_n)
-    u2 = np.clip(u1 + (target - f1) * (u1 - u_n) / den, np.minimum(u1, u_n), np.maximum(u1, u_n))
-    del near_a
-    return np.where(low | high, u1, u2)
+    outside = low | high
+    u_out = np.where(low, U[0], U[-1])
+    best = np.where(np.abs(f_a) <= np.abs(f_b), u_a, u_b)
+    err = np.where(outside, 0.0, np.minimum(np.abs(f_a), np.abs(f_b)))
+    side = np.zeros(nm, dtype=int)
+    for _ in range(iterations):
+        if err.max() < tol:
+            break
+        den = f_b - f_a
+        u = np.where(den > 1e-12, u_a - f_a * (u_b - u_a) / np.where(den > 1e-12, den, 1.0), 0.5 * (u_a + u_b))
+        u = np.where(outside | (err < tol), best, u)
+        f = pred.forces(path, a0, s0, u[None], h)[0] - target
+        moved = ~outside & (err >= tol)
+        better = moved & (np.abs(f) < err)
+        best = np.where(better, u, best)
+        err = np.where(better, np.abs(f), err)
+        left = moved & (f < 0.0)
+        right = moved & (f >= 0.0)
+        # Illinois: an end kept twice in a row has its residual halved
+        f_b = np.where(left & (side == -1), 0.5 * f_b, f_b)
+        f_a = np.where(right & (side == 1), 0.5 * f_a, f_a)
+        u_a, f_a = np.where(left, u, u_a), np.where(left, f, f_a)
+        u_b, f_b = np.where(right, u, u_b), np.where(right, f, f_b)
+        side = np.where(left, -1, np.where(right, 1, side))
+    return np.where(outside, u_out, best), float(err.max())
 
 
 def _actuator_set(model, actuators, reserves) -> ActuatorSet:
@@ -263,8 +337,8 @@ class Tracker:
     def __init__(self, model, kinematics: DesiredKinematics, external_loads=None, *, tasks=None,
                  actuators: ActuatorSet | None = None, tendon: str = "native", muscles: bool = True,
                  interval: float = 0.01, step: float | None = None, target: str = "fast", bounds=None,
-                 predictor_substeps: int = 5, method: str = "BDF", rtol: float = 1e-4,
-                 prediction: str = "current", steps=None):
+                 predictor_substeps: int = 3, method: str = "BDF", rtol: float = 1e-4,
+                 prediction: str = "desired", steps=None):
         if target not in ("fast", "slow"):
             raise DataError(f"target must be 'fast' or 'slow', got {target!r}")
         if not interval > 0:
@@ -332,17 +406,16 @@ class Tracker:
             Tz = np.zeros((fm.nz, 0))
         return ev, M, wdot, Tz
 
-    def control(self, ti: float, x: np.ndarray):
-        """Excitations and controls (nm + na,) for [t_i, t_i + interval] from the state x, with the
-        QP status, its acceleration violation, the desired forces and the position errors."""
+    def control(self, ti: float, x: np.ndarray, window: float | None = None):
+        """Excitations and controls (nm + na,) for [t_i, t_i + window] (default: the control
+        interval) from the state x, with the QP status, its acceleration violation, the desired
+        forces and the position errors."""
         fm, L = self.fm, self.fm.layout
-        h = self.interval
+        h = self.interval if window is None else float(window)
         tf = ti + h
-        # errors at t_i from the simulated state; the QP at the state predicted for t_f from the
-        # current one moving with the desired accelerations (OpenSim's CMC takes the desired
-        # trajectory plus the current errors instead; that prediction misses the speed error's
-        # motion over the interval, which where a light segment carries a large prescribed load
-        # (the foot in stance: d(acceleration)/dq ~ 1e4-1e5 1/s^2) feeds the error back unstably)
+        # errors at t_i from the simulated state; the QP at the state predicted for t_f: the
+        # desired trajectory plus the errors at t_i (OpenSim's CMCActuatorSubsystem; default), or
+        # the current state moving with the desired accelerations (prediction='current')
         cs = fm.coords.state(x[L.z], x[L.w])
         q, u = cs.q, cs.v
         q_err, u_err = self.kin.q(ti) - q, self.kin.u(ti) - u
@@ -365,6 +438,7 @@ class Tracker:
             p = self.model.muscles.params
             ev0 = fm.evaluate(ti, x)
             path = (ev0.lengths, ev0.v_mt, ev.lengths, ev.v_mt)
+            self.last_path = path
             fopt = np.maximum(rigid_tendon_active_force_at_full_activation(p, ev.lengths, ev.v_mt), 1e-6)
             a0, s0 = x[L.a], x[L.s]
             U, F = predict_on_grid(self.pred, path, a0, s0, self.lo[:self.nm], self.hi[:self.nm], h)
@@ -380,13 +454,14 @@ class Tracker:
         A, b = A_full[self.S], a_des - g[self.S]
         lb, ub = np.concatenate(lo), np.concatenate(hi)
         y, status = self._solve(A, b, lb, ub)
+        self.last_qp = (A, b, lb, ub)
         viol = float(np.abs(A @ y - b).max()) if b.size else 0.0
         out = np.zeros(len(self.names))
         forces = np.zeros(len(self.names))
         if self.nm:
             target = y[:self.nm] * fopt
             forces[:self.nm] = target
-            out[:self.nm] = solve_excitations(self.pred, path, a0, s0, target, U, F, h)
+            out[:self.nm], self.last_root_error = solve_excitations(self.pred, path, a0, s0, target, U, F, h)
         if self.na:
             out[self.nm:] = y[self.nm:]
             forces[self.nm:] = y[self.nm:] * self.acts.optimal_force
@@ -424,29 +499,38 @@ class Tracker:
         return _integrate_state(fm, x, ti, tf, self.step, self.substeps, self.method, self.rtol)
 
     # ---------------------------------------------------------------- the run
-    def initial_state(self, t0: float, settle: int = 3) -> np.ndarray:
-        """The desired pose and speeds at t0; activations and tendon states from ``settle``
-        intervals of tracking from t0, restarted at t0 (OpenSim's CMC computes its initial
-        muscle states the same way, over 0.03 s)."""
+    def initial_state(self, t0: float) -> tuple[float, np.ndarray]:
+        """``(t_start, x)``: where tracking starts and its state (OpenSim's
+        ``CMC::computeInitialStates``). Without muscle states: t0 and the desired pose and
+        speeds. With muscles: at the desired pose of t0 (speeds held at zero) the muscles at
+        equilibrium at excitation 0.01; the controls for a window of :data:`INITIAL_WINDOW` s
+        from t0; the muscles at equilibrium at those excitations; the controls again; then the
+        muscle states integrated over the window with them (the MTUs moving along the desired
+        motion): tracking starts at t0 + INITIAL_WINDOW with the desired pose and speeds there
+        and those muscle states."""
         q0, u0 = self.kin.q(t0), self.kin.u(t0)
         fm = self.fm
-        x = fm.initial_state(q0, u0)
-        if not self.nm or settle <= 0:
-            return x
-        x_ref = x.copy()
+        if not self.nm:
+            return t0, fm.initial_state(q0, u0)
         L = fm.layout
-        for k in range(settle):
-            c, *_ = self.control(t0 + k * self.interval, x)
-            x = self.advance(t0 + k * self.interval, x, c)
-        a, s = x[L.a], x[L.s]
-        return fm.initial_state(q0, u0, activation=a, tendon_state=s) if L.ns else \
-            np.concatenate([x_ref[:L.a.start], a])
+        x = fm.initial_state(q0, u0, activation=np.full(self.nm, 0.01))
+        for k in range(2):
+            c, *_ = self.control(t0, x, window=INITIAL_WINDOW)
+            if k == 0:
+                x = fm.initial_state(q0, u0, activation=c[:self.nm])
+        _, a, s = self.pred.integrate(self.last_path, x[L.a], x[L.s], c[None, :self.nm], INITIAL_WINDOW)
+        t_start = t0 + INITIAL_WINDOW
+        q1, u1 = self.kin.q(t_start), self.kin.u(t_start)
+        return t_start, fm.initial_state(q1, u1, activation=a[0], tendon_state=s[0] if L.ns else None)
 
     def run(self, t0: float, t1: float, x0=None) -> TrackingResult:
         tic = _time.perf_counter()
+        if x0 is None:
+            t0, x = self.initial_state(t0)
+        else:
+            x = np.asarray(x0, float)
         n = max(int(np.floor((t1 - t0) / self.interval + 1e-6)), 1)  # the intervals that fit in [t0, t1]
         starts = t0 + self.step * self.substeps * np.arange(n)
-        x = self.initial_state(t0) if x0 is None else np.asarray(x0, float)
         xs = [x]
         ctrl = np.zeros((n, len(self.names)))
         desired = np.zeros_like(ctrl)

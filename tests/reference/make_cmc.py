@@ -18,7 +18,8 @@ Writes tests/reference/data/cmc_gait2392_walk.npz on a 10 ms grid: coordinates (
 activations, fiber lengths and excitations (controls) of the 92 muscles, every actuator force
 (Actuation_force: muscles, reserves, residuals), pErr, Kinematics_q (degrees), and the wall time
 of run(). With ``--keep DIR`` the raw results in DIR are re-read (no rerun); ``--t1 T`` ends the run
-at T s (file ``cmc_gait2392_walk_to_<T>.npz``).
+at T s (file ``cmc_gait2392_walk_to_<T>.npz``), ``--t0 T`` starts it at T s (file
+``cmc_gait2392_walk_from_<T0>_to_<T1>.npz``).
 """
 from __future__ import annotations
 
@@ -39,7 +40,7 @@ RRA_DIR = Path("/tmp/i20_ref/rra")
 T0, T1 = 0.5, 2.0
 
 
-def run(work: Path, t1: float | None = None) -> float:
+def run(work: Path, t1: float | None = None, t0: float | None = None) -> float:
     import opensim as osim  # the OpenSim environment only
     osim.Logger.addFileSink(str(work / "opensim_cmc.log"))
     if not (RRA_DIR / "wall.json").exists():
@@ -51,6 +52,8 @@ def run(work: Path, t1: float | None = None) -> float:
     tool = osim.CMCTool(str(work / "subject01_Setup_CMC.xml"))
     if t1 is not None:  # a shorter window (the whole stride takes hours on a loaded machine)
         tool.setFinalTime(t1)
+    if t0 is not None:
+        tool.setInitialTime(t0)
     tic = time.perf_counter()
     ok = tool.run()
     wall = time.perf_counter() - tic
@@ -62,12 +65,15 @@ def run(work: Path, t1: float | None = None) -> float:
 
 def main() -> None:
     t1 = float(sys.argv[sys.argv.index("--t1") + 1]) if "--t1" in sys.argv else None
-    default = Path("/tmp/i20_ref/cmc" if t1 is None else f"/tmp/i20_ref/cmc_{t1:g}")
+    t0 = float(sys.argv[sys.argv.index("--t0") + 1]) if "--t0" in sys.argv else None
+    tag = "" if t0 is None else f"_from_{t0:g}"
+    default = Path("/tmp/i20_ref/cmc" + tag if t1 is None else f"/tmp/i20_ref/cmc{tag}_{t1:g}")
     keep = Path(sys.argv[sys.argv.index("--keep") + 1]) if "--keep" in sys.argv else default
     if "--keep" not in sys.argv:
-        run(keep, t1)
-    global T1
+        run(keep, t1, t0)
+    global T0, T1
     T1 = T1 if t1 is None else t1
+    T0 = T0 if t0 is None else t0
     meta = json.loads((keep / "wall.json").read_text())
     res = keep / "ResultsCMC"
     out: dict[str, np.ndarray] = {}
@@ -83,7 +89,8 @@ def main() -> None:
     out["states"] = out["states"][:, keep_cols]
     out["states_names"] = np.array([names[i] for i in keep_cols])
     OUT.mkdir(parents=True, exist_ok=True)
-    np.savez_compressed(OUT / ("cmc_gait2392_walk.npz" if T1 == 2.0 else f"cmc_gait2392_walk_to_{T1:g}.npz"), wall_time=meta["wall_time"],
+    name = "cmc_gait2392_walk" + ("" if T0 == 0.5 else f"_from_{T0:g}") + ("" if T1 == 2.0 else f"_to_{T1:g}")
+    np.savez_compressed(OUT / f"{name}.npz", wall_time=meta["wall_time"],
                         opensim_version=meta["version"], t0=T0, t1=T1, **out)
     perr = out["perr"]
     rms = np.sqrt(np.mean(perr ** 2, axis=0))
