@@ -76,6 +76,26 @@ def test_fir_lowpass_passes_dc_and_low_frequencies_and_stops_high_ones():
     assert np.abs(lowpass_fir(np.full((200, 1), 3.0), dt, 6.0) - 3.0).max() < 1e-12
 
 
+def test_held_first_order_activation_is_the_exact_solution(skeleton):
+    """The closed form the CMC predictor uses against classical Runge-Kutta in 4000 steps, both
+    branches (activation, deactivation), from below the minimum activation too, and the rate
+    identity da/dt = f(a, u) at the end."""
+    from biomech.muscle.activation import activation_derivative, held_activation, held_first_order_activation
+    p = load_model(GAIT / "subject01_simbody.osim").muscles.params
+    rng = np.random.default_rng(20261223)
+    a0 = rng.uniform(0.0, 1.0, (6, p.n_muscles))
+    a0[0] = 0.0  # below the minimum activation (0.01)
+    u = rng.uniform(0.02, 1.0, (6, p.n_muscles))
+    for dt in (1e-4, 0.003, 0.01, 0.03, 0.2):
+        exact = held_first_order_activation(p, a0, u, dt)
+        assert np.abs(exact - held_activation(p, a0, u, dt, "first_order", steps=4000)).max() < 1e-8, dt
+        h = 1e-6
+        rate = (held_first_order_activation(p, a0, u, dt + h) - held_first_order_activation(p, a0, u, dt - h)) / (2 * h)
+        inside = exact > 0.0101  # the rate identity away from the minimum's kink
+        f = activation_derivative(p, exact, u, "first_order")
+        assert (np.abs(rate - f) / (1.0 + np.abs(f)))[inside].max() < 1e-5, dt
+
+
 def test_readers_on_the_shipped_files():
     tasks = read_tracking_tasks(GAIT / "gait2392_CMC_Tasks.xml")
     assert len(tasks) == 23
