@@ -31,10 +31,11 @@ def test_rra_then_track_from_its_outputs(tmp_path):
                "--coordinates", str(res / "subject01_walk1_RRA_Kinematics_q.sto"),
                "--external-loads", str(tmp_path / "subject01_walk1_grf.xml"),
                "--actuators", str(GAIT / "gait2392_CMC_Actuators.xml"), "--tasks", str(GAIT / "gait2392_CMC_Tasks.xml"),
-               "--constraints", str(GAIT / "gait2392_CMC_ControlConstraints.xml"), "--t0", "0.5", "--t1", "0.53",
+               "--constraints", str(GAIT / "gait2392_CMC_ControlConstraints.xml"), "--t0", "0.5", "--t1", "0.55",
                "--out", str(out), "--name", "walk"])
     assert rc == 0
     for suffix in ("states", "controls", "Actuation_force", "Kinematics_q", "pErr", "status"):
         assert (out / f"walk_{suffix}.sto").exists(), suffix
     perr = read_storage(out / "walk_pErr.sto")
-    assert np.all(np.isfinite(perr.data)) and perr.data.shape[0] == 3
+    # OpenSim's start: muscle states over 0.5-0.53 s, then the intervals at 0.53 and 0.54 s
+    assert np.all(np.isfinite(perr.data)) and perr.data.shape[0] == 2 and abs(perr.time[0] - 0.53) < 1e-9

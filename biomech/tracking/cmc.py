@@ -245,7 +245,7 @@ class MusclePredictor:
 
 
 #: Excitation levels (fractions of [min, max]) at which the predictor is evaluated at once.
-EXCITATION_GRID = np.array([0.0, 0.25, 0.5, 0.75, 1.0])
+EXCITATION_GRID = np.linspace(0.0, 1.0, 17)
 #: Iterations of the excitation root solve at most (each one batched predictor run).
 ROOT_ITERATIONS = 8
 
@@ -264,9 +264,11 @@ def solve_excitations(pred, path, a0, s0, target, U, F, h, tol: float = ROOT_TOL
                       iterations: int = ROOT_ITERATIONS):
     """Per muscle the excitation whose predicted force at t + h is ``target`` (nm,) within
     ``tol`` N (OpenSim's CMC root solve): the grid (U, F) from :func:`predict_on_grid` brackets
-    the target, then regula falsi with the Illinois modification, all muscles in one predictor
-    run per iteration. Targets outside the grid's range take its end excitations. Returns the
-    excitations (nm,) and the largest remaining force error (N) of the muscles inside the range."""
+    the target; then safeguarded Newton steps, each predictor run evaluating every muscle at its
+    current excitation and at a small step inside the bracket (the slope by finite differences),
+    falling back to the bracket's regula falsi point where Newton would leave it. Targets
+    outside the grid's range take its end excitations. Returns the excitations (nm,) and the
+    largest remaining force error (N) of the muscles inside the range."""
     g, nm = F.shape
     cols = np.arange(nm)
     above = F >= target[None, :]
@@ -279,26 +281,29 @@ def solve_excitations(pred, path, a0, s0, target, U, F, h, tol: float = ROOT_TOL
     u_out = np.where(low, U[0], U[-1])
     best = np.where(np.abs(f_a) <= np.abs(f_b), u_a, u_b)
     err = np.where(outside, 0.0, np.minimum(np.abs(f_a), np.abs(f_b)))
-    side = np.zeros(nm, dtype=int)
+    den = f_b - f_a
+    u = np.where(den > 1e-12, u_a - f_a * (u_b - u_a) / np.where(den > 1e-12, den, 1.0), 0.5 * (u_a + u_b))
     for _ in range(iterations):
         if err.max() < tol:
             break
-        den = f_b - f_a
-        u = np.where(den > 1e-12, u_a - f_a * (u_b - u_a) / np.where(den > 1e-12, den, 1.0), 0.5 * (u_a + u_b))
-        u = np.where(outside | (err < tol), best, u)
-        f = pred.forces(path, a0, s0, u[None], h)[0] - target
-        moved = ~outside & (err >= tol)
-        better = moved & (np.abs(f) < err)
+        live = ~outside & (err >= tol)
+        u = np.where(live, u, best)
+        du = 1e-4 * np.where(u_b - u > u - u_a, 1.0, -1.0) * np.maximum(u_b - u_a, 1e-3)
+        f2 = pred.forces(path, a0, s0, np.vstack([u, u + du]), h) - target
+        f, slope = f2[0], (f2[1] - f2[0]) / du
+        better = live & (np.abs(f) < err)
         best = np.where(better, u, best)
         err = np.where(better, np.abs(f), err)
-        left = moved & (f < 0.0)
-        right = moved & (f >= 0.0)
-        # Illinois: an end kept twice in a row has its residual halved
-        f_b = np.where(left & (side == -1), 0.5 * f_b, f_b)
-        f_a = np.where(right & (side == 1), 0.5 * f_a, f_a)
+        left = live & (f < 0.0)
+        right = live & (f >= 0.0)
         u_a, f_a = np.where(left, u, u_a), np.where(left, f, f_a)
         u_b, f_b = np.where(right, u, u_b), np.where(right, f, f_b)
-        side = np.where(left, -1, np.where(right, 1, side))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            newton = u - f / slope
+        den = f_b - f_a
+        falsi = np.where(den > 1e-12, u_a - f_a * (u_b - u_a) / np.where(den > 1e-12, den, 1.0), 0.5 * (u_a + u_b))
+        inside = np.isfinite(newton) & (newton > u_a) & (newton < u_b)
+        u = np.where(inside, newton, falsi)
     return np.where(outside, u_out, best), float(err.max())
 
 
@@ -337,7 +342,7 @@ class Tracker:
     def __init__(self, model, kinematics: DesiredKinematics, external_loads=None, *, tasks=None,
                  actuators: ActuatorSet | None = None, tendon: str = "native", muscles: bool = True,
                  interval: float = 0.01, step: float | None = None, target: str = "fast", bounds=None,
-                 predictor_substeps: int = 3, method: str = "BDF", rtol: float = 1e-4,
+                 predictor_substeps: int = 3, method: str = "BDF", rtol: float = 1e-4, first_step: float | None = None,
                  prediction: str = "desired", steps=None):
         if target not in ("fast", "slow"):
             raise DataError(f"target must be 'fast' or 'slow', got {target!r}")
@@ -345,6 +350,8 @@ class Tracker:
             raise DataError(f"the control interval must be positive, got {interval}")
         self.model, self.kin, self.target = model, kinematics, target
         self.method, self.rtol = method, float(rtol)
+        #: the adaptive plant's first step in every interval (s; None: scipy's estimate)
+        self.first_step = first_step
         if prediction not in ("current", "desired"):
             raise DataError(f"prediction must be 'current' or 'desired', got {prediction!r}")
         self.prediction = prediction
@@ -496,7 +503,7 @@ class Tracker:
                         if previous is None else
                         Controls(tuple(self.names), np.array([ti, tf]),
                                  np.stack([np.where(self.ramp, prev, controls), controls]), source="tracking"))
-        return _integrate_state(fm, x, ti, tf, self.step, self.substeps, self.method, self.rtol)
+        return _integrate_state(fm, x, ti, tf, self.step, self.substeps, self.method, self.rtol, self.first_step)
 
     # ---------------------------------------------------------------- the run
     def initial_state(self, t0: float) -> tuple[float, np.ndarray]:
@@ -525,11 +532,15 @@ class Tracker:
 
     def run(self, t0: float, t1: float, x0=None) -> TrackingResult:
         tic = _time.perf_counter()
+        settle = INITIAL_WINDOW if x0 is None and self.nm else 0.0
+        n = int(np.floor((t1 - t0 - settle) / self.interval + 1e-6))  # the intervals that fit in [t0, t1]
+        if n < 1:
+            raise DataError(f"tracking window [{t0:g}, {t1:g}] s holds no whole control interval of {self.interval:g} s"
+                            + (f" after the {settle:g} s of initial muscle states" if settle else ""))
         if x0 is None:
             t0, x = self.initial_state(t0)
         else:
             x = np.asarray(x0, float)
-        n = max(int(np.floor((t1 - t0) / self.interval + 1e-6)), 1)  # the intervals that fit in [t0, t1]
         starts = t0 + self.step * self.substeps * np.arange(n)
         xs = [x]
         ctrl = np.zeros((n, len(self.names)))
@@ -557,7 +568,7 @@ class Tracker:
                               extras={"step": self.step, "interval": self.interval, "controls": held})
 
 
-def _integrate_state(fm, x, ti, tf, step, substeps, method="BDF", rtol=1e-4):
+def _integrate_state(fm, x, ti, tf, step, substeps, method="BDF", rtol=1e-4, first_step=None):
     """The state at tf from x at ti with the held controls: BDF (``rtol``; the integrator is
     restarted every interval, where the controls jump), classical Runge-Kutta in ``step`` s steps
     (``method='rk4'``, for a model without muscle states), or linearly implicit Euler in ``step`` s
@@ -577,7 +588,8 @@ def _integrate_state(fm, x, ti, tf, step, substeps, method="BDF", rtol=1e-4):
     if method == "semi-implicit":
         res = integrate(fm, x, ti, tf, method=method, step=step, jacobian_interval=substeps, t_eval=[tf])
     else:
-        res = integrate(fm, x, ti, tf, method=method, rtol=rtol, atol=rtol * 1e-2, t_eval=[tf])
+        res = integrate(fm, x, ti, tf, method=method, rtol=rtol, atol=rtol * 1e-2, t_eval=[tf],
+                        first_step=None if first_step is None else min(first_step, tf - ti))
     return res.x[-1]
 
 
