@@ -287,33 +287,49 @@ def compare_with_opensim_cmc(model, res, ref) -> dict:
     return out
 
 
-@pytest.mark.skipif(not CMC_REF.exists(), reason="OpenSim CMC reference not generated (make_cmc.py --t1 0.8)")
-def test_cmc_against_opensim_0_5_to_0_8(cmc_model, rra_ref, loads):
-    """Against OpenSim 4.6's CMC on 0.5-0.8 s (its 0.03 s of initial muscle states, then 27
-    intervals): tracking errors, muscle-group forces (RMS difference within 25% of OpenSim's
-    group peak) and activations (correlation)."""
-    ref = np.load(CMC_REF)
-    res = _cmc_tracker(cmc_model, rra_ref, loads).run(0.5, 0.8)
+CMC_WINDOWS = {  # reference file: (t0, t1) of OpenSim's run (it tracks from t0 + 0.03 s)
+    CMC_REF: (0.5, 0.8),
+    REF / "cmc_gait2392_walk_from_1.35_to_1.6.npz": (1.35, 1.6),
+}
+
+
+@pytest.mark.parametrize("ref_file", list(CMC_WINDOWS), ids=["0.5-0.8 s", "1.35-1.6 s"])
+def test_cmc_against_opensim(cmc_model, rra_ref, loads, ref_file):
+    """Against OpenSim 4.6's CMC on two windows (its 0.03 s of initial muscle states, then the
+    10 ms intervals; 0.5-0.8 s: left stance, right swing to heel strike, the window the loop was
+    developed on; 1.35-1.6 s: right swing and left stance, not developed on): tracking errors,
+    muscle-group forces (RMS difference within 25% of OpenSim's group peak) and activations
+    (correlation >= 0.8)."""
+    ref = np.load(ref_file)
+    res = _cmc_tracker(cmc_model, rra_ref, loads).run(*CMC_WINDOWS[ref_file])
     assert not res.flagged.any()
     cmp = compare_with_opensim_cmc(cmc_model, res, ref)
+    perr = _perr_rms_deg(cmc_model, res)
+    theirs = {n: float(np.rad2deg(v)) if cmc_model.coord_motion[cmc_model.coord_index(n)] == "rotational"
+              else 1e3 * v for n, v in cmp["opensim_perr_rms"].items()}
     for name, (force_rel, corr) in cmp["groups"].items():
         print(f"{name:22s} force RMS / peak {force_rel:.3f}  activation correlation {corr:.3f}")
-    print({k: round(v, 3) for k, v in cmp["q_rms"].items()})
-    # tracking: every coordinate within 1 deg RMS (measured <= 0.31 deg, OpenSim 0.23) but the
-    # toes, which stay at OpenSim's own level (measured 5.4 / 2.7 deg against OpenSim's 5.3 / 1.3)
-    perr = _perr_rms_deg(cmc_model, res)
-    assert max(v for n, v in perr.items() if "mtp" not in n) < 0.5, perr
-    assert max(v for n, v in perr.items() if "mtp" in n) < 6.0, perr
+    print({n: (round(perr[n], 2), round(theirs[n], 2)) for n in perr})
+    # tracking: every coordinate but the toes within 1 deg (1 mm) RMS and within 0.3 of OpenSim's
+    # own pErr (measured: 0.5-0.8 s at most 0.31 deg against OpenSim's 0.23; 1.35-1.6 s knee_r
+    # 0.78 against OpenSim's 0.83). The toes (1 N m reserves on the lightest segment) stay at
+    # OpenSim's level: 5.4 / 2.7 deg against 5.3 / 1.3, and 6.8 / 11.6 against 4.5 / 10.4
+    body = [n for n in perr if "mtp" not in n]
+    assert max(perr[n] for n in body) < 1.0, perr
+    assert max(perr[n] - theirs[n] for n in body) < 0.3, (perr, theirs)
+    assert max(perr[n] - 1.6 * theirs[n] for n in perr if "mtp" in n) < 1.5, (perr, theirs)
     forces = {n: f for n, (f, _) in cmp["groups"].items()}
     corr = {n: c for n, (_, c) in cmp["groups"].items()}
-    # measured: every group within 0.14 of OpenSim's peak (tibialis anterior r 0.133, the rest
-    # below 0.08); correlations >= 0.83
+    # measured: every group within 0.14 of OpenSim's peak (0.5-0.8 s tibialis anterior r 0.133,
+    # 1.35-1.6 s gluteals r 0.10); correlations >= 0.83
     assert max(forces.values()) < 0.25, forces
-    # the left quadriceps sit at the 0.02 floor in both runs (OpenSim's rect_fem_l briefly 0.05):
-    # no correlation there; their summed activations differ by less than 0.02 RMS
-    assert np.isnan(corr["quadriceps l"]) or corr["quadriceps l"] >= 0.8
-    assert cmp["activation_rms"]["quadriceps l"] < 0.02
-    assert min(c for n, c in corr.items() if n != "quadriceps l") >= 0.8, corr
+    assert min(c for c in corr.values() if np.isfinite(c)) >= 0.8, corr
+    # a group whose activations sit at the 0.02 floor all along in our run (the left quadriceps
+    # over 0.5-0.8 s, the right over 1.35-1.6 s) has no correlation: OpenSim's IPOPT stops at its
+    # convergence criterion of 0.1 (the shipped setup) and leaves bumps up to 0.05 there, a slightly
+    # costlier point than the exact optimum daqp finds; their summed activations differ < 0.04 RMS
+    flat = [n for n, c in corr.items() if not np.isfinite(c)]
+    assert len(flat) <= 1 and all(cmp["activation_rms"][n] < 0.04 for n in flat), (flat, cmp["activation_rms"])
 
 
 def _perr_rms_deg(model, res) -> dict:
