@@ -1,9 +1,11 @@
 """Tracking (CMC) and residual reduction (RRA) of the gait2392 walk against OpenSim 4.6's
 CMCTool and RRATool on the shipped setups (as tests/reference/make_cmc.py and make_rra.py).
 
-CMC is timed per 10 ms control interval: ours over the whole stride (0.5-2.0 s, 150 intervals),
-OpenSim's over 0.5-0.6 s (10 intervals plus its 0.03 s of initial muscle states), since its whole
-stride takes tens of minutes. RRA is timed per call over the whole stride on both sides."""
+CMC side by side on the same window, 0.5-0.6 s (both sides: the 0.03 s of initial muscle
+states, then the 10 ms intervals from 0.53 s, six of them: OpenSim integrates to t1 - 0.01),
+since OpenSim's whole stride takes hours here; ours alone over the whole stride (0.5-1.99 s:
+initial states and 146 intervals) against real time. RRA is timed per call over the whole
+stride on both sides."""
 from __future__ import annotations
 
 import shutil
@@ -52,8 +54,14 @@ def entries(quick: bool = False) -> list[Entry]:
     for f in RRA_FILES:
         shutil.copy(GAIT / f, rra_dir / f)
     t1 = 0.6 if quick else T1
-    cmc_t1 = 0.6 if quick else 1.99  # OpenSim 4.6's RRA kinematics end at 1.999 s: 149 whole intervals
-    n_ours = int(round((cmc_t1 - T0) / 0.01))
+    cmc_t1 = 0.6 if quick else 1.99  # OpenSim 4.6's RRA kinematics end at 1.999 s
+    n_stride = int(round((cmc_t1 - T0 - 0.03) / 0.01))
+    n_window = int(round((OSIM_CMC_T1 - 0.01 - T0 - 0.03) / 0.01))
+
+    def ours_cmc_window():
+        res, _ = run_setup(cmc_dir / "subject01_Setup_CMC.xml", out_dir=cmc_dir / "ours_window",
+                           t1=OSIM_CMC_T1 - 0.01)
+        return res
 
     def ours_cmc():
         res, _ = run_setup(cmc_dir / "subject01_Setup_CMC.xml", out_dir=cmc_dir / "ours", t1=cmc_t1)
@@ -83,14 +91,20 @@ def entries(quick: bool = False) -> list[Entry]:
     note = ("gait2392 walk, shipped setups (data/gait2392/subject01_Setup_CMC.xml, _Setup_RRA.xml with their "
             "tasks, actuators and control constraints). ")
     return [
-        Entry(name="tracking (CMC): gait2392 walk, 92 Thelen muscles, per 10 ms interval", unit="interval",
-              ours=ours_cmc, opensim=theirs_cmc, ours_units=n_ours, opensim_units=int(round((OSIM_CMC_T1 - T0) / 0.01)),
-              target_ratio=50.0, target_s=0.01, repeats=1, opensim_repeats=1,
-              notes=note + f"Ours: `biomech.tools.tracking.run_setup` over {T0}-{cmc_t1} s (reading the files, "
-                           "settling the muscles over 0.03 s, every interval's QP, predictor and BDF plant, "
-                           "writing the results); OpenSim: `CMCTool(setup).run()` over 0.5-0.6 s, its 0.03 s of "
-                           "initial muscle states included. Model: the scaled model with OpenSim 4.6's RRA torso "
-                           "COM; desired kinematics: OpenSim 4.6's RRA output. Real time is 0.01 s per interval."),
+        Entry(name="tracking (CMC): gait2392 walk 0.5-0.6 s, 92 Thelen muscles, per 10 ms interval", unit="interval",
+              ours=ours_cmc_window, opensim=theirs_cmc, ours_units=n_window, opensim_units=n_window,
+              target_ratio=50.0, repeats=1, opensim_repeats=1,
+              notes=note + "Both sides over 0.5-0.6 s: reading the files, the 0.03 s of initial muscle states, "
+                           f"then {n_window} intervals from 0.53 s (OpenSim integrates to its final time minus "
+                           "one interval; ours is given that end), writing the results; ours "
+                           "`biomech.tools.tracking.run_setup`, OpenSim `CMCTool(setup).run()`. Per interval: the "
+                           "whole call divided by the intervals. Model: the scaled model with OpenSim 4.6's RRA "
+                           "torso COM; desired kinematics: OpenSim 4.6's RRA output."),
+        Entry(name="tracking (CMC): gait2392 walk, the whole stride, per 10 ms interval", unit="interval",
+              ours=ours_cmc, opensim=None, ours_units=n_stride, target_s=0.01, repeats=1,
+              notes=note + f"Ours alone over {T0}-{cmc_t1} s (the initial muscle states and {n_stride} intervals: "
+                           "every interval's predictor, QP, root solve and BDF plant); real time is 0.01 s per "
+                           "interval."),
         Entry(name="residual reduction (RRA): gait2392 walk, torso COM adjusted, 1 ms intervals", unit="call",
               ours=ours_rra, opensim=theirs_rra, target_ratio=50.0, repeats=1, opensim_repeats=1,
               notes=note + f"Both: {T0}-{t1} s, kinematics low-passed at 6 Hz, the torso COM adjusted from the "

@@ -89,7 +89,7 @@ def register(subparsers) -> None:
                                   "fully-activated")
     p.add_argument("--interval", type=float, default=None, help="control interval, s (default: the setup's, 0.01)")
     p.add_argument("--method", default="BDF", choices=("BDF", "semi-implicit"), help="plant integrator")
-    p.add_argument("--rtol", type=float, default=1e-4, help="BDF relative tolerance")
+    p.add_argument("--rtol", type=float, default=3e-4, help="BDF relative tolerance of the plant")
     p.set_defaults(func=run_track)
     r = subparsers.add_parser("rra", help="residual reduction: adjust the torso COM, track with joint torques "
                                           "(OpenSim RRA)")

@@ -51,8 +51,8 @@ from biomech.model.actuators import ActuatorSet, actuator_generalized_forces, mo
 from biomech.inverse.so_frames import build_frame_qp, coordinate_reduction, solve_frame_qp
 from biomech.io.cmc_setup import TrackingTask
 from biomech.tracking.kinematics import DesiredKinematics, desired_kinematics
-from biomech.muscle.activation import activation_models, held_first_order_activation
 from biomech.muscle.rigid_tendon_forces import rigid_tendon_active_force_at_full_activation
+from biomech.tracking.predictor import MusclePredictor, predict_on_grid, solve_excitations
 
 #: CMC's lowest muscle excitation (``CMC::extendAddToSystem`` raises smaller minimum controls to it).
 CMC_MIN_EXCITATION = 0.02
@@ -60,8 +60,6 @@ CMC_MIN_EXCITATION = 0.02
 DEFAULT_KP, DEFAULT_KV = 100.0, 20.0
 #: The window of OpenSim's initial muscle states (``CMC::computeInitialStates``), s.
 INITIAL_WINDOW = 0.03
-#: The tolerance of the excitation root solve, as OpenSim's CMC (N).
-ROOT_TOLERANCE = 4.0e-3
 
 
 def default_tasks(model) -> tuple:
@@ -145,168 +143,6 @@ def held_controls(names, starts: np.ndarray, t_end: float, values: np.ndarray, r
     return Controls(tuple(names), np.asarray(t, float), np.asarray(v, float), source="tracking")
 
 
-def hermite_path(path, f: float, h: float):
-    """MTU lengths and lengthening speeds (nm,) at the fraction f of an interval of h s, on the
-    cubic Hermite curve through ``path`` = (l0, v0, l1, v1) (lengths and speeds at both ends):
-    length and speed consistent with each other, exact for a cubic motion."""
-    l0, v0, l1, v1 = path
-    f2, f3 = f * f, f * f * f
-    l = (2 * f3 - 3 * f2 + 1) * l0 + (f3 - 2 * f2 + f) * h * v0 + (3 * f2 - 2 * f3) * l1 + (f3 - f2) * h * v1
-    v = ((6 * f2 - 6 * f) * l0 + (6 * f2 - 6 * f) * -l1) / h + (3 * f2 - 4 * f + 1) * v0 + (3 * f2 - 2 * f) * v1
-    return l, v
-
-
-#: The diagonal coefficient of the two-stage, second-order, L-stable SDIRK scheme (Alexander 1977).
-SDIRK_GAMMA = 1.0 - np.sqrt(0.5)
-
-
-class MusclePredictor:
-    """Tendon forces at the end of an interval from constant excitations (OpenSim's CMC actuator
-    predictor): each muscle's activation and tendon states alone, the MTU moving along a cubic
-    between its lengths and speeds at the interval's ends (:func:`hermite_path`), in ``n_sub``
-    steps (at least; none longer than ``max_step`` s) of the two-stage, second-order, L-stable
-    singly diagonally implicit Runge-Kutta scheme (:data:`SDIRK_GAMMA`); every stage solved per muscle by Newton iterations with
-    finite-difference derivatives, all excitation rows and muscles at once."""
-
-    def __init__(self, muscles, n_sub: int = 3, max_step: float | None = 0.01 / 3):
-        self.m = muscles
-        self.n_sub = n_sub
-        #: longer windows (the initial 0.03 s) take more steps: none longer than this (s)
-        self.max_step = max_step
-        self.st = np.asarray(muscles.stateful, dtype=int)
-        #: every muscle on OpenSim's first-order activation: activations in closed form
-        self.exact_activation = bool(np.all(activation_models(muscles.p, muscles.activation_model) == "first_order"))
-
-    def forces(self, path, a0, s0, u, h):
-        """Tendon forces (k, nm) at t + h for k excitation rows u (k, nm) from activations a0 and
-        tendon states s0 (nm,); ``path`` = (l0, v0, l1, v1): MTU lengths and lengthening speeds
-        (nm,) at t and t + h."""
-        return self.integrate(path, a0, s0, u, h)[0]
-
-    def integrate(self, path, a0, s0, u, h):
-        """(F, a, s) at t + h: tendon forces, activations and tendon states (k rows each) from
-        the excitation rows u (k, nm), as :meth:`forces`."""
-        k = u.shape[0]
-        a = np.tile(a0, (k, 1))
-        s = np.tile(s0, (k, 1))
-        n_sub = max(self.n_sub, int(np.ceil(h / self.max_step - 1e-9))) if self.max_step else self.n_sub
-        dt = h / n_sub
-        g = SDIRK_GAMMA
-        exact = self.exact_activation
-        p = self.m.p
-        for j in range(n_sub):
-            # stage 1 at t + g dt, stage 2 at the step's end; f(Y1) = (Y1 - y) / (g dt)
-            l, v = hermite_path(path, (j + g) / n_sub, h)
-            a_s = held_first_order_activation(p, a0, u, (j + g) * dt) if exact else None
-            a1, s1 = self._stage(l, v, a, s, a, s, u, g * dt, a_s)
-            ab = a + (1.0 - g) / g * (a1 - a)
-            sb = s + (1.0 - g) / g * (s1 - s)
-            l, v = hermite_path(path, (j + 1.0) / n_sub, h)
-            a_s = held_first_order_activation(p, a0, u, (j + 1.0) * dt) if exact else None
-            a, s = self._stage(l, v, ab, sb, a1, s1, u, g * dt, a_s)
-        l1, v1 = path[2], path[3]
-        F, _ = self.m.evaluate(np.broadcast_to(l1, (k, l1.size)), np.broadcast_to(v1, (k, v1.size)), a, s)
-        return F, a, s
-
-    def _stage(self, l, v, a_base, s_base, a_guess, s_guess, u, gh, a_exact=None):
-        """One implicit stage ``Y = base + gh f(Y)``: the activation first (it does not depend on
-        the tendon state; ``a_exact`` when known in closed form, else ``NEWTON`` Newton
-        iterations), then the tendon states at that activation (``NEWTON`` iterations; the step
-        limited to 0.1 F0)."""
-        m, st = self.m, self.st
-        k, nm = a_base.shape
-        if a_exact is not None:
-            a1 = a_exact
-        else:
-            ha = 1e-7
-            a1 = a_guess.copy()
-            U2 = np.concatenate([u, u])
-            for _ in range(self.NEWTON):
-                ra = m.activation_rate(np.concatenate([a1, a1 + ha]), U2)
-                r = a1 - a_base - gh * ra[:k]
-                dr = 1.0 - gh * (ra[k:] - ra[:k]) / ha
-                a1 = np.clip(a1 - r / np.where(dr < 0.1, 0.1, dr), 0.0, 1.0)
-        if st.size == 0:
-            return a1, s_base
-        L = np.broadcast_to(l, (2 * k, nm))
-        V = np.broadcast_to(v, (2 * k, nm))
-        A = np.concatenate([a1, a1])
-        s1 = s_guess.copy()
-        for _ in range(self.NEWTON):
-            hs = 1e-7 * np.maximum(1e-2, np.abs(s1))
-            _, D = m.evaluate(L, V, A, np.concatenate([s1, s1 + hs]))
-            r = s1 - s_base - gh * D[:k]
-            dr = 1.0 - gh * (D[k:] - D[:k]) / hs
-            dr = np.where(dr < 0.1, 0.1, dr)  # keep the iteration moving toward the root
-            s1 = np.maximum(s1 - np.clip(r / dr, -0.1, 0.1), 0.0)
-        return a1, s1
-
-    NEWTON = 2
-
-
-#: Excitation levels (fractions of [min, max]) at which the predictor is evaluated at once.
-EXCITATION_GRID = np.linspace(0.0, 1.0, 17)
-#: Iterations of the excitation root solve at most (each one batched predictor run).
-ROOT_ITERATIONS = 8
-
-
-def predict_on_grid(pred, path, a0, s0, u_lo, u_hi, h):
-    """Excitations (g, nm) on :data:`EXCITATION_GRID` between u_lo and u_hi, plus each
-    muscle's current activation a0 (where the activation dynamics switch between their
-    activation and deactivation time constants: the predicted force has a kink there), sorted
-    per muscle, and the predicted tendon forces (g, nm) at t + h (one batched predictor run)."""
-    U = u_lo[None, :] + EXCITATION_GRID[:, None] * (u_hi - u_lo)[None, :]
-    U = np.sort(np.vstack([U, np.clip(a0, u_lo, u_hi)[None, :]]), axis=0)
-    return U, pred.forces(path, a0, s0, U, h)
-
-
-def solve_excitations(pred, path, a0, s0, target, U, F, h, tol: float = ROOT_TOLERANCE,
-                      iterations: int = ROOT_ITERATIONS):
-    """Per muscle the excitation whose predicted force at t + h is ``target`` (nm,) within
-    ``tol`` N (OpenSim's CMC root solve): the grid (U, F) from :func:`predict_on_grid` brackets
-    the target; then safeguarded Newton steps, each predictor run evaluating every muscle at its
-    current excitation and at a small step inside the bracket (the slope by finite differences),
-    falling back to the bracket's regula falsi point where Newton would leave it. Targets
-    outside the grid's range take its end excitations. Returns the excitations (nm,) and the
-    largest remaining force error (N) of the muscles inside the range."""
-    g, nm = F.shape
-    cols = np.arange(nm)
-    above = F >= target[None, :]
-    # first grid point at or above the target (forces rise with excitation)
-    j = np.clip(np.where(above.any(axis=0), above.argmax(axis=0), g - 1), 1, g - 1)
-    u_a, u_b = U[j - 1, cols].copy(), U[j, cols].copy()
-    f_a, f_b = F[j - 1, cols] - target, F[j, cols] - target  # f_a <= 0 <= f_b inside the range
-    low, high = target <= F.min(axis=0), target >= F.max(axis=0)
-    outside = low | high
-    u_out = np.where(low, U[0], U[-1])
-    best = np.where(np.abs(f_a) <= np.abs(f_b), u_a, u_b)
-    err = np.where(outside, 0.0, np.minimum(np.abs(f_a), np.abs(f_b)))
-    den = f_b - f_a
-    u = np.where(den > 1e-12, u_a - f_a * (u_b - u_a) / np.where(den > 1e-12, den, 1.0), 0.5 * (u_a + u_b))
-    for _ in range(iterations):
-        if err.max() < tol:
-            break
-        live = ~outside & (err >= tol)
-        u = np.where(live, u, best)
-        du = 1e-4 * np.where(u_b - u > u - u_a, 1.0, -1.0) * np.maximum(u_b - u_a, 1e-3)
-        f2 = pred.forces(path, a0, s0, np.vstack([u, u + du]), h) - target
-        f, slope = f2[0], (f2[1] - f2[0]) / du
-        better = live & (np.abs(f) < err)
-        best = np.where(better, u, best)
-        err = np.where(better, np.abs(f), err)
-        left = live & (f < 0.0)
-        right = live & (f >= 0.0)
-        u_a, f_a = np.where(left, u, u_a), np.where(left, f, f_a)
-        u_b, f_b = np.where(right, u, u_b), np.where(right, f, f_b)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            newton = u - f / slope
-        den = f_b - f_a
-        falsi = np.where(den > 1e-12, u_a - f_a * (u_b - u_a) / np.where(den > 1e-12, den, 1.0), 0.5 * (u_a + u_b))
-        inside = np.isfinite(newton) & (newton > u_a) & (newton < u_b)
-        u = np.where(inside, newton, falsi)
-    return np.where(outside, u_out, best), float(err.max())
-
-
 def _actuator_set(model, actuators, reserves) -> ActuatorSet:
     acts = ActuatorSet(())
     if actuators is not None:
@@ -337,12 +173,17 @@ class Tracker:
     ``tendon``: the ForwardModel's tendon formulation ('native' = the muscles' own, compliant
     for Thelen and Millard; 'fully-activated'; 'rigid'); ``muscles`` False drives the model by
     its actuators only (RRA). ``bounds``: {actuator or muscle name: (min, max)} control bounds
-    (control constraints) over the actuators' own."""
+    (control constraints) over the actuators' own. ``prediction``: the state the QP is set up
+    at, 'desired' (OpenSim's) or 'current' (see :meth:`control`); ``predictor_substeps``: the
+    predictor's SDIRK steps per interval; ``method``/``rtol``/``first_step``/``step``: the plant's
+    integrator. After each :meth:`control`: ``last_path`` (the MTU path the predictor used),
+    ``last_root_error`` (N, the root solve's largest remaining force error) and ``last_qp``
+    (A, b, lb, ub of the interval's QP in scaled forces)."""
 
     def __init__(self, model, kinematics: DesiredKinematics, external_loads=None, *, tasks=None,
                  actuators: ActuatorSet | None = None, tendon: str = "native", muscles: bool = True,
                  interval: float = 0.01, step: float | None = None, target: str = "fast", bounds=None,
-                 predictor_substeps: int = 3, method: str = "BDF", rtol: float = 1e-4, first_step: float | None = None,
+                 predictor_substeps: int = 3, method: str = "BDF", rtol: float = 3e-4, first_step: float | None = 2e-4,
                  prediction: str = "desired", steps=None):
         if target not in ("fast", "slow"):
             raise DataError(f"target must be 'fast' or 'slow', got {target!r}")
@@ -391,6 +232,7 @@ class Tracker:
         self.pred = MusclePredictor(fm.muscles, predictor_substeps) if self.nm else None
         # muscles hold their excitation over an interval (CMC requires it); an actuator ramps to
         # its new control unless ``steps`` (control constraints' use_steps) says it steps
+        self.last_path, self.last_root_error, self.last_qp = None, 0.0, None
         steps = steps or {}
         self.ramp = np.array([False] * self.nm + [not steps.get(n, False) for n in self.acts.names], bool)
 
@@ -607,11 +449,12 @@ def track(model, coordinates, external_loads=None, *, t0: float | None = None, t
     ``control_bounds``: {name: (min, max)} (a control-constraints file read by
     :func:`biomech.io.cmc_setup.read_control_constraints`); ``tendon``: 'native' (the muscles'
     own, compliant for Thelen/Millard), 'fully-activated' or 'rigid'; ``interval``: the control
-    interval (s); ``step``: the integration step (default interval / 5); ``lowpass``: FIR cut-off
-    of the desired kinematics (Hz; None: no filtering, as CMC's default); ``target``: 'fast'
-    (accelerations met exactly, CMC) or 'slow' (weighted, RRA); ``initial_state``: a state
-    vector (default: the desired pose and speeds, muscles settled over 0.03 s); ``options``:
-    :class:`Tracker`'s (``method``, ``rtol``, ``prediction``, ``predictor_substeps``)."""
+    interval (s); ``step``: the fixed-step plant's step (default interval / 5); ``lowpass``: FIR
+    cut-off of the desired kinematics (Hz; None: no filtering, as CMC's default); ``target``:
+    'fast' (accelerations met exactly, CMC) or 'slow' (weighted, RRA); ``initial_state``: a
+    state vector at t0 (default: OpenSim's initial muscle states over 0.03 s, tracking from
+    t0 + 0.03 s, :meth:`Tracker.initial_state`); ``options``: :class:`Tracker`'s (``method``,
+    ``rtol``, ``first_step``, ``prediction``, ``predictor_substeps``)."""
     if not hasattr(coordinates, "labels") or (external_loads is not None and not hasattr(external_loads, "forces")):
         raise DataError("track takes a coordinates Table and an ExternalLoads object (biomech.tools.tracking.track "
                         "reads files)")
