@@ -214,10 +214,10 @@ def test_written_states_and_controls_restart_the_forward_simulation(cmc_model, r
     from biomech.forward.state import initial_values_from_table
 
     acts = read_actuators(GAIT / "gait2392_CMC_Actuators.xml", cmc_model)
-    # semi-implicit: 1e-5, not 0: since the shared hybrid integrator (numerics/hybrid.py) the replay,
-    # one run over the whole span, refreshes its Jacobian on its own schedule across the tracker's
-    # 10 ms interval boundaries (measured 1.2e-6 on the native tendons)
-    for tendon, method, tol in (("native", "semi-implicit", 1e-5), ("fully-activated", "semi-implicit", 1e-5),
+    # semi-implicit: the replay is one run over the whole span whose Jacobian refresh schedule
+    # (numerics/hybrid.py) crosses the tracker's 10 ms interval boundaries: measured 2.5e-9 over
+    # 0.53-0.56 s on the native tendons, 0 on the fully-activated ones
+    for tendon, method, tol in (("native", "semi-implicit", 1e-6), ("fully-activated", "semi-implicit", 1e-6),
                                 ("native", "BDF", 2e-2)):
         tracker = _cmc_tracker(cmc_model, rra_ref, loads, tendon=tendon, method=method, step=0.001)
         res = tracker.run(0.5, 0.56)
