@@ -233,6 +233,7 @@ class Tracker:
         # muscles hold their excitation over an interval (CMC requires it); an actuator ramps to
         # its new control unless ``steps`` (control constraints' use_steps) says it steps
         self.last_path, self.last_root_error, self.last_qp = None, 0.0, None
+        self._act_data = model.data()  # Pinocchio work buffer of the actuators' generalized forces
         steps = steps or {}
         self.ramp = np.array([False] * self.nm + [not steps.get(n, False) for n in self.acts.names], bool)
 
@@ -249,7 +250,7 @@ class Tracker:
         wdot = ev.xdot[fm.layout.w]
         q = ev.cs.q
         if self.na:
-            T = actuator_generalized_forces(model, self.acts, q[None])[0]
+            T = actuator_generalized_forces(model, self.acts, q[None], data=self._act_data)[0]
             Tz = (coordinate_reduction(model, q[None], self.free)[0].T @ T) if model.couplers else T[self.free]
         else:
             Tz = np.zeros((fm.nz, 0))
