@@ -112,3 +112,16 @@ def test_chattering_switches_raise_a_clear_error():
     with pytest.raises(SolverError, match="chattering"):
         integrate_hybrid(lambda t, y: np.array([-1.0]), (0.0, 2.0), np.array([0.5]), np.linspace(0, 2, 5),
                          method="RK45", modes=Chatter())
+
+
+def test_a_first_step_longer_than_a_segment_after_a_switch_is_dropped_there():
+    """The first impact at sqrt(2/g) = 0.4515 s; the span ends 1e-5 s later: the last segment is
+    shorter than the requested first step, which applies to the first segment only where it fits
+    (solve_ivp refuses a first step beyond its span)."""
+    t_hit = np.sqrt(2.0 / G)
+    t1 = t_hit + 1e-5
+    res = integrate_hybrid(lambda t, y: np.array([y[1], -G]), (0.0, t1), np.array([1.0, 0.0]), np.array([t1]),
+                           method="RK45", modes=Bounce(0.8), rtol=1e-10, atol=1e-12, first_step=1e-3)
+    assert res.status == 0 and res.segments == 2
+    v = 0.8 * np.sqrt(2.0 * G)  # ballistic from the floor after the impact
+    np.testing.assert_allclose(res.y[-1], [v * 1e-5 - 0.5 * G * 1e-10, v - G * 1e-5], atol=1e-9)

@@ -132,6 +132,8 @@ def _terminal(event):
 
 
 def _segment(fun, t, t1, y, method, t_eval, events, kw, label):
+    if kw.get("first_step") is not None and kw["first_step"] > t1 - t:  # a segment shorter than it
+        kw = dict(kw, first_step=None)
     try:
         return solve_ivp(fun, (t, t1), y, method=method, t_eval=t_eval, events=events, **kw)
     except SolverError:
