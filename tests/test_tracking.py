@@ -311,17 +311,17 @@ def test_cmc_against_opensim(cmc_model, rra_ref, loads, ref_file):
         print(f"{name:22s} force RMS / peak {force_rel:.3f}  activation correlation {corr:.3f}")
     print({n: (round(perr[n], 2), round(theirs[n], 2)) for n in perr})
     # tracking: every coordinate but the toes within 1 deg (1 mm) RMS and within 0.3 of OpenSim's
-    # own pErr (measured: 0.5-0.8 s at most 0.31 deg against OpenSim's 0.23; 1.35-1.6 s knee_r
-    # 0.78 against OpenSim's 0.83). The toes (1 N m reserves on the lightest segment) stay at
-    # OpenSim's level: 5.4 / 2.7 deg against 5.3 / 1.3, and 6.8 / 11.6 against 4.5 / 10.4
+    # own pErr (measured: 0.5-0.8 s at most 0.30 deg against OpenSim's 0.23; 1.35-1.6 s knee_r
+    # 0.81 against OpenSim's 0.83). The toes (1 N m reserves on the lightest segment) stay at
+    # OpenSim's level: 5.3 / 2.7 deg against 5.3 / 1.3, and 6.8 / 11.5 against 4.5 / 10.4
     body = [n for n in perr if "mtp" not in n]
     assert max(perr[n] for n in body) < 1.0, perr
     assert max(perr[n] - theirs[n] for n in body) < 0.3, (perr, theirs)
     assert max(perr[n] - 1.6 * theirs[n] for n in perr if "mtp" in n) < 1.5, (perr, theirs)
     forces = {n: f for n, (f, _) in cmp["groups"].items()}
     corr = {n: c for n, (_, c) in cmp["groups"].items()}
-    # measured: every group within 0.14 of OpenSim's peak (0.5-0.8 s tibialis anterior r 0.133,
-    # 1.35-1.6 s gluteals r 0.10); correlations >= 0.83
+    # measured: every group within 0.14 of OpenSim's peak (0.5-0.8 s tibialis anterior r 0.139,
+    # 1.35-1.6 s gluteals r 0.10); correlations >= 0.84
     assert max(forces.values()) < 0.25, forces
     assert min(c for c in corr.values() if np.isfinite(c)) >= 0.8, corr
     # a group whose activations sit at the 0.02 floor all along in our run (the left quadriceps
