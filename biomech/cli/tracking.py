@@ -22,7 +22,8 @@ def _common(p) -> None:
     p.add_argument("--actuators", action="append", default=None, help="force-set .xml (repeatable)")
     p.add_argument("--tasks", default=None, help="CMC tasks .xml (default: every free coordinate, kp 100, kv 20)")
     p.add_argument("--constraints", default=None, help="control constraints .xml (ControlSet)")
-    p.add_argument("--t0", type=float, default=None, help="start, s")
+    p.add_argument("--t0", type=float, default=None,
+                   help="start, s (track: muscle states over the first 0.03 s, tracking from t0 + 0.03, as OpenSim)")
     p.add_argument("--t1", type=float, default=None, help="end, s")
     p.add_argument("--out", default=None, help="results folder (default: the setup's results_directory, or .)")
     p.add_argument("--name", default=None, help="output name prefix (default: the setup's tool name)")
