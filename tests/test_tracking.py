@@ -154,6 +154,28 @@ def test_rra_tracking_short_window_follows_opensim_kinematics(skeleton, loads, r
     assert np.abs(torso.com - out.adjustment.com_after).max() < 1e-15
 
 
+def test_rra_whole_stride_matches_opensim_kinematics_and_residuals(skeleton, loads, rra_ref):
+    """OpenSim 4.6's RRATool on the shipped setup (0.5-2.0 s, 1500 intervals of 1 ms): the
+    adjusted kinematics on every coordinate (measured: at most 0.015 deg RMS, mtp_angle_l; with
+    the QP set up at the current state moving with the desired accelerations instead of
+    OpenSim's desired state plus the errors, the toes were 0.81 deg off and the ankles 0.47) and
+    the final average residuals (measured within 0.012 N m of OpenSim's)."""
+    kin = desired_kinematics(skeleton, read_storage(GAIT / "subject01_walk1_ik.mot"), lowpass=6.0)
+    acts = read_actuators(GAIT / "gait2392_RRA_Actuators.xml", skeleton)
+    constraints = GAIT / "gait2392_RRA_ControlConstraints.xml"
+    out = rra(skeleton, kin, loads, acts, t0=0.5, t1=2.0, tasks=read_tracking_tasks(GAIT / "gait2392_RRA_Tasks.xml"),
+              control_bounds=read_control_constraints(constraints), steps=read_control_steps(constraints))
+    assert not out.tracking.flagged.any()
+    sim = out.tracking.simulation
+    rms = _rms_by_coordinate(skeleton, sim.time, sim.q, rra_ref["q_full_time"], rra_ref["q_names"],
+                             rra_ref["q_full_deg"])
+    worst = max(rms, key=rms.get)
+    assert rms[worst] < 0.05, (worst, rms[worst])
+    theirs = dict(zip([str(n) for n in rra_ref["avg_residual_names"]], rra_ref["avg_residuals"]))
+    for k, v in theirs.items():
+        assert out.residuals_after[k] == pytest.approx(v, abs=0.03), (k, out.residuals_after[k], v)
+
+
 # ------------------------------------------------------------------------------ CMC
 @pytest.fixture(scope="module")
 def cmc_model(rra_ref, tmp_path_factory):
