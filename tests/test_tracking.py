@@ -156,7 +156,7 @@ def test_rra_tracking_short_window_follows_opensim_kinematics(skeleton, loads, r
 
 def test_rra_whole_stride_matches_opensim_kinematics_and_residuals(skeleton, loads, rra_ref):
     """OpenSim 4.6's RRATool on the shipped setup (0.5-2.0 s, 1500 intervals of 1 ms): the
-    adjusted kinematics on every coordinate (measured: at most 0.015 deg RMS, mtp_angle_l; with
+    adjusted kinematics on every coordinate (measured: at most 0.017 deg RMS, mtp_angle_l; with
     the QP set up at the current state moving with the desired accelerations instead of
     OpenSim's desired state plus the errors, the toes were 0.81 deg off and the ankles 0.47) and
     the final average residuals (measured within 0.012 N m of OpenSim's)."""

@@ -414,7 +414,9 @@ class Tracker:
 def _integrate_state(fm, x, ti, tf, step, substeps, method="BDF", rtol=1e-4, first_step=None):
     """The state at tf from x at ti with the held controls: BDF (``rtol``; the integrator is
     restarted every interval, where the controls jump), classical Runge-Kutta in ``step`` s steps
-    (``method='rk4'``, for a model without muscle states), or linearly implicit Euler in ``step`` s
+    (``method='rk4'``, for a model without muscle states; 'heun' and 'ralston3' the explicit 2-
+    and 3-stage schemes: RRA's 1 ms intervals track OpenSim's RRA within 0.017 deg with Heun's,
+    0.015 with RK4's, at half the right-hand sides), or linearly implicit Euler in ``step`` s
     steps (``method='semi-implicit'``; first order: on the gait2392 walk it misses the speed
     change of a foot in stance over 10 ms by up to 1.7 rad/s at 2 ms steps, against 0.013 rad/s
     for BDF at rtol 1e-4)."""
@@ -427,6 +429,19 @@ def _integrate_state(fm, x, ti, tf, step, substeps, method="BDF", rtol=1e-4, fir
             k3 = fm(t + 0.5 * h, x + 0.5 * h * k2)
             k4 = fm(t + h, x + h * k3)
             x = x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+        return x
+    if method in ("heun", "ralston3"):  # lower-order explicit Runge-Kutta (2 and 3 stages)
+        h = (tf - ti) / substeps
+        for k in range(substeps):
+            t = ti + k * h
+            k1 = fm(t, x)
+            if method == "heun":
+                k2 = fm(t + h, x + h * k1)
+                x = x + 0.5 * h * (k1 + k2)
+            else:
+                k2 = fm(t + 0.5 * h, x + 0.5 * h * k1)
+                k3 = fm(t + 0.75 * h, x + 0.75 * h * k2)
+                x = x + h * (2.0 * k1 + 3.0 * k2 + 4.0 * k3) / 9.0
         return x
     if method == "semi-implicit":
         res = integrate(fm, x, ti, tf, method=method, step=step, jacobian_interval=substeps, t_eval=[tf])

@@ -161,7 +161,7 @@ def rra(model, kinematics: DesiredKinematics, external_loads, actuators: Actuato
         tracked_model = adjustment.model
     if tracked_model.muscles is not None:
         tracked_model = dataclasses.replace(tracked_model, muscles=None)
-    options.setdefault("method", "rk4")
+    options.setdefault("method", "heun")  # 2 right-hand sides per 1 ms step: within 0.017 deg of OpenSim (RK4: 0.015)
     tracker = Tracker(tracked_model, kinematics, external_loads, tasks=tasks, actuators=actuators, muscles=False,
                       interval=interval, target="slow", bounds=control_bounds, **options)
     result = tracker.run(t0, t1)
