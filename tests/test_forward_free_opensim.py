@@ -32,7 +32,13 @@ MODEL_FILES = {"jumper": ROOT / "data" / "jumper" / "DynamicJumperModel.osim",
                "gait2392": ROOT / "data" / "gait2392" / "subject01_simbody.osim"}
 ACCEL_REL = 1e-8
 #: along the jumper's trajectory, after 0.2 s, up to 2.4e-7 (at accelerations of 1e-3 rad/s^2 on
-#: a scale of 1e-3 of the largest: 1e-8 rad/s^2 absolute; the fiber velocities agree to 1e-8 m/s)
+#: a scale of 1e-3 of the largest: 1e-8 rad/s^2 absolute; the fiber velocities agree to 1e-8 m/s).
+#: Not a fiber-velocity tolerance: OpenSim's Thelen fiber velocity is closed form (calcdlceN, no
+#: Newton). It comes with the contact: the per-body contact forces agree to 4e-11 N up to 0.15 s and
+#: to 1e-7 N (1e-9 of 100-1000 N) from 0.2 s; OpenSim's stored states violate the knee couplers by
+#: up to 1.5e-12 (m, rad) from 0.1 s, and with OpenSim's own dependent values instead of ours
+#: (recomputed from the independent coordinates) the error at 0.3-0.5 s falls 5-30x (to 3e-9 -
+#: 2e-8), at 0.2-0.25 s only to 7e-8 - 1e-7 (that rest is not explained).
 ACCEL_REL_ALONG = {"jumper": 1e-6}
 SAMPLE_ROWS = tuple(range(0, 501, 50))
 RMS_DEG, MAX_DEG = 0.5, 2.0
@@ -202,8 +208,9 @@ def _check_trajectory(model, errors):
 
 def test_gait10dof_hanging_leg_follows_opensims_trajectory():
     """The first 0.25 s (the knee leaves its range at 0.04 s and swings to +1 rad); the whole
-    0.5 s is compared in benchmarks/bench_forward_free.py (0.013 deg RMS, 0.026 deg max at the
-    right ankle at rtol 1e-5)."""
+    0.5 s is compared in benchmarks/bench_forward_free.py (0.003 deg RMS, 0.005 deg max at rtol
+    1e-5; 0.001 / 0.001 at 3e-6; 8e-5 deg max at 1e-7, since the damped Millard muscles integrate their
+    tendon length: the stiffness floor of a force state had held it at 0.02 deg)."""
     model, errors = _trajectory_errors("gait10dof", 0.25, 1e-5)
     worst = max(errors, key=lambda n: errors[n][0])
     print(f"gait10dof: worst {worst} rms {np.rad2deg(errors[worst][0]):.3f} deg, "

@@ -241,6 +241,7 @@ class _ClampModes:
     """
 
     MARGIN = 1e-9
+    RELEASE = 1e-12  # v~ releasing a held fiber (not 0: an unheld v~ identically 0, slack at a Millard clamp, chattered)
 
     def __init__(self, p, idx, pos, length, speed, exc, n_act, formulation, curves):
         # idx: the clampable muscles; pos: their tendon states' positions after the activations
@@ -308,7 +309,7 @@ class _ClampModes:
         for j in range(self.idx.size):
             if held[j]:
                 def ev(t, y, j=j):
-                    return self.values(t, y)[1][j]
+                    return self.values(t, y)[1][j] - self.RELEASE
                 ev.direction = 1.0
             else:
                 def ev(t, y, j=j):
