@@ -76,6 +76,26 @@ def test_fir_lowpass_passes_dc_and_low_frequencies_and_stops_high_ones():
     assert np.abs(lowpass_fir(np.full((200, 1), 3.0), dt, 6.0) - 3.0).max() < 1e-12
 
 
+def test_held_first_order_activation_is_the_exact_solution(skeleton):
+    """The closed form the CMC predictor uses against classical Runge-Kutta in 4000 steps, both
+    branches (activation, deactivation), from below the minimum activation too, and the rate
+    identity da/dt = f(a, u) at the end."""
+    from biomech.muscle.activation import activation_derivative, held_activation, held_first_order_activation
+    p = load_model(GAIT / "subject01_simbody.osim").muscles.params
+    rng = np.random.default_rng(20261223)
+    a0 = rng.uniform(0.0, 1.0, (6, p.n_muscles))
+    a0[0] = 0.0  # below the minimum activation (0.01)
+    u = rng.uniform(0.02, 1.0, (6, p.n_muscles))
+    for dt in (1e-4, 0.003, 0.01, 0.03, 0.2):
+        exact = held_first_order_activation(p, a0, u, dt)
+        assert np.abs(exact - held_activation(p, a0, u, dt, "first_order", steps=4000)).max() < 1e-8, dt
+        h = 1e-6
+        rate = (held_first_order_activation(p, a0, u, dt + h) - held_first_order_activation(p, a0, u, dt - h)) / (2 * h)
+        inside = exact > 0.0101  # the rate identity away from the minimum's kink
+        f = activation_derivative(p, exact, u, "first_order")
+        assert (np.abs(rate - f) / (1.0 + np.abs(f)))[inside].max() < 1e-5, dt
+
+
 def test_readers_on_the_shipped_files():
     tasks = read_tracking_tasks(GAIT / "gait2392_CMC_Tasks.xml")
     assert len(tasks) == 23
@@ -134,6 +154,28 @@ def test_rra_tracking_short_window_follows_opensim_kinematics(skeleton, loads, r
     assert np.abs(torso.com - out.adjustment.com_after).max() < 1e-15
 
 
+def test_rra_whole_stride_matches_opensim_kinematics_and_residuals(skeleton, loads, rra_ref):
+    """OpenSim 4.6's RRATool on the shipped setup (0.5-2.0 s, 1500 intervals of 1 ms): the
+    adjusted kinematics on every coordinate (measured: at most 0.017 deg RMS, mtp_angle_l; with
+    the QP set up at the current state moving with the desired accelerations instead of
+    OpenSim's desired state plus the errors, the toes were 0.81 deg off and the ankles 0.47) and
+    the final average residuals (measured within 0.012 N m of OpenSim's)."""
+    kin = desired_kinematics(skeleton, read_storage(GAIT / "subject01_walk1_ik.mot"), lowpass=6.0)
+    acts = read_actuators(GAIT / "gait2392_RRA_Actuators.xml", skeleton)
+    constraints = GAIT / "gait2392_RRA_ControlConstraints.xml"
+    out = rra(skeleton, kin, loads, acts, t0=0.5, t1=2.0, tasks=read_tracking_tasks(GAIT / "gait2392_RRA_Tasks.xml"),
+              control_bounds=read_control_constraints(constraints), steps=read_control_steps(constraints))
+    assert not out.tracking.flagged.any()
+    sim = out.tracking.simulation
+    rms = _rms_by_coordinate(skeleton, sim.time, sim.q, rra_ref["q_full_time"], rra_ref["q_names"],
+                             rra_ref["q_full_deg"])
+    worst = max(rms, key=rms.get)
+    assert rms[worst] < 0.05, (worst, rms[worst])
+    theirs = dict(zip([str(n) for n in rra_ref["avg_residual_names"]], rra_ref["avg_residuals"]))
+    for k, v in theirs.items():
+        assert out.residuals_after[k] == pytest.approx(v, abs=0.03), (k, out.residuals_after[k], v)
+
+
 # ------------------------------------------------------------------------------ CMC
 @pytest.fixture(scope="module")
 def cmc_model(rra_ref, tmp_path_factory):
@@ -153,17 +195,18 @@ def _cmc_tracker(model, rra_ref, loads, **kw):
 
 def test_cmc_short_window_tracks_without_flags_and_writes_opensim_files(cmc_model, rra_ref, loads, tmp_path):
     tracker = _cmc_tracker(cmc_model, rra_ref, loads)
-    res = tracker.run(0.5, 0.58)
+    res = tracker.run(0.5, 0.6)
+    # OpenSim's start: the muscle states from a 0.03 s window, tracking from t0 + 0.03
+    assert res.interval_start[0] == pytest.approx(0.53) and res.interval_start.size == 7
     assert not res.flagged.any() and res.violation.max() < 1e-5
     perr = np.abs(res.position_error)
     rot = np.array([cmc_model.coord_motion[cmc_model.coord_index(n)] == "rotational" for n in res.task_names])
-    # A regression guard, not the goal: OpenSim's CMC keeps every coordinate but the toes within
-    # about 0.5 deg RMS; here the stance ankle lags by up to 2.7 deg RMS over this window and the
-    # toes (1 N m reserves, the lightest segment; OpenSim's own error there is about 5 deg) by ~8
+    # OpenSim 4.6's pErr RMS over 0.53-0.8 s: every coordinate within 0.23 deg but the toes
+    # (mtp_angle_r 5.3 deg, mtp_angle_l 1.3 deg: 1 N m reserves on the lightest segment)
     mtp = np.array(["mtp" in n for n in res.task_names])
     rms = np.sqrt(np.mean(perr ** 2, axis=0))
-    assert np.rad2deg(rms[rot & ~mtp]).max() < 3.0 and perr[:, ~rot].max() < 0.005
-    assert np.rad2deg(rms[mtp]).max() < 10.0
+    assert np.rad2deg(rms[rot & ~mtp]).max() < 0.5 and perr[:, ~rot].max() < 0.0005
+    assert np.rad2deg(rms[mtp]).max() < 6.0
     assert np.all((res.simulation.activation >= 0) & (res.simulation.activation <= 1))
     paths = res.write(tmp_path, "walk")
     for key in ("states", "controls", "forces", "q", "pErr"):
@@ -193,19 +236,19 @@ def test_written_states_and_controls_restart_the_forward_simulation(cmc_model, r
     from biomech.forward.state import initial_values_from_table
 
     acts = read_actuators(GAIT / "gait2392_CMC_Actuators.xml", cmc_model)
-    # semi-implicit: 1e-5, not 0: since the shared hybrid integrator (numerics/hybrid.py) the replay,
-    # one run over the whole span, refreshes its Jacobian on its own schedule across the tracker's
-    # 10 ms interval boundaries (measured 1.2e-6 on the native tendons)
-    for tendon, method, tol in (("native", "semi-implicit", 1e-5), ("fully-activated", "semi-implicit", 1e-5),
+    # semi-implicit: the replay is one run over the whole span whose Jacobian refresh schedule
+    # (numerics/hybrid.py) crosses the tracker's 10 ms interval boundaries: measured 2.5e-9 over
+    # 0.53-0.56 s on the native tendons, 0 on the fully-activated ones
+    for tendon, method, tol in (("native", "semi-implicit", 1e-6), ("fully-activated", "semi-implicit", 1e-6),
                                 ("native", "BDF", 2e-2)):
         tracker = _cmc_tracker(cmc_model, rra_ref, loads, tendon=tendon, method=method, step=0.001)
-        res = tracker.run(0.5, 0.53)
+        res = tracker.run(0.5, 0.56)
         assert not res.flagged.any(), tendon
         paths = res.write(tmp_path / f"{tendon}_{method}", "walk")
         states = read_storage(paths["states"])
         fm = ForwardModel(cmc_model, read_controls(paths["controls"]), tendon=tendon, external_loads=loads,
                           actuators=acts)
-        q, v, a, lm, ft = initial_values_from_table(cmc_model, states, 0.5)
+        q, v, a, lm, ft = initial_values_from_table(cmc_model, states, res.time[0])
         fa = tendon == "fully-activated"
         x0 = fm.initial_state(q, v, activation=a, fiber_length=None if fa else lm,
                               tendon_state=ft[fm.muscles.stateful] if fa else None)
@@ -252,8 +295,12 @@ def compare_with_opensim_cmc(model, res, ref) -> dict:
             os_f = ref["force"][keep][:, [fnames.index(n) for n in names]].sum(axis=1)
             ours_a = sim.activation[k][:, idx].sum(axis=1)
             os_a = ref["states"][keep][:, [snames.index(f"/forceset/{n}/activation") for n in names]].sum(axis=1)
-            out["groups"][f"{group} {side}"] = (float(np.sqrt(np.mean((ours_f - os_f) ** 2)) / os_f.max()),
-                                                float(np.corrcoef(ours_a, os_a)[0, 1]))
+            # a group at its activation floor in either run has no correlation (NaN); its RMS
+            # activation difference (summed over the group) says how far apart they are
+            flat = min(ours_a.std(), os_a.std()) < 1e-6
+            corr = float("nan") if flat else float(np.corrcoef(ours_a, os_a)[0, 1])
+            out["groups"][f"{group} {side}"] = (float(np.sqrt(np.mean((ours_f - os_f) ** 2)) / os_f.max()), corr)
+            out.setdefault("activation_rms", {})[f"{group} {side}"] = float(np.sqrt(np.mean((ours_a - os_a) ** 2)))
     qn = [str(n) for n in ref["kin_q_names"]]
     out["q_rms"] = _rms_by_coordinate(model, sim.time[k], sim.q[k], t, qn, ref["kin_q"][keep])
     pn = [str(n) for n in ref["perr_names"]]
@@ -262,24 +309,53 @@ def compare_with_opensim_cmc(model, res, ref) -> dict:
     return out
 
 
-@pytest.mark.skipif(not CMC_REF.exists(), reason="OpenSim CMC reference not generated (make_cmc.py --t1 0.8)")
-def test_cmc_against_opensim_0_5_to_0_8(cmc_model, rra_ref, loads):
-    """Against OpenSim 4.6's CMC on 0.5-0.8 s (30 intervals): kinematics, muscle-group forces
-    (RMS difference within 25% of OpenSim's group peak) and activations (correlation)."""
-    ref = np.load(CMC_REF)
-    res = _cmc_tracker(cmc_model, rra_ref, loads).run(0.5, 0.8)
+CMC_WINDOWS = {  # reference file: (t0, t1) of OpenSim's run (it tracks from t0 + 0.03 s)
+    CMC_REF: (0.5, 0.8),
+    REF / "cmc_gait2392_walk_from_1.35_to_1.6.npz": (1.35, 1.6),
+}
+
+
+@pytest.mark.parametrize("ref_file", list(CMC_WINDOWS), ids=["0.5-0.8 s", "1.35-1.6 s"])
+def test_cmc_against_opensim(cmc_model, rra_ref, loads, ref_file):
+    """Against OpenSim 4.6's CMC on two windows (its 0.03 s of initial muscle states, then the
+    10 ms intervals; 0.5-0.8 s: left stance, right swing to heel strike, the window the loop was
+    developed on; 1.35-1.6 s: right swing and left stance, not developed on): tracking errors,
+    muscle-group forces (RMS difference within 25% of OpenSim's group peak) and activations
+    (correlation >= 0.8)."""
+    ref = np.load(ref_file)
+    res = _cmc_tracker(cmc_model, rra_ref, loads).run(*CMC_WINDOWS[ref_file])
     assert not res.flagged.any()
     cmp = compare_with_opensim_cmc(cmc_model, res, ref)
+    perr = _perr_rms_deg(cmc_model, res)
+    theirs = {n: float(np.rad2deg(v)) if cmc_model.coord_motion[cmc_model.coord_index(n)] == "rotational"
+              else 1e3 * v for n, v in cmp["opensim_perr_rms"].items()}
     for name, (force_rel, corr) in cmp["groups"].items():
         print(f"{name:22s} force RMS / peak {force_rel:.3f}  activation correlation {corr:.3f}")
-    print({k: round(v, 3) for k, v in cmp["q_rms"].items()})
-    # The goal (every group within 25% and correlated >= 0.8) is met by 8 of the 12 group forces
-    # and 7 of the 12 activations (measured 2026-12-23: triceps surae r 0.51, tibialis anterior
-    # 0.47 / 0.39, gluteals l 0.28; activations of the left quadriceps, tibialis anterior r and l,
-    # triceps surae l, iliopsoas l below 0.8). What is asserted is that level, as a regression guard.
-    forces = np.array([f for f, _ in cmp["groups"].values()])
-    corr = np.array([c for _, c in cmp["groups"].values()])
-    assert np.sum(forces < 0.25) >= 8 and forces.max() < 0.6
-    assert np.sum(corr >= 0.8) >= 7
-    for name in ("quadriceps r", "hamstrings r", "gluteals r", "iliopsoas r"):
-        assert cmp["groups"][name][0] < 0.1 and cmp["groups"][name][1] > 0.95, name
+    print({n: (round(perr[n], 2), round(theirs[n], 2)) for n in perr})
+    # tracking: every coordinate but the toes within 1 deg (1 mm) RMS and within 0.3 of OpenSim's
+    # own pErr (measured: 0.5-0.8 s at most 0.30 deg against OpenSim's 0.23; 1.35-1.6 s knee_r
+    # 0.81 against OpenSim's 0.83). The toes (1 N m reserves on the lightest segment) stay at
+    # OpenSim's level: 5.3 / 2.7 deg against 5.3 / 1.3, and 6.8 / 11.5 against 4.5 / 10.4
+    body = [n for n in perr if "mtp" not in n]
+    assert max(perr[n] for n in body) < 1.0, perr
+    assert max(perr[n] - theirs[n] for n in body) < 0.3, (perr, theirs)
+    assert max(perr[n] - 1.6 * theirs[n] for n in perr if "mtp" in n) < 1.5, (perr, theirs)
+    forces = {n: f for n, (f, _) in cmp["groups"].items()}
+    corr = {n: c for n, (_, c) in cmp["groups"].items()}
+    # measured: every group within 0.14 of OpenSim's peak (0.5-0.8 s tibialis anterior r 0.139,
+    # 1.35-1.6 s gluteals r 0.10); correlations >= 0.84
+    assert max(forces.values()) < 0.25, forces
+    assert min(c for c in corr.values() if np.isfinite(c)) >= 0.8, corr
+    # a group whose activations sit at the 0.02 floor all along in our run (the left quadriceps
+    # over 0.5-0.8 s, the right over 1.35-1.6 s) has no correlation: OpenSim's IPOPT stops at its
+    # convergence criterion of 0.1 (the shipped setup) and leaves bumps up to 0.05 there, a slightly
+    # costlier point than the exact optimum daqp finds; their summed activations differ < 0.04 RMS
+    flat = [n for n, c in corr.items() if not np.isfinite(c)]
+    assert len(flat) <= 1 and all(cmp["activation_rms"][n] < 0.04 for n in flat), (flat, cmp["activation_rms"])
+
+
+def _perr_rms_deg(model, res) -> dict:
+    """RMS position error per task over the run (deg for rotations, mm for translations)."""
+    rms = np.sqrt(np.mean(res.position_error ** 2, axis=0))
+    return {n: float(np.rad2deg(v) if model.coord_motion[model.coord_index(n)] == "rotational" else 1e3 * v)
+            for n, v in zip(res.task_names, rms)}
