@@ -143,6 +143,40 @@ class ActuatorForces:
             return tau, (np.zeros(0, dtype=int), np.zeros((0, 6)))
         return tau, (self._slots, self._wrenches(c, X))
 
+    def unit_wrench_rows(self):
+        """(slots (k,), actuator (k,)): the body slot and the actuator of each row of
+        :meth:`unit_wrenches` (a TorqueActuator with a second body has two rows)."""
+        if not self.spatial:
+            return np.zeros(0, dtype=int), np.zeros(0, dtype=int)
+        return self._slots, self._row_act
+
+    def frame_slots(self) -> list:
+        """The body slots whose placements :meth:`unit_wrenches` reads."""
+        return [] if not self.spatial else sorted(set(int(s) for s in self._row_frame))
+
+    def unit_wrenches(self, X: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+        """(k, 6) wrenches in ground about the origin of the spatial actuators' rows at unit
+        control (times the optimal force): the columns of the control-affine form (the same
+        as :meth:`evaluate`'s wrenches at controls 1). Directions given in ground (residual
+        actuators are) make all but the moments of body-fixed points constant."""
+        W = np.empty((self._row_act.size, 6)) if out is None else out
+        if not self._all_global:
+            W[:] = self._wrenches(np.ones(self.n), X)
+            return W
+        W[:] = self._unit_const
+        k = self._unit_moving
+        if not k.size:
+            return W
+        if self._unit_frame is not None:  # one point of one body (the residual forces): two products
+            Xf = X[self._unit_frame]
+            p = Xf[:3, :3] @ self._unit_point + Xf[:3, 3]
+            W[k, 3:] = (self._unit_skew_flat @ p).reshape(-1, 3)
+            return W
+        Xb = X[self._row_frame[k]]
+        p = np.einsum("kij,kj->ki", Xb[:, :3, :3], self._pt[k]) + Xb[:, :3, 3]
+        W[k, 3:] = np.einsum("kij,kj->ki", self._unit_skew, p)  # (-[f]x) p = p x f
+        return W
+
     def _compile_spatial(self):
         """Per spatial actuator: its body slot(s) and the constant parts of its wrench."""
         slots, rows = [], []
@@ -171,6 +205,23 @@ class ActuatorForces:
         self._point_gain = self._is_point.astype(float)  # a point actuator's force; torques have none
         self._torque_gain = np.where(self._is_point, 0.0, self._sign)
         self._all_global = bool(np.all(self._dir_global))
+        # unit wrenches with directions in ground: constant but for body-fixed points' moments
+        f_unit = (self._row_force * self._point_gain)[:, None] * self._dir
+        pt_g = np.where(self._pt_global[:, None], self._pt, 0.0)
+        self._unit_const = np.concatenate([f_unit, cross(pt_g, f_unit) + (self._row_force * self._torque_gain)[:, None]
+                                           * self._dir], axis=1) if rows else np.zeros((0, 6))
+        self._unit_moving = np.flatnonzero(self._is_point & ~self._pt_global)
+        fm = f_unit[self._unit_moving]
+        sk = np.zeros((fm.shape[0], 3, 3))
+        sk[:, 0, 1], sk[:, 0, 2], sk[:, 1, 2] = fm[:, 2], -fm[:, 1], fm[:, 0]
+        sk[:, 1, 0], sk[:, 2, 0], sk[:, 2, 1] = -fm[:, 2], fm[:, 1], -fm[:, 0]
+        self._unit_skew = sk
+        frames = set(self._row_frame[self._unit_moving].tolist())
+        pts = self._pt[self._unit_moving]
+        one = len(frames) == 1 and bool(np.all(pts == pts[:1]))
+        self._unit_frame = frames.pop() if one else None
+        self._unit_point = pts[0].copy() if one else None
+        self._unit_skew_flat = sk.reshape(-1, 3)
 
     def _wrenches(self, c, X):
         """(k, 6) wrenches in ground about the origin of the spatial actuators' rows."""

@@ -31,12 +31,25 @@ class PrescribedLoads:
         self._spline = lc.interpolant(many_calls=True) if lc.data.shape[1] else (lambda t: np.zeros(0))
         self._last_t, self._last_y = None, None
 
+    @property
+    def in_ground(self) -> bool:
+        """True when every force and point is given in ground (the wrenches do not depend on the pose)."""
+        return self._lc.in_ground
+
     def check_window(self, t0: float, t1: float) -> None:
         lo, hi = self.t_range
         tol = 1e-9 * max(1.0, abs(hi))
         if t0 < lo - tol or t1 > hi + tol:
             raise DataError(f"{self.source}: the load data cover [{lo}, {hi}] s, but the simulation runs over "
                             f"[{t0}, {t1}] s")
+
+    def ground_wrenches_at(self, times: np.ndarray) -> np.ndarray:
+        """(n_times, n_loads, 6) wrenches in ground at ``times`` (n_times,) for loads given in
+        ground (``in_ground``): one vectorized spline evaluation."""
+        if not self.in_ground:
+            raise DataError(f"{self.source}: the loads are expressed in a body; their wrenches depend on the pose")
+        y = np.asarray(self._spline(np.asarray(times, dtype=float)), dtype=float).reshape(len(times), -1)
+        return self._lc.ground_wrenches(y)
 
     def wrenches(self, t: float, X: np.ndarray) -> np.ndarray:
         """(n_loads, 6) wrenches [force, moment about the ground origin] in ground at time t.

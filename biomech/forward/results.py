@@ -92,9 +92,14 @@ class SimulationResult:
         n = time.size
         q = np.empty((n, model.nq))
         u = np.empty((n, model.nq))
-        for k in range(n):
-            cs = fm.coords.state(x[k, L.z], x[k, L.w])
-            q[k], u[k] = cs.q, cs.v
+        if not model.couplers:  # free coordinates as they are, the others at their fixed values
+            q[:] = fm.coords.q_fixed
+            u[:] = 0.0
+            q[:, fm.coords.index], u[:, fm.coords.index] = x[:, L.z], x[:, L.w]
+        else:
+            for k in range(n):
+                cs = fm.coords.state(x[k, L.z], x[k, L.w])
+                q[k], u[k] = cs.q, cs.v
         act = x[:, L.a]
         nm = L.nm
         exc = np.empty((n, nm))

@@ -50,6 +50,7 @@ from biomech.forward.results import SimulationResult
 from biomech.model.actuators import ActuatorSet, actuator_generalized_forces, model_actuators, reserve_actuators
 from biomech.inverse.so_frames import build_frame_qp, coordinate_reduction, solve_frame_qp
 from biomech.io.cmc_setup import TrackingTask
+from biomech.tracking import torque_loop
 from biomech.tracking.kinematics import DesiredKinematics, desired_kinematics
 from biomech.muscle.rigid_tendon_forces import rigid_tendon_active_force_at_full_activation
 from biomech.tracking.predictor import MusclePredictor, predict_on_grid, solve_excitations
@@ -184,7 +185,7 @@ class Tracker:
                  actuators: ActuatorSet | None = None, tendon: str = "native", muscles: bool = True,
                  interval: float = 0.01, step: float | None = None, target: str = "fast", bounds=None,
                  predictor_substeps: int = 3, method: str = "BDF", rtol: float = 3e-4, first_step: float | None = 2e-4,
-                 prediction: str = "desired", steps=None):
+                 prediction: str = "desired", steps=None, fast_loop: bool = True):
         if target not in ("fast", "slow"):
             raise DataError(f"target must be 'fast' or 'slow', got {target!r}")
         if not interval > 0:
@@ -236,6 +237,8 @@ class Tracker:
         self._act_data = model.data()  # Pinocchio work buffer of the actuators' generalized forces
         steps = steps or {}
         self.ramp = np.array([False] * self.nm + [not steps.get(n, False) for n in self.acts.names], bool)
+        #: a torque-driven model (RRA) runs the precomputed loop of :mod:`biomech.tracking.torque_loop`
+        self.fast_loop = bool(fast_loop)
 
     # ---------------------------------------------------------------- one interval
     def _frame(self, ti, x):
@@ -373,6 +376,22 @@ class Tracker:
         q1, u1 = self.kin.q(t_start), self.kin.u(t_start)
         return t_start, fm.initial_state(q1, u1, activation=a[0], tendon_state=s[0] if L.ns else None)
 
+    def _loop(self, starts: np.ndarray, x: np.ndarray):
+        """The intervals one by one through :meth:`control` and :meth:`advance`."""
+        n = starts.size
+        xs = [x]
+        ctrl = np.zeros((n, len(self.names)))
+        desired = np.zeros_like(ctrl)
+        status = np.empty(n, dtype=object)
+        viol = np.zeros(n)
+        perr = np.zeros((n, len(self.tasks)))
+        for k in range(n):
+            ti = float(starts[k])
+            ctrl[k], status[k], viol[k], desired[k], perr[k] = self.control(ti, x)
+            x = self.advance(ti, x, ctrl[k], ctrl[k - 1] if k else None)
+            xs.append(x)
+        return np.array(xs), ctrl, status, viol, desired, perr
+
     def run(self, t0: float, t1: float, x0=None) -> TrackingResult:
         tic = _time.perf_counter()
         settle = INITIAL_WINDOW if x0 is None and self.nm else 0.0
@@ -385,23 +404,16 @@ class Tracker:
         else:
             x = np.asarray(x0, float)
         starts = t0 + self.step * self.substeps * np.arange(n)
-        xs = [x]
-        ctrl = np.zeros((n, len(self.names)))
-        desired = np.zeros_like(ctrl)
-        status = np.empty(n, dtype=object)
-        viol = np.zeros(n)
-        perr = np.zeros((n, len(self.tasks)))
-        for k in range(n):
-            ti = float(starts[k])
-            ctrl[k], status[k], viol[k], desired[k], perr[k] = self.control(ti, x)
-            x = self.advance(ti, x, ctrl[k], ctrl[k - 1] if k else None)
-            xs.append(x)
+        if self.fast_loop and torque_loop.supports(self):  # torque-driven (RRA): the precomputed loop
+            xs, ctrl, status, viol, desired, perr = torque_loop.run_torque_driven(self, starts, x)
+        else:
+            xs, ctrl, status, viol, desired, perr = self._loop(starts, x)
         t_end = t0 + self.step * self.substeps * n
         times = np.append(starts, t_end)
         fm = self.fm
         held = held_controls(self.names, starts, t_end, ctrl, self.ramp)
         fm.set_controls(held)
-        sim = SimulationResult.from_integration(fm, time=times, x=np.array(xs), status=0,
+        sim = SimulationResult.from_integration(fm, time=times, x=xs, status=0,
                                                 message="tracked", t_events=[], y_events=[], steps=n * self.substeps,
                                                 method="semi-implicit", wall_time=_time.perf_counter() - tic)
         return TrackingResult(sim, [t.coordinate for t in self.tasks], starts, status.astype(str), viol,

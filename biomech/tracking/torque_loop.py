@@ -1,0 +1,169 @@
+"""The tracking loop of a torque-driven model (RRA: joint torques and residual actuators, no
+muscles), with everything that does not depend on the simulated state computed once.
+
+Per control interval [t_i, t_f] it computes what :meth:`biomech.tracking.cmc.Tracker.control`
+and :meth:`~biomech.tracking.cmc.Tracker.advance` compute (OpenSim's CMC/RRA interval with the
+QP set up at the desired state plus the errors, ``prediction='desired'``), in the same order:
+
+1. errors at t_i, ``a* = ka udot_exp(t_f) + kv (u_exp(t_i) - u) + kp (q_exp(t_i) - q)``; the
+   desired kinematics sampled on the interval grid once (one vectorized spline evaluation);
+2. at the predicted state (desired at t_f plus the errors at t_i) the control-affine terms
+   ``M_z wdot = f0 + T_z c`` (:class:`~biomech.forward.torque_driven.TorqueDrivenDynamics`);
+   ``A = (M_z^-1 T_z)[tasks]``, ``b = a* - (M_z^-1 f0)[tasks]``;
+3. the QP over the controls y: the slow target ``min |y|^2 + sum_j w_j (A y - b)_j^2`` in
+   closed form (``(I + A^T W A) y = A^T W b``, a Cholesky solve) when that solution is within
+   the control bounds, otherwise daqp on the same problem; the fast target (accelerations met
+   exactly) as :meth:`Tracker._solve`;
+4. the plant: Heun's 2-stage scheme (or RK4) in the tracker's steps with the actuators ramped
+   or stepped as their control constraints say, the external loads' wrenches sampled on the
+   stage times once.
+
+:func:`run_torque_driven` returns what :meth:`Tracker.run` assembles into its result.
+"""
+from __future__ import annotations
+
+import numpy as np
+import qpsolvers
+from scipy.linalg.lapack import dposv
+
+from biomech.errors import SolverError
+from biomech.forward.torque_driven import TorqueDrivenDynamics
+from biomech.inverse.so_frames import solve_frame_qp
+
+#: plants the loop integrates itself: stage nodes (fractions of a step) and weights
+_SCHEMES = {"heun": ((0.0, 1.0), (0.5, 0.5)), "rk4": ((0.0, 0.5, 0.5, 1.0), (1 / 6, 1 / 3, 1 / 3, 1 / 6))}
+
+
+def supports(tracker) -> bool:
+    """True when :func:`run_torque_driven` reproduces ``tracker``'s loop (no muscles, the QP at
+    the desired state plus the errors, no couplers, a Heun or RK4 plant, a force model
+    :class:`TorqueDrivenDynamics` describes)."""
+    return bool(not tracker.nm and tracker.prediction == "desired" and not tracker.model.couplers
+                and tracker.method in _SCHEMES and TorqueDrivenDynamics.supports(tracker.fm))
+
+
+def _cholesky_solve(M: np.ndarray, B: np.ndarray, t: float) -> np.ndarray:
+    _, x, info = dposv(M, B)
+    if info != 0:
+        raise SolverError("tracking: the mass matrix of the free coordinates is not positive definite "
+                          "(a coordinate that moves no mass?)", time=t)
+    return x
+
+
+class _Grid:
+    """What the loop needs at the interval starts and ends, sampled once: desired q, u (at
+    t_i and t_f) and udot (at t_f); the loads' wrenches at every stage time."""
+
+    def __init__(self, tracker, dyn: TorqueDrivenDynamics, starts: np.ndarray, nodes):
+        kin, h = tracker.kin, tracker.interval
+        ends = starts + h
+        free = tracker.free
+        self.qi, self.ui = kin.q(starts)[:, free], kin.u(starts)[:, free]
+        self.qf, self.uf = kin.q(ends)[:, free], kin.u(ends)[:, free]
+        self.udot_f = kin.udot(ends)[:, free]
+        sub, step = tracker.substeps, tracker.step
+        # stage times of every step, as the plant forms them (t = t_i + k step, t + c step)
+        t_step = starts[:, None] + step * np.arange(sub)[None, :]
+        self.stage_t = t_step[:, :, None] + step * np.asarray(nodes)[None, None, :]
+        self.loads_f = dyn.load_wrenches(ends)
+        self.loads_stage = None if self.loads_f is None else \
+            dyn.load_wrenches(self.stage_t.ravel()).reshape(self.stage_t.shape + self.loads_f.shape[1:])
+
+
+def _qp(tracker, A, b, lb, ub, w_col, eye):
+    """Step 3 of the module docstring: (y, status)."""
+    if tracker.target != "slow":
+        return tracker._solve(A, b, lb, ub)
+    Aw = w_col * A
+    P = A.T @ Aw + eye
+    rhs = Aw.T @ b
+    _, y, info = dposv(P, rhs)
+    if info == 0 and ((y >= lb) & (y <= ub)).all():
+        return y, "optimal"  # the unconstrained optimum is feasible: the QP's solution
+    prob = qpsolvers.Problem(P=2.0 * P, q=-2.0 * rhs, lb=lb, ub=ub)
+    sol = solve_frame_qp(prob, "daqp")
+    if not sol.found or sol.x is None:
+        return np.clip(np.zeros(lb.size), lb, ub), "least-squares"
+    return sol.x, "optimal"
+
+
+def run_torque_driven(tracker, starts: np.ndarray, x0: np.ndarray):
+    """The loop over the intervals starting at ``starts`` (n,) from the state x0 (2 nz,):
+    ``(states (n + 1, 2 nz), controls (n, na), status (n,), violation (n,), forces (n, na),
+    position errors (n, n_tasks))``."""
+    dyn = TorqueDrivenDynamics(tracker.fm)
+    nodes, weights = _SCHEMES[tracker.method]
+    grid = _Grid(tracker, dyn, starts, nodes)
+    nz, na, n = tracker.fm.nz, tracker.na, starts.size
+    S, task = tracker.S, tracker.task_user
+    slot_of_task = S  # free slot of each task's coordinate (no couplers: q[task] = z[S])
+    kp, kv, ka = tracker.kp, tracker.kv, tracker.ka
+    lb, ub = tracker.lo[tracker.nm:], tracker.hi[tracker.nm:]
+    ramp = tracker.ramp[tracker.nm:]
+    sub, h = tracker.substeps, tracker.step
+    f_opt = tracker.acts.optimal_force
+    xs = np.empty((n + 1, 2 * nz))
+    ctrl = np.zeros((n, na))
+    status = np.empty(n, dtype=object)
+    viol = np.zeros(n)
+    perr = np.zeros((n, len(task)))
+    x = np.asarray(x0, dtype=float).copy()
+    xs[0] = x
+    xf = np.empty(2 * nz)
+    w_col, eye = tracker.w[:, None], np.eye(na)
+    prev = None
+    for k in range(n):
+        ti = float(starts[k])
+        z, w = x[:nz], x[nz:]
+        q_err = grid.qi[k] - z
+        u_err = grid.ui[k] - w
+        p_err, v_err = q_err[slot_of_task], u_err[slot_of_task]
+        a_des = ka * grid.udot_f[k, slot_of_task] + kv * v_err + kp * p_err
+        xf[:nz], xf[nz:] = grid.qf[k] - q_err, grid.uf[k] - u_err
+        Mz, F = dyn.terms(xf, None if grid.loads_f is None else grid.loads_f[k], ti + tracker.interval)
+        Y = _cholesky_solve(Mz, F, ti)
+        A, b = Y[S, 1:], a_des - Y[S, 0]
+        y, status[k] = _qp(tracker, A, b, lb, ub, w_col, eye)
+        viol[k] = float(np.abs(A @ y - b).max()) if b.size else 0.0
+        ctrl[k] = y
+        perr[k] = p_err
+        c_start = y if prev is None else np.where(ramp, prev, y)
+        x = _plant(dyn, grid, k, x, c_start, y, nodes, weights, sub, h)
+        xs[k + 1] = x
+        prev = y
+    return xs, ctrl, status, viol, ctrl * f_opt[None, :], perr
+
+
+def _plant(dyn, grid, k, x, c_start, c_end, nodes, weights, sub, h):
+    """The state one control interval on: ``sub`` explicit Runge-Kutta steps of ``h`` s, the
+    controls linear from c_start to c_end over the interval (Heun's scheme written out)."""
+    nz = dyn.nz
+    loads = grid.loads_stage
+    dc = c_end - c_start
+    u = np.ones(1 + c_end.size)  # [1, controls]: F @ u = f0 + T_z c
+    heun = len(nodes) == 2
+    for j in range(sub):
+        t_st = grid.stage_t[k, j]
+        if heun:
+            u[1:] = c_start + (j / sub) * dc if j else c_start
+            Mz, F = dyn.terms(x, None if loads is None else loads[k, j, 0], float(t_st[0]))
+            a1 = _cholesky_solve(Mz, F @ u, float(t_st[0]))
+            w = x[nz:]
+            xp = np.concatenate((x[:nz] + h * w, w + h * a1))
+            u[1:] = c_start + ((j + 1) / sub) * dc
+            Mz, F = dyn.terms(xp, None if loads is None else loads[k, j, 1], float(t_st[1]))
+            a2 = _cholesky_solve(Mz, F @ u, float(t_st[1]))
+            x = np.concatenate((x[:nz] + (0.5 * h) * (w + xp[nz:]), w + (0.5 * h) * (a1 + a2)))
+            continue
+        stages = []
+        for s, c in enumerate(nodes):
+            xs = x + (c * h) * stages[-1] if s else x  # RK4: each stage from the last
+            frac = (j + c) / sub
+            u[1:] = c_start + frac * dc if frac else c_start
+            Mz, F = dyn.terms(xs, None if loads is None else loads[k, j, s], float(t_st[s]))
+            stages.append(np.concatenate([xs[nz:], _cholesky_solve(Mz, F @ u, float(t_st[s]))]))
+        step = weights[0] * stages[0]
+        for wgt, kk in zip(weights[1:], stages[1:]):
+            step = step + wgt * kk
+        x = x + h * step
+    return x
