@@ -165,8 +165,9 @@ class SimulationResult:
         units = {c: ("rad" if m == "rotational" else "m") for c, m in zip(model.coord_names, model.coord_motion)}
         return to_dataframe(self.time, list(model.coord_names), self.q, units, name="forward simulation")
 
-    def write_files(self, out_dir, name: str = "forward") -> dict:
-        """:meth:`write`, returning the paths by kind (states, q, u, forces, controls)."""
+    def write_files(self, out_dir, name: str = "forward", skip=()) -> dict:
+        """:meth:`write`, returning the paths by kind (states, q, u, forces, controls); the
+        kinds in ``skip`` are not written (a caller that writes them its own way)."""
         out = Path(out_dir)
         out.mkdir(parents=True, exist_ok=True)
         model = self.model
@@ -185,7 +186,8 @@ class SimulationResult:
             paths["forces"] = write_storage(out / f"{name}_Actuation_force.sto", self.time, names,
                                             np.column_stack([self.tendon_force, self.actuator_forces]),
                                             name="Actuation_force", in_degrees=False)
-            paths["controls"] = write_storage(out / f"{name}_controls.sto", self.time, names,
-                                              np.column_stack([self.excitation, self.actuator_controls]),
-                                              name="controls", in_degrees=False)
+            if "controls" not in skip:
+                paths["controls"] = write_storage(out / f"{name}_controls.sto", self.time, names,
+                                                  np.column_stack([self.excitation, self.actuator_controls]),
+                                                  name="controls", in_degrees=False)
         return paths

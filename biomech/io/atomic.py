@@ -69,10 +69,8 @@ def atomic_write(path, content: str | bytes, error=DataError, encoding: str = "u
     path = Path(path)
     with atomic_path(path, error) as tmp:
         data = content.encode(encoding) if isinstance(content, str) else content
-        with open(tmp, "wb") as fh:
+        with open(tmp, "wb") as fh:  # atomic_path fsyncs the file before the rename
             fh.write(data)
-            fh.flush()
-            os.fsync(fh.fileno())
     return path
 
 

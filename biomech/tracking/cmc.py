@@ -108,8 +108,8 @@ class TrackingResult:
 
         from biomech.io.storage import write_storage  # io writes the files; the result is format-neutral
         out = Path(out_dir)
-        paths = self.simulation.write_files(out, name)
         held = self.extras.get("controls")
+        paths = self.simulation.write_files(out, name, skip=("controls",) if held is not None else ())
         if held is not None:  # the controls as the plant saw them (steps and ramps), not samples
             paths["controls"] = write_storage(out / f"{name}_controls.sto", held.time, list(held.names), held.values,
                                               name="controls", in_degrees=False)
