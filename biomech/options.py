@@ -177,6 +177,29 @@ def parse_reserves(text: str) -> float | None:
     return _parse(validate.reserves, text, "--reserves")
 
 
+#: the steps a trial can run beyond inverse dynamics and events (which always run), in the order
+#: they run: static optimization in each formulation, residual reduction (RRA), tracking (CMC)
+STEP_CHOICES = ("static_optimization", "rra", "track")
+#: the steps of a trial that does not say (the analysis before tracking existed)
+DEFAULT_STEPS = ("static_optimization",)
+
+
+def check_steps(value, where: str = "steps") -> tuple:
+    """The trial's steps, checked: a list of names from :data:`STEP_CHOICES` (or one name);
+    returned in the order they run, duplicates dropped. Anything else is a DataError naming
+    ``where`` and the valid steps."""
+    if isinstance(value, str):
+        value = [value]
+    if not isinstance(value, (list, tuple)) or not value or not all(isinstance(v, str) for v in value):
+        raise DataError(f"{where}: steps must be a non-empty list of step names ({', '.join(STEP_CHOICES)}), "
+                        f"got {value!r}")
+    bad = [v for v in value if v not in STEP_CHOICES]
+    if bad:
+        raise DataError(f"{where}: steps: unknown step(s) {', '.join(map(repr, bad))} "
+                        f"(valid: {', '.join(STEP_CHOICES)})")
+    return tuple(s for s in STEP_CHOICES if s in value)
+
+
 #: every shared option, by its Python name
 OPTIONS: dict[str, Option] = {o.name: o for o in (
     Option("lowpass", "--lowpass", "lowpass", float,
@@ -204,6 +227,10 @@ OPTIONS: dict[str, Option] = {o.name: o for o in (
     Option("actuators", "--actuators", "actuators", str, "OpenSim force-set .xml of reserve/residual actuators"),
     Option("external_loads", "--external-loads", "external_loads", str, "OpenSim ExternalLoads .xml (GRFs)"),
     Option("coordinates", "--coordinates", "coordinates", str, "coordinates .mot/.sto (an IK result)"),
+    Option("steps", "--steps", "steps", str,
+           "the trial's steps after inverse dynamics: static_optimization, rra (residual reduction), track "
+           "(computed muscle control; from RRA's adjusted model and kinematics when rra runs too) "
+           "(default: static_optimization)", check=check_steps),
 )}
 
 

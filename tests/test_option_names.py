@@ -61,7 +61,7 @@ def test_cli_flags_are_the_shared_options():
                           ("static-optimization", "lowpass"), ("analyze", "lowpass"),
                           ("inverse-dynamics", "simbody_compat"), ("static-optimization", "simbody_compat"),
                           ("analyze", "simbody_compat"), ("static-optimization", "tendon"), ("analyze", "tendon"),
-                          ("analyze", "variant")]:
+                          ("analyze", "variant"), ("analyze", "steps")]:
         assert (command, name) in seen, f"biomech {command} has no {OPTIONS[name].flag}"
 
 
@@ -86,7 +86,7 @@ def test_manifest_keys_are_the_shared_options():
         for alias in o.key_aliases:
             assert alias not in TRIAL_KEYS and DEPRECATED_KEYS[alias] == o.key
     assert not (RETIRED & set(TRIAL_KEYS))
-    for name in ("lowpass", "simbody_compat", "variant"):
+    for name in ("lowpass", "simbody_compat", "variant", "steps"):
         assert OPTIONS[name].meaning in TRIAL_KEYS[OPTIONS[name].key], f"manifest {name!r} means something else"
     assert tuple(bm.static_optimization.__globals__["_solve"].__globals__["FORMULATIONS"]) == TENDON_CHOICES
 

@@ -11,7 +11,7 @@ from biomech.options import OPTIONS, TENDON_CHOICES
 
 def _analyze(a) -> int:
     from biomech.pipeline.analyze import analyze_trial  # paid when the command runs
-    from biomech.pipeline.config import load_trial_config, read_toml, trial_config  # paid when it runs
+    from biomech.pipeline.config import TRACKING_KEYS, load_trial_config, read_toml, trial_config  # paid when it runs
 
     flags = {"name": a.name, "task": a.task, "model": a.model, "variant": a.variant, "mass": a.mass,
              "height": a.height,
@@ -21,7 +21,8 @@ def _analyze(a) -> int:
              "reference_so_force": a.reference_so_force, "solver": a.solver, "passive": a.passive,
              "cycle_side": a.side, "event_threshold_n": a.event_threshold, "markers": a.markers, "c3d": a.c3d,
              "ik_setup": a.ik_setup, "c3d_rotation": a.rotation, "static_markers": a.static_markers,
-             "scale_setup": a.scale_setup, "marker_set": a.marker_set, "emg": a.emg, "emg_map": a.emg_map}
+             "scale_setup": a.scale_setup, "marker_set": a.marker_set, "emg": a.emg, "emg_map": a.emg_map,
+             "steps": a.steps, **{key: getattr(a, key) for key in TRACKING_KEYS}}
     if a.emg_calibration is not None:
         flags["emg_calibration_window"] = list(a.emg_calibration)
     if a.plate:
@@ -91,12 +92,19 @@ def _analyze(a) -> int:
         for label, f in s["emg"]["formulations"].items():
             print(f"  EMG against {label}: mean r {f['mean_correlation']:.2f}, RMS {f['mean_rms']:.2f}, "
                   f"on/off agreement {100 * f['mean_timing_agreement']:.0f}%")
+    for what in ("rra", "track"):
+        if what in s:
+            rec = s[what]
+            print(f"  {what}: FAILED: {rec['error']}" if rec["status"] != "ok" else
+                  f"  {what}: {rec['intervals']} intervals, {rec['flagged_intervals']} flagged, "
+                  f"{rec['wall_time_s']:.1f} s")
     for kind, e in s.get("reference", {}).items():
         print(f"  reference {kind}: " + (e["error"] if "error" in e else
                                          f"largest RMS {e['max_rms']:.3g} ({e['worst']}), median r {e['median_r']:.3f}"))
     print(f"wrote {out}/ (summary.json{', report.html' if not a.no_report else ''}) in {s['timings']['total_s']:.1f} s")
     flagged = s["status"] != "ok" or bool(s.get("inverse_kinematics", {}).get("unconverged_frames")) or any(
-        rec.get("infeasible_frames") or rec.get("failed_frames") for rec in s["static_optimization"].values())
+        rec.get("infeasible_frames") or rec.get("failed_frames") for rec in s["static_optimization"].values()) or any(
+        s.get(what, {}).get("flagged_intervals") for what in ("rra", "track"))
     return exit_status(flagged, a.strict)
 
 
@@ -136,6 +144,18 @@ def _report(a) -> int:
         progress.close()
     print(f"wrote {path}")
     return 0
+
+
+#: help of the tracking steps' files (the manifest keys' meanings, biomech.pipeline.config.TRIAL_KEYS)
+_TRACKING_HELP = {
+    "rra_actuators": "rra: force set .xml of residual and joint actuators (required by --steps rra)",
+    "rra_tasks": "rra: CMC tasks .xml (default: every free coordinate, kp 100, kv 20)",
+    "rra_constraints": "rra: control constraints .xml",
+    "track_actuators": "track: force set .xml of residuals and reserves added to the muscles (required by --steps "
+                       "track)",
+    "track_tasks": "track: CMC tasks .xml (default: every free coordinate, kp 100, kv 20)",
+    "track_constraints": "track: control constraints .xml",
+}
 
 
 def register(sub) -> None:
@@ -195,6 +215,10 @@ def register(sub) -> None:
     an.add_argument("--emg-map", help="EMG channel-to-muscle map .toml (docs/EMG.md)")
     an.add_argument("--emg-calibration", type=float, nargs=2, metavar=("T0", "T1"),
                     help="fit the EMG-driven gains on this window (another cycle) before driving the analysed one")
+    OPTIONS["steps"].add_to(an, nargs="+", metavar="STEP")
+    for key in ("rra_actuators", "rra_tasks", "rra_constraints", "track_actuators", "track_tasks",
+                "track_constraints"):
+        an.add_argument("--" + key.replace("_", "-"), help=_TRACKING_HELP[key])
     an.add_argument("--no-report", action="store_true")
     an.add_argument("--strict", action="store_true", help="exit 2 (error) instead of 3 when frames are flagged")
     an.add_argument("--quiet", action="store_true", help="no progress display")

@@ -43,7 +43,7 @@ from pathlib import Path
 import numpy as np
 
 from biomech.errors import DataError
-from biomech.pipeline.config import TrialConfig, fingerprint
+from biomech.pipeline.config import TRACKING_KEYS, TrialConfig, fingerprint
 from biomech.pipeline.folder import commit, folder_lock, relocate, staged_run
 from biomech.io.external_loads import read_external_loads
 from biomech.io.storage import read_storage, write_storage
@@ -52,6 +52,7 @@ from biomech.numerics.coordinates import check_columns
 from biomech.path.muscle_set import muscle_geometry
 from biomech.pipeline.events import gait_cycles, task_cycles
 from biomech.pipeline.json_files import json_safe, write_json
+from biomech.pipeline.tracking_steps import run_tracking_steps
 from biomech.pipeline.markers import convert_trial_c3d, run_inverse_kinematics, scale_subject, scaled_config
 from biomech.pipeline.trial_kinematics import (jump_phases, root_body, write_coordinates_and_speeds, write_grf,
                                                write_segments)
@@ -92,7 +93,7 @@ def check_inputs(config: TrialConfig) -> None:
     """Every input file exists; DataError naming the trial, the role and the path otherwise.
     (Reference files are not inputs: one that is missing is reported in the summary.)"""
     roles = ["coordinates", "markers", "c3d", "ik_setup", "static_markers", "scale_setup", "marker_set",
-             "external_loads", "actuators"]
+             "external_loads", "actuators", *TRACKING_KEYS]
     if config.model.lower().endswith(".osim"):
         roles.insert(0, "model")
     for role in roles:
@@ -353,7 +354,7 @@ def _analyze_into(config: TrialConfig, out_dir, *, report: bool = True, progress
         summary["static_optimization"] = {}
         files["static_optimization"] = {}
         solved = {}
-        for form in config.tendon:
+        for form in config.tendon if "static_optimization" in config.steps else ():
             step(f"static optimization ({form})")
             tic = _time.perf_counter()
             try:
@@ -412,6 +413,9 @@ def _analyze_into(config: TrialConfig, out_dir, *, report: bool = True, progress
                                             "traceback": traceback.format_exc()}
             timings["emg_s"] = _time.perf_counter() - tic
             del solved
+
+        # residual reduction and tracking (OpenSim's RRA, then CMC from its outputs)
+        run_tracking_steps(config, model, coordinates, loads_file, (t0, t1), out, summary, progress=step)
     summary["warnings"] = sorted({f"{w.category.__name__}: {w.message}" for w in caught})
     summary["warning_records"] = warning_records(caught)
 

@@ -115,6 +115,7 @@ def record_from_summary(summary: dict, folder: Path, status: str | None = None, 
     flagged = sum(int(r.get("infeasible_frames") or 0) + int(r.get("failed_frames") or 0)
                   for r in summary.get("static_optimization", {}).values() if r.get("status") == "ok")
     flagged += int(summary.get("inverse_kinematics", {}).get("unconverged_frames") or 0)
+    flagged += sum(int(summary.get(step, {}).get("flagged_intervals") or 0) for step in ("rra", "track"))
     return {"flagged_frames": flagged, "name": summary.get("name", folder.name), "status": status or summary.get("status", "unknown"),
             "folder": folder.name, "task": summary.get("task"), "subject": summary.get("subject", ""),
             "fingerprint": summary.get("fingerprint"), "frames": summary.get("frames"),

@@ -47,7 +47,7 @@ from pathlib import Path
 import biomech.validate as validate
 from biomech.errors import DataError
 from biomech.io.external_loads import external_loads_datafiles
-from biomech.options import OPTIONS
+from biomech.options import DEFAULT_STEPS, OPTIONS, check_steps
 from biomech.model.named_models import BUNDLED
 from biomech.io.c3d import ROTATIONS
 from biomech.version import __version__
@@ -111,17 +111,30 @@ TRIAL_KEYS = {
                       "(band, order, envelope_cutoff, normalize, mvc, baseline, electromechanical_delay, "
                       "onset_threshold, onset_min_duration)",
     "emg_calibration_window": "[t0, t1] s: fit the EMG-driven gains there (another cycle), then drive [t0, t1]",
+    "steps": OPTIONS["steps"].meaning,
+    "rra_actuators": "rra: OpenSim force set .xml of residual and joint actuators (replaces the model's forces, "
+                     "as RRATool's replace_force_set; required by the rra step)",
+    "rra_tasks": "rra: OpenSim CMC tasks .xml (default: every free coordinate, kp 100, kv 20)",
+    "rra_constraints": "rra: OpenSim control constraints .xml (ControlSet)",
+    "track_actuators": "track: OpenSim force set .xml of residual and reserve actuators added to the muscles "
+                       "(required by the track step)",
+    "track_tasks": "track: OpenSim CMC tasks .xml (default: every free coordinate, kp 100, kv 20)",
+    "track_constraints": "track: OpenSim control constraints .xml (ControlSet)",
 }
+#: the tracking steps' input files (manifest keys)
+TRACKING_KEYS = ("rra_actuators", "rra_tasks", "rra_constraints", "track_actuators", "track_tasks",
+                 "track_constraints")
 _PATH_KEYS = ("coordinates", "markers", "c3d", "ik_setup", "static_markers", "scale_setup", "marker_set",
               "external_loads", "actuators", "reference_id", "reference_so_activation", "reference_so_force",
-              "emg", "emg_map")
+              "emg", "emg_map") + TRACKING_KEYS
 #: the keys that can give a trial's motion (exactly one per trial)
 MOTION_KEYS = ("coordinates", "markers", "c3d")
 #: the keys that make the model be scaled before the analysis
 SCALE_KEYS = ("static_markers", "scale_setup", "marker_set")
 _SUFFIXES = {"coordinates": (".mot", ".sto"), "markers": (".trc",), "c3d": (".c3d",), "ik_setup": (".xml",),
              "static_markers": (".trc",), "scale_setup": (".xml",), "marker_set": (".xml",),
-             "emg": (".c3d", ".mot", ".sto", ".csv"), "emg_map": (".toml",)}
+             "emg": (".c3d", ".mot", ".sto", ".csv"), "emg_map": (".toml",),
+             **{k: (".xml",) for k in TRACKING_KEYS}}
 
 
 @dataclass(frozen=True)
@@ -164,6 +177,13 @@ class TrialConfig:
     emg_map: str | None = None
     emg_processing: tuple | None = None  # ((field, value), ...)
     emg_calibration_window: tuple | None = None
+    steps: tuple = DEFAULT_STEPS
+    rra_actuators: str | None = None
+    rra_tasks: str | None = None
+    rra_constraints: str | None = None
+    track_actuators: str | None = None
+    track_tasks: str | None = None
+    track_constraints: str | None = None
     subject: str = field(default="", compare=False)  # the session's subject id, for reports
     #: set by the batch on a trial whose model it scaled: the scaling record (.json) of the
     #: scaled model that ``model`` now names (not a TOML key)
@@ -191,6 +211,7 @@ class TrialConfig:
         """Every setting as plain JSON values (what the fingerprint and the summary record)."""
         d = dataclasses.asdict(self)
         d["tendon"] = list(self.tendon)
+        d["steps"] = list(self.steps)
         d["time_window"] = list(self.time_window) if self.time_window is not None else None
         d["c3d_plates"] = dict(self.c3d_plates) if self.c3d_plates is not None else None
         d["emg_processing"] = dict(self.emg_processing) if self.emg_processing is not None else None
@@ -218,7 +239,7 @@ class TrialConfig:
                 files["external_loads_data"] = data
         if self.actuators:
             files["actuators"] = [self.actuators]
-        for key in ("reference_id", "reference_so_activation", "reference_so_force", "emg", "emg_map"):
+        for key in ("reference_id", "reference_so_activation", "reference_so_force", "emg", "emg_map") + TRACKING_KEYS:
             if getattr(self, key):
                 files[key] = [getattr(self, key)]
         return files
@@ -325,7 +346,23 @@ def trial_config(values: dict, base: str | os.PathLike | None = None, where: str
     v["subject"] = str(v.get("subject", ""))
     _check_marker_keys(v, where)
     _check_emg_keys(v, where)
+    _check_steps(v, where)
     return TrialConfig(**v)
+
+
+def _check_steps(v: dict, where: str) -> None:
+    """Validate (in place) ``steps`` and what the tracking steps need: rra its force set and an
+    .osim model (the adjusted model is written from it), track its force set."""
+    steps = check_steps(v.get("steps", DEFAULT_STEPS), where)
+    v["steps"] = steps
+    if "rra" in steps:
+        if "rra_actuators" not in v:
+            raise DataError(f"{where}: steps: rra needs rra_actuators ({TRIAL_KEYS['rra_actuators']})")
+        if not str(v["model"]).lower().endswith(".osim"):
+            raise DataError(f"{where}: steps: rra needs an OpenSim .osim model (it writes the adjusted model "
+                            f"from it), not the bundled model {v['model']!r}")
+    if "track" in steps and "track_actuators" not in v:
+        raise DataError(f"{where}: steps: track needs track_actuators ({TRIAL_KEYS['track_actuators']})")
 
 
 def _check_emg_keys(v: dict, where: str) -> None:
@@ -465,6 +502,9 @@ def fingerprint(config: TrialConfig) -> str:
     for role, paths in config.input_files().items():
         files[role] = [file_digest(p) if os.path.isfile(p) else "missing" for p in paths]
     settings = config.settings()
+    if tuple(settings["steps"]) == DEFAULT_STEPS:  # a trial without tracking keeps its fingerprint
+        for key in ("steps",) + TRACKING_KEYS:
+            settings.pop(key, None)
     settings.pop("subject", None)
     settings.pop("scale_record", None)
     payload = json.dumps({"settings": settings, "files": files, "biomech": __version__}, sort_keys=True)

@@ -3,7 +3,8 @@
 Sections: summary (settings, status, residuals, reserves, infeasible frames, timings), events,
 joint moments, activations and muscle forces normalized to the cycle, the rigid-versus-compliant
 comparison per muscle group, agreement with reference results, residuals and reserves over
-time with their thresholds, warnings and errors.
+time with their thresholds, tracking (rra and track steps: tracking errors, residuals before and
+after RRA, tracking muscle forces beside static optimization's), warnings and errors.
 """
 from __future__ import annotations
 
@@ -26,6 +27,7 @@ from biomech.io.storage import read_storage
 from biomech.report.normative import Normative, default_normative, read_normative
 from biomech.report.results import TrialResults, load_results
 from biomech.report.status import assess, warning_sentences
+from biomech.report.tracking import has_tracking, section_tracking
 
 
 def _pct(x):
@@ -468,5 +470,9 @@ def trial_report(results, out=None, *, references: dict | None = None, normative
         step("Residuals and reserves")
         doc.heading("Residuals and reserves")
         section_residuals_reserves(doc, results)
+        if has_tracking(results):
+            step("Tracking")
+            doc.heading("Tracking: residual reduction and computed muscle control")
+            section_tracking(doc, results)
     section_messages(doc, results)
     return doc.write(out if out is not None else results.folder / "report.html")
