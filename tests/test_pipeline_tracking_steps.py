@@ -23,6 +23,7 @@ from biomech.errors import DataError
 from biomech.io.osim_adjust import write_adjusted_model
 from biomech.io.storage import read_storage
 from biomech.pipeline.analyze import analyze_trial
+from biomech.pipeline.batch import run_batch
 from biomech.pipeline.config import TRACKING_KEYS, file_digest, load_trial_config, trial_config
 from biomech.pipeline.session import load_session
 from biomech.report.results import TrialResults
@@ -206,3 +207,36 @@ def test_a_failed_rra_is_recorded_and_track_not_run(tmp_path, capsys):
     trial.write_text("\n".join(lines) + "\n")
     assert main(["analyze", str(trial), "--out", str(tmp_path / "cli"), "--no-report", "--quiet"]) == 3
     assert "rra: FAILED" in capsys.readouterr().out
+
+
+def test_a_batch_runs_the_steps_of_its_manifest(tracked, tmp_path):
+    """The same trial from a session manifest (``steps`` and the force sets in ``[defaults]``):
+    the batch writes the same tracking files with the same numbers, and a rerun skips it as up
+    to date (the fingerprint covers the steps and their files)."""
+    out, s = tracked
+    lines = ['name = "s"', "[defaults]"] + [f"{k} = {json.dumps(v)}" for k, v in TRACKING.items() if k != "name"]
+    manifest = tmp_path / "session.toml"
+    manifest.write_text("\n".join(lines + ["[[trial]]", 'name = "walk"']) + "\n")
+    res = run_batch(manifest, tmp_path / "results", workers=0, report=False, progress=False)
+    assert [r["status"] for r in res.records] == ["ok"] and res.exit_status() == 0
+    folder = tmp_path / "results" / "walk"
+    batch = json.loads((folder / "summary.json").read_text())
+    assert batch["files"]["rra"] == s["files"]["rra"] and batch["files"]["track"] == s["files"]["track"]
+    for step in ("rra", "track"):
+        _same_tables(folder / batch["files"][step]["pErr"], out / s["files"][step]["pErr"])
+        _same_tables(folder / batch["files"][step]["forces"], out / s["files"][step]["forces"])
+    again = run_batch(manifest, tmp_path / "results", workers=0, report=False, progress=False)
+    assert [r["status"] for r in again.records] == ["skipped"]
+
+
+def test_flagged_tracking_intervals_make_the_status_check(tracked):
+    """The report's verdict counts flagged tracking intervals: one more reason, status check."""
+    from biomech.report.status import assess
+    out, s = tracked
+    _, before = assess(TrialResults(out, s))
+    assert not any(r.startswith(("rra:", "track:")) for r in before)  # none flagged in this run
+    flagged = dict(s, track=dict(s["track"], flagged_intervals=1))
+    verdict, reasons = assess(TrialResults(out, flagged))
+    assert verdict == "check" and reasons == before + [
+        f"track: 1 of {s['track']['intervals']} intervals flagged (desired accelerations not met, largest violation "
+        f"{s['track']['max_violation']:.3g} rad/s²)"]

@@ -51,6 +51,11 @@ def assess(results) -> tuple[str, list[str]]:
             reasons.append(f"{form}: the solver failed on {r['failed_frames']} frames")
         if r.get("excitation_out_of_range_frames"):
             reasons.append(f"{form}: excitations outside [0, 1] on {r['excitation_out_of_range_frames']} frames")
+    for step in ("rra", "track"):
+        r = s.get(step, {})
+        if r.get("status") == "ok" and r.get("flagged_intervals"):
+            reasons.append(f"{step}: {r['flagged_intervals']} of {r['intervals']} intervals flagged (desired "
+                           f"accelerations not met, largest violation {r['max_violation']:.3g} rad/s²)")
     if not any(r.get("status") == "ok" for r in s.get("static_optimization", {}).values()) \
             and s.get("static_optimization"):
         return "failed", reasons
