@@ -62,7 +62,9 @@ def test_steps_write_what_the_tools_write(tracked, tmp_path):
     assert s["status"] == "ok", s["errors"]
     assert s["rra"]["flagged_intervals"] == 0 and s["track"]["flagged_intervals"] == 0
     assert s["track"]["start"] == "rra"
-    t0, t1 = s["window"]
+    assert not [w for w in s["warnings"] if "tracking window" in w]
+    t0, t1 = s["tracking_window"]  # the frames' window, within the coordinates' span
+    assert abs(t0 - s["window"][0]) < 1e-5 and abs(t1 - s["window"][1]) < 1e-5
     g = {k: str(GAIT / f) for k, f in FILES.items()}
     direct = rra(BASE["model"], BASE["coordinates"], BASE["external_loads"], actuators=g["rra_actuators"],
                  tasks=g["rra_tasks"], control_constraints=g["rra_constraints"], t0=t0, t1=t1, lowpass=6.0)
@@ -240,3 +242,21 @@ def test_flagged_tracking_intervals_make_the_status_check(tracked):
     assert verdict == "check" and reasons == before + [
         f"track: 1 of {s['track']['intervals']} intervals flagged (desired accelerations not met, largest violation "
         f"{s['track']['max_violation']:.3g} rad/s²)"]
+
+
+def test_track_alone_starts_from_the_trial_coordinates(tmp_path):
+    """steps = ["track"]: no static optimization, no RRA; tracking from the trial's model and
+    coordinates (FIR at the trial's lowpass) equals the front door's; the report is still written."""
+    g = {k: str(GAIT / f) for k, f in FILES.items() if k.startswith("track_")}
+    cfg = trial_config(dict(BASE, steps=["track"], **g))
+    s = analyze_trial(cfg, tmp_path / "t")
+    assert s["status"] == "ok", s["errors"]
+    assert s["static_optimization"] == {} and "rra" not in s and s["track"]["start"] == "coordinates"
+    assert "report" in s["files"] and not [w for w in s["warnings"] if "tracking window" in w]
+    t0, t1 = s["tracking_window"]
+    direct = track(BASE["model"], BASE["coordinates"], BASE["external_loads"], actuators=g["track_actuators"],
+                   tasks=g["track_tasks"], control_constraints=g["track_constraints"], t0=t0, t1=t1, lowpass=6.0)
+    for key, p in direct.write(tmp_path / "direct", "walk_CMC").items():
+        _same_tables(tmp_path / "t" / s["files"]["track"][key], Path(p))
+    rows = tracking_error_rows(TrialResults(tmp_path / "t"))
+    assert rows and all(r[2] is None and r[3] is not None for r in rows)  # no RRA column values

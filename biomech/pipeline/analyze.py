@@ -415,7 +415,10 @@ def _analyze_into(config: TrialConfig, out_dir, *, report: bool = True, progress
             del solved
 
         # residual reduction and tracking (OpenSim's RRA, then CMC from its outputs)
-        run_tracking_steps(config, model, coordinates, loads_file, (t0, t1), out, summary, progress=step)
+        if "rra" in config.steps or "track" in config.steps:  # over the frames, within the coordinates' span
+            window = (max(t0, float(table.time[0])), min(t1, float(table.time[-1])))
+            summary["tracking_window"] = list(window)
+            run_tracking_steps(config, model, coordinates, loads_file, window, out, summary, progress=step)
     summary["warnings"] = sorted({f"{w.category.__name__}: {w.message}" for w in caught})
     summary["warning_records"] = warning_records(caught)
 
