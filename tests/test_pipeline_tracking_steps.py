@@ -27,7 +27,7 @@ from biomech.pipeline.batch import run_batch
 from biomech.pipeline.config import TRACKING_KEYS, file_digest, load_trial_config, trial_config
 from biomech.pipeline.session import load_session
 from biomech.report.results import TrialResults
-from biomech.report.tracking import residual_rows, tracking_error_rows
+from biomech.report.tracking import group_force_rows, residual_rows, tracking_error_rows
 from biomech.tools.tracking import rra, track
 from biomech.version import __version__
 from conftest import DATA
@@ -112,6 +112,16 @@ def test_report_tables_are_the_written_files(tracked):
     # RRA reduces the residual forces it is meant to (the vertical one from 58 N to about 7 N RMS here)
     fy = next(r for r in residual_rows(results) if r[0] == "FY")
     assert fy[3] < 0.2 * fy[2]
+    # the group forces: the muscles' columns of the written force files, summed by hand
+    cmc = read_storage(out / s["files"]["track"]["forces"])
+    so = read_storage(out / s["files"]["static_optimization"]["rigid"]["force"])
+    quads = ["rect_fem_r", "vas_med_r", "vas_int_r", "vas_lat_r"]
+    row = next(r for r in group_force_rows(results) if r[0] == "quadriceps")
+    ft = sum(cmc.data[:, cmc.labels.index(m)] for m in quads)
+    fs = np.interp(cmc.time, so.time, sum(so.data[:, so.labels.index(m)] for m in quads))
+    assert so.time[0] <= cmc.time[0] and cmc.time[-1] <= so.time[-1] + 1e-9
+    assert row[1] == "rigid"
+    assert row[2:] == pytest.approx([np.abs(ft).max(), np.abs(fs).max(), np.sqrt(np.mean((ft - fs) ** 2))], rel=1e-12)
     html = (out / "report.html").read_text()
     assert "Tracking: residual reduction and computed muscle control" in html
     assert "Muscle group forces: tracking against static optimization" in html

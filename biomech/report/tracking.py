@@ -86,6 +86,30 @@ def group_force_panels(results) -> list[dict]:
     return panels
 
 
+def group_force_rows(results) -> list[list]:
+    """[group, formulation, peak |force| track (N), peak |force| static optimization (N), RMS of
+    track - static optimization (N)] per muscle group (the report's side) and formulation, the
+    static optimization group force interpolated (linearly) at the tracking run's times, which
+    lie within its frames."""
+    track = results.table("track", "forces")
+    if track is None:
+        return []
+    names = results.muscles.get("names", [])
+    rows = []
+    for g, idx in group_members(names, results.side).items():
+        members = [names[i] for i in idx]
+        if not all(n in track.labels for n in members):
+            continue
+        ft = track.columns(members).sum(axis=1)
+        for form in results.formulations:
+            so = results.so(form, "force")
+            if so is None:
+                continue
+            fs = np.interp(track.time, so.time, group_sum(results.muscle_columns(so), idx))
+            rows.append([g, form, float(np.abs(ft).max()), float(np.abs(fs).max()), _rms(ft - fs)])
+    return rows
+
+
 def section_tracking(doc: HtmlDocument, results) -> None:
     """Status of the rra and track steps, the tracking errors, the residuals, the group forces."""
     s = results.summary
@@ -115,8 +139,16 @@ def section_tracking(doc: HtmlDocument, results) -> None:
             shift = 1e3 * (np.asarray(adj["com_after_m"]) - np.asarray(adj["com_before_m"]))
             doc.paragraph(f"RRA moved the {adj['body']} mass centre by ({shift[0]:.1f}, {shift[1]:.1f}, "
                           f"{shift[2]:.1f}) mm; recommended total mass change {adj['mass_change_kg']:.2f} kg.", "note")
+    forces = group_force_rows(results)
+    if forces:
+        doc.heading("Muscle group forces: tracking and static optimization", 3)
+        doc.table(["group", "formulation", "peak track (N)", "peak static optimization (N)", "RMS difference (N)"],
+                  forces, text_columns=2)
     panels = group_force_panels(results)
     if panels:
         doc.figure(time_panels(panels, title="Muscle group forces: tracking against static optimization", ncols=3),
                    "Summed tendon force of each muscle group in the tracking run (computed muscle control, "
-                   "_CMC_Actuation_force.sto) and in static optimization, over the tracked window.")
+                   "_CMC_Actuation_force.sto) and in static optimization, over the tracked window. The tracking "
+                   "run's tendon forces include the passive fiber forces; rigid-tendon static optimization with "
+                   "passive = exclude (OpenSim's) leaves them out, so the groups that are stretched carry more "
+                   "force in tracking.")
