@@ -148,7 +148,7 @@ def section_tracking(doc: HtmlDocument, results) -> None:
     if panels:
         doc.figure(time_panels(panels, title="Muscle group forces: tracking against static optimization", ncols=3),
                    "Summed tendon force of each muscle group in the tracking run (computed muscle control, "
-                   "_CMC_Actuation_force.sto) and in static optimization, over the tracked window. The tracking "
-                   "run's tendon forces include the passive fiber forces; rigid-tendon static optimization with "
-                   "passive = exclude (OpenSim's) leaves them out, so the groups that are stretched carry more "
-                   "force in tracking.")
+                   "_CMC_Actuation_force.sto) and in static optimization, over the tracked window. The two solve "
+                   "different problems: tracking's tendon forces include passive fiber force (rigid static "
+                   "optimization with passive = exclude, OpenSim's, leaves it out) and follow activation and "
+                   "tendon dynamics from CMC's initial states; static optimization is frame by frame.")
