@@ -272,3 +272,30 @@ def test_sprint_stances_compliant_are_solved(stance):
                             activation_reach(p, r.activation[:-1], np.diff(r.time)[:, None])[0])
         np.testing.assert_allclose(r.activation[1:][slack[1:]], lowest[slack[1:]], rtol=1e-12)
     print(f"{stance}: {r.time.size} frames optimal, {slack.sum()} (muscle, frame) pairs slack at the fiber clamp")
+
+
+def test_degroote_walk_compliant_every_frame_optimal():
+    """DeGroote gait2392 walk, 0.5-2.0 s, compliant: every frame optimal, the joint equations
+    (recomputed here from the moment arms, tendon forces and reserves) to 1e-6 N m, activations
+    in their bounds. In 1.23-1.35 s the tfl's MTU (0.615 m) is 2.0 optimal fiber lengths longer
+    than its slack tendon: its stretched fiber's passive force alone holds its tendon above
+    3 F0 (3.14 F0 at a = 0.01), where the tendon-force bracket used to end (8 frames flagged,
+    a(3 F0) = -0.9 .. -5.7). The window over those frames replays (:func:`_check_consistency`)."""
+    path = DATA / "gait2392/subject01_degroote2016.osim"
+    model = bm.load_model(path)
+    r = static_optimization(model, *WALK, tendon="compliant", lowpass=6.0, reserves=10.0, t0=0.5, t1=2.0)
+    assert np.all(r.status == "optimal"), f"{np.sum(r.status != 'optimal')} of {r.time.size} frames flagged"
+    d = r.details
+    tau = np.einsum("nmc,nm->nc", d.moment_arms, r.muscle_force) + np.einsum("nca,na->nc", d.actuator_columns,
+                                                                           r.controls)
+    assert np.abs(tau - d.tau_id)[:, d.free].max() < 1e-6
+    p = model.muscles.params
+    assert r.activation.min() >= np.asarray(p.min_control, float).min() - 1e-6 and r.activation.max() <= 1 + 1e-6
+    tfl = list(r.muscle_names).index("tfl_r")
+    f0 = np.asarray(p.max_isometric_force, float)[tfl]
+    high = r.muscle_force[:, tfl] > 3.0 * f0
+    assert high.sum() >= 8
+    np.testing.assert_allclose(r.muscle_force[high, tfl], d.passive_fiber_force[high, tfl], rtol=1e-3)
+    window = static_optimization(model, *WALK, tendon="compliant", lowpass=6.0, reserves=10.0, t0=1.15, t1=1.45)
+    assert np.all(window.status == "optimal")
+    _check_consistency(model, window, "degroote walk, tfl above 3 F0")

@@ -105,8 +105,8 @@ def rate_function(p, curves="native"):
 def tendon_force_for_activation(p, l_mt, v_mt, activation, c0, c1, guess, curves="native", rate=None):
     """The normalized tendon force F (nm,) that satisfies the discretized tendon dynamics
     ``c0 F + c1 = dF/dt(F, a)`` (see :func:`discretization`), per muscle by safeguarded Newton
-    on [0, 3]; ``rate`` is a :func:`rate_function` (built here if omitted). Returns (F, dr/dF)
-    with r the residual."""
+    on [0, 3] (widened where the root lies above 3); ``rate`` is a :func:`rate_function` (built
+    here if omitted). Returns (F, dr/dF) with r the residual."""
     rate = rate_function(p, curves) if rate is None else rate
     activation = np.broadcast_to(np.asarray(activation, dtype=float), np.shape(guess))
 
@@ -116,16 +116,31 @@ def tendon_force_for_activation(p, l_mt, v_mt, activation, c0, c1, guess, curves
     return _bracketed_newton(lambda f, h: (resid(f), resid(f + h)), np.asarray(guess, dtype=float))
 
 
+#: upper end of the first tendon-force bracket of :func:`_bracketed_newton` (normalized), and the
+#: end its doublings stop at
+BRACKET_UPPER = 3.0
+BRACKET_LIMIT = 48.0
+
+
 def _bracketed_newton(resid_pair, guess):
-    """Per-muscle roots F in [0, 3] of an increasing residual, by Newton steps with a
+    """Per-muscle roots F >= 0 of an increasing residual, by Newton steps with a
     finite-difference slope, kept inside the bracket the iterates establish (bisection where a
-    step leaves it). ``resid_pair(f, h)`` -> (r(f), r(f + h)); a muscle whose residual at 0
-    is already >= 0 has no root above zero and goes slack: F = 0 (a tendon that cannot shed
-    its force fast enough). Returns (F, dr/dF), both shaped like ``guess``."""
+    step leaves it). The bracket is [0, 3], doubled at its upper end (to at most
+    ``BRACKET_LIMIT``) for a muscle whose residual is still negative at 3: a fiber stretched so
+    far that its passive force alone holds more than 3 F0 (DeGroote's tfl on the gait2392 walk:
+    F~ = 3.03 at the lowest activation, at 3 the root had been cut off). ``resid_pair(f, h)``
+    -> (r(f), r(f + h)); a muscle whose residual at 0 is already >= 0 has no root above zero
+    and goes slack: F = 0 (a tendon that cannot shed its force fast enough). Returns (F, dr/dF),
+    both shaped like ``guess``."""
     zeros = np.zeros_like(guess)
-    slack = resid_pair(zeros, zeros)[0] >= 0
-    lo, hi = zeros.copy(), np.full_like(guess, 3.0)
-    f = np.where(slack, 0.0, np.clip(guess, 1e-6, 3.0))
+    r_zero, r_upper = resid_pair(zeros, np.full_like(guess, BRACKET_UPPER))
+    slack = r_zero >= 0
+    lo, hi = zeros.copy(), np.full_like(guess, BRACKET_UPPER)
+    beyond = ~slack & (r_upper < 0)
+    while np.any(beyond) and hi[beyond].max() < BRACKET_LIMIT:
+        lo, hi = np.where(beyond, hi, lo), np.where(beyond, 2.0 * hi, hi)
+        beyond = beyond & (resid_pair(hi, zeros)[0] < 0)
+    f = np.where(slack, 0.0, np.clip(guess, np.maximum(lo, 1e-6), hi))
     dr = np.ones_like(f)
     active = ~slack
     for _ in range(40):
