@@ -1,5 +1,5 @@
-"""Muscle groups of the rigid-versus-compliant comparison: triceps surae, quadriceps, hamstrings,
-hip flexors and dorsiflexors, by muscle name in the gait2392 / Hamner (``med_gas_r``) and the
+"""Muscle groups of the comparisons (formulations, tracking): triceps surae, quadriceps, hamstrings,
+hip flexors, gluteals and dorsiflexors, by muscle name in the gait2392 / Hamner (``med_gas_r``) and the
 Rajagopal / LaiArnold (``gasmed_r``) naming."""
 from __future__ import annotations
 
@@ -11,6 +11,9 @@ MUSCLE_GROUPS = {
     "quadriceps": ("rect_fem", "vas_med", "vas_int", "vas_lat", "recfem", "vasmed", "vasint", "vaslat"),
     "hamstrings": ("semimem", "semiten", "bifemlh", "bifemsh", "bflh", "bfsh"),
     "hip flexors": ("iliacus", "psoas"),
+    "gluteals": ("glut_max1", "glut_max2", "glut_max3", "glut_med1", "glut_med2", "glut_med3",
+                 "glut_min1", "glut_min2", "glut_min3", "glmax1", "glmax2", "glmax3", "glmed1", "glmed2",
+                 "glmed3", "glmin1", "glmin2", "glmin3"),
     "dorsiflexors": ("tib_ant", "ext_dig", "ext_hal", "per_tert", "tibant", "edl", "ehl"),
 }
 
