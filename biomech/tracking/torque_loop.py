@@ -112,13 +112,16 @@ def run_torque_driven(tracker, starts: np.ndarray, x0: np.ndarray):
     xf = np.empty(2 * nz)
     w_col, eye = tracker.w[:, None], np.eye(na)
     prev = None
+    ka_udot = ka * grid.udot_f[:, slot_of_task]  # the desired accelerations' part of a*, every interval
+    all_ramp, no_ramp = bool(ramp.all()), not ramp.any()
+    t_list = starts.tolist()
     for k in range(n):
-        ti = float(starts[k])
+        ti = t_list[k]
         z, w = x[:nz], x[nz:]
         q_err = grid.qi[k] - z
         u_err = grid.ui[k] - w
         p_err, v_err = q_err[slot_of_task], u_err[slot_of_task]
-        a_des = ka * grid.udot_f[k, slot_of_task] + kv * v_err + kp * p_err
+        a_des = ka_udot[k] + kv * v_err + kp * p_err
         xf[:nz], xf[nz:] = grid.qf[k] - q_err, grid.uf[k] - u_err
         Mz, F = dyn.terms(xf, None if grid.loads_f is None else grid.loads_f[k], ti + tracker.interval)
         Y = _cholesky_solve(Mz, F, ti)
@@ -127,7 +130,7 @@ def run_torque_driven(tracker, starts: np.ndarray, x0: np.ndarray):
         viol[k] = float(np.abs(A @ y - b).max()) if b.size else 0.0
         ctrl[k] = y
         perr[k] = p_err
-        c_start = y if prev is None else np.where(ramp, prev, y)
+        c_start = y if prev is None or no_ramp else prev if all_ramp else np.where(ramp, prev, y)
         x = _plant(dyn, grid, k, x, c_start, y, nodes, weights, sub, h)
         xs[k + 1] = x
         prev = y
