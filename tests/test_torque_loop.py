@@ -71,16 +71,17 @@ def rra_setup():
                 bounds=read_control_constraints(constraints), steps=read_control_steps(constraints))
 
 
-@pytest.mark.parametrize("variant", ["heun", "rk4, two steps per interval", "tight MZ bound"])
+@pytest.mark.parametrize("variant", ["heun", "heun, two steps per interval", "rk4, two steps per interval",
+                                     "tight MZ bound"])
 def test_torque_driven_loop_reproduces_the_general_loop(rra_setup, variant):
     """The precomputed loop and Tracker.control/advance one by one give the same run (30
-    intervals of 1 ms): Heun's plant, RK4 in two steps per interval, and residual bounds tight
+    intervals of 1 ms): Heun's plant, Heun and RK4 in two steps per interval, and residual bounds tight
     enough that the closed-form QP solution leaves them and daqp takes over."""
     s = dict(rra_setup)
     model, kin, loads = s.pop("model"), s.pop("kinematics"), s.pop("external_loads")
     options = dict(interval=0.001, target="slow", muscles=False, method="heun", **s)
-    if variant.startswith("rk4"):
-        options.update(method="rk4", step=0.0005)
+    if "two steps" in variant:
+        options.update(method=variant.split(",")[0], step=0.0005)
     if variant == "tight MZ bound":
         options["bounds"] = dict(options["bounds"], MZ=(-0.05, 0.05), MX=(-0.1, 0.1))
     runs = []

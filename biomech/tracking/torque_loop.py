@@ -147,16 +147,15 @@ def _plant(dyn, grid, k, x, c_start, c_end, nodes, weights, sub, h):
     heun = len(nodes) == 2
     for j in range(sub):
         t_st = grid.stage_t[k, j]
-        if heun:
+        if heun:  # x + h/2 (k1 + k2), k1 = f(t, x), k2 = f(t + h, x + h k1)
             u[1:] = c_start + (j / sub) * dc if j else c_start
             Mz, F = dyn.terms(x, None if loads is None else loads[k, j, 0], float(t_st[0]))
-            a1 = _cholesky_solve(Mz, F @ u, float(t_st[0]))
-            w = x[nz:]
-            xp = np.concatenate((x[:nz] + h * w, w + h * a1))
-            u[1:] = c_start + ((j + 1) / sub) * dc
+            k1 = np.concatenate((x[nz:], _cholesky_solve(Mz, F @ u, float(t_st[0]))))
+            xp = x + h * k1
+            u[1:] = c_start + ((j + 1) / sub) * dc if j + 1 < sub else c_end
             Mz, F = dyn.terms(xp, None if loads is None else loads[k, j, 1], float(t_st[1]))
-            a2 = _cholesky_solve(Mz, F @ u, float(t_st[1]))
-            x = np.concatenate((x[:nz] + (0.5 * h) * (w + xp[nz:]), w + (0.5 * h) * (a1 + a2)))
+            k2 = np.concatenate((xp[nz:], _cholesky_solve(Mz, F @ u, float(t_st[1]))))
+            x = x + (0.5 * h) * (k1 + k2)
             continue
         stages = []
         for s, c in enumerate(nodes):
