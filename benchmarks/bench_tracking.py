@@ -5,7 +5,7 @@ CMC side by side on the same window, 0.5-0.6 s (both sides: the 0.03 s of initia
 states, then the 10 ms intervals from 0.53 s, six of them: OpenSim integrates to t1 - 0.01),
 since OpenSim's whole stride takes hours here; ours alone over the whole stride (0.5-1.99 s:
 initial states and 146 intervals) against real time. RRA is timed per call over the whole
-stride on both sides."""
+stride on both sides (ours: the median of 5 calls, OpenSim one call, which takes 30 s)."""
 from __future__ import annotations
 
 import shutil
@@ -106,7 +106,7 @@ def entries(quick: bool = False) -> list[Entry]:
                            "every interval's predictor, QP, root solve and BDF plant); real time is 0.01 s per "
                            "interval."),
         Entry(name="residual reduction (RRA): gait2392 walk, torso COM adjusted, 1 ms intervals", unit="call",
-              ours=ours_rra, opensim=theirs_rra, target_ratio=50.0, repeats=1, opensim_repeats=1,
+              ours=ours_rra, opensim=theirs_rra, target_ratio=50.0, repeats=5, opensim_repeats=1,
               notes=note + f"Both: {T0}-{t1} s, kinematics low-passed at 6 Hz, the torso COM adjusted from the "
                            "average residuals, then the torque-driven tracking with 1 ms intervals; ours "
                            "`run_setup(subject01_Setup_RRA.xml)`, OpenSim `RRATool(setup).run()`."),

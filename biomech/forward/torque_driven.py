@@ -42,6 +42,9 @@ class TorqueDrivenDynamics:
         self.data = self.pm.createData()
         npin = co.npin
         self._upper = np.triu(np.ones((npin, npin), dtype=bool))
+        # crba fills the upper triangle; Pinocchio 4 also mirrors it: checked once here
+        probe = pin.crba(self.pm, self.data, pin.neutral(self.pm), pin.Convention.WORLD)
+        self._symmetric = bool(np.array_equal(probe, probe.T) and np.any(np.tril(probe, -1) != 0.0))
         acts = self.actuators = fm.actuators
         self.na = na = acts.n
         self._coord_B = acts.coordinate_matrix()  # (nq, na) user-coordinate forces per unit control
@@ -164,7 +167,8 @@ class TorqueDrivenDynamics:
             for s, fid in self._need:
                 X[s] = oMf[fid].homogeneous
         Mp = d.M
-        Mp = np.where(self._upper, Mp, Mp.T)
+        if not self._symmetric:
+            Mp = np.where(self._upper, Mp, Mp.T)  # crba filled the upper triangle only
         HT = H.T
         Mz = HT @ Mp @ H
         bias = nle + Mp @ ab  # rnea(q_pin, v_pin, h'' w^2)
