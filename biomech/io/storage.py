@@ -544,10 +544,20 @@ def write_storage(path: PathLike, time: np.ndarray, labels: list[str], data: np.
             f"{p}: writing {int(np.isnan(data).sum())} NaN values; OpenSim's TimeSeriesTable "
             f"reads them, but its legacy Storage class (used by the ID/SO tools) stops "
             f"parsing at the first NaN", UserWarning, stacklevel=2)
-    # every number through one map (repr is _format_number for finite values), then rows
-    cells = list(map(repr if finite else _format_number, block.ravel().tolist()))
-    m = block.shape[1]
-    out.extend(["\t".join(cells[i:i + m]) for i in range(0, len(cells), m)])
+    fmt = repr if finite else _format_number  # repr is _format_number for finite values
+    n_rows = block.shape[0]
+    same = np.zeros(n_rows, dtype=bool)  # a row whose data repeat the row before (held controls)
+    if n_rows > 1 and data.shape[1]:
+        same[1:] = np.all(data[1:] == data[:-1], axis=1)
+    if 4 * int(same.sum()) > n_rows:  # format each repeated data row once
+        times = list(map(fmt, time.tolist()))
+        rows = ["\t".join(map(fmt, r)) for r in data[~same].tolist()]
+        which = (np.cumsum(~same) - 1).tolist()
+        out.extend([f"{times[i]}\t{rows[j]}" for i, j in enumerate(which)])
+    else:  # every number through one map, then rows
+        cells = list(map(fmt, block.ravel().tolist()))
+        m = block.shape[1]
+        out.extend(["\t".join(cells[i:i + m]) for i in range(0, len(cells), m)])
     _write_text(p, "\n".join(out) + "\n")
     return p
 
