@@ -99,13 +99,13 @@ class TorqueDrivenDynamics:
         self._ih2 = np.ones(npin, dtype=int)
         self._ih2[self._ni] = np.where(on_ni, 2 + m + np.arange(m), 1)
         self._S = co.S
-        bank = co._pin_bank
-        if self._ni.size and bank._other:  # functions that are not piecewise cubics: the general map
+        tables = co._pin_bank.cubic_tables()
+        if self._ni.size and tables is None:  # functions that are not piecewise cubics: the general map
             self._lean = False
             return
         if self._ni.size:
             # piece p of function r: [value, first, second derivative] = C[r, p] @ [1, dx, dx^2, dx^3]
-            pc = bank._pieces  # (m, pieces, 5): x_start, y, b, c, d
+            knots, pc = tables  # pieces (m, pieces, 5): x_start, y, b, c, d
             m, npc = pc.shape[:2]
             C = np.zeros((m, npc, 3, 4))
             C[..., 0, :] = pc[..., 1:5]
@@ -113,7 +113,7 @@ class TorqueDrivenDynamics:
             C[..., 2, 0], C[..., 2, 1] = 2.0 * pc[..., 3], 6.0 * pc[..., 4]
             self._cubic_C = C.reshape(m * npc, 3, 4)
             self._cubic_x0 = pc[..., 0].reshape(-1)
-            self._cubic_knots = bank._knots
+            self._cubic_knots = knots
             self._cubic_offset = np.arange(m) * npc
             self._powers = np.arange(4.0)
 

@@ -72,6 +72,12 @@ class FunctionBank:
             self._pieces[r, n:] = (x[-1], y[-1], b[-1], 0.0, 0.0)
         self._rows = np.arange(m)
 
+    def cubic_tables(self):
+        """``(knots (n, k), pieces (n, k + 1, 5))`` (columns x_start, y, b, c, d; see the class
+        docstring) when every function is a piecewise cubic, else None: for callers that fold
+        the pieces into their own products."""
+        return None if self._other else (self._knots, self._pieces)
+
     def __call__(self, x: np.ndarray, second: bool = True):
         """Values, first and second derivatives at x; ``second=False`` skips the second
         derivatives of the functions evaluated one by one (they are then NaN)."""
