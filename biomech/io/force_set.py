@@ -18,13 +18,8 @@ from biomech.spec.forces import ACTUATOR_KINDS, ActuatorSpec
 def _num(text, default, where):
     if text is None or not text.strip():
         return default
-    t = text.strip().lower()
-    if t in ("inf", "infinity", "+infinity", "+inf"):
-        return np.inf
-    if t in ("-inf", "-infinity"):
-        return -np.inf
-    try:
-        return float(t)
+    try:  # float() reads inf, +inf, -Infinity, ... in any case
+        return float(text)
     except ValueError:
         raise DataError(f"{where}: expected a number, got {text.strip()!r}") from None
 

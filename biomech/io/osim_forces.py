@@ -31,13 +31,8 @@ def _num(r: OsimReader, e, tag, default, who):
     text = e.findtext(tag)
     if text is None or not text.strip():
         return float(default)
-    t = text.strip().lower()
-    if t in ("inf", "infinity", "+inf"):
-        return np.inf
-    if t in ("-inf", "-infinity"):
-        return -np.inf
-    try:
-        return float(t)
+    try:  # float() reads inf, +inf, -Infinity, ... in any case
+        return float(text)
     except ValueError:
         raise r.err(f"{who}: <{tag}> must be a number, got {text.strip()!r}") from None
 

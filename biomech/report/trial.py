@@ -107,19 +107,26 @@ def moment_curves(results, coords) -> dict:
     return out
 
 
-def group_curves(results, form: str, quantity: str, how: str = "mean") -> dict:
-    """group -> (n_cycles, 101) of a muscle quantity of one formulation, summed over the
-    group's muscles (``how='sum'``, forces) or their max-isometric-force-weighted mean."""
+def group_series(results, side: str, form: str, quantity: str, how: str = "mean"):
+    """(time (n,) s, group -> (n,)) of a muscle quantity of one formulation on ``side``, summed
+    over the group's muscles (``how='sum'``, forces) or their max-isometric-force-weighted mean;
+    None when the formulation did not write the quantity."""
     tab = results.so(form, quantity)
     if tab is None:
-        return {}
+        return None
     vals = results.muscle_columns(tab)
     f0 = results.muscles["max_isometric_force"]
-    out = {}
-    for g, idx in group_members(results.muscles["names"], results.side).items():
-        y = group_sum(vals, idx) if how == "sum" else group_mean(vals, idx, f0)
-        out[g] = cycle_curves(tab.time, y, results.cycles)
-    return out
+    return tab.time, {g: group_sum(vals, idx) if how == "sum" else group_mean(vals, idx, f0)
+                      for g, idx in group_members(results.muscles["names"], side).items()}
+
+
+def group_curves(results, form: str, quantity: str, how: str = "mean") -> dict:
+    """group -> (n_cycles, 101) of :func:`group_series` over the trial's cycles."""
+    series = group_series(results, results.side, form, quantity, how)
+    if series is None:
+        return {}
+    t, groups = series
+    return {g: cycle_curves(t, y, results.cycles) for g, y in groups.items()}
 
 
 def _bw(summary: dict) -> tuple[float | None, float | None]:
@@ -225,18 +232,12 @@ def comparison_pairs(results) -> list[tuple[str, str]]:
 
 def axis_group_curves(results, axis, side: str, form: str, quantity: str, how: str = "mean") -> dict:
     """group -> (k, n) of a muscle quantity of one formulation over ``side``'s windows of the
-    report's curve axis (:class:`CurveAxis`), summed over the group's muscles (``how='sum'``)
-    or their max-isometric-force-weighted mean."""
-    tab = results.so(form, quantity)
-    if tab is None:
+    report's curve axis (:class:`CurveAxis`), as :func:`group_series`."""
+    series = group_series(results, side, form, quantity, how)
+    if series is None:
         return {}
-    vals = results.muscle_columns(tab)
-    f0 = results.muscles["max_isometric_force"]
-    out = {}
-    for g, idx in group_members(results.muscles["names"], side).items():
-        y = group_sum(vals, idx) if how == "sum" else group_mean(vals, idx, f0)
-        out[g] = axis.curves(tab.time, y, side)
-    return out
+    t, groups = series
+    return {g: axis.curves(t, y, side) for g, y in groups.items()}
 
 
 def section_comparison(doc: HtmlDocument, results, axis: CurveAxis, form_a: str, form_b: str,
