@@ -27,7 +27,8 @@ from biomech.pipeline.batch import run_batch
 from biomech.pipeline.config import TRACKING_KEYS, file_digest, load_trial_config, trial_config
 from biomech.pipeline.session import load_session
 from biomech.report.results import TrialResults
-from biomech.report.tracking import group_force_rows, residual_rows, tracking_error_rows
+from biomech.report.session import session_report
+from biomech.report.tracking import group_force_rows, residual_rows, session_row, tracking_error_rows
 from biomech.tools.tracking import rra, track
 from biomech.version import __version__
 from conftest import DATA
@@ -126,6 +127,27 @@ def test_report_tables_are_the_written_files(tracked):
     assert "Tracking: residual reduction and computed muscle control" in html
     assert "Muscle group forces: tracking against static optimization" in html
     assert "static optimization (rigid)" in html  # the figure's legend (data-axes): both beside each other
+
+
+def test_session_report_summarizes_the_tracking(tracked, tmp_path):
+    """The session report's tracking line: the worst rotational coordinate of track's pErr file and
+    the FY / MZ residual RMS before and after RRA, recomputed here from the written files."""
+    out, s = tracked
+    row = session_row(TrialResults(out))
+    motion = dict(zip(s["model"]["coord_names"], s["model"]["coord_motion"]))
+    perr = read_storage(out / s["files"]["track"]["pErr"])
+    rms = {n: float(np.sqrt(np.mean(np.rad2deg(perr.data[:, k]) ** 2)))
+           for k, n in enumerate(perr.labels) if motion[n] == "rotational"}
+    worst = max(rms, key=rms.get)
+    assert row[1:4] == [worst, "deg", pytest.approx(rms[worst], rel=1e-12)]
+    before = read_storage(out / s["files"]["id_residuals"])
+    after = read_storage(out / s["files"]["rra"]["forces"])
+    for k, name in ((4, "FY"), (6, "MZ")):
+        for got, tab in ((row[k], before), (row[k + 1], after)):
+            x = tab.data[:, tab.labels.index(name)]
+            assert got == pytest.approx(np.sqrt(np.mean(x * x)), rel=1e-12), name
+    html = session_report([out], tmp_path / "session.html").read_text()
+    assert "Tracking (RRA, CMC)" in html and worst in html
 
 
 def test_default_steps_leave_the_analysis_unchanged(tmp_path):

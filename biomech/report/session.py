@@ -13,6 +13,7 @@ from biomech.report.figures import color, cycle_panels
 from biomech.report.html import HtmlDocument
 from biomech.report.results import TrialResults, is_session, load_session_results
 from biomech.report.trial import group_curves, leg_coordinates, moment_curves, moment_signs, toe_off_percent
+from biomech.report.tracking import session_row
 
 
 def _pct(x):
@@ -137,6 +138,17 @@ def _section_reference(doc: HtmlDocument, trials: list[TrialResults]) -> None:
     doc.table(["trial", "reference", "file", "worst column", "largest RMS", "median r", "frames"], rows, text_columns=4)
 
 
+def _section_tracking(doc: HtmlDocument, trials: list[TrialResults]) -> None:
+    """Trials that ran rra or track: the worst tracked rotational coordinate and the residuals
+    RRA is meant to reduce (the trial's own report has every coordinate and residual)."""
+    rows = [r for r in (session_row(t) for t in trials) if r is not None]
+    if not rows:
+        return
+    doc.heading("Tracking (RRA, CMC)")
+    doc.table(["trial", "worst tracked coordinate", "unit", "tracking error RMS", "FY before RRA (N)",
+               "FY after RRA (N)", "MZ before RRA (N m)", "MZ after RRA (N m)"], rows, text_columns=3)
+
+
 def task_section(task: str, folders) -> str:
     """The HTML of one task's section of the session report (its figures rendered here), from
     the trial folders of that task in session order: the part of the report a batch worker
@@ -179,6 +191,7 @@ def session_report(paths, out, *, title: str | None = None, sections: dict | Non
                    key=lambda p: p[1] != "compliant")
     doc.heading("; ".join(f"{a.capitalize()} against {b} tendon" for a, b in pairs) or "Formulation comparison")
     _section_comparison(doc, good)
+    _section_tracking(doc, good)
     doc.heading("Agreement with reference results")
     _section_reference(doc, good)
     return doc.write(out)

@@ -110,6 +110,21 @@ def group_force_rows(results) -> list[list]:
     return rows
 
 
+def session_row(results) -> list | None:
+    """One line of the session report for a trial that ran a tracking step: [trial, worst tracked
+    coordinate of track (or of RRA), its unit, its tracking-error RMS, FY and MZ residual RMS before
+    RRA and after it], from the same tables as the trial's section; None without tracking."""
+    if not has_tracking(results):
+        return None
+    errors = tracking_error_rows(results)
+    col = 3 if any(r[3] is not None for r in errors) else 2
+    rotational = [r for r in errors if r[col] is not None and r[1] == "deg"]
+    worst = max(rotational, key=lambda r: r[col], default=None)
+    res = {r[0]: r for r in residual_rows(results)}
+    return [results.name, worst[0] if worst else None, "deg" if worst else None, worst[col] if worst else None,
+            res["FY"][2], res["FY"][3], res["MZ"][2], res["MZ"][3]]
+
+
 def section_tracking(doc: HtmlDocument, results) -> None:
     """Status of the rra and track steps, the tracking errors, the residuals, the group forces."""
     s = results.summary
