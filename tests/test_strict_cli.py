@@ -8,7 +8,6 @@ import os
 import signal
 import subprocess
 import sys
-import time
 
 import pytest
 
@@ -141,11 +140,17 @@ def test_ctrl_c_is_a_message_not_a_traceback(tmp_path):
             "--external-loads", GRF, "--reserves", "100", "--t0", "0.5", "--t1", "2.0", "--no-report",
             "--out", str(out)]
     proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
-    deadline = time.monotonic() + 120
-    while time.monotonic() < deadline and not list(out.glob(".staging-*/*_id.sto")):
-        time.sleep(0.2)  # until the run is under way (past the imports and the model load)
+    # until the run is under way: the progress line of rigid static optimization, with the two
+    # tendon formulations (about 2 s) still to come (the whole analyze now takes ~3 s: waiting for a
+    # file let the run finish before the signal)
+    seen = []
+    for line in proc.stderr:
+        seen.append(line)
+        if "static optimization (rigid)" in line:
+            break
     proc.send_signal(signal.SIGINT)
-    _, err = proc.communicate(timeout=60)
+    _, rest = proc.communicate(timeout=60)
+    err = "".join(seen) + rest
     assert proc.returncode == 130, err
     assert "biomech analyze: interrupted: stopped by SIGINT (Ctrl-C)" in err and "Traceback" not in err
     assert sorted(p.name for p in out.iterdir()) == [".biomech.lock"]
