@@ -139,7 +139,11 @@ def test_ctrl_c_is_a_message_not_a_traceback(tmp_path):
     argv = [sys.executable, "-m", "biomech.cli", "analyze", "--model", MODEL, "--coordinates", WALK,
             "--external-loads", GRF, "--reserves", "100", "--t0", "0.5", "--t1", "2.0", "--no-report",
             "--out", str(out)]
-    proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+    # a terminal's Ctrl-C reaches a process whose SIGINT is at its default; a test run started in
+    # the background (nohup, `cmd &` without job control) inherits SIGINT ignored, which Python
+    # keeps (and so would biomech: a user's `nohup biomech ... &` means it): reset it for the child
+    proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     # until the run is under way: the progress line of rigid static optimization, with the two
     # tendon formulations (about 2 s) still to come (the whole analyze now takes ~3 s: waiting for a
     # file let the run finish before the signal)
