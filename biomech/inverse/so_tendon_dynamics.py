@@ -40,25 +40,34 @@ def fiber_from_tendon_force(c, p, l_mt, force):
     return dl_df, l_m, clamped, cos, fl, fpe
 
 
-def fully_activated_rate(p, l_mt, v_mt, fmax, curves="native"):
-    """dFmax/dt (…, nm): the fully activated tendon-force derivative of
-    :func:`biomech.muscle.tendon.fully_activated_tendon`, without building its result object
-    (this is the integrator's right-hand side; tested equal to the full function). Muscles
-    with fiber damping go through that function (their damped velocity balance)."""
-    if np.any(np.asarray(p.use_fiber_damping, dtype=bool)):
-        return fully_activated_tendon(p, l_mt, v_mt, None, fmax, curves=curves)[0]
+def _undamped_rate(p, l_mt, v_mt, activation, force, curves):
+    """dF/dt (…, nm) of undamped muscles at an activation already clamped to the muscle's range:
+    the fiber from the tendon force, the force-velocity inverse at the required f_V."""
     c = curve_family(p, curves)
     lts = np.asarray(p.tendon_slack_length, float)
     lopt = np.asarray(p.optimal_fiber_length, float)
     vmax = np.asarray(p.max_contraction_velocity, float) * lopt
-    dl_df, l_m, clamped, cos, fl, fpe = fiber_from_tendon_force(c, p, l_mt, fmax)
+    dl_df, l_m, clamped, cos, fl, fpe = fiber_from_tendon_force(c, p, l_mt, force)
     fl = np.maximum(fl, active_force_length_floor(c, p))
     with np.errstate(divide="ignore", invalid="ignore"):
-        fv_req = (fmax / cos - fpe) / fl
-    vn, _ = c.force_velocity_inverse(fv_req, p, np.ones_like(fmax))
+        fv_req = (force / cos - fpe) / (activation * fl)
+    vn, _ = c.force_velocity_inverse(fv_req, p, activation)
     vn = np.where(clamped & (vn <= 0.0), 0.0, vn)
-    rate = (v_mt - vn * vmax / cos) / (dl_df * lts)
-    return np.where(lts / lopt <= 1.0, 0.0, rate)
+    return (v_mt - vn * vmax / cos) / (dl_df * lts)
+
+
+def fully_activated_rate(p, l_mt, v_mt, fmax, curves="native"):
+    """dFmax/dt (…, nm): the fully activated tendon-force derivative of
+    :func:`biomech.muscle.tendon.fully_activated_tendon`, without building its result object
+    (this is the integrator's right-hand side; tested equal to the full function): the
+    compliant rate at full activation, zero for muscles whose tendon is not longer than their
+    optimal fiber. Muscles with fiber damping go through that function (their damped velocity
+    balance)."""
+    if np.any(np.asarray(p.use_fiber_damping, dtype=bool)):
+        return fully_activated_tendon(p, l_mt, v_mt, None, fmax, curves=curves)[0]
+    rate = _undamped_rate(p, l_mt, v_mt, np.ones_like(fmax), fmax, curves)
+    short = np.asarray(p.tendon_slack_length, float) / np.asarray(p.optimal_fiber_length, float) <= 1.0
+    return np.where(short, 0.0, rate)
 
 
 def compliant_rate(p, l_mt, v_mt, activation, force, curves="native"):
@@ -67,18 +76,7 @@ def compliant_rate(p, l_mt, v_mt, activation, force, curves="native"):
     object (muscles with fiber damping go through that function)."""
     if np.any(np.asarray(p.use_fiber_damping, dtype=bool)):
         return compliant_tendon(p, l_mt, v_mt, activation, force, curves=curves)[0]
-    c = curve_family(p, curves)
-    lts = np.asarray(p.tendon_slack_length, float)
-    lopt = np.asarray(p.optimal_fiber_length, float)
-    vmax = np.asarray(p.max_contraction_velocity, float) * lopt
-    a = clamp_activation(p, activation)
-    dl_df, l_m, clamped, cos, fl, fpe = fiber_from_tendon_force(c, p, l_mt, force)
-    fl = np.maximum(fl, active_force_length_floor(c, p))
-    with np.errstate(divide="ignore", invalid="ignore"):
-        fv_req = (force / cos - fpe) / (a * fl)
-    vn, _ = c.force_velocity_inverse(fv_req, p, a)
-    vn = np.where(clamped & (vn <= 0.0), 0.0, vn)
-    return (v_mt - vn * vmax / cos) / (dl_df * lts)
+    return _undamped_rate(p, l_mt, v_mt, clamp_activation(p, activation), force, curves)
 
 
 def discretization(history, dt):
