@@ -68,16 +68,18 @@ class MusclePredictor:
         g = SDIRK_GAMMA
         exact = self.exact_activation
         p = self.m.p
+        # the closed-form activations at every stage time at once (one call: the per-call
+        # overhead, not the elements, dominates for the few rows of a root-solve iteration)
+        stage_times = np.array([[(j + g) * dt, (j + 1.0) * dt] for j in range(n_sub)]).reshape(-1, 1, 1)
+        a_stages = held_first_order_activation(p, a0, u, stage_times) if exact else [None] * (2 * n_sub)
         for j in range(n_sub):
             # stage 1 at t + g dt, stage 2 at the step's end; f(Y1) = (Y1 - y) / (g dt)
             l, v = hermite_path(path, (j + g) / n_sub, h)
-            a_s = held_first_order_activation(p, a0, u, (j + g) * dt) if exact else None
-            a1, s1 = self._stage(l, v, a, s, a, s, u, g * dt, a_s)
+            a1, s1 = self._stage(l, v, a, s, a, s, u, g * dt, a_stages[2 * j])
             ab = a + (1.0 - g) / g * (a1 - a)
             sb = s + (1.0 - g) / g * (s1 - s)
             l, v = hermite_path(path, (j + 1.0) / n_sub, h)
-            a_s = held_first_order_activation(p, a0, u, (j + 1.0) * dt) if exact else None
-            a, s = self._stage(l, v, ab, sb, a1, s1, u, g * dt, a_s)
+            a, s = self._stage(l, v, ab, sb, a1, s1, u, g * dt, a_stages[2 * j + 1])
         l1, v1 = path[2], path[3]
         F, _ = self.m.evaluate(np.broadcast_to(l1, (k, l1.size)), np.broadcast_to(v1, (k, v1.size)), a, s)
         return F, a, s
