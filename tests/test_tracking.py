@@ -96,6 +96,31 @@ def test_held_first_order_activation_is_the_exact_solution(skeleton):
         assert (np.abs(rate - f) / (1.0 + np.abs(f)))[inside].max() < 1e-5, dt
 
 
+def test_held_first_order_activation_matches_the_lambert_w_form_to_round_off(skeleton):
+    """The closed form's activation branch (solved by Newton's method on the log of the gap)
+    against scipy's complex Lambert W of the same expression, over the whole range of
+    activations, excitations and times a tracking run uses (and beyond: 1 s)."""
+    from scipy.special import lambertw
+
+    from biomech.muscle.activation import held_first_order_activation
+    p = load_model(GAIT / "subject01_simbody.osim").muscles.params
+    rng = np.random.default_rng(7)
+    n = 4000
+    a0 = np.concatenate([rng.uniform(0.01, 1.0, (n, p.n_muscles)), np.full((1, p.n_muscles), 0.01)])
+    u = np.concatenate([rng.uniform(0.01, 1.0, (n, p.n_muscles)), np.ones((1, p.n_muscles))])
+    u[:50] = a0[:50] + 10.0 ** rng.uniform(-15, -3, (50, p.n_muscles))  # just above the activation
+    u = np.minimum(u, 1.0)
+    dt = np.concatenate([10.0 ** rng.uniform(-6, 0, (n, 1)), np.full((1, 1), 0.03)])
+    ta = np.asarray(p.activation_time_constant, float)
+    c = 0.5 + 1.5 * u
+    b, w0 = 1.5 / c, np.maximum(u - a0, 0.0)
+    ref = u - (-lambertw(-b * w0 * np.exp(-b * w0 - dt / (ta * c))).real / b)
+    ours = held_first_order_activation(p, a0, u, dt)
+    up = u > a0
+    assert up.sum() > 0.4 * up.size
+    assert np.abs(ours - ref)[up].max() < 1e-14
+
+
 def test_readers_on_the_shipped_files():
     tasks = read_tracking_tasks(GAIT / "gait2392_CMC_Tasks.xml")
     assert len(tasks) == 23

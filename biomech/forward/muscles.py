@@ -122,18 +122,28 @@ class _Group:
         #: tendon curves that are zero for a slack tendon get the state's continuation below zero
         self.slack_continuation = lean and formulation == "compliant" and family in SLACK_CONTINUATION
         self.thelen = th.constants(q) if lean and family == "thelen2003" else None
+        # products the kernels below would otherwise form on every call (the same bits)
+        self.w2 = self.w * self.w
+        self.l_max = MAX_FIBER_LENGTH * self.lopt
+        self.transition_width = self.transition * self.lopt
+        self.any_max, self.all_pennated = bool(self.has_max.any()), bool(self.pennated.all())
 
     # ---------------------------------------------------------------- fiber geometry
     def _fiber(self, lat):
         """Fiber length, clamped flag and cos(pennation) from the along-tendon length."""
-        l = np.where(lat >= self.lmin_at, np.sqrt(self.w * self.w + lat * lat), self.lmin_pen)
+        # (np.minimum/np.maximum in place of np.clip and the flags computed once: the kernels are
+        # called with one or a few rows, where numpy's per-call overhead is most of the cost)
+        l = np.where(lat >= self.lmin_at, np.sqrt(self.w2 + lat * lat), self.lmin_pen)
         clamped = l <= self.lmin
         l = np.maximum(l, self.lmin)
         with np.errstate(invalid="ignore", divide="ignore"):
             s = self.w / l
-            free = np.arcsin(np.clip(s, -1.0, 1.0))
-        alpha = np.where(self.has_max, np.where((l > self.lmin_pen) & (s < self.sin_mx), free, self.mx), free)
-        alpha = np.where(self.pennated, alpha, 0.0)
+            free = np.arcsin(np.minimum(np.maximum(s, -1.0), 1.0))
+        alpha = free
+        if self.any_max:
+            alpha = np.where(self.has_max, np.where((l > self.lmin_pen) & (s < self.sin_mx), free, self.mx), free)
+        if not self.all_pennated:
+            alpha = np.where(self.pennated, alpha, 0.0)
         return l, clamped, np.cos(alpha)
 
     def compliant(self, l_mt, v_mt, a, ft, details: bool = False):
@@ -141,7 +151,7 @@ class _Group:
         a dict of fiber quantities (fiber_length, fiber_velocity, normalized_fiber_length,
         pennation_angle, active/passive fiber force, tendon_force)."""
         c = self.curves
-        a = np.clip(a, self.amin, 1.0)
+        a = np.minimum(np.maximum(a, self.amin), 1.0)
         floor = TENDON_STIFFNESS_FLOOR
         low = ft < floor
         thc = self.thelen
@@ -151,8 +161,11 @@ class _Group:
         else:
             l_tn, dl = c.tendon_force_length_inverse(np.maximum(ft, floor), self.p)
         k_t = 1.0 / dl
-        if np.any(low):  # below the floor force: the length at ft itself, the stiffness at the floor
-            l_tn = np.where(low, c.tendon_force_length_inverse(ft, self.p)[0], l_tn)
+        if low.any():  # below the floor force: the length at ft itself, the stiffness at the floor
+            # (Thelen: tendon_force_length_inverse is 1 + this strain, without recomputing the constants)
+            l_low = 1.0 + th.tendon_strain_of_force(thc, ft)[0] if thc is not None else \
+                c.tendon_force_length_inverse(ft, self.p)[0]
+            l_tn = np.where(low, l_low, l_tn)
         if self.slack_continuation:
             # below zero the state is the slack strain times the stiffness at the floor force
             l_tn = np.where(ft < 0.0, 1.0 + ft * dl, l_tn)
@@ -163,7 +176,7 @@ class _Group:
         l_m, clamped, cos = self._fiber(l_mt - l_t)
         # a guard for the trial states of Newton iterations (a fiber several times its optimal
         # length, where the passive curves overflow); never reached by a physical state
-        l_m = np.minimum(l_m, MAX_FIBER_LENGTH * self.lopt)
+        l_m = np.minimum(l_m, self.l_max)
         ln = l_m / self.lopt
         if thc is not None:
             fl, fpe = th.force_length_values(thc, ln)
@@ -182,7 +195,7 @@ class _Group:
         if self.transition > 0:
             # shortening fades out over the last `transition` l_opt above the minimum fiber length
             # (see MIN_LENGTH_TRANSITION)
-            xi = np.clip((l_m - self.lmin) / (self.transition * self.lopt), 0.0, 1.0)
+            xi = np.minimum(np.maximum((l_m - self.lmin) / self.transition_width, 0.0), 1.0)
             vn = np.where(vn < 0.0, vn * xi * xi * (3.0 - 2.0 * xi), vn)
         dft = k_t * (v_mt - vn * self.vmax / cos) / self.lts
         force = self.f0 * force_n * self.applies
@@ -394,7 +407,7 @@ class MuscleDynamics:
         return self._check(force, ds)
 
     def _check(self, force, ds):
-        if not (np.all(np.isfinite(force)) and np.all(np.isfinite(ds))):
+        if not (np.isfinite(force).all() and np.isfinite(ds).all()):
             bad = ~np.isfinite(force).reshape(-1, self.nm).all(axis=0)
             if self.ns:
                 bad[self.stateful] |= ~np.isfinite(ds).reshape(-1, self.ns).all(axis=0)

@@ -247,6 +247,29 @@ def held_activation(p, activation, excitation, dt, model: str = "native", steps:
     return _rk4_interval(_grouped_rate(p, model), activation, u, u, h, steps)
 
 
+#: Newton iterations of :func:`_lambert_w_gap` (from its start, 4 leave < 2e-13, 5 < 1e-15, tested)
+LAMBERT_NEWTON = 5
+
+
+def _lambert_w_gap(y0, tau):
+    """y = -W0(-y0 exp(-y0 - tau)) for y0 in [0, 0.75] (1.5 (u - a0) / (0.5 + 1.5 u) for
+    excitations and activations in [0, 1]) and tau >= 0: the root in (0, y0] of
+    ``ln y - y = ln y0 - y0 - tau``, by Newton's method on eta = ln y (``g = e^eta - eta - K`` is
+    convex and decreasing there: from the start ln y0 - tau, right of the root, the first step
+    lands left of it and the rest converge monotonically); 0 where y0 = 0. (Elements outside
+    these ranges, from excitations the caller replaces, may come out NaN, silently.)"""
+    pos = y0 > 0.0
+    y0 = np.where(pos, y0, 0.5)  # (a root of y0 = 0 would start at ln 0)
+    ly0 = np.log(y0)
+    K = y0 - ly0 + tau
+    eta = ly0 - tau
+    with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+        for _ in range(LAMBERT_NEWTON):
+            e = np.exp(eta)
+            eta = eta - (e - eta - K) / (e - 1.0)
+        return np.where(pos, np.exp(eta), 0.0)
+
+
 def held_first_order_activation(p, activation, excitation, dt):
     """Activation (..., nm) after ``dt`` s (scalar or broadcastable) from ``activation`` under a
     constant ``excitation`` (..., nm), the 'first_order' model solved exactly.
@@ -255,12 +278,11 @@ def held_first_order_activation(p, activation, excitation, dt):
     ``a - u = c (a0 - u) / (z(a0) e^(c t / tau_d) - 1.5 (a0 - u))``; activation (u > a0)
     integrates to ``1.5 w - c ln w = 1.5 w0 - c ln w0 + t / tau_a`` in w = u - a, whose
     solution is ``w = -W0(-b w0 e^(-b w0) e^(-t / (tau_a c))) / b`` with b = 1.5 / c (W0 the
-    principal branch of Lambert's W; its argument lies in (-1/e, 0)). Valid for excitations in
+    principal branch of Lambert's W; its argument lies in (-1/e, 0); :func:`_lambert_w_gap` solves
+    it by Newton's method to round-off, 4x faster than scipy's complex lambertw). Valid for excitations in
     [minimum_activation, 1]; an activation below the minimum first rises at the constant rate
     its clamped value gives until it reaches the minimum. Elsewhere :func:`held_activation` is
     used."""
-    from scipy.special import lambertw  # scipy.special costs ~40 ms to import; only tracking needs it
-
     amin = np.nan_to_num(np.asarray(p.minimum_activation, float), nan=0.0)
     ta = np.asarray(p.activation_time_constant, float)
     td = np.asarray(p.deactivation_time_constant, float)
@@ -278,7 +300,7 @@ def held_first_order_activation(p, activation, excitation, dt):
     a_down = u + c * d0 / ((0.5 + 1.5 * a0) * np.exp(c * t / td) - 1.5 * d0)
     b = 1.5 / c
     w0 = np.maximum(-d0, 0.0)
-    w = -lambertw(-b * w0 * np.exp(-b * w0 - t / (ta * c))).real / b
+    w = _lambert_w_gap(b * w0, t / (ta * c)) / b
     a = np.where(below, a_in + rise * np.asarray(dt, float), np.where(d0 < 0.0, u - w, a_down))
     valid = (u >= amin) & (u <= 1.0)
     if np.all(valid):
