@@ -65,6 +65,25 @@ def integrate(fm, x0, t0: float, t1: float, *, method: str = "BDF", rtol: float 
     ``max_abs_state`` the divergence bound on every state component (None disables one). When
     one trips the result has ``status == 2``, ``message`` naming the guard, and the outputs up to
     the last accepted step (no exception, no hang)."""
+    out, wall = _run(fm, x0, t0, t1, method, rtol, atol, t_eval, events, max_step, first_step, step,
+                     jacobian_interval, Guards(max_steps=max_steps, max_wall_time=max_wall_time,
+                                               max_abs_state=max_abs_state))
+    return SimulationResult.from_integration(fm, method=method, wall_time=wall, **out)
+
+
+def integrate_to(fm, x0, t0: float, t1: float, *, method: str = "BDF", rtol: float = 1e-4, atol=1e-5,
+                 first_step=None, step: float = 1e-3, jacobian_interval: int = 10) -> np.ndarray:
+    """The state (n,) at t1 of :func:`integrate` (same arguments, default guards), without the
+    :class:`SimulationResult` (its muscle geometry and details at the output times cost about
+    a millisecond: a tracking plant integrates one short interval at a time)."""
+    out, _ = _run(fm, x0, t0, t1, method, rtol, atol, [t1], (), np.inf, first_step, step, jacobian_interval,
+                  Guards(max_abs_state=MAX_ABS_STATE))
+    return np.asarray(out["x"])[-1]
+
+
+def _run(fm, x0, t0, t1, method, rtol, atol, t_eval, events, max_step, first_step, step, jacobian_interval,
+         guards):
+    """The integration behind :func:`integrate`: ``(outputs, wall time)``."""
     x0 = np.asarray(x0, dtype=float)
     if x0.shape != (fm.layout.n,):
         raise SolverError(f"initial state has shape {x0.shape}, expected ({fm.layout.n},) (see biomech.forward.state)")
@@ -72,7 +91,6 @@ def integrate(fm, x0, t0: float, t1: float, *, method: str = "BDF", rtol: float 
         raise SolverError(f"the end time t1 = {t1} s must come after t0 = {t0} s")
     if fm.loads is not None:
         fm.loads.check_window(t0, t1)
-    guards = Guards(max_steps=max_steps, max_wall_time=max_wall_time, max_abs_state=max_abs_state)
     fm.n_rhs = fm.n_jac = 0
     fm.rhs_time = fm.jac_time = 0.0
     tic = _time.perf_counter()
@@ -88,7 +106,7 @@ def integrate(fm, x0, t0: float, t1: float, *, method: str = "BDF", rtol: float 
     if out["status"] < 0:
         raise SolverError(f"forward integration ({method}) failed: {out['message']}",
                           time=float(out["time"][-1]) if len(out["time"]) else t0)
-    return SimulationResult.from_integration(fm, method=method, wall_time=wall, **out)
+    return out, wall
 
 
 class _PathSwitches(Modes):

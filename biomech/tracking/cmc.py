@@ -45,7 +45,7 @@ import qpsolvers
 from biomech.errors import DataError
 from biomech.forward.controls import Controls
 from biomech.forward.dynamics import ForwardModel
-from biomech.forward.integrate import integrate
+from biomech.forward.integrate import integrate_to
 from biomech.forward.results import SimulationResult
 from biomech.model.actuators import ActuatorSet, actuator_generalized_forces, model_actuators, reserve_actuators
 from biomech.inverse.so_frames import build_frame_qp, coordinate_reduction, solve_frame_qp
@@ -456,11 +456,9 @@ def _integrate_state(fm, x, ti, tf, step, substeps, method="BDF", rtol=1e-4, fir
                 x = x + h * (2.0 * k1 + 3.0 * k2 + 4.0 * k3) / 9.0
         return x
     if method == "semi-implicit":
-        res = integrate(fm, x, ti, tf, method=method, step=step, jacobian_interval=substeps, t_eval=[tf])
-    else:
-        res = integrate(fm, x, ti, tf, method=method, rtol=rtol, atol=rtol * 1e-2, t_eval=[tf],
+        return integrate_to(fm, x, ti, tf, method=method, step=step, jacobian_interval=substeps)
+    return integrate_to(fm, x, ti, tf, method=method, rtol=rtol, atol=rtol * 1e-2,
                         first_step=None if first_step is None else min(first_step, tf - ti))
-    return res.x[-1]
 
 
 def track(model, coordinates, external_loads=None, *, t0: float | None = None, t1: float | None = None,
