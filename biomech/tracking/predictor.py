@@ -107,14 +107,15 @@ class MusclePredictor:
         L = np.broadcast_to(l, (2 * k, nm))
         V = np.broadcast_to(v, (2 * k, nm))
         A = np.concatenate([a1, a1])
-        s1 = s_guess.copy()
+        s1 = s_guess
+        # (np.maximum/np.minimum rather than np.where and np.clip: the same values, fewer numpy
+        # calls; with the few rows of a root-solve iteration the calls, not the elements, cost)
         for _ in range(self.NEWTON):
             hs = 1e-7 * np.maximum(1e-2, np.abs(s1))
             _, D = m.evaluate(L, V, A, np.concatenate([s1, s1 + hs]))
             r = s1 - s_base - gh * D[:k]
-            dr = 1.0 - gh * (D[k:] - D[:k]) / hs
-            dr = np.where(dr < 0.1, 0.1, dr)  # keep the iteration moving toward the root
-            s1 = np.maximum(s1 - np.clip(r / dr, -0.1, 0.1), 0.0)
+            dr = np.maximum(1.0 - gh * (D[k:] - D[:k]) / hs, 0.1)  # keep the iteration moving toward the root
+            s1 = np.maximum(s1 - np.minimum(np.maximum(r / dr, -0.1), 0.1), 0.0)
         return a1, s1
 
     NEWTON = 2
