@@ -259,6 +259,23 @@ class ForwardModel:
             return Mp
         return H.T @ Mp @ H
 
+    def _mtu_kinematics(self, cs, X, J, H, w):
+        """MTU lengths (nm,), moment arms R (nm, nz) and lengthening speeds (nm,)."""
+        lengths, R, R_kin = self.paths.evaluate(cs.q, X, J, H, self.coords.user_free, cs.g1, with_kinematic=True)
+        # the tendon-force states follow the true rate of change of the MTU length (OpenSim's
+        # fiber-length states do: l_T = l_MT(q) - l_M cos(alpha)); the rigid tendons take
+        # OpenSim's lengthening speed, and the generalized force OpenSim's moment arms
+        v_mt = -(R_kin @ w) if R_kin is R else np.where(self.muscles.rigid_mask, -(R @ w), -(R_kin @ w))
+        return lengths, R, v_mt
+
+    def mtu_lengths_and_speeds(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """MTU lengths [m] and lengthening speeds [m/s] (nm,) at state x (n,): the
+        :meth:`evaluate` values (``lengths``, ``v_mt``) without the rest of the right-hand side."""
+        L = self.layout
+        cs, X, J = self._kinematics(x[L.z], x[L.w])
+        lengths, _, v_mt = self._mtu_kinematics(cs, X, J, self.coords.H(cs), x[L.w])
+        return lengths, v_mt
+
     # ------------------------------------------------------------------ the RHS
     def evaluate(self, t: float, x: np.ndarray) -> Evaluation:
         """One right-hand side with its intermediate quantities."""
@@ -273,12 +290,7 @@ class ForwardModel:
         G = self.coords.G(cs)
         exc, ctrl = self.control_map(t)
         if self.has_muscles:
-            lengths, R, R_kin = self.paths.evaluate(cs.q, X, J, H, self.coords.user_free, cs.g1,
-                                                    with_kinematic=True)
-            # the tendon-force states follow the true rate of change of the MTU length (OpenSim's
-            # fiber-length states do: l_T = l_MT(q) - l_M cos(alpha)); the rigid tendons take
-            # OpenSim's lengthening speed, and the generalized force OpenSim's moment arms
-            v_mt = -(R_kin @ w) if R_kin is R else np.where(self.muscles.rigid_mask, -(R @ w), -(R_kin @ w))
+            lengths, R, v_mt = self._mtu_kinematics(cs, X, J, H, w)
             F, ds = self.muscles.evaluate(lengths, v_mt, a, s)
             tau_m = R.T @ F
             adot = self.muscles.activation_rate(a, exc)

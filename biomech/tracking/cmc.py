@@ -289,8 +289,7 @@ class Tracker:
         cols, lo, hi = [], [], []
         if self.nm:
             p = self.model.muscles.params
-            ev0 = fm.evaluate(ti, x)
-            path = (ev0.lengths, ev0.v_mt, ev.lengths, ev.v_mt)
+            path = fm.mtu_lengths_and_speeds(x) + (ev.lengths, ev.v_mt)
             self.last_path = path
             fopt = np.maximum(rigid_tendon_active_force_at_full_activation(p, ev.lengths, ev.v_mt), 1e-6)
             a0, s0 = x[L.a], x[L.s]
