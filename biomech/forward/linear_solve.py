@@ -22,7 +22,9 @@ from __future__ import annotations
 
 import numpy as np
 from scipy.integrate import BDF
-from scipy.linalg import lu_factor, lu_solve
+from scipy.linalg import get_lapack_funcs, lu_factor
+
+from biomech.errors import SolverError
 
 
 class BlockLU:
@@ -40,13 +42,20 @@ class BlockLU:
         self.A_sa = A[s, a].copy()
         S = A[:ny, :ny] - self.A_ys @ (self.Dinv_s[:, None] * self.A_sy)
         self.lu = lu_factor(S, check_finite=False) if ny else None
+        # LAPACK's getrs itself: scipy's lu_solve wrapper costs ~10 us of the ~13 per solve here
+        self._getrs = get_lapack_funcs(("getrs",), (self.lu[0],))[0] if ny else None
 
     def solve(self, b: np.ndarray) -> np.ndarray:
         ny, s, a = self.ny, self.s, self.a
         xa = b[a] * self.Dinv_a
         rs = b[s] - self.A_sa @ xa
         ry = b[:ny] - self.A_ya @ xa - self.A_ys @ (self.Dinv_s * rs)
-        xy = lu_solve(self.lu, ry, check_finite=False) if ny else ry
+        if ny:
+            xy, info = self._getrs(self.lu[0], self.lu[1], ry)
+            if info != 0:
+                raise SolverError(f"block LU solve: LAPACK getrs returned {info}")
+        else:
+            xy = ry
         xs = self.Dinv_s * (rs - self.A_sy @ xy)
         return np.concatenate([xy, xs, xa])
 
