@@ -127,6 +127,7 @@ class _Group:
         self.l_max = MAX_FIBER_LENGTH * self.lopt
         self.transition_width = self.transition * self.lopt
         self.any_max, self.all_pennated = bool(self.has_max.any()), bool(self.pennated.all())
+        self.cos_mx = np.where(self.has_max, np.cos(np.where(self.has_max, mx, 0.0)), 1.0)
 
     # ---------------------------------------------------------------- fiber geometry
     def _fiber(self, lat):
@@ -136,15 +137,16 @@ class _Group:
         l = np.where(lat >= self.lmin_at, np.sqrt(self.w2 + lat * lat), self.lmin_pen)
         clamped = l <= self.lmin
         l = np.maximum(l, self.lmin)
+        # cos(asin(s)) as sqrt(1 - s^2) (s in [0, 1]; within an ulp, and ~6x cheaper than asin
+        # and cos on the many rows of the CMC predictor)
         with np.errstate(invalid="ignore", divide="ignore"):
-            s = self.w / l
-            free = np.arcsin(np.minimum(np.maximum(s, -1.0), 1.0))
-        alpha = free
+            s = np.minimum(self.w / l, 1.0)
+            cos = np.sqrt(1.0 - s * s)
         if self.any_max:
-            alpha = np.where(self.has_max, np.where((l > self.lmin_pen) & (s < self.sin_mx), free, self.mx), free)
+            cos = np.where(self.has_max, np.where((l > self.lmin_pen) & (s < self.sin_mx), cos, self.cos_mx), cos)
         if not self.all_pennated:
-            alpha = np.where(self.pennated, alpha, 0.0)
-        return l, clamped, np.cos(alpha)
+            cos = np.where(self.pennated, cos, 1.0)
+        return l, clamped, cos
 
     def compliant(self, l_mt, v_mt, a, ft, details: bool = False):
         """dF~/dt and F_T for the tendon state ft (lean path; undamped). With ``details`` also
