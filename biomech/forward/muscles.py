@@ -200,7 +200,7 @@ class _Group:
             xi = np.minimum(np.maximum((l_m - self.lmin) / self.transition_width, 0.0), 1.0)
             vn = np.where(vn < 0.0, vn * xi * xi * (3.0 - 2.0 * xi), vn)
         dft = k_t * (v_mt - vn * self.vmax / cos) / self.lts
-        force = self.f0 * force_n * self.applies
+        force = self.force_of_state(ft)
         if not details:
             return dft, force
         fv = np.where(clamped & (vn == 0.0), 1.0, fv_req)
@@ -208,6 +208,11 @@ class _Group:
                                 pennation_angle=np.arccos(np.clip(cos, -1.0, 1.0)),
                                 active_fiber_force=self.f0 * a * fl * fv, passive_fiber_force=self.f0 * fpe,
                                 tendon_force=force)
+
+    def force_of_state(self, ft):
+        """F_T [N] of the (lean, undamped) compliant tendon state ft: F0 ft, zero for the
+        continuation below zero of a slack tendon (what :meth:`compliant` returns as force)."""
+        return self.f0 * (np.maximum(ft, 0.0) if self.slack_continuation else ft) * self.applies
 
     def state_from_fiber_length(self, l_mt, l_m):
         """Tendon state of a compliant muscle with fiber length l_m [m] at MTU length l_mt:
@@ -407,6 +412,18 @@ class MuscleDynamics:
             force[..., g.idx] = fo
             ds[..., g.sidx] = d
         return self._check(force, ds)
+
+    def tendon_forces(self, l_mt, v_mt, a, s) -> np.ndarray:
+        """The tendon forces F_T (..., nm) [N] of :meth:`evaluate` alone: for one lean undamped
+        compliant group (the tendon force is the state) without the fiber kinematics."""
+        g = self._single
+        if g is None or g.formulation != "compliant" or isinstance(g, _DampedMillardGroup):
+            return self.evaluate(l_mt, v_mt, a, s)[0]
+        s = np.asarray(s, dtype=float)
+        force = g.force_of_state(np.broadcast_to(s, np.shape(l_mt)[:-1] + (self.ns,)))
+        if not np.isfinite(force).all():
+            self._check(force, np.zeros(0))
+        return force
 
     def _check(self, force, ds):
         if not (np.isfinite(force).all() and np.isfinite(ds).all()):

@@ -81,7 +81,7 @@ class MusclePredictor:
             l, v = hermite_path(path, (j + 1.0) / n_sub, h)
             a, s = self._stage(l, v, ab, sb, a1, s1, u, g * dt, a_stages[2 * j + 1])
         l1, v1 = path[2], path[3]
-        F, _ = self.m.evaluate(np.broadcast_to(l1, (k, l1.size)), np.broadcast_to(v1, (k, v1.size)), a, s)
+        F = self.m.tendon_forces(np.broadcast_to(l1, (k, l1.size)), np.broadcast_to(v1, (k, v1.size)), a, s)
         return F, a, s
 
     def _stage(self, l, v, a_base, s_base, a_guess, s_guess, u, gh, a_exact=None):
