@@ -126,7 +126,8 @@ class _Group:
         self.w2 = self.w * self.w
         self.l_max = MAX_FIBER_LENGTH * self.lopt
         self.transition_width = self.transition * self.lopt
-        self.any_max, self.all_pennated = bool(self.has_max.any()), bool(self.pennated.all())
+        self.any_max, self.all_max = bool(self.has_max.any()), bool(self.has_max.all())
+        self.all_pennated = bool(self.pennated.all())
         self.cos_mx = np.where(self.has_max, np.cos(np.where(self.has_max, mx, 0.0)), 1.0)
 
     # ---------------------------------------------------------------- fiber geometry
@@ -143,7 +144,8 @@ class _Group:
             s = np.minimum(self.w / l, 1.0)
             cos = np.sqrt(1.0 - s * s)
         if self.any_max:
-            cos = np.where(self.has_max, np.where((l > self.lmin_pen) & (s < self.sin_mx), cos, self.cos_mx), cos)
+            held = np.where((l > self.lmin_pen) & (s < self.sin_mx), cos, self.cos_mx)
+            cos = held if self.all_max else np.where(self.has_max, held, cos)
         if not self.all_pennated:
             cos = np.where(self.pennated, cos, 1.0)
         return l, clamped, cos
@@ -168,12 +170,10 @@ class _Group:
             l_low = 1.0 + th.tendon_strain_of_force(thc, ft)[0] if thc is not None else \
                 c.tendon_force_length_inverse(ft, self.p)[0]
             l_tn = np.where(low, l_low, l_tn)
-        if self.slack_continuation:
-            # below zero the state is the slack strain times the stiffness at the floor force
-            l_tn = np.where(ft < 0.0, 1.0 + ft * dl, l_tn)
-            force_n = np.maximum(ft, 0.0)
-        else:
-            force_n = ft
+            if self.slack_continuation:  # (a state below zero is below the floor: only here)
+                # below zero the state is the slack strain times the stiffness at the floor force
+                l_tn = np.where(ft < 0.0, 1.0 + ft * dl, l_tn)
+        force_n = np.maximum(ft, 0.0) if self.slack_continuation else ft
         l_t = self.lts * l_tn
         l_m, clamped, cos = self._fiber(l_mt - l_t)
         # a guard for the trial states of Newton iterations (a fiber several times its optimal
@@ -193,12 +193,15 @@ class _Group:
             vn = (0.25 + 0.75 * a) * th.velocity_of_force_velocity(thc, fv_req)
         else:
             vn, _ = c.force_velocity_inverse(fv_req, self.p, a)
-        vn = np.where(clamped & (vn <= 0.0), 0.0, vn)
+        if clamped.any():  # (the masks below are skipped where they change nothing: fewer numpy calls)
+            vn = np.where(clamped & (vn <= 0.0), 0.0, vn)
         if self.transition > 0:
             # shortening fades out over the last `transition` l_opt above the minimum fiber length
-            # (see MIN_LENGTH_TRANSITION)
-            xi = np.minimum(np.maximum((l_m - self.lmin) / self.transition_width, 0.0), 1.0)
-            vn = np.where(vn < 0.0, vn * xi * xi * (3.0 - 2.0 * xi), vn)
+            # (see MIN_LENGTH_TRANSITION); xi = 1 everywhere leaves vn as it is
+            r = (l_m - self.lmin) / self.transition_width
+            if not (r >= 1.0).all():
+                xi = np.minimum(np.maximum(r, 0.0), 1.0)
+                vn = np.where(vn < 0.0, vn * xi * xi * (3.0 - 2.0 * xi), vn)
         dft = k_t * (v_mt - vn * self.vmax / cos) / self.lts
         force = self.force_of_state(ft)
         if not details:
