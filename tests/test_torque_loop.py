@@ -56,8 +56,12 @@ def test_control_affine_terms_reproduce_the_forward_model(case):
         fm.set_controls(Controls.constant(list(acts.names), c))
         wdot = fm(t, x)[nz:]
         Mz, F = dyn.terms(x, None if W is None else W[0], t)
-        mine = np.linalg.solve(Mz, F @ np.concatenate([[1.0], c]))
+        u = np.concatenate([[1.0], c])
+        mine = np.linalg.solve(Mz, F @ u)
         assert np.abs(mine - wdot).max() <= 1e-9 * (1.0 + np.abs(wdot).max()), name
+        Mz2, f = dyn.generalized_force(x, u, None if W is None else W[0], t)  # the plant's one-column form
+        assert np.array_equal(Mz2, Mz)
+        assert np.abs(f - F @ u).max() <= 1e-12 * (1.0 + np.abs(F).max()), name
 
 
 @pytest.fixture(scope="module")
@@ -97,3 +101,4 @@ def test_torque_driven_loop_reproduces_the_general_loop(rra_setup, variant):
     if variant == "tight MZ bound":  # the bound is active: the QP fallback was exercised
         i = list(b.simulation.actuator_names).index("MZ")
         assert np.isclose(np.abs(b.actuator_controls[:, i]).max(), 0.05)
+

@@ -18,6 +18,8 @@ springs, point springs, contact, body constraints or correction controller) qual
 """
 from __future__ import annotations
 
+from bisect import bisect_right
+
 import numpy as np
 import pinocchio as pin
 
@@ -89,33 +91,19 @@ class TorqueDrivenDynamics:
         self._ni = np.asarray(co._nonident, dtype=int)
         self._h1 = (src >= 0).astype(float)
         self._h2 = np.zeros(npin)
-        # h' of a dof: 1 for identity dofs, 0 for constant ones, the function's derivative times
-        # 1 (a function of a free coordinate) or 0 (of a locked one); h'' likewise
-        m = self._ni.size
-        self._h_ends = np.array([1.0, 0.0])
-        on_ni = src[self._ni] >= 0
-        self._ih1 = np.where(src >= 0, 0, 1)
-        self._ih1[self._ni] = np.where(on_ni, 2 + np.arange(m), 1)
-        self._ih2 = np.ones(npin, dtype=int)
-        self._ih2[self._ni] = np.where(on_ni, 2 + m + np.arange(m), 1)
-        self._S = co.S
+        # H^T = S^T diag(h'): h' of a dof is 1 for identity dofs, 0 for constant ones, the
+        # function's derivative for a function of a free coordinate and 0 of a locked one
+        self._ST = np.ascontiguousarray(co.S.T)
+        self._HT1 = self._ST * self._h1
+        self._on_ni = (src[self._ni] >= 0).tolist()
         tables = co._pin_bank.cubic_tables()
         if self._ni.size and tables is None:  # functions that are not piecewise cubics: the general map
             self._lean = False
             return
         if self._ni.size:
-            # piece p of function r: [value, first, second derivative] = C[r, p] @ [1, dx, dx^2, dx^3]
-            knots, pc = tables  # pieces (m, pieces, 5): x_start, y, b, c, d
-            m, npc = pc.shape[:2]
-            C = np.zeros((m, npc, 3, 4))
-            C[..., 0, :] = pc[..., 1:5]
-            C[..., 1, 0], C[..., 1, 1], C[..., 1, 2] = pc[..., 2], 2.0 * pc[..., 3], 3.0 * pc[..., 4]
-            C[..., 2, 0], C[..., 2, 1] = 2.0 * pc[..., 3], 6.0 * pc[..., 4]
-            self._cubic_C = C.reshape(m * npc, 3, 4)
-            self._cubic_x0 = pc[..., 0].reshape(-1)
-            self._cubic_knots = knots
-            self._cubic_offset = np.arange(m) * npc
-            self._powers = np.arange(4.0)
+            knots, pc = tables  # knots (m, k) padded with inf; pieces (m, k + 1, 5): x_start, y, b, c, d
+            self._knot_lists = [row[np.isfinite(row)].tolist() for row in knots]
+            self._piece_lists = [[tuple(piece) for piece in rows] for rows in pc.tolist()]
 
     @staticmethod
     def supports(fm) -> bool:
@@ -132,31 +120,40 @@ class TorqueDrivenDynamics:
         return self.loads.ground_wrenches_at(np.asarray(times, float))
 
     def _pin_state(self, x: np.ndarray):
-        """(q_pin, v_pin, h'' w^2, H, cs) at the state x: :meth:`FreeCoordinates.state` and
-        ``H``; for a map without couplers and multi-coordinate joints without the general map's
-        bookkeeping (cs None), otherwise through it."""
+        """(q_pin, v_pin, h'' w^2, H^T, cs) at the state x: :meth:`FreeCoordinates.state` and
+        ``H^T`` (nz, npin); for a map without couplers and multi-coordinate joints without the
+        general map's bookkeeping (cs None), otherwise through it."""
         nz = self.nz
         if not self._lean:
             cs = self.coords.state(x[:nz], x[nz:2 * nz])
-            return cs.q_pin, cs.v_pin, cs.a_bias_pin, self.coords.H(cs), cs
+            return cs.q_pin, cs.v_pin, cs.a_bias_pin, self.coords.H(cs).T, cs
         xe = np.concatenate((x[:2 * nz], self._consts))
         qp, wp = xe[self._iq], xe[self._iw]
         if not self._ni.size:
-            return qp, self._h1 * wp, self._h2, self._S * self._h1[:, None], None
-        arg = qp[self._ni]  # the non-identity dofs' coordinates (FunctionBank's pieces)
-        piece = np.add.reduce(self._cubic_knots <= arg[:, None], axis=1) + self._cubic_offset
-        dx = arg - self._cubic_x0[piece]
-        vals = (self._cubic_C[piece] @ (dx[:, None] ** self._powers)[:, :, None])[:, :, 0].T  # (3, m)
-        qp[self._ni] = vals[0]
-        # h' and h'' of every dof: [1 (identity) | 0 (constant) | the functions'] gathered
-        h = np.concatenate((self._h_ends, vals[1], vals[2]))
-        h1, h2 = h[self._ih1], h[self._ih2]
-        return qp, h1 * wp, h2 * wp * wp, self._S * h1[:, None], None
+            return qp, self._h1 * wp, self._h2, self._HT1, None
+        # the few non-identity dofs (knee translations) one by one in Python floats: a handful
+        # of scalars costs less than a dozen numpy calls; FunctionBank's pieces and its Horner
+        # forms, so the values are those of the forward model's map to the last bit
+        vals, d1s, d2s = [], [], []
+        for a, knots, pieces, on in zip(qp[self._ni].tolist(), self._knot_lists, self._piece_lists, self._on_ni):
+            x0, y, b, c, d = pieces[bisect_right(knots, a)]
+            dx = a - x0
+            vals.append(y + dx * (b + dx * (c + dx * d)))
+            # a function of a locked coordinate does not move with w: h' = h'' = 0
+            d1s.append(b + dx * (2.0 * c + 3.0 * dx * d) if on else 0.0)
+            d2s.append(2.0 * c + 6.0 * dx * d if on else 0.0)
+        qp[self._ni] = vals
+        h1 = self._h1.copy()
+        h2 = self._h2.copy()
+        h1[self._ni] = d1s
+        h2[self._ni] = d2s
+        return qp, h1 * wp, h2 * wp * wp, self._ST * h1, None
 
-    def terms(self, x: np.ndarray, W: np.ndarray | None = None, t: float | None = None):
-        """``(M_z, F)`` at the state x = [z, w] (2 nz,); ``W`` (n_loads, 6) the loads' wrenches
-        (None: the loads at time ``t``, evaluated here)."""
-        qp, vp, ab, H, cs = self._pin_state(x)
+    def _common(self, x: np.ndarray, W: np.ndarray | None, t: float | None):
+        """What :meth:`terms` and :meth:`generalized_force` share at the state x: ``(M_z, the
+        bias rnea(q_pin, v_pin, h'' w^2) (npin,), the wrench rows' generalized forces (k, npin),
+        H^T, cs)``."""
+        qp, vp, ab, HT, cs = self._pin_state(x)
         pm, d = self.pm, self.data
         pin.crba(pm, d, qp, pin.Convention.WORLD)  # M (upper triangle) and the joint Jacobians J
         nle = pin.nonLinearEffects(pm, d, qp, vp)
@@ -169,19 +166,25 @@ class TorqueDrivenDynamics:
         Mp = d.M
         if not self._symmetric:
             Mp = np.where(self._upper, Mp, Mp.T)  # crba filled the upper triangle only
-        HT = H.T
-        Mz = HT @ Mp @ H
-        bias = nle + Mp @ ab  # rnea(q_pin, v_pin, h'' w^2)
+        Mz = HT @ Mp @ HT.T
+        bias = nle + Mp @ ab
         Wall, nl = self._W, self.n_loads
         if nl:
             Wall[:nl] = W if W is not None else self.loads.wrenches(t, X)
         if self._spatial:
             self.actuators.unit_wrenches(X, out=Wall[nl:])
-        if Wall.shape[0]:
-            G = ((Wall @ d.J) * self._mask).T @ self._combine  # (npin, 1 + na)
+        rows = (Wall @ d.J) * self._mask if Wall.shape[0] else None
+        return Mz, bias, rows, HT, cs
+
+    def terms(self, x: np.ndarray, W: np.ndarray | None = None, t: float | None = None):
+        """``(M_z, F)`` at the state x = [z, w] (2 nz,); ``W`` (n_loads, 6) the loads' wrenches
+        (None: the loads at time ``t``, evaluated here)."""
+        Mz, bias, rows, HT, cs = self._common(x, W, t)
+        if rows is not None:
+            G = rows.T @ self._combine  # (npin, 1 + na)
             G[:, 0] -= bias
         else:
-            G = np.zeros((H.shape[0], 1 + self.na))
+            G = np.zeros((HT.shape[1], 1 + self.na))
             G[:, 0] = -bias
         F = HT @ G
         if cs is None:
@@ -189,3 +192,16 @@ class TorqueDrivenDynamics:
         elif self.actuators.coord_act.size:
             F[:, 1:] += self.coords.G(cs).T @ self._coord_B
         return Mz, F
+
+    def generalized_force(self, x: np.ndarray, u: np.ndarray, W: np.ndarray | None = None,
+                          t: float | None = None):
+        """``(M_z, F @ u)`` at the state x for ``u = [1, controls]`` (1 + na,): what
+        :meth:`terms` gives, without forming F's columns (a plant stage needs only the sum)."""
+        Mz, bias, rows, HT, cs = self._common(x, W, t)
+        g = -bias if rows is None else (self._combine @ u) @ rows - bias
+        f = HT @ g
+        if cs is None:
+            f += self._F0 @ u
+        elif self.actuators.coord_act.size:
+            f += self.coords.G(cs).T @ (self._coord_B @ u[1:])
+        return Mz, f

@@ -149,12 +149,12 @@ def _plant(dyn, grid, k, x, c_start, c_end, nodes, weights, sub, h):
         t_st = grid.stage_t[k, j]
         if heun:  # x + h/2 (k1 + k2), k1 = f(t, x), k2 = f(t + h, x + h k1)
             u[1:] = c_start + (j / sub) * dc if j else c_start
-            Mz, F = dyn.terms(x, None if loads is None else loads[k, j, 0], float(t_st[0]))
-            k1 = np.concatenate((x[nz:], _cholesky_solve(Mz, F @ u, float(t_st[0]))))
+            Mz, g = dyn.generalized_force(x, u, None if loads is None else loads[k, j, 0], float(t_st[0]))
+            k1 = np.concatenate((x[nz:], _cholesky_solve(Mz, g, float(t_st[0]))))
             xp = x + h * k1
             u[1:] = c_start + ((j + 1) / sub) * dc if j + 1 < sub else c_end
-            Mz, F = dyn.terms(xp, None if loads is None else loads[k, j, 1], float(t_st[1]))
-            k2 = np.concatenate((xp[nz:], _cholesky_solve(Mz, F @ u, float(t_st[1]))))
+            Mz, g = dyn.generalized_force(xp, u, None if loads is None else loads[k, j, 1], float(t_st[1]))
+            k2 = np.concatenate((xp[nz:], _cholesky_solve(Mz, g, float(t_st[1]))))
             x = x + (0.5 * h) * (k1 + k2)
             continue
         stages = []
@@ -162,8 +162,8 @@ def _plant(dyn, grid, k, x, c_start, c_end, nodes, weights, sub, h):
             xs = x + (c * h) * stages[-1] if s else x  # RK4: each stage from the last
             frac = (j + c) / sub
             u[1:] = c_start + frac * dc if frac else c_start
-            Mz, F = dyn.terms(xs, None if loads is None else loads[k, j, s], float(t_st[s]))
-            stages.append(np.concatenate([xs[nz:], _cholesky_solve(Mz, F @ u, float(t_st[s]))]))
+            Mz, g = dyn.generalized_force(xs, u, None if loads is None else loads[k, j, s], float(t_st[s]))
+            stages.append(np.concatenate([xs[nz:], _cholesky_solve(Mz, g, float(t_st[s]))]))
         step = weights[0] * stages[0]
         for wgt, kk in zip(weights[1:], stages[1:]):
             step = step + wgt * kk
