@@ -109,27 +109,29 @@ def run_torque_driven(tracker, starts: np.ndarray, x0: np.ndarray):
     perr = np.zeros((n, len(task)))
     x = np.asarray(x0, dtype=float).copy()
     xs[0] = x
-    xf = np.empty(2 * nz)
     w_col, eye = tracker.w[:, None], np.eye(na)
     prev = None
     ka_udot = ka * grid.udot_f[:, slot_of_task]  # the desired accelerations' part of a*, every interval
+    # desired [q, u] at the interval starts and ends; a task's [position, speed] error slots
+    x_start, x_end = np.hstack((grid.qi, grid.ui)), np.hstack((grid.qf, grid.uf))
+    err_slots = np.concatenate((slot_of_task, nz + slot_of_task))
+    nt = slot_of_task.size
+    gains = np.concatenate((kp, kv))
     all_ramp, no_ramp = bool(ramp.all()), not ramp.any()
-    t_list = starts.tolist()
+    t_end = (starts + tracker.interval).tolist()
+    loads_f = grid.loads_f
     for k in range(n):
-        ti = t_list[k]
-        z, w = x[:nz], x[nz:]
-        q_err = grid.qi[k] - z
-        u_err = grid.ui[k] - w
-        p_err, v_err = q_err[slot_of_task], u_err[slot_of_task]
-        a_des = ka_udot[k] + kv * v_err + kp * p_err
-        xf[:nz], xf[nz:] = grid.qf[k] - q_err, grid.uf[k] - u_err
-        Mz, F = dyn.terms(xf, None if grid.loads_f is None else grid.loads_f[k], ti + tracker.interval)
-        Y = _cholesky_solve(Mz, F, ti)
+        err = x_start[k] - x  # [q_err, u_err]
+        pv = err[err_slots]
+        gp = gains * pv
+        a_des = ka_udot[k] + gp[:nt] + gp[nt:]
+        Mz, F = dyn.terms(x_end[k] - err, None if loads_f is None else loads_f[k], t_end[k])
+        Y = _cholesky_solve(Mz, F, t_end[k])
         A, b = Y[S, 1:], a_des - Y[S, 0]
         y, status[k] = _qp(tracker, A, b, lb, ub, w_col, eye)
-        viol[k] = float(np.abs(A @ y - b).max()) if b.size else 0.0
+        viol[k] = float(np.abs(A @ y - b).max()) if nt else 0.0
         ctrl[k] = y
-        perr[k] = p_err
+        perr[k] = pv[:nt]
         c_start = y if prev is None or no_ramp else prev if all_ramp else np.where(ramp, prev, y)
         x = _plant(dyn, grid, k, x, c_start, y, nodes, weights, sub, h)
         xs[k + 1] = x
@@ -148,14 +150,15 @@ def _plant(dyn, grid, k, x, c_start, c_end, nodes, weights, sub, h):
     for j in range(sub):
         t_st = grid.stage_t[k, j]
         if heun:  # x + h/2 (k1 + k2), k1 = f(t, x), k2 = f(t + h, x + h k1)
+            t0, t1 = t_st.tolist()
             u[1:] = c_start + (j / sub) * dc if j else c_start
-            Mz, g = dyn.generalized_force(x, u, None if loads is None else loads[k, j, 0], float(t_st[0]))
-            k1 = np.concatenate((x[nz:], _cholesky_solve(Mz, g, float(t_st[0]))))
+            Mz, g = dyn.generalized_force(x, u, None if loads is None else loads[k, j, 0], t0)
+            k1 = np.concatenate((x[nz:], _cholesky_solve(Mz, g, t0)))
             xp = x + h * k1
             u[1:] = c_start + ((j + 1) / sub) * dc if j + 1 < sub else c_end
-            Mz, g = dyn.generalized_force(xp, u, None if loads is None else loads[k, j, 1], float(t_st[1]))
-            k2 = np.concatenate((xp[nz:], _cholesky_solve(Mz, g, float(t_st[1]))))
-            x = x + (0.5 * h) * (k1 + k2)
+            Mz, g = dyn.generalized_force(xp, u, None if loads is None else loads[k, j, 1], t1)
+            k1 += np.concatenate((xp[nz:], _cholesky_solve(Mz, g, t1)))
+            x = x + (0.5 * h) * k1
             continue
         stages = []
         for s, c in enumerate(nodes):
