@@ -154,6 +154,21 @@ class ActuatorForces:
         """The body slots whose placements :meth:`unit_wrenches` reads."""
         return [] if not self.spatial else sorted(set(int(s) for s in self._row_frame))
 
+    def moving_point(self):
+        """``(slot, point (3,) in that body, rows (m,), moments (3 m, 3))`` when the unit wrenches
+        (:meth:`unit_wrenches`) depend on the pose only through one body-fixed point (the
+        residual forces at the pelvis): rows ``rows`` have the moments ``(moments @ p).reshape(m,
+        3)`` for the point at ``p`` in ground, every other entry is :meth:`constant_unit_wrenches`';
+        None otherwise."""
+        if not self.spatial or not self._all_global or self._unit_frame is None:
+            return None
+        return self._unit_frame, self._unit_point.copy(), self._unit_moving.copy(), self._unit_skew_flat.copy()
+
+    def constant_unit_wrenches(self) -> np.ndarray:
+        """(k, 6) the unit wrenches' pose-independent entries (directions in ground), zeros where
+        a body-fixed point's moment goes; see :meth:`moving_point`."""
+        return self._unit_const.copy()
+
     def unit_wrenches(self, X: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
         """(k, 6) wrenches in ground about the origin of the spatial actuators' rows at unit
         control (times the optimal force): the columns of the control-affine form (the same

@@ -64,6 +64,13 @@ class TorqueDrivenDynamics:
             if not fm.loads.in_ground:
                 need |= set(range(1, fm.frames.n_slots))
         self._need = [(s, self._frame_ids[s]) for s in sorted(need) if s > 0]
+        # residual forces at one body-fixed point with directions in ground (and loads given in
+        # ground): only the forces' moments move, p x f from the point's position in ground
+        self._moving = acts.moving_point() if (fm.loads is None or fm.loads.in_ground) else None
+        if self._moving is not None:
+            slot, point, rows, moments = self._moving
+            self._moving = (self._frame_ids[slot], point, (nl + rows).tolist(), moments, rows.size)
+            self._need = []
         slots = np.concatenate([load_slots, act_slots]).astype(int)
         self._mask = fm.frames.support[slots]  # (k, npin) the dofs that move each wrench's body
         self._W = np.zeros((slots.size, 6))  # the wrenches: loads, then the actuators' unit rows
@@ -72,6 +79,8 @@ class TorqueDrivenDynamics:
         self._combine[:nl, 0] = 1.0
         self._combine[nl + np.arange(act_slots.size), 1 + act_rows] = 1.0
         self._spatial = act_slots.size > 0
+        if self._moving is not None:
+            self._W[nl:] = acts.constant_unit_wrenches()
         # the lean map (no couplers, no multi-coordinate joints): q_pin[k] = h_k(z[i_k]) or a constant
         self._lean = bool(not fm.model.couplers and not co.blocks)
         self._F0 = np.zeros((nz, 1 + na))  # the constant part of F: coordinate actuators
@@ -80,7 +89,7 @@ class TorqueDrivenDynamics:
             self._F0[:, 1:] = co.Gsel.T @ self._coord_B  # G = dq/dz is the constant selection
 
     def _lean_map(self, co):
-        nz, npin = self.nz, co.npin
+        nz = self.nz
         src = np.asarray(co.pin_free, dtype=int)
         const = np.flatnonzero(src < 0)
         self._consts = np.append(np.asarray(co.q_fixed, dtype=float)[co.pin_coord[const]], 0.0)
@@ -90,12 +99,13 @@ class TorqueDrivenDynamics:
         self._iw = np.where(src >= 0, nz + src, 2 * nz + const.size)
         self._ni = np.asarray(co._nonident, dtype=int)
         self._h1 = (src >= 0).astype(float)
-        self._h2 = np.zeros(npin)
         # H^T = S^T diag(h'): h' of a dof is 1 for identity dofs, 0 for constant ones, the
         # function's derivative for a function of a free coordinate and 0 of a locked one
         self._ST = np.ascontiguousarray(co.S.T)
         self._HT1 = self._ST * self._h1
         self._on_ni = (src[self._ni] >= 0).tolist()
+        # where in the state (or [state, constants]) each non-identity dof's argument and speed are
+        self._ni_q, self._ni_w = self._iq[self._ni].tolist(), self._iw[self._ni].tolist()
         tables = co._pin_bank.cubic_tables()
         if self._ni.size and tables is None:  # functions that are not piecewise cubics: the general map
             self._lean = False
@@ -120,34 +130,38 @@ class TorqueDrivenDynamics:
         return self.loads.ground_wrenches_at(np.asarray(times, float))
 
     def _pin_state(self, x: np.ndarray):
-        """(q_pin, v_pin, h'' w^2, H^T, cs) at the state x: :meth:`FreeCoordinates.state` and
-        ``H^T`` (nz, npin); for a map without couplers and multi-coordinate joints without the
-        general map's bookkeeping (cs None), otherwise through it."""
+        """(q_pin, v_pin, the bias acceleration h'' w^2, H^T, cs) at the state x: what
+        :meth:`FreeCoordinates.state` and ``H`` give (H^T (nz, npin)). For a map without couplers
+        and multi-coordinate joints (cs None) without the general map's bookkeeping, and the bias
+        acceleration as its values at the non-identity dofs only (a list, in their order)."""
         nz = self.nz
         if not self._lean:
             cs = self.coords.state(x[:nz], x[nz:2 * nz])
             return cs.q_pin, cs.v_pin, cs.a_bias_pin, self.coords.H(cs).T, cs
-        xe = np.concatenate((x[:2 * nz], self._consts))
-        qp, wp = xe[self._iq], xe[self._iw]
+        if self._consts.size > 1:
+            xe = np.concatenate((x[:2 * nz], self._consts))
+            qp, wp = xe[self._iq], xe[self._iw]
+        else:  # no constant dofs: q_pin and v_pin straight from the state
+            qp, wp = x[self._iq], x[self._iw]
         if not self._ni.size:
-            return qp, self._h1 * wp, self._h2, self._HT1, None
+            return qp, self._h1 * wp, [], self._HT1, None
         # the few non-identity dofs (knee translations) one by one in Python floats: a handful
         # of scalars costs less than a dozen numpy calls; FunctionBank's pieces and its Horner
         # forms, so the values are those of the forward model's map to the last bit
-        vals, d1s, d2s = [], [], []
-        for a, knots, pieces, on in zip(qp[self._ni].tolist(), self._knot_lists, self._piece_lists, self._on_ni):
+        vals, d1s, bias = [], [], []
+        xl = x.tolist() if self._consts.size <= 1 else xe.tolist()
+        for iq, iw, knots, pieces, on in zip(self._ni_q, self._ni_w, self._knot_lists, self._piece_lists, self._on_ni):
+            a, w = xl[iq], xl[iw]
             x0, y, b, c, d = pieces[bisect_right(knots, a)]
             dx = a - x0
             vals.append(y + dx * (b + dx * (c + dx * d)))
             # a function of a locked coordinate does not move with w: h' = h'' = 0
             d1s.append(b + dx * (2.0 * c + 3.0 * dx * d) if on else 0.0)
-            d2s.append(2.0 * c + 6.0 * dx * d if on else 0.0)
+            bias.append((2.0 * c + 6.0 * dx * d) * w * w if on else 0.0)
         qp[self._ni] = vals
         h1 = self._h1.copy()
-        h2 = self._h2.copy()
         h1[self._ni] = d1s
-        h2[self._ni] = d2s
-        return qp, h1 * wp, h2 * wp * wp, self._ST * h1, None
+        return qp, h1 * wp, bias, self._ST * h1, None
 
     def _common(self, x: np.ndarray, W: np.ndarray | None, t: float | None):
         """What :meth:`terms` and :meth:`generalized_force` share at the state x: ``(M_z, the
@@ -166,27 +180,37 @@ class TorqueDrivenDynamics:
         Mp = d.M
         if not self._symmetric:
             Mp = np.where(self._upper, Mp, Mp.T)  # crba filled the upper triangle only
-        Mz = HT @ Mp @ HT.T
-        bias = nle + Mp @ ab
+        Mz = np.dot(np.dot(HT, Mp), HT.T)
+        if cs is not None:
+            bias = nle + Mp @ ab  # rnea(q_pin, v_pin, h'' w^2)
+        elif ab:
+            a_bias = np.zeros(Mp.shape[0])  # h'' w^2: zero but at the non-identity dofs
+            a_bias[self._ni] = ab
+            bias = nle + np.dot(Mp, a_bias)
+        else:
+            bias = nle
         Wall, nl = self._W, self.n_loads
         if nl:
             Wall[:nl] = W if W is not None else self.loads.wrenches(t, X)
-        if self._spatial:
+        if self._moving is not None:
+            fid, point, rows, moments, m = self._moving
+            pin.updateFramePlacement(pm, d, fid)
+            Wall[rows, 3:] = np.dot(moments, d.oMf[fid].act(point)).reshape(m, 3)
+        elif self._spatial:
             self.actuators.unit_wrenches(X, out=Wall[nl:])
-        rows = (Wall @ d.J) * self._mask if Wall.shape[0] else None
+        rows = np.dot(Wall, d.J) * self._mask if Wall.shape[0] else None
         return Mz, bias, rows, HT, cs
 
     def terms(self, x: np.ndarray, W: np.ndarray | None = None, t: float | None = None):
         """``(M_z, F)`` at the state x = [z, w] (2 nz,); ``W`` (n_loads, 6) the loads' wrenches
         (None: the loads at time ``t``, evaluated here)."""
         Mz, bias, rows, HT, cs = self._common(x, W, t)
-        if rows is not None:
-            G = rows.T @ self._combine  # (npin, 1 + na)
-            G[:, 0] -= bias
+        if rows is not None:  # H^T (rows^T combine) - [H^T bias | 0], the cheaper product order
+            F = np.dot(np.dot(HT, rows.T), self._combine)
+            F[:, 0] -= np.dot(HT, bias)
         else:
-            G = np.zeros((HT.shape[1], 1 + self.na))
-            G[:, 0] = -bias
-        F = HT @ G
+            F = np.zeros((HT.shape[0], 1 + self.na))
+            F[:, 0] = -np.dot(HT, bias)
         if cs is None:
             F += self._F0
         elif self.actuators.coord_act.size:
@@ -198,10 +222,10 @@ class TorqueDrivenDynamics:
         """``(M_z, F @ u)`` at the state x for ``u = [1, controls]`` (1 + na,): what
         :meth:`terms` gives, without forming F's columns (a plant stage needs only the sum)."""
         Mz, bias, rows, HT, cs = self._common(x, W, t)
-        g = -bias if rows is None else (self._combine @ u) @ rows - bias
-        f = HT @ g
+        g = -bias if rows is None else np.dot(np.dot(self._combine, u), rows) - bias
+        f = np.dot(HT, g)
         if cs is None:
-            f += self._F0 @ u
+            f += np.dot(self._F0, u)
         elif self.actuators.coord_act.size:
             f += self.coords.G(cs).T @ (self._coord_B @ u[1:])
         return Mz, f
