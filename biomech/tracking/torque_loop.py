@@ -75,8 +75,8 @@ def _qp(tracker, A, b, lb, ub, w_col, eye):
     if tracker.target != "slow":
         return tracker._solve(A, b, lb, ub)
     Aw = w_col * A
-    P = A.T @ Aw + eye
-    rhs = Aw.T @ b
+    P = np.dot(A.T, Aw) + eye
+    rhs = np.dot(b, Aw)
     _, y, info = dposv(P, rhs)
     if info == 0 and ((y >= lb) & (y <= ub)).all():
         return y, "optimal"  # the unconstrained optimum is feasible: the QP's solution
@@ -129,7 +129,7 @@ def run_torque_driven(tracker, starts: np.ndarray, x0: np.ndarray):
         Y = _cholesky_solve(Mz, F, t_end[k])
         A, b = Y[S, 1:], a_des - Y[S, 0]
         y, status[k] = _qp(tracker, A, b, lb, ub, w_col, eye)
-        viol[k] = float(np.abs(A @ y - b).max()) if nt else 0.0
+        viol[k] = float(np.abs(np.dot(A, y) - b).max()) if nt else 0.0
         ctrl[k] = y
         perr[k] = pv[:nt]
         c_start = y if prev is None or no_ramp else prev if all_ramp else np.where(ramp, prev, y)
