@@ -12,6 +12,7 @@ import pytest
 from biomech.forward.controls import Controls
 from biomech.forward.dynamics import ForwardModel
 from biomech.forward.torque_driven import TorqueDrivenDynamics
+from biomech.forward.torque_stages import GeneralStages, LeanTorqueStages, torque_stages
 from biomech.io.cmc_setup import read_control_constraints, read_control_steps, read_tracking_tasks
 from biomech.io.external_loads import read_external_loads
 from biomech.io.storage import read_storage
@@ -64,6 +65,37 @@ def test_control_affine_terms_reproduce_the_forward_model(case):
         assert np.abs(f - F @ u).max() <= 1e-12 * (1.0 + np.abs(F).max()), name
 
 
+@pytest.mark.parametrize("case", list(_cases()), ids=lambda c: c[0])
+def test_stage_evaluator_solves_the_control_affine_terms(case):
+    """The loop's stage evaluator (the lean one with its buffers on gait2392 and gait10dof18musc,
+    the general one on Lai-Arnold's couplers) gives M_z^-1 F with its rows in a given order and
+    M_z^-1 F [1, c] (to round-off), state after state (nothing left over from the last call)."""
+    name, model, acts, loads, t = case
+    fm = ForwardModel(model, None, external_loads=loads, actuators=acts, muscles=False, model_forces=False)
+    dyn = TorqueDrivenDynamics(fm)
+    rng = np.random.default_rng(7)
+    order = rng.permutation(fm.nz)
+    stages = torque_stages(fm, order)
+    assert isinstance(stages, GeneralStages if name.startswith("Lai") else LeanTorqueStages), name
+    x0 = fm.initial_state(model.default_q(), np.zeros(model.nq))
+    W = dyn.load_wrenches(np.array([t]))
+    W = None if W is None else W[0]
+    for _ in range(4):
+        x = x0 + rng.normal(scale=0.2, size=x0.size)
+        c = rng.normal(size=acts.n)
+        Mz, F = dyn.terms(x, W, t)
+        Y = np.linalg.solve(Mz, F)
+        scale = 1.0 + np.abs(Y).max()
+        assert np.abs(stages.solved_terms(x, W, t) - Y[order]).max() <= 1e-10 * scale, name
+        wdot = Y @ np.concatenate([[1.0], c])
+        out = np.full(fm.nz, np.nan)
+        got = stages.accelerations(x, stages.controls_vector(c), W, t, out=out)
+        assert got is out or np.shares_memory(got, out)
+        assert np.abs(out - wdot).max() <= 1e-10 * (1.0 + np.abs(wdot).max()), name
+        assert np.abs(stages.accelerations(x, stages.controls_vector(c), W, t) - wdot).max() \
+            <= 1e-10 * (1.0 + np.abs(wdot).max()), name
+
+
 @pytest.fixture(scope="module")
 def rra_setup():
     skel = load_model(GAIT / "subject01_simbody.osim", muscles=False)
@@ -76,7 +108,7 @@ def rra_setup():
 
 
 @pytest.mark.parametrize("variant", ["heun", "heun, two steps per interval", "rk4, two steps per interval",
-                                     "tight MZ bound"])
+                                     "tight MZ bound", "no lumbar tasks"])
 def test_torque_driven_loop_reproduces_the_general_loop(rra_setup, variant):
     """The precomputed loop and Tracker.control/advance one by one give the same run (30
     intervals of 1 ms): Heun's plant, Heun and RK4 in two steps per interval, and residual bounds tight
@@ -87,7 +119,9 @@ def test_torque_driven_loop_reproduces_the_general_loop(rra_setup, variant):
     if "two steps" in variant:
         options.update(method=variant.split(",")[0], step=0.0005)
     if variant == "tight MZ bound":
-        options["bounds"] = dict(options["bounds"], MZ=(-0.05, 0.05), MX=(-0.1, 0.1))
+        options["bounds"] = dict(options["bounds"], MZ=(-0.05, 0.05), MX=(-0.1, 0.2))  # MX: bounds not symmetric
+    if variant.startswith("no tasks"):  # the QP's rows are a subset of the coordinates (no reordering)
+        options["tasks"] = tuple(tk for tk in options["tasks"] if not tk.coordinate.startswith("lumbar"))
     runs = []
     for fast in (True, False):
         tracker = Tracker(model, kin, loads, fast_loop=fast, **options)

@@ -9,7 +9,9 @@ QP set up at the desired state plus the errors, ``prediction='desired'``), in th
    desired kinematics sampled on the interval grid once (one vectorized spline evaluation);
 2. at the predicted state (desired at t_f plus the errors at t_i) the control-affine terms
    ``M_z wdot = f0 + T_z c`` (:class:`~biomech.forward.torque_driven.TorqueDrivenDynamics`);
-   ``A = (M_z^-1 T_z)[tasks]``, ``b = a* - (M_z^-1 f0)[tasks]``;
+   ``A = (M_z^-1 T_z)[tasks]``, ``b = a* - (M_z^-1 f0)[tasks]`` (when every free coordinate is
+   one task, M_z and F are permuted into task order before the solve); the evaluations go
+   through :func:`~biomech.forward.torque_stages.torque_stages` (buffers, few numpy calls);
 3. the QP over the controls y: the slow target ``min |y|^2 + sum_j w_j (A y - b)_j^2`` in
    closed form (``(I + A^T W A) y = A^T W b``, a Cholesky solve) when that solution is within
    the control bounds, otherwise daqp on the same problem; the fast target (accelerations met
@@ -26,11 +28,12 @@ import numpy as np
 import qpsolvers
 from scipy.linalg.lapack import dposv
 
-from biomech.errors import SolverError
 from biomech.forward.torque_driven import TorqueDrivenDynamics
+from biomech.forward.torque_stages import torque_stages
 from biomech.inverse.so_frames import solve_frame_qp
 
 #: plants the loop integrates itself: stage nodes (fractions of a step) and weights
+_all = np.logical_and.reduce
 _SCHEMES = {"heun": ((0.0, 1.0), (0.5, 0.5)), "rk4": ((0.0, 0.5, 0.5, 1.0), (1 / 6, 1 / 3, 1 / 3, 1 / 6))}
 
 
@@ -42,19 +45,11 @@ def supports(tracker) -> bool:
                 and tracker.method in _SCHEMES and TorqueDrivenDynamics.supports(tracker.fm))
 
 
-def _cholesky_solve(M: np.ndarray, B: np.ndarray, t: float) -> np.ndarray:
-    _, x, info = dposv(M, B)
-    if info != 0:
-        raise SolverError("tracking: the mass matrix of the free coordinates is not positive definite "
-                          "(a coordinate that moves no mass?)", time=t)
-    return x
-
-
 class _Grid:
     """What the loop needs at the interval starts and ends, sampled once: desired q, u (at
     t_i and t_f) and udot (at t_f); the loads' wrenches at every stage time."""
 
-    def __init__(self, tracker, dyn: TorqueDrivenDynamics, starts: np.ndarray, nodes):
+    def __init__(self, tracker, dyn, starts: np.ndarray, nodes):
         kin, h = tracker.kin, tracker.interval
         ends = starts + h
         free = tracker.free
@@ -70,15 +65,17 @@ class _Grid:
             dyn.load_wrenches(self.stage_t.ravel()).reshape(self.stage_t.shape + self.loads_f.shape[1:])
 
 
-def _qp(tracker, A, b, lb, ub, w_col, eye):
-    """Step 3 of the module docstring: (y, status)."""
+def _qp(tracker, A, b, lb, ub, w_col, eye, symmetric):
+    """Step 3 of the module docstring: (y, status). ``symmetric``: lb == -ub (one comparison
+    checks the bounds)."""
     if tracker.target != "slow":
         return tracker._solve(A, b, lb, ub)
     Aw = w_col * A
     P = np.dot(A.T, Aw) + eye
     rhs = np.dot(b, Aw)
     _, y, info = dposv(P, rhs)
-    if info == 0 and ((y >= lb) & (y <= ub)).all():
+    # (a NaN fails either comparison: daqp then decides)
+    if info == 0 and (_all(np.abs(y) <= ub) if symmetric else _all((y >= lb) & (y <= ub))):
         return y, "optimal"  # the unconstrained optimum is feasible: the QP's solution
     prob = qpsolvers.Problem(P=2.0 * P, q=-2.0 * rhs, lb=lb, ub=ub)
     sol = solve_frame_qp(prob, "daqp")
@@ -91,14 +88,17 @@ def run_torque_driven(tracker, starts: np.ndarray, x0: np.ndarray):
     """The loop over the intervals starting at ``starts`` (n,) from the state x0 (2 nz,):
     ``(states (n + 1, 2 nz), controls (n, na), status (n,), violation (n,), forces (n, na),
     position errors (n, n_tasks))``."""
-    dyn = TorqueDrivenDynamics(tracker.fm)
+    nz, na, n = tracker.fm.nz, tracker.na, starts.size
+    S = tracker.S
+    # every free coordinate a task once: M_z and F permuted into task order before the solve
+    permuted = sorted(np.asarray(S).tolist()) == list(range(nz))
+    dyn = torque_stages(tracker.fm, S if permuted else None)
     nodes, weights = _SCHEMES[tracker.method]
     grid = _Grid(tracker, dyn, starts, nodes)
-    nz, na, n = tracker.fm.nz, tracker.na, starts.size
-    S, task = tracker.S, tracker.task_user
     slot_of_task = S  # free slot of each task's coordinate (no couplers: q[task] = z[S])
     kp, kv, ka = tracker.kp, tracker.kv, tracker.ka
     lb, ub = tracker.lo[tracker.nm:], tracker.hi[tracker.nm:]
+    symmetric = bool(np.array_equal(lb, -ub))
     ramp = tracker.ramp[tracker.nm:]
     sub, h = tracker.substeps, tracker.step
     f_opt = tracker.acts.optimal_force
@@ -106,37 +106,54 @@ def run_torque_driven(tracker, starts: np.ndarray, x0: np.ndarray):
     ctrl = np.zeros((n, na))
     status = np.empty(n, dtype=object)
     viol = np.zeros(n)
-    perr = np.zeros((n, len(task)))
+    errors = np.empty((n, 2 * nz))  # [q_err, u_err] at the interval starts
     x = np.asarray(x0, dtype=float).copy()
     xs[0] = x
     w_col, eye = tracker.w[:, None], np.eye(na)
-    prev = None
+    prev = v_prev = None
     ka_udot = ka * grid.udot_f[:, slot_of_task]  # the desired accelerations' part of a*, every interval
     # desired [q, u] at the interval starts and ends; a task's [position, speed] error slots
     x_start, x_end = np.hstack((grid.qi, grid.ui)), np.hstack((grid.qf, grid.uf))
-    err_slots = np.concatenate((slot_of_task, nz + slot_of_task))
     nt = slot_of_task.size
-    gains = np.concatenate((kp, kv))
+    gain = np.zeros((nt, 2 * nz))  # a* - ka udot = kp q_err + kv u_err of each task: gain @ [q_err, u_err]
+    gain[np.arange(nt), slot_of_task] = kp
+    gain[np.arange(nt), nz + slot_of_task] = kv
     all_ramp, no_ramp = bool(ramp.all()), not ramp.any()
+    # Heun in one step per interval with the actuators all ramped or all stepped: the stages
+    # written out here, each control vector built once (the end's is the next start's)
+    heun1 = len(nodes) == 2 and sub == 1 and (all_ramp or no_ramp)
     t_end = (starts + tracker.interval).tolist()
-    loads_f = grid.loads_f
+    t_stage = grid.stage_t[:, 0, :].tolist()
+    loads_f, loads_st = grid.loads_f, grid.loads_stage
+    K1, K2 = np.empty(2 * nz), np.empty(2 * nz)  # Heun's stages
+    half_h = 0.5 * h
     for k in range(n):
-        err = x_start[k] - x  # [q_err, u_err]
-        pv = err[err_slots]
-        gp = gains * pv
-        a_des = ka_udot[k] + gp[:nt] + gp[nt:]
-        Mz, F = dyn.terms(x_end[k] - err, None if loads_f is None else loads_f[k], t_end[k])
-        Y = _cholesky_solve(Mz, F, t_end[k])
-        A, b = Y[S, 1:], a_des - Y[S, 0]
-        y, status[k] = _qp(tracker, A, b, lb, ub, w_col, eye)
-        viol[k] = float(np.abs(np.dot(A, y) - b).max()) if nt else 0.0
+        err = np.subtract(x_start[k], x, out=errors[k])  # [q_err, u_err]
+        a_des = ka_udot[k] + np.dot(gain, err)
+        Y = dyn.solved_terms(x_end[k] - err, None if loads_f is None else loads_f[k], t_end[k])
+        A, b = (Y[:, 1:], a_des - Y[:, 0]) if permuted else (Y[S, 1:], a_des - Y[S, 0])
+        y, status[k] = _qp(tracker, A, b, lb, ub, w_col, eye, symmetric)
+        viol[k] = np.maximum.reduce(np.abs(np.dot(A, y) - b)) if nt else 0.0
         ctrl[k] = y
-        perr[k] = pv[:nt]
+        if heun1:  # x + h/2 (k1 + k2), k1 = f(t, x), k2 = f(t + h, x + h k1)
+            v_end = dyn.controls_vector(y)
+            v_start = v_end if v_prev is None or no_ramp else v_prev
+            t0, t1 = t_stage[k]
+            K1[:nz] = x[nz:]
+            dyn.accelerations(x, v_start, None if loads_st is None else loads_st[k, 0, 0], t0, out=K1[nz:])
+            xp = x + h * K1
+            K2[:nz] = xp[nz:]
+            dyn.accelerations(xp, v_end, None if loads_st is None else loads_st[k, 0, 1], t1, out=K2[nz:])
+            K1 += K2
+            K1 *= half_h
+            x = np.add(x, K1, out=xs[k + 1])
+            v_prev = v_end
+            continue
         c_start = y if prev is None or no_ramp else prev if all_ramp else np.where(ramp, prev, y)
         x = _plant(dyn, grid, k, x, c_start, y, nodes, weights, sub, h)
         xs[k + 1] = x
         prev = y
-    return xs, ctrl, status, viol, ctrl * f_opt[None, :], perr
+    return xs, ctrl, status, viol, ctrl * f_opt[None, :], errors[:, slot_of_task]
 
 
 def _plant(dyn, grid, k, x, c_start, c_end, nodes, weights, sub, h):
@@ -145,28 +162,25 @@ def _plant(dyn, grid, k, x, c_start, c_end, nodes, weights, sub, h):
     nz = dyn.nz
     loads = grid.loads_stage
     dc = c_end - c_start
-    u = np.ones(1 + c_end.size)  # [1, controls]: F @ u = f0 + T_z c
     heun = len(nodes) == 2
     for j in range(sub):
         t_st = grid.stage_t[k, j]
         if heun:  # x + h/2 (k1 + k2), k1 = f(t, x), k2 = f(t + h, x + h k1)
             t0, t1 = t_st.tolist()
-            u[1:] = c_start + (j / sub) * dc if j else c_start
-            Mz, g = dyn.generalized_force(x, u, None if loads is None else loads[k, j, 0], t0)
-            k1 = np.concatenate((x[nz:], _cholesky_solve(Mz, g, t0)))
+            v = dyn.controls_vector(c_start + (j / sub) * dc if j else c_start)
+            k1 = np.concatenate((x[nz:], dyn.accelerations(x, v, None if loads is None else loads[k, j, 0], t0)))
             xp = x + h * k1
-            u[1:] = c_start + ((j + 1) / sub) * dc if j + 1 < sub else c_end
-            Mz, g = dyn.generalized_force(xp, u, None if loads is None else loads[k, j, 1], t1)
-            k1 += np.concatenate((xp[nz:], _cholesky_solve(Mz, g, t1)))
+            v = dyn.controls_vector(c_start + ((j + 1) / sub) * dc if j + 1 < sub else c_end)
+            k1 += np.concatenate((xp[nz:], dyn.accelerations(xp, v, None if loads is None else loads[k, j, 1], t1)))
             x = x + (0.5 * h) * k1
             continue
         stages = []
         for s, c in enumerate(nodes):
             xs = x + (c * h) * stages[-1] if s else x  # RK4: each stage from the last
             frac = (j + c) / sub
-            u[1:] = c_start + frac * dc if frac else c_start
-            Mz, g = dyn.generalized_force(xs, u, None if loads is None else loads[k, j, s], float(t_st[s]))
-            stages.append(np.concatenate([xs[nz:], _cholesky_solve(Mz, g, float(t_st[s]))]))
+            v = dyn.controls_vector(c_start + frac * dc if frac else c_start)
+            wdot = dyn.accelerations(xs, v, None if loads is None else loads[k, j, s], float(t_st[s]))
+            stages.append(np.concatenate([xs[nz:], wdot]))
         step = weights[0] * stages[0]
         for wgt, kk in zip(weights[1:], stages[1:]):
             step = step + wgt * kk
