@@ -78,21 +78,21 @@ def test_stage_evaluator_solves_the_control_affine_terms(case):
     stages = torque_stages(fm, order)
     assert isinstance(stages, GeneralStages if name.startswith("Lai") else LeanTorqueStages), name
     x0 = fm.initial_state(model.default_q(), np.zeros(model.nq))
-    W = dyn.load_wrenches(np.array([t]))
-    W = None if W is None else W[0]
+    W, table = dyn.load_wrenches(np.array([t])), stages.wrench_table(np.array([t]))
+    W, Wt = (None, None) if W is None else (W[0], table[0])
     for _ in range(4):
         x = x0 + rng.normal(scale=0.2, size=x0.size)
         c = rng.normal(size=acts.n)
         Mz, F = dyn.terms(x, W, t)
         Y = np.linalg.solve(Mz, F)
         scale = 1.0 + np.abs(Y).max()
-        assert np.abs(stages.solved_terms(x, W, t) - Y[order]).max() <= 1e-10 * scale, name
+        assert np.abs(stages.solved_terms(x, Wt, t) - Y[order]).max() <= 1e-10 * scale, name
         wdot = Y @ np.concatenate([[1.0], c])
         out = np.full(fm.nz, np.nan)
-        got = stages.accelerations(x, stages.controls_vector(c), W, t, out=out)
+        got = stages.accelerations(x, stages.controls_vector(c), Wt, t, out=out)
         assert got is out or np.shares_memory(got, out)
         assert np.abs(out - wdot).max() <= 1e-10 * (1.0 + np.abs(wdot).max()), name
-        assert np.abs(stages.accelerations(x, stages.controls_vector(c), W, t) - wdot).max() \
+        assert np.abs(stages.accelerations(x, stages.controls_vector(c), Wt, t) - wdot).max() \
             <= 1e-10 * (1.0 + np.abs(wdot).max()), name
 
 

@@ -26,6 +26,9 @@ from biomech.errors import SolverError
 from biomech.forward.torque_driven import TorqueDrivenDynamics
 
 
+_WORLD = pin.Convention.WORLD
+
+
 def _not_positive_definite(t: float | None) -> SolverError:
     return SolverError("tracking: the mass matrix of the free coordinates is not positive definite "
                        "(a coordinate that moves no mass?)", time=t)
@@ -40,13 +43,13 @@ class GeneralStages:
         self.nz, self.na = dyn.nz, dyn.na
         self._order = None if row_order is None else np.asarray(row_order, dtype=int)
 
-    def load_wrenches(self, times: np.ndarray) -> np.ndarray | None:
-        """:meth:`TorqueDrivenDynamics.load_wrenches`."""
+    def wrench_table(self, times: np.ndarray) -> np.ndarray | None:
+        """What the evaluations take as ``W`` at ``times``: :meth:`TorqueDrivenDynamics.load_wrenches`."""
         return self.dyn.load_wrenches(times)
 
     def solved_terms(self, x: np.ndarray, W: np.ndarray | None, t: float) -> np.ndarray:
-        """``(M_z^-1 F)[row_order]`` (nz, 1 + na) at the state x (2 nz,), the loads' wrenches
-        ``W`` (n_loads, 6) or None (evaluated at ``t``)."""
+        """``(M_z^-1 F)[row_order]`` (nz, 1 + na) at the state x (2 nz,) with ``W`` a row of
+        :meth:`wrench_table` (the loads' wrenches (n_loads, 6)) or None (evaluated at ``t``)."""
         Mz, F = self.dyn.terms(x, W, t)
         _, Y, info = dposv(Mz, F)
         if info != 0:
@@ -111,11 +114,10 @@ class LeanTorqueStages(TorqueDrivenDynamics):
         self._Rwb = self._R[:nw + 1]
         self._Ct = np.ascontiguousarray(self._C.T)
         # a control vector: [1 per load row, c of each actuator row, -1, c]
-        self._v0 = np.zeros(nw + 1 + na)
-        self._v0[:nl] = 1.0
-        self._v0[nw] = -1.0
         _, act_rows = self.actuators.unit_wrench_rows()
-        self._act_rows = np.asarray(act_rows, dtype=int)
+        # gathered from [c, 1, -1]: the controls and the two constants
+        self._c_ext = np.array([0.0] * na + [1.0, -1.0])
+        self._v_from = np.concatenate((np.full(nl, na), np.asarray(act_rows, dtype=int), [na + 1], np.arange(na)))
         self._nl = nl
         self._order = np.arange(nz) if row_order is None else np.asarray(row_order, dtype=int)
         if sorted(self._order.tolist()) != list(range(nz)):
@@ -152,6 +154,19 @@ class LeanTorqueStages(TorqueDrivenDynamics):
             rows = slice(int(r[0]), int(r[-1]) + 1) if np.array_equal(r, np.arange(r[0], r[-1] + 1)) else rows
             self._moving = (fid, point, rows, np.ascontiguousarray(moments.reshape(m, 3, 3)))
 
+    def wrench_table(self, times: np.ndarray) -> np.ndarray | None:
+        """What the evaluations take as ``W`` at ``times``: (n_times, k, 6) every wrench row at
+        each time, the loads' (:meth:`load_wrenches`) and the actuators' unit wrenches' constant
+        entries; an evaluation writes the moving point's moments into the row it is given (its
+        scratch). None without loads."""
+        loads = self.load_wrenches(times)
+        if loads is None:
+            return None
+        table = np.empty((loads.shape[0],) + self._W.shape)
+        table[:] = self._W
+        table[:, :self._nl] = loads
+        return table
+
     @staticmethod
     def qualifies(dyn: TorqueDrivenDynamics) -> bool:
         """True for a lean map (no couplers, no multi-coordinate joints, piecewise-cubic
@@ -184,7 +199,7 @@ class LeanTorqueStages(TorqueDrivenDynamics):
             self._buf[self._at_ordered if ordered else self._at_plain] = vals + d1w + bias + d1s
         HT = self._HTo if ordered else self._HT
         pm, d, qp = self.pm, self.data, self._qp
-        Mp = pin.crba(pm, d, qp, pin.Convention.WORLD)
+        Mp = pin.crba(pm, d, qp, _WORLD)
         R, nw = self._R, self._nw
         # the bias rnea(q_pin, v_pin, h'' w^2), as the forward model's right-hand side has it
         R[nw] = pin.rnea(pm, d, qp, self._vp, self._abias) if self._ni.size else \
@@ -193,9 +208,7 @@ class LeanTorqueStages(TorqueDrivenDynamics):
             Mp = np.where(self._upper, Mp, Mp.T)
         Mz = np.dot(np.dot(HT, Mp), HT.T)
         if nw:
-            Wall = self._W
-            if self._nl:
-                Wall[:self._nl] = W
+            Wall = self._W if W is None else W  # (a row of wrench_table: loads in place)
             if self._moving is not None:  # the moments p x f of the forces at the body-fixed point p
                 fid, point, rows, moments = self._moving
                 Wall[rows, 3:] = np.dot(moments, pin.updateFramePlacement(pm, d, fid).act(point))
@@ -206,7 +219,8 @@ class LeanTorqueStages(TorqueDrivenDynamics):
 
     def solved_terms(self, x: np.ndarray, W: np.ndarray | None, t: float) -> np.ndarray:
         """``(M_z^-1 F)[row_order]`` (nz, 1 + na), ``F = [f0 | T_z]`` (:meth:`TorqueDrivenDynamics.
-        terms`): M_z and F permuted before the solve."""
+        terms`) at the state x with ``W`` a row of :meth:`wrench_table` (None without loads):
+        M_z and F permuted before the solve. ``t`` (s) names the time in an error."""
         Mz, HT = self._fill(x, W, True)
         Ft = np.dot(self._Ct, np.dot(self._Rwb, HT.T))  # F^T: F in Fortran order, solved in place
         Ft += self._F0oT
@@ -219,16 +233,14 @@ class LeanTorqueStages(TorqueDrivenDynamics):
     def controls_vector(self, c: np.ndarray) -> np.ndarray:
         """The weights of R's rows for the controls c (na,): 1 for the loads, c of each
         actuator wrench row, -1 for the bias, c for the coordinate actuators."""
-        v = self._v0.copy()
-        nw = self._nw
-        v[nw + 1:] = c
-        v[self._nl:nw] = c[self._act_rows]
-        return v
+        c_ext = self._c_ext
+        c_ext[:-2] = c
+        return c_ext.take(self._v_from)
 
     def accelerations(self, x: np.ndarray, v: np.ndarray, W: np.ndarray | None, t: float,
                       out: np.ndarray | None = None) -> np.ndarray:
-        """``wdot = M_z^-1 F @ [1, c]`` (nz,) at the state x for ``v = controls_vector(c)``
-        (into ``out`` (nz,), contiguous, when given)."""
+        """``wdot = M_z^-1 F @ [1, c]`` (nz,) at the state x for ``v = controls_vector(c)`` and
+        ``W`` as :meth:`solved_terms` (into ``out`` (nz,), contiguous, when given)."""
         Mz, HT = self._fill(x, W, False)
         f = np.dot(HT, np.dot(v, self._R), out=out)
         if not self._fold:

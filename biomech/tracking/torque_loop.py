@@ -47,7 +47,7 @@ def supports(tracker) -> bool:
 
 class _Grid:
     """What the loop needs at the interval starts and ends, sampled once: desired q, u (at
-    t_i and t_f) and udot (at t_f); the loads' wrenches at every stage time."""
+    t_i and t_f) and udot (at t_f); the wrenches (the stages' ``wrench_table``) at every stage time."""
 
     def __init__(self, tracker, dyn, starts: np.ndarray, nodes):
         kin, h = tracker.kin, tracker.interval
@@ -60,24 +60,17 @@ class _Grid:
         # stage times of every step, as the plant forms them (t = t_i + k step, t + c step)
         t_step = starts[:, None] + step * np.arange(sub)[None, :]
         self.stage_t = t_step[:, :, None] + step * np.asarray(nodes)[None, None, :]
-        self.loads_f = dyn.load_wrenches(ends)
+        self.loads_f = dyn.wrench_table(ends)
         self.loads_stage = None if self.loads_f is None else \
-            dyn.load_wrenches(self.stage_t.ravel()).reshape(self.stage_t.shape + self.loads_f.shape[1:])
+            dyn.wrench_table(self.stage_t.ravel()).reshape(self.stage_t.shape + self.loads_f.shape[1:])
 
 
-def _qp(tracker, A, b, lb, ub, w_col, eye, symmetric):
-    """Step 3 of the module docstring: (y, status). ``symmetric``: lb == -ub (one comparison
-    checks the bounds)."""
-    if tracker.target != "slow":
-        return tracker._solve(A, b, lb, ub)
+def _bounded_slow_qp(A, b, lb, ub, w_col, eye):
+    """The slow target's QP when its unconstrained optimum leaves the bounds (or the closed
+    form fails): daqp on the same problem, (y, status)."""
     Aw = w_col * A
     P = np.dot(A.T, Aw) + eye
-    rhs = np.dot(b, Aw)
-    _, y, info = dposv(P, rhs)
-    # (a NaN fails either comparison: daqp then decides)
-    if info == 0 and (_all(np.abs(y) <= ub) if symmetric else _all((y >= lb) & (y <= ub))):
-        return y, "optimal"  # the unconstrained optimum is feasible: the QP's solution
-    prob = qpsolvers.Problem(P=2.0 * P, q=-2.0 * rhs, lb=lb, ub=ub)
+    prob = qpsolvers.Problem(P=2.0 * P, q=-2.0 * np.dot(b, Aw), lb=lb, ub=ub)
     sol = solve_frame_qp(prob, "daqp")
     if not sol.found or sol.x is None:
         return np.clip(np.zeros(lb.size), lb, ub), "least-squares"
@@ -98,7 +91,8 @@ def run_torque_driven(tracker, starts: np.ndarray, x0: np.ndarray):
     slot_of_task = S  # free slot of each task's coordinate (no couplers: q[task] = z[S])
     kp, kv, ka = tracker.kp, tracker.kv, tracker.ka
     lb, ub = tracker.lo[tracker.nm:], tracker.hi[tracker.nm:]
-    symmetric = bool(np.array_equal(lb, -ub))
+    symmetric = bool(np.array_equal(lb, -ub))  # one comparison checks the bounds
+    slow = tracker.target == "slow"
     ramp = tracker.ramp[tracker.nm:]
     sub, h = tracker.substeps, tracker.step
     f_opt = tracker.acts.optimal_force
@@ -132,7 +126,18 @@ def run_torque_driven(tracker, starts: np.ndarray, x0: np.ndarray):
         a_des = ka_udot[k] + np.dot(gain, err)
         Y = dyn.solved_terms(x_end[k] - err, None if loads_f is None else loads_f[k], t_end[k])
         A, b = (Y[:, 1:], a_des - Y[:, 0]) if permuted else (Y[S, 1:], a_des - Y[S, 0])
-        y, status[k] = _qp(tracker, A, b, lb, ub, w_col, eye, symmetric)
+        if slow:  # step 3: the closed form, (I + A^T W A) y = A^T W b, P's upper triangle solved in place
+            Aw = w_col * A
+            P = np.dot(A.T, Aw)
+            P += eye
+            _, y, info = dposv(P.T, np.dot(b, Aw), lower=1, overwrite_a=1, overwrite_b=1)
+            # within the bounds: the QP's solution (a NaN fails either comparison: daqp decides)
+            if info == 0 and (_all(np.abs(y) <= ub) if symmetric else _all((y >= lb) & (y <= ub))):
+                status[k] = "optimal"
+            else:
+                y, status[k] = _bounded_slow_qp(A, b, lb, ub, w_col, eye)
+        else:
+            y, status[k] = tracker._solve(A, b, lb, ub)
         viol[k] = np.maximum.reduce(np.abs(np.dot(A, y) - b)) if nt else 0.0
         ctrl[k] = y
         if heun1:  # x + h/2 (k1 + k2), k1 = f(t, x), k2 = f(t + h, x + h k1)
