@@ -8,7 +8,7 @@ import pytest
 
 from biomech.errors import DataError, ModelError
 from biomech.cli.forward import register
-from biomech.forward.controls import ControlMap, excitations_from_activations
+from biomech.forward.controls import ControlMap, Controls, excitations_from_activations
 from biomech.tools.forward import read_controls
 from biomech.forward.dynamics import ForwardModel
 from biomech.tools.forward import simulate
@@ -43,6 +43,17 @@ def test_controls_are_linear_and_extrapolate_like_control_linear(tmp_path):
         cm = ControlMap(c, model.muscles.names, ())
     e, _ = cm(0.2)
     assert e[model.muscles.index("soleus_r")] == 0.25 and e[model.muscles.index("glut_med1_r")] == 0.0
+    # at many times at once: the values of one call per time, to the bit (steps, ramps, extrapolation)
+    steps = Controls(("soleus_r", "tib_ant_r"), np.array([0.0, 0.1, 0.1, 0.3]),
+                     np.array([[0.1, 0.5], [0.3, 0.5], [0.7, 0.2], [0.2, 0.9]]))
+    times = np.array([-0.1, 0.0, 0.05, 0.1, 0.2, 0.3, 0.45])
+    for controls in (c, steps, Controls(("soleus_r",), function=lambda t: np.array([np.sin(t)]))):
+        with pytest.warns(UserWarning, match="no controls for"):
+            cm = ControlMap(controls, model.muscles.names, ("tib_ant_r", "reserve"))
+        E, A = cm.at_times(times)
+        for k, tk in enumerate(times.tolist()):
+            e, a = cm(tk)
+            assert np.array_equal(E[k], e) and np.array_equal(A[k], a)
     write_storage(tmp_path / "bad.sto", t, ["soleus_r", "not_a_muscle"], u)
     with pytest.raises(DataError, match="not_a_muscle"):
         ControlMap(read_controls(tmp_path / "bad.sto"), model.muscles.names, ())

@@ -151,6 +151,26 @@ class ControlMap:
         self._last_t, self._last = t, (e, c)
         return e, c
 
+    def at_times(self, times) -> tuple[np.ndarray, np.ndarray]:
+        """(excitations (n, nm), actuator controls (n, na)) at the times (n,): the values of
+        ``self(t)`` at each, vectorized for sampled controls (the same arithmetic)."""
+        times = np.asarray(times, dtype=float)
+        if self._table is None:
+            e, c = np.empty((times.size, self._m.size)), np.empty((times.size, self._a.size))
+            for k, t in enumerate(times.tolist()):
+                e[k], c[k] = self(t)
+            return e, c
+        tt, vals = self._table
+        if tt.size == 1:
+            u = np.repeat(vals[:1], times.size, axis=0)
+        else:
+            k = np.clip(np.searchsorted(tt, times, side="right") - 1, 0, tt.size - 2)
+            t0, t1 = tt[k], tt[k + 1]
+            rising = t1 > t0
+            f = np.where(rising, (times - t0) / np.where(rising, t1 - t0, 1.0), 1.0)
+            u = vals[k] + f[:, None] * (vals[k + 1] - vals[k])
+        return u[:, :self._nm], u[:, self._nm:]
+
     def breakpoints(self, t0: float, t1: float) -> np.ndarray:
         return np.zeros(0) if self.controls is None else self.controls.breakpoints(t0, t1)
 

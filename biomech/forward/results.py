@@ -102,10 +102,7 @@ class SimulationResult:
                 q[k], u[k] = cs.q, cs.v
         act = x[:, L.a]
         nm = L.nm
-        exc = np.empty((n, nm))
-        ctrl = np.empty((n, fm.actuators.n))
-        for k in range(n):
-            exc[k], ctrl[k] = fm.control_map(float(time[k]))
+        exc, ctrl = fm.control_map.at_times(time)
         ft = np.zeros((n, nm))
         lm = np.zeros((n, nm))
         lmn = np.zeros((n, nm))
