@@ -60,3 +60,13 @@ def test_unknown_body_is_refused(tmp_path):
     with pytest.raises(DataError, match="no Body 'trunk'"):
         write_adjusted_model(SOURCES[0], tmp_path / "x.osim", mass_centers={"trunk": [0, 0, 0]})
     assert not (tmp_path / "x.osim").exists()
+
+
+def test_a_malformed_model_is_refused(tmp_path):
+    """The text route checks the source is well-formed XML (as the tree route's parse does)."""
+    bad = tmp_path / "bad.osim"
+    text = SOURCES[0].read_text()
+    bad.write_text(text[:len(text) // 2])
+    with pytest.raises(DataError, match="not a readable XML model file"):
+        write_adjusted_model(bad, tmp_path / "x.osim", mass_centers={"torso": [0, 0, 0]})
+    assert not (tmp_path / "x.osim").exists()

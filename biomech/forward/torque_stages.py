@@ -178,7 +178,7 @@ class LeanTorqueStages(TorqueDrivenDynamics):
         _common` does (``ordered``: M_z's rows and columns and H^T's rows in ``row_order``)."""
         if self._with_consts:
             x = np.concatenate((x[:2 * self.nz], self._consts))
-        np.take(x, self._iqw, out=self._qv)
+        x.take(self._iqw, out=self._qv)
         if self._ni.size:  # the knee translations in Python floats, as TorqueDrivenDynamics._pin_state
             xl = x[self._ni_args].tolist()
             vals, d1w, bias, d1s = [], [], [], []

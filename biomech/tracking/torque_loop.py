@@ -103,7 +103,8 @@ def run_torque_driven(tracker, starts: np.ndarray, x0: np.ndarray):
     errors = np.empty((n, 2 * nz))  # [q_err, u_err] at the interval starts
     x = np.asarray(x0, dtype=float).copy()
     xs[0] = x
-    w_col, eye = tracker.w[:, None], np.eye(na)
+    w = tracker.w
+    w_col, eye = w[:, None], np.eye(na)
     prev = v_prev = None
     ka_udot = ka * grid.udot_f[:, slot_of_task]  # the desired accelerations' part of a*, every interval
     # desired [q, u] at the interval starts and ends; a task's [position, speed] error slots
@@ -127,10 +128,10 @@ def run_torque_driven(tracker, starts: np.ndarray, x0: np.ndarray):
         Y = dyn.solved_terms(x_end[k] - err, None if loads_f is None else loads_f[k], t_end[k])
         A, b = (Y[:, 1:], a_des - Y[:, 0]) if permuted else (Y[S, 1:], a_des - Y[S, 0])
         if slow:  # step 3: the closed form, (I + A^T W A) y = A^T W b, P's upper triangle solved in place
-            Aw = w_col * A
-            P = np.dot(A.T, Aw)
+            AtW = A.T * w  # (A^T W: A is Fortran-ordered, its transpose C-ordered)
+            P = np.dot(AtW, A)
             P += eye
-            _, y, info = dposv(P.T, np.dot(b, Aw), lower=1, overwrite_a=1, overwrite_b=1)
+            _, y, info = dposv(P.T, np.dot(AtW, b), lower=1, overwrite_a=1, overwrite_b=1)
             # within the bounds: the QP's solution (a NaN fails either comparison: daqp decides)
             if info == 0 and (_all(np.abs(y) <= ub) if symmetric else _all((y >= lb) & (y <= ub))):
                 status[k] = "optimal"
