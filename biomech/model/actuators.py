@@ -105,15 +105,17 @@ def actuator_generalized_forces(model, actuators: ActuatorSet, q: np.ndarray, da
     for i in range(n):
         pin.computeJointJacobians(model.pin, d, qp[i])
         pin.updateFramePlacements(model.pin, d)
+        frames = {}  # body -> (placement, frame Jacobian at its origin), once per body and frame
         for k in spatial:
             a = actuators.actuators[k]
             tau = np.zeros(model.cmap.npin)
             for body, sign in ((a.body, 1.0), (a.body_b, -1.0)) if a.kind == "TorqueActuator" else ((a.body, 1.0),):
                 if body < 0:
                     continue
-                fid = int(model.body_frame_ids[body])
-                X = d.oMf[fid]
-                J = pin.getFrameJacobian(model.pin, d, fid, pin.LOCAL_WORLD_ALIGNED)  # at the body origin
+                if body not in frames:
+                    fid = int(model.body_frame_ids[body])
+                    frames[body] = d.oMf[fid], pin.getFrameJacobian(model.pin, d, fid, pin.LOCAL_WORLD_ALIGNED)
+                X, J = frames[body]
                 if a.kind == "PointActuator":
                     p = a.point if a.point_is_global else X.act(a.point)
                     f = a.direction if a.direction_is_global else X.rotation @ a.direction

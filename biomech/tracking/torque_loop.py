@@ -33,8 +33,8 @@ from biomech.forward.torque_stages import torque_stages
 from biomech.inverse.so_frames import solve_frame_qp
 
 #: plants the loop integrates itself: stage nodes (fractions of a step) and weights
-_all = np.logical_and.reduce
 _SCHEMES = {"heun": ((0.0, 1.0), (0.5, 0.5)), "rk4": ((0.0, 0.5, 0.5, 1.0), (1 / 6, 1 / 3, 1 / 3, 1 / 6))}
+_all = np.logical_and.reduce  # all() without the method's Python wrapper
 
 
 def supports(tracker) -> bool:
