@@ -94,6 +94,9 @@ def test_stage_evaluator_solves_the_control_affine_terms(case):
         assert np.abs(out - wdot).max() <= 1e-10 * (1.0 + np.abs(wdot).max()), name
         assert np.abs(stages.accelerations(x, stages.controls_vector(c), Wt, t) - wdot).max() \
             <= 1e-10 * (1.0 + np.abs(wdot).max()), name
+        # no wrench row given: the loads at t, as TorqueDrivenDynamics evaluates them
+        assert np.abs(stages.accelerations(x, stages.controls_vector(c), None, t) - wdot).max() \
+            <= 1e-10 * (1.0 + np.abs(wdot).max()), name
 
 
 @pytest.fixture(scope="module")

@@ -219,8 +219,10 @@ class LeanTorqueStages(TorqueDrivenDynamics):
 
     def solved_terms(self, x: np.ndarray, W: np.ndarray | None, t: float) -> np.ndarray:
         """``(M_z^-1 F)[row_order]`` (nz, 1 + na), ``F = [f0 | T_z]`` (:meth:`TorqueDrivenDynamics.
-        terms`) at the state x with ``W`` a row of :meth:`wrench_table` (None without loads):
-        M_z and F permuted before the solve. ``t`` (s) names the time in an error."""
+        terms`) at the state x with ``W`` a row of :meth:`wrench_table` (None: the loads at time
+        ``t``, tabulated here): M_z and F permuted before the solve."""
+        if W is None and self._nl:
+            W = self.wrench_table(np.array([t]))[0]
         Mz, HT = self._fill(x, W, True)
         Ft = np.dot(self._Ct, np.dot(self._Rwb, HT.T))  # F^T: F in Fortran order, solved in place
         Ft += self._F0oT
@@ -241,6 +243,8 @@ class LeanTorqueStages(TorqueDrivenDynamics):
                       out: np.ndarray | None = None) -> np.ndarray:
         """``wdot = M_z^-1 F @ [1, c]`` (nz,) at the state x for ``v = controls_vector(c)`` and
         ``W`` as :meth:`solved_terms` (into ``out`` (nz,), contiguous, when given)."""
+        if W is None and self._nl:
+            W = self.wrench_table(np.array([t]))[0]
         Mz, HT = self._fill(x, W, False)
         f = np.dot(HT, np.dot(v, self._R), out=out)
         if not self._fold:
