@@ -335,3 +335,20 @@ def test_coordinates_to_si_flags_degrees_stored_as_radians():
     rotational = {lab for lab in table.labels if not lab.startswith("pelvis_t")}
     with pytest.warns(UserWarning, match=r"RRA_Kinematics_q\.sto.*knee_angle_r.*inDegrees=no"):
         coordinates_to_si(table, rotational)
+
+
+@pytest.mark.parametrize("repeated", [False, True], ids=["distinct rows", "held rows"])
+def test_written_numbers_are_the_repr_of_each_value(tmp_path, repeated):
+    """The writer's fast path (the json encoder's float loop) writes exactly ``repr`` of every
+    number, on awkward values and on the held-rows path (a row repeating the row before is
+    formatted once)."""
+    rng = np.random.default_rng(7)
+    time = np.cumsum(rng.uniform(1e-4, 1e-2, 40))
+    data = rng.normal(size=(40, 3)) * np.array([1e-300, 1.0, 1e300])
+    data[0, 0], data[1, 1], data[2, 2], data[3, 1] = -0.0, np.pi, 1 / 3, 5e-324
+    if repeated:
+        data[1::2] = data[0::2]
+    path = write_storage(tmp_path / "x.sto", time, ["a", "b", "c"], data)
+    rows = path.read_text().split("endheader\n")[1].splitlines()[1:]
+    expected = ["\t".join(map(repr, [t] + list(r))) for t, r in zip(time.tolist(), data.tolist())]
+    assert rows == expected
