@@ -129,6 +129,21 @@ class TorqueDrivenDynamics:
             return None
         return self.loads.ground_wrenches_at(np.asarray(times, float))
 
+    def _nonidentity(self, args: list, speeds: list):
+        """The non-identity dofs (knee translations) at their coordinates' values ``args`` and
+        speeds ``speeds`` (lists, in their order): ``(values, h', h'' w^2)``, lists; h' = h'' = 0
+        for a function of a locked coordinate. One by one in Python floats (a handful of scalars
+        costs less than a dozen numpy calls), on FunctionBank's pieces with its Horner forms, so
+        the values are those of the forward model's map to the last bit."""
+        vals, d1s, bias = [], [], []
+        for a, w, knots, pieces, on in zip(args, speeds, self._knot_lists, self._piece_lists, self._on_ni):
+            x0, y, b, c, d = pieces[bisect_right(knots, a)]
+            dx = a - x0
+            vals.append(y + dx * (b + dx * (c + dx * d)))
+            d1s.append(b + dx * (2.0 * c + 3.0 * dx * d) if on else 0.0)
+            bias.append((2.0 * c + 6.0 * dx * d) * w * w if on else 0.0)
+        return vals, d1s, bias
+
     def _pin_state(self, x: np.ndarray):
         """(q_pin, v_pin, the bias acceleration h'' w^2, H^T, cs) at the state x: what
         :meth:`FreeCoordinates.state` and ``H`` give (H^T (nz, npin)). For a map without couplers
@@ -145,19 +160,8 @@ class TorqueDrivenDynamics:
             qp, wp = x[self._iq], x[self._iw]
         if not self._ni.size:
             return qp, self._h1 * wp, [], self._HT1, None
-        # the few non-identity dofs (knee translations) one by one in Python floats: a handful
-        # of scalars costs less than a dozen numpy calls; FunctionBank's pieces and its Horner
-        # forms, so the values are those of the forward model's map to the last bit
-        vals, d1s, bias = [], [], []
         xl = x.tolist() if self._consts.size <= 1 else xe.tolist()
-        for iq, iw, knots, pieces, on in zip(self._ni_q, self._ni_w, self._knot_lists, self._piece_lists, self._on_ni):
-            a, w = xl[iq], xl[iw]
-            x0, y, b, c, d = pieces[bisect_right(knots, a)]
-            dx = a - x0
-            vals.append(y + dx * (b + dx * (c + dx * d)))
-            # a function of a locked coordinate does not move with w: h' = h'' = 0
-            d1s.append(b + dx * (2.0 * c + 3.0 * dx * d) if on else 0.0)
-            bias.append((2.0 * c + 6.0 * dx * d) * w * w if on else 0.0)
+        vals, d1s, bias = self._nonidentity([xl[i] for i in self._ni_q], [xl[i] for i in self._ni_w])
         qp[self._ni] = vals
         h1 = self._h1.copy()
         h1[self._ni] = d1s

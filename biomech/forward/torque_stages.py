@@ -16,7 +16,7 @@ through :class:`TorqueDrivenDynamics` itself; :func:`torque_stages` picks one.
 """
 from __future__ import annotations
 
-from bisect import bisect_right
+from itertools import compress
 
 import numpy as np
 import pinocchio as pin
@@ -145,8 +145,7 @@ class LeanTorqueStages(TorqueDrivenDynamics):
             self._at_plain, self._at_ordered = np.concatenate((head, ht)), np.concatenate((head, hto))
             # the state entries the non-identity dofs read (argument, speed), gathered as a list
             self._ni_args = np.array(self._ni_q + self._ni_w, dtype=int)
-            k = len(self._ni_q)
-            self._ni_spec = list(zip(range(k), range(k, 2 * k), self._knot_lists, self._piece_lists, self._on_ni))
+            self._n_ni = len(self._ni_q)
         self._J = self.data.J  # a view of the joint Jacobians crba fills (the data's own storage)
         if self._moving is not None:
             fid, point, rows, moments, m = self._moving
@@ -179,24 +178,14 @@ class LeanTorqueStages(TorqueDrivenDynamics):
         if self._with_consts:
             x = np.concatenate((x[:2 * self.nz], self._consts))
         x.take(self._iqw, out=self._qv)
-        if self._ni.size:  # the knee translations in Python floats, as TorqueDrivenDynamics._pin_state
+        if self._ni.size:  # the knee translations (TorqueDrivenDynamics._nonidentity)
             xl = x[self._ni_args].tolist()
-            vals, d1w, bias, d1s = [], [], [], []
-            for iq, iw, knots, pieces, on in self._ni_spec:
-                a = xl[iq]
-                x0, y, b, c, d = pieces[bisect_right(knots, a)]
-                dx = a - x0
-                vals.append(y + dx * (b + dx * (c + dx * d)))
-                if on:
-                    w = xl[iw]
-                    d1 = b + dx * (2.0 * c + 3.0 * dx * d)
-                    d1s.append(d1)
-                    d1w.append(d1 * w)
-                    bias.append((2.0 * c + 6.0 * dx * d) * w * w)
-                else:  # a function of a locked coordinate: h' = h'' = 0
-                    d1w.append(0.0)
-                    bias.append(0.0)
-            self._buf[self._at_ordered if ordered else self._at_plain] = vals + d1w + bias + d1s
+            k = self._n_ni
+            speeds = xl[k:]
+            vals, d1s, bias = self._nonidentity(xl[:k], speeds)
+            d1w = [d1 * w for d1, w in zip(d1s, speeds)]
+            self._buf[self._at_ordered if ordered else self._at_plain] = \
+                vals + d1w + bias + list(compress(d1s, self._on_ni))
         HT = self._HTo if ordered else self._HT
         pm, d, qp = self.pm, self.data, self._qp
         Mp = pin.crba(pm, d, qp, _WORLD)
